@@ -1,0 +1,1 @@
+"""Live viser dashboard of the co-simulated arm."""

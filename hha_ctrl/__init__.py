@@ -1,0 +1,1 @@
+"""Controllers (SMC, SMC-ESO, FSMC-ESO), observer, fuzzy scheduler, co-simulation loop."""

@@ -1,0 +1,27 @@
+"""``hha geometry``: draw the mechanism from the kinematics code."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the plant's subcommands to the ``hha`` parser."""
+    parser = subparsers.add_parser(
+        "geometry", help="draw the arm's geometry (named points) at given slip-tube positions"
+    )
+    parser.add_argument("--out", type=Path, default=Path("hha_plant/geometry.png"))
+    parser.add_argument(
+        "--q", type=float, nargs=3, metavar=("Q1", "Q2", "Q3"), default=None,
+        help="slip-tube positions, m (default: the paper's desired pose at t = 0)",
+    )  # fmt: skip
+    parser.set_defaults(func=_run_geometry)
+
+
+def _run_geometry(args: argparse.Namespace) -> int:
+    from hha_plant.figures import draw_geometry
+
+    path = draw_geometry(args.out, tuple(args.q) if args.q else None)
+    print(f"wrote {path}")
+    return 0

@@ -1,0 +1,152 @@
+"""The arm's dynamics ``M(q) q'' + C(q, q') q' + G(q) + F + tau_d = tau`` (SI units).
+
+Pure functions of plain Python floats (no numpy: the FMU runs this code and must
+not import numpy). Matrices are returned as tuples of rows; ``numpy.array`` of
+the result gives the usual 3x3 array.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from hha_plant import _generated_dynamics as gen
+from hha_plant.params import ArmParams, check_in_stroke
+
+Vector3 = tuple[float, float, float]
+Matrix3 = tuple[Vector3, Vector3, Vector3]
+
+#: Eq. (20) of the paper, per joint: (constant N, viscous N s/m, sin(q) N, Coulomb N).
+#: The paper writes ``sin(q_i)`` with q_i in metres; we keep that literally.
+DISTURBANCE_COEFFICIENTS: tuple[Vector3 | tuple[float, float, float, float], ...] = (
+    (10.0, 20.0, 20.0, 5.0),
+    (10.0, 20.0, 20.0, 5.0),
+    (8.0, 15.0, 15.0, 3.0),
+)
+
+
+def _sign(x: float) -> float:
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+def mass_matrix(q: Sequence[float], p: ArmParams) -> Matrix3:
+    """Inertia matrix M(q), kg (symmetric positive definite inside the stroke).
+
+    q: slip-tube positions (q1, q2, q3), m.
+    """
+    check_in_stroke(q, p)
+    m11, m12, m13, m22, m23, m33 = gen.mass_entries(q[0], q[1], q[2], p.coefficients)
+    return ((m11, m12, m13), (m12, m22, m23), (m13, m23, m33))
+
+
+def coriolis_matrix(q: Sequence[float], dq: Sequence[float], p: ArmParams) -> Matrix3:
+    """Coriolis/centripetal matrix C(q, q') from the Christoffel symbols of M, kg/s.
+
+    q: positions, m; dq: velocities, m/s. ``dM/dt - 2 C`` is skew-symmetric.
+    """
+    check_in_stroke(q, p)
+    e = gen.coriolis_entries(q[0], q[1], q[2], dq[0], dq[1], dq[2], p.coefficients)
+    return ((e[0], e[1], e[2]), (e[3], e[4], e[5]), (e[6], e[7], e[8]))
+
+
+def gravity_vector(q: Sequence[float], p: ArmParams) -> Vector3:
+    """Gravity force G(q) = dV/dq on each slip tube, N. q: positions, m."""
+    check_in_stroke(q, p)
+    return gen.gravity_entries(q[0], q[1], q[2], p.coefficients)
+
+
+def potential_energy(q: Sequence[float], p: ArmParams) -> float:
+    """Gravitational potential energy V(q), J. q: positions, m."""
+    check_in_stroke(q, p)
+    return gen.potential_energy(q[0], q[1], q[2], p.coefficients)[0]
+
+
+def total_energy(q: Sequence[float], dq: Sequence[float], p: ArmParams) -> float:
+    """Kinetic plus potential energy, J. q: positions, m; dq: velocities, m/s."""
+    m = mass_matrix(q, p)
+    kinetic = 0.5 * sum(dq[i] * m[i][j] * dq[j] for i in range(3) for j in range(3))
+    return kinetic + potential_energy(q, p)
+
+
+def disturbance(q: Sequence[float], dq: Sequence[float], gain: float = 1.0) -> Vector3:
+    """Lumped uncertainty and disturbance force ``F + tau_d`` of eq. (20), N per joint.
+
+    ``10 + 20 q1' + 20 sin(q1) + 5 sgn(q1')`` (joint 2 alike), and
+    ``8 + 15 q3' + 15 sin(q3) + 3 sgn(q3')``; ``gain`` scales all of it (1 = paper).
+    q: positions, m; dq: velocities, m/s.
+    """
+    return tuple(  # type: ignore[return-value]
+        gain * (a + b * dq[i] + c * math.sin(q[i]) + d * _sign(dq[i]))
+        for i, (a, b, c, d) in enumerate(DISTURBANCE_COEFFICIENTS)
+    )
+
+
+def solve_symmetric3(
+    m11: float, m12: float, m13: float, m22: float, m23: float, m33: float,
+    b1: float, b2: float, b3: float,
+) -> Vector3:  # fmt: skip
+    """Solve ``M x = b`` for symmetric 3x3 M by cofactors (plain floats, no numpy)."""
+    c11 = m22 * m33 - m23 * m23
+    c12 = m13 * m23 - m12 * m33
+    c13 = m12 * m23 - m13 * m22
+    det = m11 * c11 + m12 * c12 + m13 * c13
+    c22 = m11 * m33 - m13 * m13
+    c23 = m12 * m13 - m11 * m23
+    c33 = m11 * m22 - m12 * m12
+    inv = 1.0 / det
+    return (
+        (c11 * b1 + c12 * b2 + c13 * b3) * inv,
+        (c12 * b1 + c22 * b2 + c23 * b3) * inv,
+        (c13 * b1 + c23 * b2 + c33 * b3) * inv,
+    )
+
+
+def forward_dynamics(
+    q: Sequence[float], dq: Sequence[float], tau: Sequence[float], p: ArmParams
+) -> Vector3:
+    """Accelerations q'' = M^-1 (tau - C q' - G - F - tau_d), m/s^2, of the full plant.
+
+    The disturbance of eq. (20) is included, scaled by ``p.disturbance_gain``.
+    q: m; dq: m/s; tau: motor thrusts, N.
+    """
+    check_in_stroke(q, p)
+    return _accel(q[0], q[1], q[2], dq[0], dq[1], dq[2], tau[0], tau[1], tau[2], p)
+
+
+def _accel(
+    q1: float, q2: float, q3: float, v1: float, v2: float, v3: float,
+    t1: float, t2: float, t3: float, p: ArmParams,
+) -> Vector3:  # fmt: skip
+    m11, m12, m13, m22, m23, m33, h1, h2, h3, g1, g2, g3 = gen.dynamics_terms(
+        q1, q2, q3, v1, v2, v3, p.coefficients
+    )
+    k = p.disturbance_gain
+    if k:
+        d1, d2, d3 = disturbance((q1, q2, q3), (v1, v2, v3), k)
+    else:
+        d1 = d2 = d3 = 0.0
+    return solve_symmetric3(
+        m11, m12, m13, m22, m23, m33,
+        t1 - h1 - g1 - d1, t2 - h2 - g2 - d2, t3 - h3 - g3 - d3,
+    )  # fmt: skip
+
+
+def inverse_dynamics(
+    q: Sequence[float], dq: Sequence[float], ddq: Sequence[float], p: ArmParams,
+    include_disturbance: bool = False,
+) -> Vector3:  # fmt: skip
+    """Thrust tau = M q'' + C q' + G (+ F + tau_d if asked) for a given motion, N.
+
+    q: m; dq: m/s; ddq: m/s^2.
+    """
+    check_in_stroke(q, p)
+    m11, m12, m13, m22, m23, m33, h1, h2, h3, g1, g2, g3 = gen.dynamics_terms(
+        q[0], q[1], q[2], dq[0], dq[1], dq[2], p.coefficients
+    )
+    d = disturbance(q, dq, p.disturbance_gain) if include_disturbance else (0.0, 0.0, 0.0)
+    a1, a2, a3 = ddq
+    return (
+        m11 * a1 + m12 * a2 + m13 * a3 + h1 + g1 + d[0],
+        m12 * a1 + m22 * a2 + m23 * a3 + h2 + g2 + d[1],
+        m13 * a1 + m23 * a2 + m33 * a3 + h3 + g3 + d[2],
+    )

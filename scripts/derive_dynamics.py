@@ -1,0 +1,384 @@
+"""Derive the HHA plant's Lagrange dynamics symbolically and generate plain Python.
+
+Run ``python scripts/derive_dynamics.py`` (needs sympy) to regenerate
+``hha_plant/_generated_dynamics.py``; ``--check`` exits non-zero when the
+committed file differs from what this script generates.
+
+The geometry is documented in ``hha_plant/README.md``. In short, in the
+upper-arm frame {O1} (x1 along the upper arm, y1 normal to it in the vertical
+plane of motion):
+
+* slip tube S2 slides along y1 = 0 with its centre A = (q2, 0);
+* slip tube S1 slides along y1 = -h, facing S2, from motor M1 at
+  Q = (xQ, -h): its centre C = (xQ - q1, -h);
+* the elbow handspike (right triangle R-B-C, right angle at R) is pinned to
+  S1 at C; leg AB (length l2) joins S2 at A to the handspike at B; the loop
+  A-B-C closes with |BC| = l6, which fixes the handspike angle phi as a
+  function of sigma = q1 + q2 alone;
+* the forearm (beam C-D along C->R, motor M3 at G, orbit) is bolted to the
+  handspike; slip tube S3 slides along it, F = G + q3 * u_f;
+* the wrist is a slider-crank: crank DE (l10) pivots at the forearm tip D,
+  rod EF (l11) joins it to S3 at F; the hand DI (l15) is rigid with the crank
+  and carries the payload m9 at I. The crank angle theta is a function of
+  s = |DF| = l5 - lCG - q3 alone.
+
+Generalized coordinates are q = (q1, q2, q3). phi(sigma) and theta(s) are
+closed-form; the kinetic energy is written with symbols for phi, dphi/dsigma,
+theta, dtheta/ds, and derivatives with respect to q use the chain rule, so
+the generated code stays compact.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import sys
+from pathlib import Path
+
+import sympy as sp
+
+OUTPUT = Path(__file__).resolve().parent.parent / "hha_plant" / "_generated_dynamics.py"
+
+COEFF_NAMES = (
+    "g_sin",  # g * sin(incline), m/s^2
+    "g_cos",  # g * cos(incline), m/s^2
+    "xQ",  # x1 of motor M1's centre Q, m
+    "h",  # spacing of the two upper-arm orbits, m
+    "l2",
+    "l3",
+    "l5",
+    "l6",
+    "lCG",
+    "l10",
+    "l11",
+    "l15",
+    "l30",
+    "beta",  # angle B-C-R of the handspike, rad
+    "hand_offset",  # angle from crank DE to hand DI, rad
+    "m_s1",
+    "m_s2",
+    "m_s3",
+    "m_ab",
+    "m_cb",
+    "m_rb",
+    "m_cd",
+    "m_g",
+    "i_g",
+    "m_de",
+    "m_ef",
+    "m_di",
+    "m_pay",
+)
+
+POINT_NAMES = ("O", "Q", "A", "N", "C", "M", "B", "R", "D", "G", "F", "H", "E", "I")
+
+
+def _u(angle: sp.Expr) -> sp.Matrix:
+    return sp.Matrix([sp.cos(angle), sp.sin(angle)])
+
+
+def derive() -> str:
+    """Return the generated module's source text."""
+    c = {name: sp.Symbol(name, real=True) for name in COEFF_NAMES}
+    q1, q2, q3 = sp.symbols("q1 q2 q3", real=True)
+    dq1, dq2, dq3 = sp.symbols("dq1 dq2 dq3", real=True)
+    q = (q1, q2, q3)
+    dq = sp.Matrix([dq1, dq2, dq3])
+    phi, phi1, phi2 = sp.symbols("phi phi1 phi2", real=True)
+    th, th1, th2 = sp.symbols("th th1 th2", real=True)
+    sigma, s = sp.symbols("sigma s", positive=True)
+
+    # ---- closed-form linkage angles -------------------------------------------------
+    dx = c["xQ"] - sigma
+    r = sp.sqrt(dx**2 + c["h"] ** 2)
+    acos_arg = (c["l2"] ** 2 - r**2 - c["l6"] ** 2) / (2 * r * c["l6"])
+    Phi = sp.atan2(-c["h"], dx) + sp.acos(acos_arg)
+    Phi1 = sp.diff(Phi, sigma)
+    Phi2 = sp.diff(Phi1, sigma)
+    cos_theta = (s**2 + c["l10"] ** 2 - c["l11"] ** 2) / (2 * s * c["l10"])
+    Theta = sp.acos(cos_theta)
+    Theta1 = sp.diff(Theta, s)
+    Theta2 = sp.diff(Theta1, s)
+
+    # ---- geometry in {O1} as functions of (q, phi, theta) ---------------------------
+    C = sp.Matrix([c["xQ"] - q1, -c["h"]])
+    A = sp.Matrix([q2, 0])
+    B = C + c["l6"] * _u(phi)
+    a_f = phi - c["beta"]  # forearm direction C->R->D
+    u_f = _u(a_f)
+    R = C + c["l3"] * u_f
+    D = C + c["l5"] * u_f
+    G = C + c["lCG"] * u_f
+    F = G + q3 * u_f
+    a_c = a_f + sp.pi - th  # crank D->E, measured from D->F
+    E = D + c["l10"] * _u(a_c)
+    a_h = a_c + c["hand_offset"]
+    I = D + c["l15"] * _u(a_h)
+
+    # chain rule: d/dq_i of an expression in (q, phi, phi1, th, th1)
+    def dq_total(expr: sp.Expr, i: int) -> sp.Expr:
+        out = sp.diff(expr, q[i])
+        if i in (0, 1):  # sigma = q1 + q2
+            out += sp.diff(expr, phi) * phi1 + sp.diff(expr, phi1) * phi2
+        else:  # s = l5 - lCG - q3
+            out -= sp.diff(expr, th) * th1 + sp.diff(expr, th1) * th2
+        return out
+
+    def jac(vec: sp.Matrix) -> sp.Matrix:
+        return sp.Matrix([[dq_total(vec[k], i) for i in range(3)] for k in range(vec.shape[0])])
+
+    def ang_jac(angle: sp.Expr) -> sp.Matrix:
+        return sp.Matrix([[dq_total(angle, i) for i in range(3)]])
+
+    def rod(p0: sp.Matrix, p1: sp.Matrix, mass: sp.Symbol, length: sp.Expr, angle: sp.Expr):
+        return ((p0 + p1) / 2, mass, mass * length**2 / 12, angle)
+
+    alpha_ab = sp.atan2(B[1] - A[1], B[0] - A[0])
+    alpha_ef = sp.atan2(F[1] - E[1], F[0] - E[0])
+    bodies = [
+        (C, c["m_s1"], 0, None),  # slip tube S1 translates
+        (A, c["m_s2"], 0, None),  # slip tube S2 translates
+        rod(A, B, c["m_ab"], c["l2"], alpha_ab),  # leg AB
+        rod(C, B, c["m_cb"], c["l6"], phi),  # handspike bar CB
+        rod(R, B, c["m_rb"], sp.sqrt(c["l6"] ** 2 - c["l3"] ** 2), phi),  # handspike bar RB
+        rod(C, D, c["m_cd"], c["l5"], phi),  # forearm beam C-R-D
+        (G, c["m_g"], c["i_g"], phi),  # motor M3 and forearm pedestal
+        (F, c["m_s3"], c["m_s3"] * (2 * c["l30"]) ** 2 / 12, phi),  # slip tube S3
+        rod(D, E, c["m_de"], c["l10"], a_c),  # wrist crank DE
+        rod(D, I, c["m_di"], c["l15"], a_c),  # hand DI (rigid with the crank)
+        (I, c["m_pay"], 0, None),  # payload m9
+        rod(E, F, c["m_ef"], c["l11"], alpha_ef),  # rod EF
+    ]
+
+    Mq = sp.zeros(3, 3)
+    V = sp.Integer(0)
+    for com, mass, inertia, angle in bodies:
+        Jv = jac(com)
+        Mq += mass * (Jv.T * Jv)
+        if angle is not None and inertia != 0:
+            Jw = ang_jac(angle)
+            Mq += inertia * (Jw.T * Jw)
+        V += mass * (c["g_sin"] * com[0] + c["g_cos"] * com[1])
+    Gq = [dq_total(V, i) for i in range(3)]
+    dM = [[[dq_total(Mq[i, j], k) for k in range(3)] for j in range(3)] for i in range(3)]
+    Cq = sp.zeros(3, 3)
+    for i in range(3):
+        for j in range(3):
+            Cq[i, j] = sum(
+                sp.Rational(1, 2) * (dM[i][j][k] + dM[i][k][j] - dM[j][k][i]) * dq[k]
+                for k in range(3)
+            )
+
+    points = {
+        "O": sp.Matrix([0, 0]),
+        "Q": sp.Matrix([c["xQ"], -c["h"]]),
+        "A": A,
+        "N": A - sp.Matrix([sp.Symbol("l1"), 0]),
+        "C": C,
+        "M": C + sp.Matrix([sp.Symbol("l1"), 0]),
+        "B": B,
+        "R": R,
+        "D": D,
+        "G": G,
+        "F": F,
+        "H": F - c["l30"] * u_f,
+        "E": E,
+        "I": I,
+    }
+    assert tuple(points) == POINT_NAMES
+
+    return _emit(
+        c=c,
+        q=q,
+        dq=(dq1, dq2, dq3),
+        Phi=(Phi, Phi1, Phi2, acos_arg),
+        Theta=(Theta, Theta1, Theta2, cos_theta),
+        Mq=Mq,
+        Cq=Cq,
+        Gq=Gq,
+        V=V,
+        points=points,
+        jac_I=jac(I),
+        sigma=sigma,
+        s=s,
+        syms=(phi, phi1, phi2, th, th1, th2),
+    )
+
+
+def _code(expr: sp.Expr) -> str:
+    return sp.pycode(expr, fully_qualified_modules=False)
+
+
+def _function(
+    name: str,
+    args: str,
+    doc: str,
+    preamble: list[str],
+    exprs: list[sp.Expr],
+    coeffs: list[str],
+) -> list[str]:
+    """Emit one function computing ``exprs`` with common subexpressions shared."""
+    replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("x"), optimizations="basic")
+    used = set().union(*(e.free_symbols for e in reduced), *(v.free_symbols for _, v in replacements))
+    used_names = {str(u) for u in used}
+    lines = [f"def {name}({args}):", f'    """{doc}"""']
+    if any(n in used_names for n in coeffs) or preamble:
+        lines.append(f"    {', '.join(coeffs)} = c")
+    lines.extend(f"    {line}" for line in preamble)
+    for sym, val in replacements:
+        lines.append(f"    {sym} = {_code(val)}")
+    lines.append("    return (")
+    for e in reduced:
+        lines.append(f"        {_code(e)},")
+    lines.append("    )")
+    return lines
+
+
+def _emit(**kw) -> str:
+    c = kw["c"]
+    coeffs = list(COEFF_NAMES)
+    phi, phi1, phi2, th, th1, th2 = kw["syms"]
+    sigma, s = kw["sigma"], kw["s"]
+    linkage_pre = [
+        "phi, phi1, phi2, _ = upper_linkage(q1 + q2, c)",
+        "th, th1, th2, _ = wrist_linkage(l5 - lCG - q3, c)",
+    ]
+    Mq, Cq, Gq = kw["Mq"], kw["Cq"], kw["Gq"]
+    m_entries = [Mq[0, 0], Mq[0, 1], Mq[0, 2], Mq[1, 1], Mq[1, 2], Mq[2, 2]]
+    c_entries = [Cq[i, j] for i in range(3) for j in range(3)]
+    out: list[str] = [
+        '"""Generated by scripts/derive_dynamics.py from the Lagrangian of the HHA. Do not edit.',
+        "",
+        "Plain-Python scalar code (math module only) so that it runs fast inside the FMU",
+        "without numpy. ``c`` is the coefficient tuple ``ArmParams.coefficients`` in the",
+        "order of ``COEFF_NAMES``. Matrices are returned as flat tuples: the mass matrix",
+        "as (m11, m12, m13, m22, m23, m33), the Coriolis matrix row-major.",
+        '"""',
+        "",
+        "# ruff: noqa",
+        "from math import acos, atan2, cos, pi, sin, sqrt",
+        "",
+        f"COEFF_NAMES = {tuple(COEFF_NAMES)!r}",
+        f"POINT_NAMES = {POINT_NAMES!r}",
+        "",
+        "",
+    ]
+    ph, ph1, ph2, arg = kw["Phi"]
+    out += _function(
+        "upper_linkage",
+        "sigma, c",
+        "Handspike angle phi (rad) and its first two derivatives w.r.t. sigma = q1 + q2 "
+        "(rad/m, rad/m^2), and the loop-closure acos argument (1 or -1 = singular).",
+        [],
+        [ph, ph1, ph2, arg],
+        coeffs,
+    )
+    out += ["", ""]
+    t0, t1, t2, carg = kw["Theta"]
+    out += _function(
+        "wrist_linkage",
+        "s, c",
+        "Crank angle theta (rad) and its first two derivatives w.r.t. s = |DF| "
+        "(rad/m, rad/m^2), and cos(theta) (1 or -1 = dead point).",
+        [],
+        [t0, t1, t2, carg],
+        coeffs,
+    )
+    out += ["", ""]
+    _ = (phi, phi1, phi2, th, th1, th2, sigma, s, c)
+    out += _function(
+        "dynamics_terms",
+        "q1, q2, q3, dq1, dq2, dq3, c",
+        "Mass matrix entries (6, kg), Coriolis times velocity C(q, dq) dq (3, N) and "
+        "gravity G(q) (3, N) in one pass.",
+        linkage_pre,
+        m_entries + [sum(Cq[i, j] * kw["dq"][j] for j in range(3)) for i in range(3)] + Gq,
+        coeffs,
+    )
+    out += ["", ""]
+    out += _function(
+        "mass_entries",
+        "q1, q2, q3, c",
+        "Mass matrix M(q) as (m11, m12, m13, m22, m23, m33), kg.",
+        linkage_pre,
+        m_entries,
+        coeffs,
+    )
+    out += ["", ""]
+    out += _function(
+        "coriolis_entries",
+        "q1, q2, q3, dq1, dq2, dq3, c",
+        "Coriolis/centripetal matrix C(q, dq) from the Christoffel symbols, row-major, kg/s.",
+        linkage_pre,
+        c_entries,
+        coeffs,
+    )
+    out += ["", ""]
+    out += _function(
+        "gravity_entries",
+        "q1, q2, q3, c",
+        "Gravity vector G(q) = dV/dq, N.",
+        linkage_pre,
+        list(Gq),
+        coeffs,
+    )
+    out += ["", ""]
+    out += _function(
+        "potential_energy",
+        "q1, q2, q3, c",
+        "Gravitational potential energy V(q), J (zero at y0 = 0 through O).",
+        linkage_pre,
+        [kw["V"]],
+        coeffs,
+    )
+    out += ["", ""]
+    pts = kw["points"]
+    flat = [pts[n][k] for n in POINT_NAMES for k in range(2)]
+    out += _function(
+        "point_coordinates",
+        "q1, q2, q3, c, l1",
+        "Coordinates (x1, y1) in {O1}, m, of POINT_NAMES, flattened.",
+        linkage_pre,
+        flat,
+        coeffs,
+    )
+    out += ["", ""]
+    JI = kw["jac_I"]
+    out += _function(
+        "wrist_point_jacobian",
+        "q1, q2, q3, c",
+        "Jacobian d(x1, y1)_I / dq of the payload point I in {O1}, row-major 2x3, m/m.",
+        linkage_pre,
+        [JI[i, j] for i in range(2) for j in range(3)],
+        coeffs,
+    )
+    out.append("")
+    text = "\n".join(out)
+    # the preamble names phi.. are referenced by symbol name in the expressions
+    return text
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="compare, do not write")
+    parser.add_argument("--output", type=Path, default=OUTPUT)
+    args = parser.parse_args(argv)
+    text = derive()
+    if args.check:
+        current = args.output.read_text() if args.output.exists() else ""
+        if current != text:
+            sys.stdout.writelines(
+                difflib.unified_diff(
+                    current.splitlines(True), text.splitlines(True), "committed", "generated"
+                )
+            )
+            return 1
+        print(f"{args.output.name} is up to date")
+        return 0
+    args.output.write_text(text)
+    print(f"wrote {args.output} ({len(text.splitlines())} lines)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

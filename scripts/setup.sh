@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Create or refresh the project's virtual environment in .venv.
+#   scripts/setup.sh           runtime dependencies (enough for the dashboard and the CLI)
+#   scripts/setup.sh --test    plus the test extra and Debian's chromium for the browser tests
+# Idempotent: it reinstalls only when pyproject.toml changed since the last run.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+want_test=0
+[ "${1:-}" = "--test" ] && want_test=1
+
+python_bin="${PYTHON:-python3}"
+if ! "$python_bin" -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else 1)'; then
+    echo "error: hha-cosim needs Python >= 3.11 (found $("$python_bin" --version 2>&1))" >&2
+    exit 1
+fi
+
+if [ ! -x .venv/bin/python ]; then
+    echo "[setup] creating .venv"
+    "$python_bin" -m venv .venv
+fi
+
+extra=""
+[ "$want_test" = 1 ] && extra="[test]"
+stamp=".venv/.hha-installed${extra:+-test}"
+digest=$(sha256sum pyproject.toml | cut -d' ' -f1)
+if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$digest" ]; then
+    echo "[setup] installing hha-cosim${extra} into .venv"
+    .venv/bin/python -m pip install -q --upgrade pip
+    .venv/bin/python -m pip install -q -e ".${extra}"
+    echo "$digest" > "$stamp"
+fi
+
+if [ "$want_test" = 1 ] && [ ! -x /usr/bin/chromium ]; then
+    echo "[setup] installing Debian's chromium for the browser tests"
+    sudo_cmd=""
+    [ "$(id -u)" != 0 ] && sudo_cmd="sudo"
+    $sudo_cmd apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq chromium >/dev/null
+fi
