@@ -21,7 +21,7 @@ SINGULARITY_MARGIN = 0.95
 
 _POSITIVE_FIELDS = (
     "l0", "l1", "l2", "l3", "l4", "l5", "l6", "l10", "l11", "l15", "l30",
-    "rho2", "rho3", "rho4", "orbit_spacing", "forearm_motor_offset", "motor3_mass",
+    "rho2", "rho3", "rho4", "rho_wrist", "m9", "orbit_spacing", "forearm_motor_offset", "motor3_mass",
     "motor3_inertia", "g", "mass_scale",
 )  # fmt: skip
 
@@ -55,16 +55,23 @@ class ArmParams:
     l30: float = 0.19
     """|FH|, half length of slip tube S3, m (paper)."""
     rho2: float = 1.5
-    """Linear density of the slip tubes S1, S2, S3, kg/m (paper value; assignment is our
-    reading)."""
+    """Linear density of the elbow handspike (Fig. 1 part 2): bars CB, RB and leg AB, kg/m
+    (paper value; the subscripts of rho and m9 are read as Fig. 1's part numbers)."""
     rho3: float = 2.0
-    """Linear density of the upper-arm links (leg AB, handspike bars, forearm beam CD),
-    kg/m (paper value; assignment is our reading)."""
+    """Linear density of the forearm beam/orbit C-D, kg/m (paper's rho3 belongs to the
+    upper-arm orbit, part 3, which is fixed to the pedestal in this reconstruction; its
+    value is used for the moving orbit of the forearm, part 10)."""
     rho4: float = 1.0
-    """Linear density of the wrist links (crank DE, rod EF, hand DI), kg/m (paper value;
-    assignment is our reading)."""
-    payload_mass: float = 0.5
-    """m9, payload at the hand point I, kg (paper)."""
+    """Linear density of the upper-arm slip tubes S1 and S2 (Fig. 1 parts 1 and 4), kg/m
+    (paper)."""
+    rho_wrist: float = 1.0
+    """Linear density of the wrist links: crank DE, rod EF, hand DI, kg/m (chosen: not in
+    the paper; the smallest density it gives)."""
+    m9: float = 0.5
+    """Mass of the forearm slip tube S3 (Fig. 1 part 9), kg (paper)."""
+    payload_mass: float = 0.0
+    """Extra payload at the hand point I, kg (not in the paper: 0 = the paper's arm; raise
+    it in the plant only to model an unknown load)."""
     g: float = 9.8
     """Gravitational acceleration, m/s^2 (paper)."""
     incline: float = math.radians(20.0)
@@ -153,18 +160,18 @@ class ArmParams:
             "l30": self.l30,
             "beta": math.atan2(self.l4, self.l3),
             "hand_offset": self.hand_crank_angle,
-            "m_s1": k * self.rho2 * 2 * self.l1,
-            "m_s2": k * self.rho2 * 2 * self.l1,
-            "m_s3": k * self.rho2 * 2 * self.l30,
-            "m_ab": k * self.rho3 * self.l2,
-            "m_cb": k * self.rho3 * self.l6,
-            "m_rb": k * self.rho3 * self.l4,
+            "m_s1": k * self.rho4 * 2 * self.l1,
+            "m_s2": k * self.rho4 * 2 * self.l1,
+            "m_s3": k * self.m9,
+            "m_ab": k * self.rho2 * self.l2,
+            "m_cb": k * self.rho2 * self.l6,
+            "m_rb": k * self.rho2 * self.l4,
             "m_cd": k * self.rho3 * self.l5,
             "m_g": k * self.motor3_mass,
             "i_g": k * self.motor3_inertia,
-            "m_de": k * self.rho4 * self.l10,
-            "m_ef": k * self.rho4 * self.l11,
-            "m_di": k * self.rho4 * self.l15,
+            "m_de": k * self.rho_wrist * self.l10,
+            "m_ef": k * self.rho_wrist * self.l11,
+            "m_di": k * self.rho_wrist * self.l15,
             "m_pay": self.payload_mass,
         }
         return tuple(values[name] for name in gen.COEFF_NAMES)
