@@ -1,0 +1,236 @@
+"""Linear extended state observer (ESO), eq. (11)-(12), one per joint, and its discretization.
+
+Per joint the augmented model is ``x1' = x2, x2' = x3 + v, x3' = h(t)`` with x1 = q (m),
+x2 = q' (m/s), x3 = D (m/s^2; the total disturbance of eq. 11) and
+``v = M0^-1 (tau - C0 q' - G0)`` (m/s^2) the nominal model's acceleration. The observer
+is ::
+
+    E1 = y - z1                     (y = measured q)
+    z1' = z2 + beta1 E1
+    z2' = z3 + beta2 E1 + v
+    z3' = beta3 E1
+
+i.e. ``z' = A z + B (y, v)`` with ``A = [[-b1, 1, 0], [-b2, 0, 1], [-b3, 0, 0]]`` and
+``B = [[b1, 0], [b2, 1], [b3, 0]]``. Its error dynamics (eq. 15) have the characteristic
+polynomial ``s^3 + b1 s^2 + b2 s + b3``; Gao's bandwidth form ``(3 w0, 3 w0^2, w0^3)``
+places a triple pole at ``-w0`` (the paper's gains are w0 = 80, 60, 60 rad/s).
+
+Discretization at the controller step ``h`` (s), chosen deliberately:
+
+* ``"zoh"`` (default): the exact zero-order-hold discretization of the linear observer,
+  ``Ad = expm(A h)``, ``Bd = int_0^h expm(A s) ds B``, with y and v held over the step
+  (v *is* held: it is computed from the thrust the FMU holds over the step). The
+  discrete error poles are exactly ``exp(-w0 h)``: the continuous design carries over
+  unchanged, the observer is stable for every stable continuous design at every step,
+  and the cost per step is the same 3x3 + 3x2 multiply as Euler.
+* ``"euler"``: forward Euler, ``Ad = I + h A``, ``Bd = h B`` (the common ADRC
+  implementation). Its error poles are ``1 - w0 h``: stable only for ``w0 h < 2``
+  and ringing (negative real poles) for ``w0 h > 1``. At h = 1 ms and w0 = 80 rad/s
+  both are stable (poles 0.9231 for ZOH, 0.92 for Euler).
+
+The update is the predictor form ``z[n+1] = Ad z[n] + Bd (y[n], v[n])``: the estimate
+used by the controller at step n is based on the measurements up to step n - 1 and the
+thrust applied over the previous step. Initial state: ``z1 = q(0), z2 = q'(0), z3 = 0``.
+Both discretizations treat the sampled y as held over the step, while the real q moves:
+that is a measurement lag of about h/2 (0.5 ms at 1 ms), the same for either choice.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Literal
+
+Gains = tuple[float, float, float]
+Discretization = Literal["zoh", "euler"]
+DISCRETIZATIONS: tuple[str, ...] = ("zoh", "euler")
+
+#: Paper, Section 4, decoded in bandwidth form (see module docstring): per joint (b1, b2, b3).
+PAPER_OBSERVER_GAINS: tuple[Gains, Gains, Gains] = (
+    (240.0, 19200.0, 512000.0),
+    (180.0, 10800.0, 216000.0),
+    (180.0, 10800.0, 216000.0),
+)
+
+
+class UnstableObserverWarning(UserWarning):
+    """Observer gains are legal (all > 0) but the continuous observer is not stable."""
+
+
+def bandwidth_gains(bandwidth: float) -> Gains:
+    """Gao's bandwidth parametrization (3 w0, 3 w0^2, w0^3) for w0 in rad/s.
+
+    Units: b1 1/s, b2 1/s^2, b3 1/s^3. Raises ``ValueError`` unless w0 is finite and > 0.
+    """
+    if not (isinstance(bandwidth, int | float) and math.isfinite(bandwidth) and bandwidth > 0):
+        raise ValueError(f"ESO bandwidth w0 must be a finite number > 0 rad/s, got {bandwidth!r}")
+    w = float(bandwidth)
+    return (3.0 * w, 3.0 * w * w, w * w * w)
+
+
+def is_hurwitz(gains: Gains) -> bool:
+    """True if ``s^3 + b1 s^2 + b2 s + b3`` has all roots in the open left half plane (Routh)."""
+    b1, b2, b3 = gains
+    return b1 > 0 and b2 > 0 and b3 > 0 and b1 * b2 > b3
+
+
+@dataclass(frozen=True)
+class EsoConfig:
+    """Gains and discretization of the three per-joint observers."""
+
+    gains: tuple[Gains, Gains, Gains] = PAPER_OBSERVER_GAINS
+    """Per joint (beta1 1/s, beta2 1/s^2, beta3 1/s^3); default: the paper's Section 4."""
+    discretization: Discretization = "zoh"
+    """``"zoh"`` (exact zero-order hold, default) or ``"euler"`` (forward Euler)."""
+
+    def __post_init__(self) -> None:
+        if len(self.gains) != 3:
+            raise ValueError(f"EsoConfig.gains must hold 3 joints, got {len(self.gains)}")
+        for joint, g in enumerate(self.gains, start=1):
+            if len(g) != 3:
+                raise ValueError(
+                    f"EsoConfig.gains[{joint - 1}] must be (beta1, beta2, beta3), got {g!r}"
+                )
+            for k, value in enumerate(g, start=1):
+                if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                    raise ValueError(
+                        f"EsoConfig.gains: beta{k} of joint {joint} must be a finite number > 0 "
+                        f"(1/s^{k}), got {value!r}"
+                    )
+        if self.discretization not in DISCRETIZATIONS:
+            raise ValueError(
+                f"EsoConfig.discretization must be one of {DISCRETIZATIONS}, "
+                f"got {self.discretization!r}"
+            )
+
+    @classmethod
+    def from_bandwidths(
+        cls, bandwidths: tuple[float, float, float], discretization: Discretization = "zoh"
+    ) -> EsoConfig:
+        """Observers with a triple pole at ``-w0_i`` per joint; bandwidths in rad/s."""
+        if len(bandwidths) != 3:
+            raise ValueError(f"ESO bandwidths must be 3 values (rad/s), got {bandwidths!r}")
+        return cls(
+            gains=tuple(bandwidth_gains(w) for w in bandwidths),  # type: ignore[arg-type]
+            discretization=discretization,
+        )
+
+    @property
+    def bandwidths(self) -> tuple[float | None, float | None, float | None]:
+        """w0 per joint (rad/s) if that joint's gains are in bandwidth form, else None."""
+        out = []
+        for b1, b2, b3 in self.gains:
+            w = b1 / 3.0
+            ok = math.isclose(b2, 3 * w * w, rel_tol=1e-9) and math.isclose(
+                b3, w**3, rel_tol=1e-9
+            )
+            out.append(w if ok else None)
+        return tuple(out)  # type: ignore[return-value]
+
+
+def continuous_matrices(gains: Gains) -> tuple[list[list[float]], list[list[float]]]:
+    """Continuous observer ``z' = A z + B (y, v)``: (A 3x3, B 3x2) as nested lists."""
+    b1, b2, b3 = gains
+    a = [[-b1, 1.0, 0.0], [-b2, 0.0, 1.0], [-b3, 0.0, 0.0]]
+    b = [[b1, 0.0], [b2, 1.0], [b3, 0.0]]
+    return a, b
+
+
+@dataclass(frozen=True)
+class DiscreteObserver:
+    """One joint's discrete observer ``z[n+1] = Ad z[n] + Bd (y[n], v[n])``."""
+
+    ad: tuple[tuple[float, float, float], ...]
+    """Ad, 3x3 rows, 1 (mixed units of the state z1 m, z2 m/s, z3 m/s^2 times 1/s^k)."""
+    bd: tuple[tuple[float, float], ...]
+    """Bd, 3x2 rows: columns for y (m) and v (m/s^2)."""
+    step: float
+    """Sample time h, s."""
+    discretization: str
+    """``"zoh"`` or ``"euler"``."""
+
+
+def discretize(
+    gains: Gains, step: float, discretization: Discretization = "zoh"
+) -> DiscreteObserver:
+    """Discretize one joint's observer at step ``h`` (s); see the module docstring."""
+    if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
+        raise ValueError(f"controller step must be a finite number > 0 s, got {step!r}")
+    a, b = continuous_matrices(gains)
+    if discretization == "euler":
+        ad = tuple(
+            tuple((1.0 if i == j else 0.0) + step * a[i][j] for j in range(3)) for i in range(3)
+        )
+        bd = tuple(tuple(step * b[i][j] for j in range(2)) for i in range(3))
+    elif discretization == "zoh":
+        import numpy as np
+        from scipy.linalg import expm
+
+        aug = np.zeros((5, 5))
+        aug[:3, :3] = a
+        aug[:3, 3:] = b
+        phi = expm(aug * step)
+        ad = tuple(tuple(float(x) for x in row) for row in phi[:3, :3])
+        bd = tuple(tuple(float(x) for x in row) for row in phi[:3, 3:])
+    else:
+        raise ValueError(f"discretization must be one of {DISCRETIZATIONS}, got {discretization!r}")
+    return DiscreteObserver(ad=ad, bd=bd, step=float(step), discretization=discretization)
+
+
+def spectral_radius(observer: DiscreteObserver) -> float:
+    """Largest |eigenvalue| of ``Ad``, 1: the discrete observer is stable iff it is < 1.
+
+    The output injection is already inside ``A`` (``A = A0 - L C``), so the homogeneous
+    part of the discrete estimation error ``E = x - z`` evolves with ``Ad`` itself.
+    """
+    import numpy as np
+
+    return float(max(abs(np.linalg.eigvals(np.array(observer.ad)))))
+
+
+def validate_observer(config: EsoConfig, step: float) -> None:
+    """Check the observers before a run at step ``h`` (s).
+
+    * continuous observer not Hurwitz (legal gains, all > 0, but ``b1 b2 <= b3``):
+      :class:`UnstableObserverWarning`, the run may go ahead (and will diverge);
+    * continuous observer stable but the discretized one unstable at ``h`` (e.g. Euler
+      with ``w0 h >= 2``): ``ValueError`` naming the joint, the bandwidth and the limit.
+    """
+    for joint, g in enumerate(config.gains, start=1):
+        if not is_hurwitz(g):
+            warnings.warn(
+                f"ESO joint {joint}: gains {g} give an unstable continuous observer "
+                f"(needs beta1 beta2 > beta3: {g[0] * g[1]:.6g} <= {g[2]:.6g}); the estimate "
+                "will diverge",
+                UnstableObserverWarning,
+                stacklevel=2,
+            )
+            continue
+        rho = spectral_radius(discretize(g, step, config.discretization))
+        if rho >= 1.0:
+            w = config.bandwidths[joint - 1]
+            what = f"bandwidth w0 = {w:g} rad/s" if w is not None else f"gains {g}"
+            limit = (
+                f"; with euler the bandwidth must satisfy w0 h < 2, i.e. w0 < {2 / step:g} rad/s"
+                if config.discretization == "euler"
+                else ""
+            )
+            raise ValueError(
+                f"ESO joint {joint}: {what} makes the {config.discretization} observer unstable "
+                f"at step h = {step:g} s (discrete spectral radius {rho:.4f} >= 1){limit}; use a "
+                "smaller step, a lower bandwidth or discretization='zoh'"
+            )
+
+
+def observer_update(
+    z1: float, z2: float, z3: float, y: float, v: float, observer: DiscreteObserver
+) -> tuple[float, float, float]:
+    """One step ``z[n+1] = Ad z[n] + Bd (y[n], v[n])``; y in m, v in m/s^2."""
+    (a11, a12, a13), (a21, a22, a23), (a31, a32, a33) = observer.ad
+    (b11, b12), (b21, b22), (b31, b32) = observer.bd
+    return (
+        a11 * z1 + a12 * z2 + a13 * z3 + b11 * y + b12 * v,
+        a21 * z1 + a22 * z2 + a23 * z3 + b21 * y + b22 * v,
+        a31 * z1 + a32 * z2 + a33 * z3 + b31 * y + b32 * v,
+    )
