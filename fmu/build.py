@@ -1,0 +1,162 @@
+"""Building ``HHA.fmu`` (FMI 2.0 co-simulation) with pythonfmu, reproducibly.
+
+``build_fmu(dest)`` always builds; ``ensure_fmu(path)`` builds only when the FMU is
+missing or older than its sources (``fmu/*.py``, ``fmu/README.md``, ``hha_plant/*.py``).
+
+Steps: stage the slave script (``fmu/hha_slave.py``) and a clean copy of the
+``hha_plant`` package (``*.py`` only) in a temporary directory, let pythonfmu's
+``FmuBuilder`` package them (it adds its own Python sources and the FMI shared
+libraries), complete the modelDescription.xml (``fmu.model_description``), and write
+the final zip with sorted entries, fixed timestamps and a GUID derived from the
+content, so the same sources always give the same bytes. The file is written to a
+temporary name and renamed, so a reader never sees half an FMU.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import sys
+import tempfile
+import uuid
+import zipfile
+from datetime import UTC, datetime
+from pathlib import Path
+
+#: Model identifier (and file stem) of the FMU.
+MODEL_IDENTIFIER = "HHA"
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
+_PLANT_DIR = _PACKAGE_DIR.parent / "hha_plant"
+_SLAVE_SCRIPT = _PACKAGE_DIR / "hha_slave.py"
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)  # earliest zip timestamp: no build time in the file
+_GUID_NAMESPACE = uuid.UUID("6f1d3a52-1f7e-5c1a-9a59-3e2f1c0b8d47")
+
+
+def project_root() -> Path:
+    """The source checkout containing ``fmu/`` if there is one, else the working directory."""
+    root = _PACKAGE_DIR.parent
+    return root if (root / "pyproject.toml").is_file() else Path.cwd()
+
+
+def default_fmu_path() -> Path:
+    """``build/HHA.fmu`` under ``project_root()``."""
+    return project_root() / "build" / f"{MODEL_IDENTIFIER}.fmu"
+
+
+def source_files() -> list[Path]:
+    """The files the FMU is built from; a newer one makes ``ensure_fmu`` rebuild."""
+    files = sorted(_PACKAGE_DIR.glob("*.py")) + sorted(_PLANT_DIR.glob("*.py"))
+    readme = _PACKAGE_DIR / "README.md"
+    return [*files, readme] if readme.is_file() else files
+
+
+def ensure_fmu(path: Path | None = None) -> Path:
+    """Return the path of an up-to-date FMU, building it if missing or older than its
+    sources. ``path`` defaults to ``default_fmu_path()``."""
+    path = default_fmu_path() if path is None else Path(path)
+    if path.is_file():
+        newest = max(f.stat().st_mtime for f in source_files())
+        if path.stat().st_mtime >= newest:
+            return path
+    return build_fmu(path)
+
+
+def build_fmu(dest: Path) -> Path:
+    """Build the FMU to ``dest`` (a ``.fmu`` file path; parent directories are created).
+
+    Returns ``dest``. Raises ``ValueError`` if ``dest`` does not end in ``.fmu``.
+    """
+    from pythonfmu import FmuBuilder
+
+    from fmu.hha_slave import VARIABLES
+    from fmu.model_description import complete_model_description
+
+    dest = Path(dest)
+    if dest.suffix != ".fmu":
+        raise ValueError(f"dest must be a path ending in .fmu, got {str(dest)!r}")
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="hha_fmu_build_") as tmp:
+        stage = Path(tmp) / "stage"
+        stage.mkdir()
+        script = stage / _SLAVE_SCRIPT.name
+        shutil.copy2(_SLAVE_SCRIPT, script)
+        plant = stage / "hha_plant"
+        plant.mkdir()
+        for source in sorted(_PLANT_DIR.glob("*.py")):
+            shutil.copy2(source, plant / source.name)
+        documentation = Path(tmp) / "documentation"
+        documentation.mkdir()
+        if (_PACKAGE_DIR / "README.md").is_file():
+            shutil.copy2(_PACKAGE_DIR / "README.md", documentation / "README.md")
+        raw = Path(tmp) / "raw.fmu"
+        try:
+            FmuBuilder.build_FMU(
+                script, dest=raw, project_files=[plant], documentation_folder=documentation,
+                needsExecutionTool=True, canGetAndSetFMUstate=True, canSerializeFMUstate=True,
+                canHandleVariableCommunicationStepSize=True, canInterpolateInputs=False,
+                canBeInstantiatedOnlyOncePerProcess=False,
+            )  # fmt: skip
+        finally:
+            _forget_staged_modules(stage)
+        with zipfile.ZipFile(raw) as zf:
+            entries = {name: zf.read(name) for name in zf.namelist() if not name.endswith("/")}
+        xml_name = "modelDescription.xml"
+        placeholder = "{00000000-0000-0000-0000-000000000000}"
+        draft = complete_model_description(
+            entries[xml_name], VARIABLES, guid=placeholder, version=_project_version(),
+            generation_date=_generation_date(),
+        )  # fmt: skip
+        digest = hashlib.sha256()
+        for name in sorted(entries):
+            content = draft if name == xml_name else entries[name]
+            digest.update(name.encode() + b"\0" + hashlib.sha256(content).digest())
+        guid = "{" + str(uuid.uuid5(_GUID_NAMESPACE, digest.hexdigest())) + "}"
+        entries[xml_name] = draft.replace(placeholder.encode(), guid.encode())
+        _write_zip(entries, dest)
+    return dest
+
+
+def _forget_staged_modules(stage: Path) -> None:
+    """Undo pythonfmu's import side effects: its ``sys.path`` entry for the stage and the
+    module objects it imported from there (so a later in-process FMU load is clean)."""
+    stage_str = str(stage)
+    sys.path[:] = [p for p in sys.path if p != stage_str]
+    for name, module in list(sys.modules.items()):
+        file = getattr(module, "__file__", None) or ""
+        if file.startswith(stage_str):
+            del sys.modules[name]
+
+
+def _project_version() -> str | None:
+    try:
+        from importlib.metadata import PackageNotFoundError, version
+    except ImportError:  # pragma: no cover - always there on Python >= 3.8
+        return None
+    try:
+        return version("hha-cosim")
+    except PackageNotFoundError:
+        return None
+
+
+def _generation_date() -> str | None:
+    """``SOURCE_DATE_EPOCH`` (reproducible-builds convention) as ISO 8601, else None."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    if not epoch:
+        return None
+    return datetime.fromtimestamp(int(epoch), tz=UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def _write_zip(entries: dict[str, bytes], dest: Path) -> None:
+    tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
+    try:
+        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+            for name in sorted(entries):
+                info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = 0o644 << 16
+                zf.writestr(info, entries[name])
+        os.replace(tmp, dest)
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -1,0 +1,248 @@
+/*
+ * A minimal FMI 2.0 co-simulation master in C, with no knowledge of Python.
+ *
+ * Usage: fmi2_host FMU_DIR STOP_TIME STEP_SIZE TAU1 TAU2 TAU3 [--bad-inputs]
+ *
+ * FMU_DIR is an extracted FMU with variables tau1..tau3 (inputs, N) and
+ * q1..q3, dq1..dq3, D1..D3 (outputs). The master reads the value references and
+ * the GUID from FMU_DIR/modelDescription.xml, dlopens
+ * FMU_DIR/binaries/linux64/<modelIdentifier>.so, instantiates, initializes, steps
+ * from 0 to STOP_TIME at t = n * STEP_SIZE with constant thrust (N), prints the
+ * outputs as "RESULT name=value" lines (%.17g, exact for doubles), terminates and
+ * frees. Log messages are printed as "LOG status=<s> category=<c>: <message>".
+ * With --bad-inputs, before the run it first tries NaN and infinite thrust, a zero
+ * and a negative step and a thrust that drives q1 out of its stroke, printing
+ * "CASE name status=<s> lastSuccessfulTime=<t> unchanged=<0|1>" for each.
+ * Exit code 0 only if every call behaved as an FMI master expects.
+ */
+#define _XOPEN_SOURCE 700
+#include <dlfcn.h>
+#include <limits.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ---- FMI 2.0 types (fmi2TypesPlatform.h / fmi2FunctionTypes.h) ---- */
+typedef void *fmi2Component;
+typedef void *fmi2ComponentEnvironment;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Boolean;
+typedef const char *fmi2String;
+typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
+typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
+typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String,
+                                   fmi2String, ...);
+typedef void *(*fmi2CallbackAllocateMemory)(size_t, size_t);
+typedef void (*fmi2CallbackFreeMemory)(void *);
+typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
+typedef struct {
+    fmi2CallbackLogger logger;
+    fmi2CallbackAllocateMemory allocateMemory;
+    fmi2CallbackFreeMemory freeMemory;
+    fmi2StepFinished stepFinished;
+    fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+
+typedef fmi2Component (*fmi2InstantiateTYPE)(fmi2String, fmi2Type, fmi2String, fmi2String,
+                                             const fmi2CallbackFunctions *, fmi2Boolean,
+                                             fmi2Boolean);
+typedef void (*fmi2FreeInstanceTYPE)(fmi2Component);
+typedef fmi2Status (*fmi2SetupExperimentTYPE)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real,
+                                              fmi2Boolean, fmi2Real);
+typedef fmi2Status (*fmi2ComponentTYPE)(fmi2Component);
+typedef fmi2Status (*fmi2GetSetRealTYPE)(fmi2Component, const fmi2ValueReference[], size_t,
+                                         fmi2Real[]);
+typedef fmi2Status (*fmi2DoStepTYPE)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
+typedef fmi2Status (*fmi2GetRealStatusTYPE)(fmi2Component, fmi2StatusKind, fmi2Real *);
+
+static struct {
+    fmi2InstantiateTYPE instantiate;
+    fmi2FreeInstanceTYPE freeInstance;
+    fmi2SetupExperimentTYPE setupExperiment;
+    fmi2ComponentTYPE enterInitializationMode, exitInitializationMode, terminate;
+    fmi2GetSetRealTYPE getReal, setReal;
+    fmi2DoStepTYPE doStep;
+    fmi2GetRealStatusTYPE getRealStatus;
+} fmi;
+
+static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
+                   fmi2String category, fmi2String message, ...) {
+    (void)env;
+    (void)instance;
+    char text[4096];
+    va_list args;
+    va_start(args, message);
+    vsnprintf(text, sizeof text, message, args);
+    va_end(args);
+    printf("LOG status=%d category=%s: %s\n", (int)status, category ? category : "", text);
+    fflush(stdout);
+}
+
+static char *read_file(const char *path) {
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    long size = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *text = malloc((size_t)size + 1);
+    if (text && fread(text, 1, (size_t)size, f) != (size_t)size) {
+        free(text);
+        text = NULL;
+    }
+    if (text) text[size] = '\0';
+    fclose(f);
+    return text;
+}
+
+/* Copy the value of attribute `name` found in the element starting at `element`. */
+static int attribute(const char *element, const char *name, char *out, size_t size) {
+    const char *end = strchr(element, '>');
+    char key[128];
+    snprintf(key, sizeof key, " %s=\"", name);
+    const char *at = strstr(element, key);
+    if (!at || (end && at > end)) return 0;
+    at += strlen(key);
+    const char *close = strchr(at, '"');
+    if (!close || (size_t)(close - at) >= size) return 0;
+    memcpy(out, at, (size_t)(close - at));
+    out[close - at] = '\0';
+    return 1;
+}
+
+static int value_reference(const char *xml, const char *variable, fmi2ValueReference *vr) {
+    char key[160], value[32];
+    snprintf(key, sizeof key, "<ScalarVariable name=\"%s\"", variable);
+    const char *element = strstr(xml, key);
+    if (!element || !attribute(element, "valueReference", value, sizeof value)) {
+        fprintf(stderr, "variable %s not found in modelDescription.xml\n", variable);
+        return 0;
+    }
+    *vr = (fmi2ValueReference)strtoul(value, NULL, 10);
+    return 1;
+}
+
+static void *symbol(void *library, const char *name) {
+    void *f = dlsym(library, name);
+    if (!f) fprintf(stderr, "missing FMI function %s\n", name);
+    return f;
+}
+
+static const char *OUTPUT_NAMES[9] = {"q1", "q2", "q3", "dq1", "dq2", "dq3", "D1", "D2", "D3"};
+
+int main(int argc, char **argv) {
+    if (argc < 7) {
+        fprintf(stderr, "usage: %s FMU_DIR STOP_TIME STEP_SIZE TAU1 TAU2 TAU3 [--bad-inputs]\n",
+                argv[0]);
+        return 2;
+    }
+    const char *fmu_dir = argv[1];
+    const double stop_time = atof(argv[2]), step = atof(argv[3]);
+    double tau[3] = {atof(argv[4]), atof(argv[5]), atof(argv[6])};
+    const int bad_inputs = argc > 7 && strcmp(argv[7], "--bad-inputs") == 0;
+
+    char path[PATH_MAX + 256], dir[PATH_MAX];
+    if (!realpath(fmu_dir, dir)) {
+        perror(fmu_dir);
+        return 2;
+    }
+    snprintf(path, sizeof path, "%s/modelDescription.xml", dir);
+    char *xml = read_file(path);
+    if (!xml) {
+        perror(path);
+        return 2;
+    }
+    char guid[128], identifier[128];
+    const char *cosim = strstr(xml, "<CoSimulation");
+    if (!attribute(strstr(xml, "<fmiModelDescription"), "guid", guid, sizeof guid) || !cosim ||
+        !attribute(cosim, "modelIdentifier", identifier, sizeof identifier)) {
+        fprintf(stderr, "no guid or CoSimulation/modelIdentifier in %s\n", path);
+        return 2;
+    }
+    fmi2ValueReference vr_tau[3], vr_out[9];
+    const char *tau_names[3] = {"tau1", "tau2", "tau3"};
+    for (int i = 0; i < 3; i++)
+        if (!value_reference(xml, tau_names[i], &vr_tau[i])) return 2;
+    for (int i = 0; i < 9; i++)
+        if (!value_reference(xml, OUTPUT_NAMES[i], &vr_out[i])) return 2;
+    free(xml);
+
+    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, identifier);
+    void *library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!library) {
+        fprintf(stderr, "dlopen failed: %s\n", dlerror());
+        return 3;
+    }
+    if (!(fmi.instantiate = (fmi2InstantiateTYPE)symbol(library, "fmi2Instantiate")) ||
+        !(fmi.freeInstance = (fmi2FreeInstanceTYPE)symbol(library, "fmi2FreeInstance")) ||
+        !(fmi.setupExperiment = (fmi2SetupExperimentTYPE)symbol(library, "fmi2SetupExperiment")) ||
+        !(fmi.enterInitializationMode =
+              (fmi2ComponentTYPE)symbol(library, "fmi2EnterInitializationMode")) ||
+        !(fmi.exitInitializationMode =
+              (fmi2ComponentTYPE)symbol(library, "fmi2ExitInitializationMode")) ||
+        !(fmi.terminate = (fmi2ComponentTYPE)symbol(library, "fmi2Terminate")) ||
+        !(fmi.getReal = (fmi2GetSetRealTYPE)symbol(library, "fmi2GetReal")) ||
+        !(fmi.setReal = (fmi2GetSetRealTYPE)symbol(library, "fmi2SetReal")) ||
+        !(fmi.doStep = (fmi2DoStepTYPE)symbol(library, "fmi2DoStep")) ||
+        !(fmi.getRealStatus = (fmi2GetRealStatusTYPE)symbol(library, "fmi2GetRealStatus")))
+        return 3;
+
+    char resources[PATH_MAX + 16] = "file://";
+    size_t n = strlen(resources);
+    for (const char *c = dir; *c && n + 4 < sizeof resources; c++) {
+        if (*c == ' ') n += (size_t)snprintf(resources + n, 4, "%%20");
+        else resources[n++] = *c;
+    }
+    resources[n] = '\0';
+    strncat(resources, "/resources", sizeof resources - strlen(resources) - 1);
+
+    fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+    fmi2Component c = fmi.instantiate("c_host", fmi2CoSimulation, guid, resources, &callbacks, 0, 1);
+    if (!c) {
+        fprintf(stderr, "fmi2Instantiate failed\n");
+        return 4;
+    }
+    int failed = 0;
+    failed |= fmi.setupExperiment(c, 0, 0.0, 0.0, 1, stop_time) != fmi2OK;
+    failed |= fmi.enterInitializationMode(c) != fmi2OK;
+    failed |= fmi.exitInitializationMode(c) != fmi2OK;
+
+    double before[9], after[9];
+    failed |= fmi.getReal(c, vr_out, 9, before) != fmi2OK;
+    if (bad_inputs && !failed) {
+        struct { const char *name; double tau1; double h; } cases[] = {
+            {"nan_thrust", NAN, step},       {"inf_thrust", INFINITY, step},
+            {"zero_step", tau[0], 0.0},      {"negative_step", tau[0], -step},
+            {"leaves_stroke", 1e7, step},
+        };
+        for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+            double bad_tau[3] = {cases[k].tau1, tau[1], tau[2]};
+            double last = NAN;
+            failed |= fmi.setReal(c, vr_tau, 3, bad_tau) != fmi2OK;
+            fmi2Status status = fmi.doStep(c, 0.0, cases[k].h, 1);
+            if (status == fmi2Discard) fmi.getRealStatus(c, fmi2LastSuccessfulTime, &last);
+            failed |= fmi.getReal(c, vr_out, 9, after) != fmi2OK;
+            printf("CASE %s status=%d lastSuccessfulTime=%.17g unchanged=%d\n", cases[k].name,
+                   (int)status, last, memcmp(before, after, sizeof before) == 0);
+        }
+    }
+    long steps = lround(stop_time / step);
+    for (long k = 0; k < steps && !failed; k++) {
+        failed |= fmi.setReal(c, vr_tau, 3, tau) != fmi2OK;
+        fmi2Status status = fmi.doStep(c, (double)k * step, step, 1);
+        if (status != fmi2OK) {
+            fprintf(stderr, "fmi2DoStep at t = %.17g s returned %d\n", (double)k * step, status);
+            failed = 1;
+        }
+    }
+    failed |= fmi.getReal(c, vr_out, 9, after) != fmi2OK;
+    printf("RESULT time=%.17g\n", (double)steps * step);
+    for (int i = 0; i < 9; i++) printf("RESULT %s=%.17g\n", OUTPUT_NAMES[i], after[i]);
+    failed |= fmi.terminate(c) != fmi2OK;
+    fmi.freeInstance(c);
+    dlclose(library);
+    return failed ? 1 : 0;
+}
