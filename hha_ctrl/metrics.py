@@ -1,0 +1,173 @@
+"""Performance metrics of a run, per joint (SI units); pure functions of the result array.
+
+Definitions (t: the ``time`` column, s; e = qd - q, m; tau, N):
+
+* ``peak_error``: max |e| for t >= 0.2 s (after the first 0.2 s), m;
+* ``rms_error``: sqrt(mean(e^2)) over 1 s <= t <= 4 s (clipped to the run), m;
+* ``overshoot``: the largest excursion of e past zero to the side opposite its initial
+  value, ``max(-sign(e(0)) e(t), 0)``, m (nan when e(0) = 0);
+* ``settling_time``: the first t after which |e| <= 1 mm until the end, s (nan if the
+  error is above 1 mm at the end);
+* ``peak_thrust``: max |tau|, N;
+* ``control_energy``: the integral of tau^2 dt over the run (trapezoid), N^2 s;
+* ``chattering``: total variation of tau per second over 1 s <= t <= end,
+  ``sum |tau[n+1] - tau[n]| / (t_end - 1 s)``, N/s. It counts every reversal of the
+  switching term at full height, and after 1 s the smooth part of tau (the
+  trajectory's thrust) adds only its own variation, about the same for every controller.
+* ``estimate_rms_error`` (ESO runs only): RMS of ``-(M0 z3)_i - D_i`` over 1..4 s, N:
+  the ESO's force-equivalent estimate of the eq. (20) disturbance against its truth.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from hha_plant import ArmParams, mass_matrix
+
+SETTLING_BAND = 1e-3
+"""Band of the settling time, m."""
+PEAK_AFTER = 0.2
+"""Start of the peak-error window, s."""
+WINDOW = (1.0, 4.0)
+"""RMS-error and chattering window, s."""
+
+
+@dataclass(frozen=True)
+class JointMetrics:
+    """Metrics of one joint of one run (definitions in the module docstring)."""
+
+    controller: str
+    """Controller name."""
+    joint: int
+    """1, 2 or 3."""
+    peak_error: float
+    """m."""
+    rms_error: float
+    """m."""
+    overshoot: float
+    """m."""
+    settling_time: float
+    """s (nan: not settled)."""
+    peak_thrust: float
+    """N."""
+    control_energy: float
+    """N^2 s."""
+    chattering: float
+    """N/s."""
+    estimate_rms_error: float
+    """N (nan without an observer)."""
+
+    def as_dict(self) -> dict[str, float | int | str]:
+        """Field name -> value."""
+        return asdict(self)
+
+
+def estimated_disturbance(data: np.ndarray, nominal: ArmParams | None = None) -> np.ndarray:
+    """The ESO's estimate of the eq. (20) force, ``-M0(q) z3`` per row, (n, 3) N.
+
+    z3 estimates D = -M0^-1 (F + tau_d) (eq. 11, m/s^2), so ``-M0 z3`` estimates the
+    force the FMU reports as D1..D3 (with the nominal model equal to the plant's).
+    """
+    p = nominal or ArmParams()
+    out = np.full((len(data), 3), np.nan)
+    for n in range(len(data)):
+        z = (data["z31"][n], data["z32"][n], data["z33"][n])
+        if not all(math.isfinite(x) for x in z):
+            continue
+        m = mass_matrix((data["q1"][n], data["q2"][n], data["q3"][n]), p)
+        out[n] = [-(m[i][0] * z[0] + m[i][1] * z[1] + m[i][2] * z[2]) for i in range(3)]
+    return out
+
+
+def _window(t: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    return (t >= lo - 1e-12) & (t <= hi + 1e-12)
+
+
+def joint_metrics(
+    data: np.ndarray, controller: str, nominal: ArmParams | None = None
+) -> tuple[JointMetrics, ...]:
+    """Metrics of joints 1..3 from a result array (see :mod:`hha_ctrl.cosim`)."""
+    t = data["time"]
+    if len(t) < 2:
+        raise ValueError("metrics need a run of at least two rows")
+    t_end = float(t[-1])
+    window = _window(t, WINDOW[0], min(WINDOW[1], t_end))
+    chat = t >= WINDOW[0] - 1e-12
+    has_eso = np.isfinite(data["z31"]).any()
+    dhat = estimated_disturbance(data, nominal) if has_eso else None
+    out = []
+    for i in (1, 2, 3):
+        e = data[f"e{i}"]
+        tau = data[f"tau{i}"]
+        after = t >= PEAK_AFTER - 1e-12
+        e0 = float(e[0])
+        overshoot = max(float(np.max(-np.sign(e0) * e)), 0.0) if e0 != 0 else math.nan
+        outside = np.nonzero(np.abs(e) > SETTLING_BAND)[0]
+        if len(outside) == 0:
+            settling = float(t[0])
+        elif outside[-1] == len(e) - 1:
+            settling = math.nan
+        else:
+            settling = float(t[outside[-1] + 1])
+        span = t_end - WINDOW[0]
+        chattering = (
+            float(np.sum(np.abs(np.diff(tau[chat]))) / span) if span > 0 else math.nan
+        )
+        est = math.nan
+        if dhat is not None and window.any():
+            err = dhat[window, i - 1] - data[f"D{i}"][window]
+            est = float(np.sqrt(np.mean(err**2)))
+        out.append(
+            JointMetrics(
+                controller=controller,
+                joint=i,
+                peak_error=float(np.max(np.abs(e[after]))) if after.any() else math.nan,
+                rms_error=float(np.sqrt(np.mean(e[window] ** 2))) if window.any() else math.nan,
+                overshoot=overshoot,
+                settling_time=settling,
+                peak_thrust=float(np.max(np.abs(tau))),
+                control_energy=float(np.trapezoid(tau**2, t)),
+                chattering=chattering,
+                estimate_rms_error=est,
+            )
+        )
+    return tuple(out)
+
+
+#: Table columns: (field, header with unit, scale, format).
+TABLE_COLUMNS: tuple[tuple[str, str, float, str], ...] = (
+    ("peak_error", "peak |e| t>=0.2 s (mm)", 1e3, "{:.3f}"),
+    ("rms_error", "RMS e 1-4 s (mm)", 1e3, "{:.4f}"),
+    ("overshoot", "overshoot (mm)", 1e3, "{:.3f}"),
+    ("settling_time", "settling to 1 mm (s)", 1.0, "{:.3f}"),
+    ("peak_thrust", "peak |tau| (N)", 1.0, "{:.1f}"),
+    ("control_energy", "int tau^2 dt (N^2 s)", 1.0, "{:.4g}"),
+    ("chattering", "TV(tau)/s 1-4 s (N/s)", 1.0, "{:.4g}"),
+    ("estimate_rms_error", "RMS(-M0 z3 - D) 1-4 s (N)", 1.0, "{:.2f}"),
+)
+
+
+def metrics_markdown(rows: list[JointMetrics]) -> str:
+    """A Markdown table, one line per controller and joint."""
+    head = "| controller | joint | " + " | ".join(c[1] for c in TABLE_COLUMNS) + " |"
+    sep = "|" + "---|" * (len(TABLE_COLUMNS) + 2)
+    lines = [head, sep]
+    for m in rows:
+        cells = []
+        for name, _, scale, fmt in TABLE_COLUMNS:
+            v = getattr(m, name)
+            cells.append("-" if not math.isfinite(v) else fmt.format(v * scale))
+        lines.append(f"| {m.controller} | {m.joint} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def metrics_csv(rows: list[JointMetrics]) -> str:
+    """CSV with a header; SI units (m, s, N, N^2 s, N/s) as in :class:`JointMetrics`."""
+    names = list(rows[0].as_dict()) if rows else []
+    lines = [",".join(names)]
+    for m in rows:
+        lines.append(",".join(str(v) for v in m.as_dict().values()))
+    return "\n".join(lines) + "\n"
