@@ -101,10 +101,7 @@ def analyze(config: ControllerConfig, step: float = 1e-3) -> tuple[JointAnalysis
             c_z3[0, 4] = 1.0
             est_ss = ct.ss(phi_cl, gamma, c_z3, 0.0, step)
             stable_cl = spectral_radius(phi_cl) < 1
-            try:
-                dbw = float(ct.bandwidth(est_ss)) if stable_cl else math.nan
-            except Exception:
-                dbw = math.nan
+            dbw = _discrete_bandwidth(est_ss, step) if stable_cl else math.nan
             eq = np.log(zp.astype(complex)) / step
         else:
             wn = zeta = poles = zp = eq = empty
@@ -133,6 +130,15 @@ def analyze(config: ControllerConfig, step: float = 1e-3) -> tuple[JointAnalysis
             )
         )
     return tuple(out)
+
+
+def _discrete_bandwidth(sys: ct.StateSpace, step: float) -> float:
+    """First frequency (rad/s) where |G| falls 3 dB below its DC gain, up to Nyquist."""
+    w = np.logspace(-1, math.log10(math.pi / step), 4000)
+    mag = np.abs(np.squeeze(ct.frequency_response(sys, w).complex))
+    dc = abs(complex(np.squeeze(ct.dcgain(sys))))
+    below = np.nonzero(mag < dc / math.sqrt(2.0))[0]
+    return float(w[below[0]]) if len(below) else math.nan
 
 
 def _fmt(values: np.ndarray, digits: int = 4) -> str:
