@@ -1,0 +1,163 @@
+"""The paper's Figures 6-9 and the metrics table, from co-simulations of the FMU.
+
+:func:`run_paper_scenario` co-simulates SMC, SMC-ESO and FSMC-ESO on one scenario
+(default: the paper's Section 4); :func:`make_figures` writes
+
+* ``fig6_tracking_errors.png``: e_i = qd_i - q_i of S1..S3, three controllers;
+* ``fig7_disturbance_estimate.png``: the true eq. (20) force D_i (FMU output) and the
+  ESO's force-equivalent estimate ``-(M0 z3)_i`` for SMC-ESO and FSMC-ESO;
+* ``fig8_fuzzy_gains.png``: lambda_i of FSMC-ESO;
+* ``fig9_thrusts.png``: thrusts tau_i of M1..M3, three controllers;
+* ``metrics.md`` and ``metrics.csv`` (:mod:`hha_ctrl.metrics`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hha_ctrl.controllers import CONTROLLER_NAMES
+from hha_ctrl.cosim import CosimConfig, CosimResult, StepHook, simulate
+from hha_ctrl.metrics import (
+    JointMetrics,
+    estimated_disturbance,
+    joint_metrics,
+    metrics_csv,
+    metrics_markdown,
+)
+
+LABELS = {"smc": "SMC", "smc-eso": "SMC-ESO", "fsmc-eso": "FSMC-ESO"}
+STYLES = {"smc": ("tab:red", "-"), "smc-eso": ("tab:blue", "-"), "fsmc-eso": ("tab:green", "-")}
+
+
+@dataclass(frozen=True)
+class FigureSet:
+    """What :func:`make_figures` wrote."""
+
+    paths: tuple[Path, ...]
+    """The PNG, Markdown and CSV files."""
+    metrics: tuple[JointMetrics, ...]
+    """Per controller and joint."""
+    results: dict[str, CosimResult]
+    """The runs, by controller name."""
+
+
+def run_paper_scenario(
+    config: CosimConfig | None = None,
+    hook_factory: Callable[[str], StepHook | None] | None = None,
+) -> dict[str, CosimResult]:
+    """Co-simulate the three controllers on ``config`` (default: the paper's scenario)."""
+    cfg = config or CosimConfig()
+    results = {}
+    for name in CONTROLLER_NAMES:
+        hook = hook_factory(name) if hook_factory else None
+        results[name] = simulate(name, cfg, hook)
+    return results
+
+
+def _figure(title: str):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 1, figsize=(7.5, 8), sharex=True)
+    fig.suptitle(title)
+    return plt, fig, axes
+
+
+def _save(plt, fig, axes, path: Path, ylabel: str) -> Path:
+    for i, ax in enumerate(axes, start=1):
+        ax.grid(True, lw=0.3)
+        ax.set_ylabel(ylabel.format(i=i))
+        ax.legend(fontsize=7, loc="best")
+    axes[-1].set_xlabel("time (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def make_figures(
+    out_dir: Path | str,
+    results: dict[str, CosimResult] | None = None,
+    config: CosimConfig | None = None,
+) -> FigureSet:
+    """Write Figs. 6-9 and the metrics table into ``out_dir`` (runs the scenario if needed)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = results or run_paper_scenario(config)
+    paths = []
+
+    plt, fig, axes = _figure("Fig. 6: position tracking errors e = qd - q")
+    for name, r in runs.items():
+        color, ls = STYLES.get(name, ("k", "-"))
+        for i, ax in enumerate(axes, start=1):
+            ax.plot(r.data["time"], r.data[f"e{i}"] * 1e3, ls, color=color, lw=0.8,
+                    label=LABELS.get(name, name))  # fmt: skip
+    paths.append(_save(plt, fig, axes, out / "fig6_tracking_errors.png", "e{i} of S{i} (mm)"))
+
+    plt, fig, axes = _figure("Fig. 7: disturbance D (eq. 20) and ESO estimate -M0 z3")
+    first = True
+    for name in ("smc-eso", "fsmc-eso"):
+        if name not in runs:
+            continue
+        r = runs[name]
+        dhat = estimated_disturbance(r.data, None)
+        color, _ = STYLES[name]
+        for i, ax in enumerate(axes, start=1):
+            if first:
+                ax.plot(r.data["time"], r.data[f"D{i}"], color="k", lw=1.0,
+                        label=f"D{i} true ({LABELS[name]} run)")  # fmt: skip
+            ax.plot(r.data["time"], dhat[:, i - 1], "--", color=color, lw=0.8,
+                    label=f"-(M0 z3){i}, {LABELS[name]}")  # fmt: skip
+        first = False
+    paths.append(_save(plt, fig, axes, out / "fig7_disturbance_estimate.png", "D{i} (N)"))
+
+    plt, fig, axes = _figure("Fig. 8: fuzzy switching gains lambda_i of FSMC-ESO")
+    for name in ("fsmc-eso", "smc-eso", "smc"):
+        if name not in runs:
+            continue
+        r = runs[name]
+        color, _ = STYLES[name]
+        for i, ax in enumerate(axes, start=1):
+            ax.plot(r.data["time"], r.data[f"lambda{i}"], color=color, lw=0.9,
+                    label=LABELS[name] + (" (fixed)" if name != "fsmc-eso" else ""))  # fmt: skip
+    paths.append(_save(plt, fig, axes, out / "fig8_fuzzy_gains.png", "lambda{i} (m/s^2)"))
+
+    plt, fig, axes = _figure("Fig. 9: input thrusts of M1..M3")
+    for name, r in runs.items():
+        color, _ = STYLES.get(name, ("k", "-"))
+        for i, ax in enumerate(axes, start=1):
+            ax.plot(r.data["time"], r.data[f"tau{i}"], color=color, lw=0.5, alpha=0.8,
+                    label=LABELS.get(name, name))  # fmt: skip
+    paths.append(_save(plt, fig, axes, out / "fig9_thrusts.png", "tau{i} of M{i} (N)"))
+
+    rows: list[JointMetrics] = []
+    for name, r in runs.items():
+        rows.extend(joint_metrics(r.data, name))
+    md = out / "metrics.md"
+    md.write_text(metrics_markdown(rows))
+    csv = out / "metrics.csv"
+    csv.write_text(metrics_csv(rows))
+    paths += [md, csv]
+    return FigureSet(tuple(paths), tuple(rows), runs)
+
+
+def summary_lines(rows: tuple[JointMetrics, ...] | list[JointMetrics]) -> list[str]:
+    """One short line per controller and joint (for the CLI)."""
+    out = []
+    for m in rows:
+        est = "" if not np.isfinite(m.estimate_rms_error) else (
+            f", ESO est. RMS err {m.estimate_rms_error:.2f} N"
+        )
+        out.append(
+            f"{m.controller:9s} joint {m.joint}: peak|e|(t>=0.2s) {m.peak_error * 1e3:.3f} mm, "
+            f"RMS e(1-4s) {m.rms_error * 1e3:.4f} mm, overshoot {m.overshoot * 1e3:.3f} mm, "
+            f"settle(1mm) {m.settling_time:.3f} s, peak|tau| {m.peak_thrust:.1f} N, "
+            f"chattering {m.chattering:.4g} N/s{est}"
+        )
+    return out
