@@ -89,9 +89,7 @@ def rk4_step(
             )  # fmt: skip
             x1, x2, x3 = v1 + half * b1, v2 + half * b2, v3 + half * b3
             y1, y2, y3 = v1 + dt * c1, v2 + dt * c2, v3 + dt * c3
-            d1, d2, d3 = _accel(
-                q1 + dt * x1, q2 + dt * x2, q3 + dt * x3, y1, y2, y3, t1, t2, t3, p
-            )
+            d1, d2, d3 = _accel(q1 + dt * x1, q2 + dt * x2, q3 + dt * x3, y1, y2, y3, t1, t2, t3, p)
         except (ValueError, ZeroDivisionError) as exc:  # acos/sqrt domain: not assembled
             raise StrokeRangeError(
                 f"the linkage cannot be assembled during the step at t = "

@@ -21,8 +21,8 @@ SINGULARITY_MARGIN = 0.95
 
 _POSITIVE_FIELDS = (
     "l0", "l1", "l2", "l3", "l4", "l5", "l6", "l10", "l11", "l15", "l30",
-    "rho2", "rho3", "rho4", "rho_wrist", "m9", "orbit_spacing", "forearm_motor_offset", "motor3_mass",
-    "motor3_inertia", "g", "mass_scale",
+    "rho2", "rho3", "rho4", "rho_wrist", "m9", "orbit_spacing", "forearm_motor_offset",
+    "motor3_mass", "motor3_inertia", "mass_scale",
 )  # fmt: skip
 
 
@@ -39,7 +39,9 @@ class ArmParams:
     l3: float = 0.09
     """|RC|, handspike side from C to the right-angle vertex R, m (paper)."""
     l4: float = 0.05
-    """|RB|, handspike side from R to B, m (paper)."""
+    """|RB|, handspike side from R to B, m (paper). The model places R exactly at the right
+    angle from l3 and l6, so |RB| = sqrt(l6^2 - l3^2) = 0.0497 m; l4 is only checked to agree
+    with that within 1 %."""
     l5: float = 0.30
     """|CD|, elbow pin C to wrist pivot D along the forearm, m (chosen: not in the paper;
     0.30 m is a humanoid forearm and puts the wrist slider-crank mid-stroke on the
@@ -73,7 +75,7 @@ class ArmParams:
     """Extra payload at the hand point I, kg (not in the paper: 0 = the paper's arm; raise
     it in the plant only to model an unknown load)."""
     g: float = 9.8
-    """Gravitational acceleration, m/s^2 (paper)."""
+    """Gravitational acceleration, m/s^2 (paper; 0 is allowed for a weightless test case)."""
     incline: float = math.radians(20.0)
     """Upper-arm inclination of the x1 axis above the horizontal, rad (paper: about 20 deg)."""
     orbit_spacing: float = 0.06
@@ -112,7 +114,7 @@ class ArmParams:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"ArmParams.{name} must be a finite number > 0, got {value!r}")
-        for name in ("payload_mass", "disturbance_gain"):
+        for name in ("payload_mass", "disturbance_gain", "g"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"ArmParams.{name} must be a finite number >= 0, got {value!r}")
@@ -158,14 +160,14 @@ class ArmParams:
             "l11": self.l11,
             "l15": self.l15,
             "l30": self.l30,
-            "beta": math.atan2(self.l4, self.l3),
+            "beta": math.acos(self.l3 / self.l6),
             "hand_offset": self.hand_crank_angle,
             "m_s1": k * self.rho4 * 2 * self.l1,
             "m_s2": k * self.rho4 * 2 * self.l1,
             "m_s3": k * self.m9,
             "m_ab": k * self.rho2 * self.l2,
             "m_cb": k * self.rho2 * self.l6,
-            "m_rb": k * self.rho2 * self.l4,
+            "m_rb": k * self.rho2 * math.sqrt(self.l6**2 - self.l3**2),
             "m_cd": k * self.rho3 * self.l5,
             "m_g": k * self.motor3_mass,
             "i_g": k * self.motor3_inertia,

@@ -113,7 +113,7 @@ def derive() -> str:
     a_c = a_f + sp.pi - th  # crank D->E, measured from D->F
     E = D + c["l10"] * _u(a_c)
     a_h = a_c + c["hand_offset"]
-    I = D + c["l15"] * _u(a_h)
+    I = D + c["l15"] * _u(a_h)  # noqa: E741 (the paper names the point I)
 
     # chain rule: d/dq_i of an expression in (q, phi, phi1, th, th1)
     def dq_total(expr: sp.Expr, i: int) -> sp.Expr:
@@ -219,7 +219,9 @@ def _function(
 ) -> list[str]:
     """Emit one function computing ``exprs`` with common subexpressions shared."""
     replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("x"), optimizations="basic")
-    used = set().union(*(e.free_symbols for e in reduced), *(v.free_symbols for _, v in replacements))
+    used = set().union(
+        *(e.free_symbols for e in reduced), *(v.free_symbols for _, v in replacements)
+    )
     used_names = {str(u) for u in used}
     lines = [f"def {name}({args}):", f'    """{doc}"""']
     if any(n in used_names for n in coeffs) or preamble:

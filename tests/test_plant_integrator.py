@@ -1,0 +1,144 @@
+"""The fixed-step integrator: energy, static balance, agreement with scipy, bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import hha_plant as hp
+
+P = hp.ArmParams()
+NO_DIST = P.replace(disturbance_gain=0.0)
+Q_MID = (0.25, 0.15, 0.09)
+
+
+def _relative_energy_drift(p: hp.ArmParams, tau: tuple, dq0: tuple, t_end: float) -> tuple:
+    """Largest |E(t) - E(0)| over the run, relative to the largest kinetic energy, and how
+    far the arm moved (m). E = T + V - tau.q: a constant thrust is a conservative force."""
+
+    def energy(q: tuple, dq: tuple) -> float:
+        return hp.total_energy(q, dq, p) - sum(t * x for t, x in zip(tau, q, strict=True))
+
+    traj = hp.simulate_open_loop(Q_MID, dq0, lambda t: tau, t_end, 1e-3, p)
+    energies = np.array([energy(q, dq) for _, q, dq in traj])
+    kinetic = np.array([energy(q, dq) - energy(q, (0, 0, 0)) for _, q, dq in traj])
+    moved = max(abs(traj[-1][1][j] - Q_MID[j]) for j in range(3))
+    return float(np.abs(energies - energies[0]).max() / kinetic.max()), moved
+
+
+def test_energy_conserved_coasting_without_thrust() -> None:
+    """tau = 0, no disturbance, no damping (and no gravity, so the arm coasts through the
+    stroke instead of falling out of it): over 2 s the linkage's inertia changes by tens of
+    percent and kinetic energy is traded between the tubes, yet T stays constant. RK4 at
+    1 ms has a local error O(h^5) on time scales of ~0.1 s: drift well below 1e-9."""
+    weightless = NO_DIST.replace(g=0.0)
+    drift, moved = _relative_energy_drift(weightless, (0.0, 0.0, 0.0), (0.02, 0.0, -0.02), 2.0)
+    assert moved > 0.03
+    assert drift < 1e-9, f"relative energy drift {drift:.2e}"
+
+
+def test_energy_conserved_under_gravity_and_constant_thrust() -> None:
+    """With gravity, the pose held by tau = G(q) is unstable (the forearm points up); a small
+    initial velocity grows into a motion of centimetres within 1 s. E = T + V - tau.q is
+    conserved to the same accuracy."""
+    tau = hp.gravity_vector(Q_MID, NO_DIST)
+    drift, moved = _relative_energy_drift(NO_DIST, tau, (1e-3, -1e-3, 1e-3), 1.0)
+    assert moved > 0.01
+    assert drift < 1e-9, f"relative energy drift {drift:.2e}"
+
+
+def test_static_balance_holds_still() -> None:
+    for q0 in [Q_MID, (0.2, 0.2, 0.05), (0.3, 0.1, 0.13)]:
+        tau = hp.gravity_vector(q0, NO_DIST)
+        traj = hp.simulate_open_loop(q0, (0, 0, 0), lambda t, tau=tau: tau, 1.0, 1e-3, NO_DIST)
+        q_end, dq_end = traj[-1][1], traj[-1][2]
+        assert max(abs(a - b) for a, b in zip(q_end, q0, strict=True)) < 1e-12
+        assert max(abs(v) for v in dq_end) < 1e-12
+
+
+def _thrust_profile(t: float) -> tuple[float, float, float]:
+    g = hp.gravity_vector(Q_MID, NO_DIST)
+    return (
+        g[0] + 1.0 * math.sin(2 * math.pi * t),
+        g[1] - 1.0 * math.sin(3 * t),
+        g[2] + 0.2 * math.sin(5 * t),
+    )
+
+
+def _reference(q0: tuple, t_end: float, h: float, p: hp.ArmParams) -> np.ndarray:
+    """DOP853 at rtol 1e-10 with the same zero-order-hold thrust per step."""
+    x = np.array([*q0, 0.0, 0.0, 0.0])
+    out = [x[:3].copy()]
+    for n in range(round(t_end / h)):
+        tau = _thrust_profile(n * h)
+
+        def rhs(t: float, y: np.ndarray, tau: tuple = tau) -> np.ndarray:
+            a = hp.forward_dynamics(tuple(y[:3]), tuple(y[3:]), tau, p)
+            return np.array([*y[3:], *a])
+
+        sol = solve_ivp(rhs, (n * h, (n + 1) * h), x, method="DOP853", rtol=1e-10, atol=1e-12)
+        x = sol.y[:, -1]
+        out.append(x[:3].copy())
+    return np.array(out)
+
+
+def test_integrator_agrees_with_solve_ivp() -> None:
+    """Open-loop thrust profile, 0.5 s at 1 ms: the largest position difference from a
+    DOP853 (rtol 1e-10) reference is stated in the README; here it must stay below 1e-9 m."""
+    ref = _reference(Q_MID, 0.5, 1e-3, NO_DIST)
+    traj = hp.simulate_open_loop(Q_MID, (0, 0, 0), _thrust_profile, 0.5, 1e-3, NO_DIST)
+    ours = np.array([q for _, q, _ in traj])
+    assert np.abs(ours - ref).max() < 1e-9
+    assert np.abs(ours[-1] - np.array(Q_MID)).max() > 1e-3  # it actually moved
+
+
+def test_time_grid_is_t0_plus_n_h() -> None:
+    traj = hp.simulate_open_loop(Q_MID, (0, 0, 0), lambda t: hp.gravity_vector(Q_MID, NO_DIST),
+                                 0.4, 1e-3, NO_DIST, t0=0.1)  # fmt: skip
+    times = [t for t, _, _ in traj]
+    assert times == [0.1 + n * 1e-3 for n in range(301)]
+
+
+def test_substeps_converge() -> None:
+    """More substeps approach the same solution (RK4: error shrinks about 16x per halving)."""
+    tau = (0.0, 0.0, 0.0)
+    q0, dq0 = Q_MID, (0.1, -0.1, 0.2)
+    errs = []
+    fine = hp.rk4_step(0.0, q0, dq0, tau, 0.02, NO_DIST, substeps=64).q
+    for n in (1, 2, 4):
+        q = hp.rk4_step(0.0, q0, dq0, tau, 0.02, NO_DIST, substeps=n).q
+        errs.append(max(abs(a - b) for a, b in zip(q, fine, strict=True)))
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[0] / errs[1] > 8
+
+
+@pytest.mark.parametrize("h", [0.0, -1e-3, math.nan, math.inf])
+def test_bad_step_size_raises(h: float) -> None:
+    with pytest.raises(ValueError, match="step size"):
+        hp.rk4_step(0.0, Q_MID, (0, 0, 0), (0, 0, 0), h, P)
+
+
+def test_bad_substeps_raises() -> None:
+    with pytest.raises(ValueError, match="substeps"):
+        hp.rk4_step(0.0, Q_MID, (0, 0, 0), (0, 0, 0), 1e-3, P, substeps=0)
+
+
+def test_non_finite_thrust_raises_with_time() -> None:
+    with pytest.raises(ValueError, match=r"t = 0\.250000"):
+        hp.rk4_step(0.25, Q_MID, (0, 0, 0), (math.nan, 0, 0), 1e-3, P)
+
+
+def test_nan_state_raises_with_time() -> None:
+    with pytest.raises(hp.PlantDivergenceError, match=r"t = 1\.001000"):
+        hp.rk4_step(1.0, (0.25, 0.15, math.nan), (0, 0, 0), (0, 0, 0), 1e-3, P)
+
+
+def test_leaving_stroke_raises_with_joint_and_time() -> None:
+    with pytest.raises(hp.StrokeRangeError, match=r"q1 .* stroke range .* t = "):
+        q, dq = Q_MID, (0.0, 0.0, 0.0)
+        for n in range(2000):
+            r = hp.rk4_step(n * 1e-3, q, dq, (2000.0, 0.0, 0.0), 1e-3, P)
+            q, dq = r.q, r.dq
