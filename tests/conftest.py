@@ -1,0 +1,113 @@
+"""Shared pytest fixtures."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def hha_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The HHA FMU, built once per test session into a temporary directory."""
+    from fmu.build import build_fmu
+
+    return build_fmu(tmp_path_factory.mktemp("fmu") / "HHA.fmu")
+
+
+@pytest.fixture(scope="session")
+def hha_fmu_dir(hha_fmu_path: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The session's HHA FMU extracted into a temporary directory (read-only use)."""
+    directory = tmp_path_factory.mktemp("fmu_extracted")
+    with zipfile.ZipFile(hha_fmu_path) as zf:
+        zf.extractall(directory)
+    return directory
+
+
+class HHAInstance:
+    """One instance of the HHA FMU through fmpy's low-level ``FMU2Slave``, FMI log captured.
+
+    ``log`` holds ``(status, message)`` of every FMI log call (instantiated with
+    ``loggingOn=True``; pythonfmu forwards messages only then).
+    """
+
+    def __init__(self, unzip_dir: Path, instance_name: str) -> None:
+        from fmpy import read_model_description
+        from fmpy.fmi2 import (
+            FMU2Slave,
+            defaultCallbacks,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+        )
+
+        md = read_model_description(str(unzip_dir))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.integers = {v.name for v in md.modelVariables if v.type == "Integer"}
+        self.log: list[tuple[int, str]] = []
+
+        def logger(env: object, name: bytes, status: int, category: bytes, message: bytes) -> None:
+            self.log.append((status, message.decode()))
+
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        self._callbacks.freeMemory = defaultCallbacks.freeMemory
+        self.slave = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=str(unzip_dir),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=instance_name,
+        )
+        self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self._freed = False
+
+    def set(self, **values: float) -> None:
+        """Set variables by name (Real, or Integer for ``substeps``)."""
+        for name, value in values.items():
+            if name in self.integers:
+                self.slave.setInteger([self.vr[name]], [int(value)])
+            else:
+                self.slave.setReal([self.vr[name]], [float(value)])
+
+    def get(self, *names: str) -> list[float]:
+        """Real values by name."""
+        return list(self.slave.getReal([self.vr[n] for n in names]))
+
+    def initialize(self, start_time: float = 0.0, **start_values: float) -> None:
+        """setupExperiment, set start values, enter and exit initialization mode."""
+        self.slave.setupExperiment(startTime=start_time)
+        self.set(**start_values)
+        self.slave.enterInitializationMode()
+        self.slave.exitInitializationMode()
+
+    def step(self, t: float, h: float) -> int:
+        """fmi2DoStep; returns the FMI status (0 = OK, 2 = discard, ...)."""
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            self.slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        except FMICallException as exc:
+            return exc.status
+        return 0
+
+    def free(self) -> None:
+        """fmi2FreeInstance (and unload the library); idempotent."""
+        if not self._freed:
+            self._freed = True
+            self.slave.freeInstance()
+
+
+@pytest.fixture
+def hha_instance(hha_fmu_dir: Path):
+    """Factory ``make(instance_name="hha") -> HHAInstance``; all are freed at teardown."""
+    made: list[HHAInstance] = []
+
+    def make(instance_name: str = "hha") -> HHAInstance:
+        instance = HHAInstance(hha_fmu_dir, instance_name)
+        made.append(instance)
+        return instance
+
+    yield make
+    for instance in made:
+        instance.free()
