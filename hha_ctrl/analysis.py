@@ -137,7 +137,7 @@ def _discrete_bandwidth(sys: ct.StateSpace, step: float) -> float:
     w = np.logspace(-1, math.log10(math.pi / step), 4000)
     mag = np.abs(np.squeeze(ct.frequency_response(sys, w).complex))
     dc = abs(complex(np.squeeze(ct.dcgain(sys))))
-    below = np.nonzero(mag < dc / math.sqrt(2.0))[0]
+    below = np.nonzero(mag < dc * 10 ** (-3 / 20))[0]  # as control.bandwidth
     return float(w[below[0]]) if len(below) else math.nan
 
 

@@ -25,7 +25,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--eso-bandwidths", type=float, nargs=3, metavar=("W1", "W2", "W3"), default=None,
         help="ESO bandwidths w0 per joint, rad/s (default: the paper's 80 60 60)",
     )  # fmt: skip
-    sim.add_argument("--eso-discretization", choices=("zoh", "euler"), default="zoh")
+    sim.add_argument("--eso-discretization", choices=("euler", "zoh"), default="euler")
     sim.set_defaults(func=_run_simulate)
 
     ana = subparsers.add_parser(
@@ -36,7 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ana.add_argument(
         "--eso-bandwidths", type=float, nargs=3, metavar=("W1", "W2", "W3"), default=None
     )
-    ana.add_argument("--eso-discretization", choices=("zoh", "euler"), default="zoh")
+    ana.add_argument("--eso-discretization", choices=("euler", "zoh"), default="euler")
     ana.add_argument("--out", type=Path, default=None, help="directory for Bode/pole PNGs")
     ana.set_defaults(func=_run_analyze)
 
@@ -56,7 +56,7 @@ def _config(args: argparse.Namespace):
 
     cfg = default_config(args.controller)
     if getattr(cfg, "observer", None) is not None and (
-        args.eso_bandwidths is not None or args.eso_discretization != "zoh"
+        args.eso_bandwidths is not None or args.eso_discretization != "euler"
     ):
         import dataclasses
 

@@ -17,22 +17,26 @@ places a triple pole at ``-w0`` (the paper's gains are w0 = 80, 60, 60 rad/s).
 
 Discretization at the controller step ``h`` (s), chosen deliberately:
 
-* ``"zoh"`` (default): the exact zero-order-hold discretization of the linear observer,
-  ``Ad = expm(A h)``, ``Bd = int_0^h expm(A s) ds B``, with y and v held over the step
-  (v *is* held: it is computed from the thrust the FMU holds over the step). The
-  discrete error poles are exactly ``exp(-w0 h)``: the continuous design carries over
-  unchanged, the observer is stable for every stable continuous design at every step,
-  and the cost per step is the same 3x3 + 3x2 multiply as Euler.
-* ``"euler"``: forward Euler, ``Ad = I + h A``, ``Bd = h B`` (the common ADRC
-  implementation). Its error poles are ``1 - w0 h``: stable only for ``w0 h < 2``
-  and ringing (negative real poles) for ``w0 h > 1``. At h = 1 ms and w0 = 80 rad/s
-  both are stable (poles 0.9231 for ZOH, 0.92 for Euler).
+* ``"euler"`` (default): forward Euler, ``Ad = I + h A``, ``Bd = h B``. Chosen because it
+  is *consistent* with the sampled plant: ``Ad + Bd[:, y] C = I + h A0`` (A0 the
+  augmented model's shift matrix), so along any constant-velocity motion with a
+  constant disturbance the estimate converges exactly, z3 -> D (tested). Its error
+  poles are ``1 - w0 h``: 0.92 (joint 1) and 0.94 (joints 2, 3) at the paper's
+  bandwidths and h = 1 ms, stable for ``w0 h < 2`` (checked before a run: an error
+  beyond), ringing (negative real poles) for ``w0 h > 1``.
+* ``"zoh"``: the exact zero-order-hold discretization of the linear observer with y
+  and v held over the step, ``Ad = expm(A h)``, ``Bd = int_0^h expm(A s) ds B``. Its
+  poles are exactly ``exp(-w0 h)`` (0.9231 at w0 = 80, h = 1 ms) and it is stable for
+  every stable continuous design at every step, but holding y while q moves is not
+  consistent with the plant: z3 is biased in proportion to the velocity, measured
+  -0.0426 m/s^2 per m/s at w0 = 80 rad/s, h = 1 ms (tested; about -0.007 m/s^2 at the
+  paper trajectory's 0.16 m/s). Kept as an option for comparison.
 
 The update is the predictor form ``z[n+1] = Ad z[n] + Bd (y[n], v[n])``: the estimate
 used by the controller at step n is based on the measurements up to step n - 1 and the
 thrust applied over the previous step. Initial state: ``z1 = q(0), z2 = q'(0), z3 = 0``.
-Both discretizations treat the sampled y as held over the step, while the real q moves:
-that is a measurement lag of about h/2 (0.5 ms at 1 ms), the same for either choice.
+With either choice the estimate lags the plant by about h/2 (0.5 ms at h = 1 ms): the
+measurement enters at the sample instant and the thrust is held over the step.
 """
 
 from __future__ import annotations
@@ -81,8 +85,8 @@ class EsoConfig:
 
     gains: tuple[Gains, Gains, Gains] = PAPER_OBSERVER_GAINS
     """Per joint (beta1 1/s, beta2 1/s^2, beta3 1/s^3); default: the paper's Section 4."""
-    discretization: Discretization = "zoh"
-    """``"zoh"`` (exact zero-order hold, default) or ``"euler"`` (forward Euler)."""
+    discretization: Discretization = "euler"
+    """``"euler"`` (forward Euler, default) or ``"zoh"`` (exact zero-order hold)."""
 
     def __post_init__(self) -> None:
         if len(self.gains) != 3:
@@ -106,7 +110,7 @@ class EsoConfig:
 
     @classmethod
     def from_bandwidths(
-        cls, bandwidths: tuple[float, float, float], discretization: Discretization = "zoh"
+        cls, bandwidths: tuple[float, float, float], discretization: Discretization = "euler"
     ) -> EsoConfig:
         """Observers with a triple pole at ``-w0_i`` per joint; bandwidths in rad/s."""
         if len(bandwidths) != 3:
@@ -152,7 +156,7 @@ class DiscreteObserver:
 
 
 def discretize(
-    gains: Gains, step: float, discretization: Discretization = "zoh"
+    gains: Gains, step: float, discretization: Discretization = "euler"
 ) -> DiscreteObserver:
     """Discretize one joint's observer at step ``h`` (s); see the module docstring."""
     if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):

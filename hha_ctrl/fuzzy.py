@@ -289,11 +289,7 @@ class FuzzyScheduler:
             for layer, k in enumerate(np.nonzero(nonzero[:, j])[0]):
                 term_layers[layer, j] = k
                 value_layers[layer, j] = mf[k, j]
-        # flat gather index into the (3 joints x n_terms) activation array
-        self._gather = [
-            (np.arange(3)[:, None] * n_terms + term_layers[layer][None, :], value_layers[layer])
-            for layer in range(depth)
-        ]
+        self._gather = [(term_layers[layer], value_layers[layer]) for layer in range(depth)]
         self._cell_terms = [
             tuple(sorted(set(np.nonzero(nonzero[:, j] | nonzero[:, j + 1])[0].tolist())))
             for j in range(n_points - 1)
@@ -324,10 +320,10 @@ class FuzzyScheduler:
     def evaluate(self, e: Sequence[float], de: Sequence[float]) -> tuple[float, ...]:
         """lambda per joint, m/s^2, for errors ``e`` (m) and error rates ``de`` (m/s)."""
         cuts = [self.activations(a, b) for a, b in zip(e, de, strict=True)]
-        flat = np.array(cuts).ravel()
+        c = np.array(cuts)
         y = None
         for gather, values in self._gather:
-            layer = np.minimum(flat[gather], values)
+            layer = np.minimum(c[:, gather], values)
             y = layer if y is None else np.maximum(y, layer, out=y)
         sums = (y @ self._w).tolist()
         out = []

@@ -30,7 +30,7 @@ def sampled_closed_loop(
     reaching_gain: float,
     observer_gains: Gains | None,
     step: float,
-    discretization: str = "zoh",
+    discretization: str = "euler",
 ) -> tuple[np.ndarray, np.ndarray]:
     """(Phi_cl, Gamma_D) of one joint's linearized sampled closed loop (module docstring).
 

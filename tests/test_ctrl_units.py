@@ -1,0 +1,304 @@
+"""Unit and property tests of hha_ctrl's pure parts (no FMU)."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hha_ctrl.analysis import analyze
+from hha_ctrl.controllers import (
+    FsmcEsoConfig,
+    SmcConfig,
+    SmcEsoConfig,
+    default_config,
+    make_controller,
+    validate_step,
+)
+from hha_ctrl.eso import (
+    EsoConfig,
+    UnstableObserverWarning,
+    bandwidth_gains,
+    discretize,
+    observer_update,
+    spectral_radius,
+    validate_observer,
+)
+from hha_ctrl.fuzzy import FuzzyScheduler, FuzzySchedulerConfig, default_output
+from hha_ctrl.sliding import reaching_law, sliding_surface, switching_function
+from hha_ctrl.trajectory import paper_trajectory
+
+H = 1e-3
+
+
+# --- ESO ------------------------------------------------------------------------------
+
+def test_paper_gains_are_bandwidth_form_80_60_60():
+    assert EsoConfig().bandwidths == (80.0, 60.0, 60.0)
+    assert bandwidth_gains(80) == (240.0, 19200.0, 512000.0)
+    assert bandwidth_gains(60) == (180.0, 10800.0, 216000.0)
+
+
+def test_analysis_eso_triple_pole_at_minus_80_and_minus_60():
+    results = analyze(SmcEsoConfig(), H)
+    for r, w0 in zip(results, (80.0, 60.0, 60.0), strict=True):
+        # characteristic polynomial is exactly (s + w0)^3 ...
+        poly = np.poly(np.diag(np.ones(2), 1) - np.outer([*r.observer_gains], [1, 0, 0]))
+        np.testing.assert_allclose(poly, [1, 3 * w0, 3 * w0**2, w0**3], rtol=1e-12)
+        # ... so the three poles sit at -w0 (a triple root: numerically within ~1e-3 rad/s)
+        np.testing.assert_allclose(r.observer_poles, -w0, atol=2e-3)
+        np.testing.assert_allclose(r.observer_damping, 1.0, atol=1e-6)
+        np.testing.assert_allclose(r.observer_natural_frequency, w0, atol=2e-3)
+        # z3/D = w0^3/(s+w0)^3: |G| = 10^(-3/20) at w0 sqrt(10^(1/10) - 1)
+        assert r.estimate_bandwidth == pytest.approx(w0 * math.sqrt(10**0.1 - 1), rel=1e-4)
+        np.testing.assert_allclose(r.observer_z_poles, 1 - w0 * H, atol=1e-4)  # Euler
+        assert r.observer_discrete_stable
+        np.testing.assert_allclose(r.tracking_poles, [-30.0, -5.0])
+        assert r.closed_loop_spectral_radius < 1
+
+
+@pytest.mark.parametrize("w0", [10.0, 80.0, 500.0])
+def test_discrete_observer_poles_zoh_and_euler(w0):
+    g = bandwidth_gains(w0)
+    zoh = discretize(g, H, "zoh")
+    euler = discretize(g, H, "euler")
+    # the triple eigenvalue is defective: numerical spread ~ eps^(1/3)
+    np.testing.assert_allclose(np.linalg.eigvals(np.array(zoh.ad)), math.exp(-w0 * H), atol=1e-4)
+    np.testing.assert_allclose(np.linalg.eigvals(np.array(euler.ad)), 1 - w0 * H, atol=1e-4)
+
+
+def test_euler_unstable_bandwidth_is_an_error_zoh_is_not():
+    with pytest.raises(ValueError, match=r"w0 = 2500 rad/s.*euler.*w0 < 2000"):
+        validate_observer(EsoConfig.from_bandwidths((2500, 60, 60), "euler"), H)
+    validate_observer(EsoConfig.from_bandwidths((2500, 60, 60), "zoh"), H)
+    validate_observer(EsoConfig.from_bandwidths((1999, 60, 60), "euler"), H)
+    assert spectral_radius(discretize(bandwidth_gains(2500), H, "zoh")) < 1
+
+
+def test_non_hurwitz_positive_gains_warn_before_the_run():
+    cfg = SmcEsoConfig(observer=EsoConfig(gains=((1.0, 1.0, 5.0), *EsoConfig().gains[1:])))
+    with pytest.warns(UnstableObserverWarning, match="joint 1"):
+        validate_step(cfg, H)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf])
+def test_bad_observer_gain(bad):
+    with pytest.raises(ValueError, match=r"beta2 of joint 3"):
+        EsoConfig(gains=(*EsoConfig().gains[:2], (180.0, bad, 216000.0)))
+    with pytest.raises(ValueError, match="bandwidth"):
+        bandwidth_gains(bad)
+
+
+def _observe(method: str, velocity0: float, d: float, v_amplitude: float, steps: int = 2000):
+    """Sampled x'' = v + D (v held per step, exact) observed by the discrete ESO, w0 = 80."""
+    obs = discretize(bandwidth_gains(80.0), H, method)
+    x, xd = 0.0, velocity0
+    z = (0.0, velocity0, 0.0)
+    for n in range(steps):
+        v = -v_amplitude * math.sin(2 * n * H)
+        z = observer_update(*z, x, v, obs)
+        x, xd = x + xd * H + 0.5 * (v + d) * H * H, xd + (v + d) * H
+    return z, x, xd
+
+
+def test_euler_eso_estimates_a_constant_disturbance_exactly():
+    z, x, xd = _observe("euler", 0.0, 3.0, 0.0)  # constant acceleration, D = 3 m/s^2
+    assert z[2] == pytest.approx(3.0, abs=1e-9)
+    assert z[0] == pytest.approx(x, abs=1e-5)
+    assert z[1] == pytest.approx(xd, abs=3.0 * H)  # the h/2 lag: D h / 2
+    z, x, xd = _observe("euler", 1.0, 0.0, 0.0)  # constant velocity, no disturbance
+    assert z[2] == pytest.approx(0.0, abs=1e-9)
+    z, x, xd = _observe("euler", 0.0, 3.0, 2.0)  # with a known, varying v
+    assert z[2] == pytest.approx(3.0, abs=5e-3)
+
+
+def test_zoh_eso_bias_is_proportional_to_velocity_as_documented():
+    """The exact-ZOH observer holds y over the step: z3 is biased by about
+    -0.0426 m/s^2 per m/s of velocity (w0 = 80 rad/s, h = 1 ms), as eso.py documents."""
+    z1v, _, _ = _observe("zoh", 1.0, 0.0, 0.0)
+    z2v, _, _ = _observe("zoh", 2.0, 0.0, 0.0)
+    assert z1v[2] == pytest.approx(-0.0426, abs=5e-4)
+    assert z2v[2] == pytest.approx(2 * z1v[2], rel=1e-6)
+
+
+# --- sliding surface / reaching law ----------------------------------------------------
+
+@given(
+    st.floats(-1, 1), st.floats(-10, 10), st.floats(0.1, 100),
+    st.floats(0.1, 100), st.floats(0.1, 100),
+)  # fmt: skip
+def test_reaching_law_drives_s_towards_zero(e, de, K, lam, k):
+    s = sliding_surface(e, de, K)
+    assert s == pytest.approx(de + K * e)
+    sdot = reaching_law(s, lam, k)
+    if s != 0:
+        assert sdot * s < 0  # V = S^2/2 decreases: V' = S S' < 0
+    assert switching_function(0.0) == 0.0
+
+
+def test_boundary_layer_saturates():
+    assert switching_function(0.05, 0.1) == pytest.approx(0.5)
+    assert switching_function(-3.0, 0.1) == -1.0
+
+
+# --- trajectory -------------------------------------------------------------------------
+
+@given(st.floats(0, 10))
+def test_paper_trajectory_values_and_derivatives(t):
+    traj = paper_trajectory()
+    (q1, q2, q3), v, a = traj.evaluate(t)
+    assert q1 == pytest.approx(0.25 - 0.05 * math.sin(math.pi * t), abs=1e-12)
+    assert q2 == pytest.approx(0.15 + 0.05 * math.sin(math.pi * t), abs=1e-12)
+    assert q3 == pytest.approx(0.09 + 0.03 * math.cos(math.pi * t), abs=1e-12)
+    dt = 1e-6
+    qp, vp, _ = traj.evaluate(t + dt)
+    qm, vm, _ = traj.evaluate(t - dt)
+    for i in range(3):
+        assert v[i] == pytest.approx((qp[i] - qm[i]) / (2 * dt), abs=1e-7)
+        assert a[i] == pytest.approx((vp[i] - vm[i]) / (2 * dt), abs=1e-6)
+
+
+# --- fuzzy scheduler --------------------------------------------------------------------
+
+SCHED = FuzzyScheduler()
+
+
+def test_fuzzy_known_points():
+    peaks = (2.0, 8.0, 14.0, 20.0, 30.0, 40.0, 50.0)
+    # e = 0, e' = 0: only rule (ZO, ZO) -> M fires fully: centroid of the M triangle
+    m_left, m_peak, m_right = 14.0, 20.0, 30.0
+    centroid_m = (m_left + m_peak + m_right) / 3
+    assert SCHED.evaluate((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))[0] == pytest.approx(centroid_m)
+    # far and slow: (PB, ZO) -> VVB, triangle (40, 50, 60)
+    assert SCHED.evaluate((0.03,) * 3, (0.0,) * 3)[0] == pytest.approx(50.0)
+    # near and fast: (ZO, PB) -> VVS, triangle (0, 2, 8)
+    assert SCHED.evaluate((0.0,) * 3, (1.8,) * 3)[0] == pytest.approx((0 + 2 + 8) / 3)
+    assert default_output().sets[3] == (m_left, m_peak, m_right)
+    assert tuple(s[1] for s in default_output().sets) == peaks
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-0.05, 0.05), st.floats(-3, 3))
+def test_fuzzy_is_symmetric_positive_and_saturates(e, de):
+    lam = SCHED.evaluate((e, -e, e), (de, de, -de))
+    assert lam[0] == pytest.approx(lam[1], abs=1e-9)
+    assert lam[0] == pytest.approx(lam[2], abs=1e-9)
+    assert 0 < lam[0] < 60
+    clipped = SCHED.evaluate((max(-0.03, min(0.03, e)),), (max(-1.8, min(1.8, de)),))[0]
+    assert lam[0] == pytest.approx(clipped, abs=1e-12)
+
+
+def _skfuzzy_simulation(cfg: FuzzySchedulerConfig):
+    fz = pytest.importorskip("skfuzzy")
+    ctrl = pytest.importorskip("skfuzzy.control")
+    e = ctrl.Antecedent(np.linspace(-0.03, 0.03, 61), "e")
+    r = ctrl.Antecedent(np.linspace(-1.8, 1.8, 61), "de")
+    lam = ctrl.Consequent(cfg.output.grid, "lam", defuzzify_method="centroid")
+    for lab, s in zip(cfg.error.labels, cfg.error.sets, strict=True):
+        e[lab] = fz.trimf(e.universe, list(s))
+    for lab, s in zip(cfg.rate.labels, cfg.rate.sets, strict=True):
+        r[lab] = fz.trimf(r.universe, list(s))
+    for lab, s in zip(cfg.output.labels, cfg.output.sets, strict=True):
+        lam[lab] = fz.trimf(lam.universe, list(s))
+    rules = [
+        ctrl.Rule(e[el] & r[rl], lam[cfg.rules[i][j]])
+        for i, rl in enumerate(cfg.rate.labels)
+        for j, el in enumerate(cfg.error.labels)
+    ]
+    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
+
+
+_SIM = None
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-0.04, 0.04), st.floats(-2.0, 2.0))
+def test_fuzzy_matches_scikit_fuzzy_to_1e9(e, de):
+    global _SIM
+    if _SIM is None:
+        _SIM = _skfuzzy_simulation(SCHED.config)
+    _SIM.input["e"] = e
+    _SIM.input["de"] = de
+    _SIM.compute()
+    assert SCHED.evaluate((e,), (de,))[0] == pytest.approx(_SIM.output["lam"], abs=1e-9)
+
+
+def test_fuzzy_bad_data():
+    with pytest.raises(ValueError, match="unknown output set 'XL'"):
+        FuzzySchedulerConfig(rules=(("XL",) * 7,) * 7)
+    with pytest.raises(ValueError, match="peak must be > 0"):
+        default_output(peaks=(0.0, 8, 14, 20, 30, 40, 50))
+
+
+# --- controllers ------------------------------------------------------------------------
+
+def test_configs_have_the_paper_defaults():
+    assert SmcConfig().switching_gain == (16.0, 21.0, 18.0)
+    assert SmcEsoConfig().switching_gain == (3.0, 7.0, 4.0)
+    for cfg in (SmcConfig(), SmcEsoConfig(), FsmcEsoConfig()):
+        assert cfg.surface_gain == (30.0, 30.0, 30.0)
+        assert cfg.reaching_gain == (5.0, 5.0, 5.0)
+
+
+@pytest.mark.parametrize("bad", [0.0, -5.0, math.nan])
+def test_bad_gains_are_errors(bad):
+    with pytest.raises(ValueError, match=r"SmcConfig.switching_gain\[1\] \(joint 2\)"):
+        SmcConfig(switching_gain=(16.0, bad, 18.0))
+    with pytest.raises(ValueError, match=r"FsmcEsoConfig\.reaching_gain"):
+        FsmcEsoConfig(reaching_gain=(bad, 5.0, 5.0))
+
+
+def test_unknown_controller_and_impossible_step():
+    with pytest.raises(ValueError, match="unknown controller 'pid'"):
+        default_config("pid")
+    with pytest.raises(ValueError, match=r"cannot run at step h = 0\.1 s"):
+        make_controller("smc", step=0.1)
+    for bad in (0.0, -1e-3, math.inf):
+        with pytest.raises(ValueError, match="step"):
+            make_controller("smc-eso", step=bad)
+
+
+def test_smc_thrust_is_eq_8_to_10():
+    from hha_plant import ArmParams, coriolis_matrix, gravity_vector, mass_matrix
+
+    c = make_controller("smc")
+    q, dq, t = (0.23, 0.16, 0.11), (0.01, -0.02, 0.03), 0.3
+    tau = c.step(t, q, dq)
+    qd, vd, ad = paper_trajectory().evaluate(t)
+    p = ArmParams()
+    m, cm, g = mass_matrix(q, p), coriolis_matrix(q, dq, p), gravity_vector(q, p)
+    e = [qd[i] - q[i] for i in range(3)]
+    de = [vd[i] - dq[i] for i in range(3)]
+    s = [de[i] + 30 * e[i] for i in range(3)]
+    lam = (16, 21, 18)
+    a = [ad[i] + 30 * de[i] + lam[i] * math.copysign(1, s[i]) + 5 * s[i] for i in range(3)]
+    expected = [
+        sum(m[i][j] * a[j] + cm[i][j] * dq[j] for j in range(3)) + g[i] for i in range(3)
+    ]
+    np.testing.assert_allclose(tau, expected, rtol=1e-12)
+    np.testing.assert_allclose(c.signals.s, s)
+    assert all(math.isnan(z) for z in c.signals.z3)
+
+
+def test_eso_controller_subtracts_m0_z3():
+    from hha_plant import ArmParams, mass_matrix
+
+    c = make_controller("smc-eso")
+    q, dq = (0.23, 0.16, 0.11), (0.0, 0.0, 0.0)
+    c.reset(q, dq)
+    tau0 = c.step(0.0, q, dq)
+    c.observer_state = tuple((q[i], dq[i], 1.0) for i in range(3))
+    tau1 = c.step(0.0, q, dq)
+    m = mass_matrix(q, ArmParams())
+    np.testing.assert_allclose(np.subtract(tau1, tau0), -np.array(m) @ np.ones(3), rtol=1e-9)
+
+
+def test_no_warning_for_the_paper_configs():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for name in ("smc", "smc-eso", "fsmc-eso"):
+            validate_step(default_config(name), H)
