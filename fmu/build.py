@@ -3,8 +3,9 @@
 ``build_fmu(dest)`` always builds; ``ensure_fmu(path)`` builds only when the FMU is
 missing or older than its sources (``fmu/*.py``, ``fmu/README.md``, ``hha_plant/*.py``).
 
-Steps: stage the slave script (``fmu/hha_slave.py``) and a clean copy of the
-``hha_plant`` package (``*.py`` only) in a temporary directory, let pythonfmu's
+Steps: stage the slave script (``fmu/hha_slave.py``) and the modules of the
+``hha_plant`` package that the slave's import of it reaches (``plant_runtime_modules``;
+CLI and plotting modules stay out) in a temporary directory, let pythonfmu's
 ``FmuBuilder`` package them (it adds its own Python sources and the FMI shared
 libraries), complete the modelDescription.xml (``fmu.model_description``), and write
 the final zip with sorted entries, fixed timestamps and a GUID derived from the
@@ -14,6 +15,7 @@ temporary name and renamed, so a reader never sees half an FMU.
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import os
 import shutil
@@ -52,6 +54,40 @@ def source_files() -> list[Path]:
     return [*files, readme] if readme.is_file() else files
 
 
+def plant_runtime_modules() -> list[Path]:
+    """The ``hha_plant/*.py`` files reached from ``hha_plant/__init__.py`` by imports
+    (anywhere in a module, also inside functions), sorted: what the FMU must carry."""
+    reached: set[str] = set()
+    todo = ["__init__"]
+    while todo:
+        name = todo.pop()
+        if name in reached:
+            continue
+        reached.add(name)
+        tree = ast.parse((_PLANT_DIR / f"{name}.py").read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            for target in _plant_imports(node):
+                if (_PLANT_DIR / f"{target}.py").is_file():
+                    todo.append(target)
+    return sorted(_PLANT_DIR / f"{name}.py" for name in reached)
+
+
+def _plant_imports(node: ast.AST) -> list[str]:
+    """Submodule names of hha_plant that an import statement may load."""
+    if isinstance(node, ast.Import):
+        return [a.name.split(".")[1] for a in node.names if a.name.startswith("hha_plant.")]
+    if not isinstance(node, ast.ImportFrom):
+        return []
+    module = node.module or ""
+    if node.level == 1:  # relative: from . import x / from .x import y
+        return [module.split(".")[0]] if module else [a.name for a in node.names]
+    if module == "hha_plant":
+        return [a.name for a in node.names]
+    if module.startswith("hha_plant."):
+        return [module.split(".")[1]]
+    return []
+
+
 def ensure_fmu(path: Path | None = None) -> Path:
     """Return the path of an up-to-date FMU, building it if missing or older than its
     sources. ``path`` defaults to ``default_fmu_path()``."""
@@ -84,7 +120,7 @@ def build_fmu(dest: Path) -> Path:
         shutil.copy2(_SLAVE_SCRIPT, script)
         plant = stage / "hha_plant"
         plant.mkdir()
-        for source in sorted(_PLANT_DIR.glob("*.py")):
+        for source in plant_runtime_modules():
             shutil.copy2(source, plant / source.name)
         documentation = Path(tmp) / "documentation"
         documentation.mkdir()

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 COMMAND_MODULES: tuple[str, ...] = (
     "hha_plant.commands",
     "hha_ctrl.commands",
+    "fmu.commands",
 )
 
 

@@ -98,16 +98,26 @@ class HHAInstance:
             self.slave.freeInstance()
 
 
-@pytest.fixture
-def hha_instance(hha_fmu_dir: Path):
-    """Factory ``make(instance_name="hha") -> HHAInstance``; all are freed at teardown."""
+def _instances(unzip_dir: Path):
     made: list[HHAInstance] = []
 
     def make(instance_name: str = "hha") -> HHAInstance:
-        instance = HHAInstance(hha_fmu_dir, instance_name)
+        instance = HHAInstance(unzip_dir, instance_name)
         made.append(instance)
         return instance
 
     yield make
     for instance in made:
         instance.free()
+
+
+@pytest.fixture
+def hha_instance(hha_fmu_dir: Path):
+    """Factory ``make(instance_name="hha") -> HHAInstance``; all are freed at teardown."""
+    yield from _instances(hha_fmu_dir)
+
+
+@pytest.fixture(scope="module")
+def hha_module_instance(hha_fmu_dir: Path):
+    """Like ``hha_instance``, but the instances live for the whole test module."""
+    yield from _instances(hha_fmu_dir)

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import ast
 import os
+import sys
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
 import pytest
 
-from fmu.build import build_fmu, ensure_fmu, source_files
+from fmu.build import build_fmu, ensure_fmu, plant_runtime_modules, source_files
 from fmu.hha_slave import VARIABLES
 
 EXPECTED = {
@@ -106,14 +108,36 @@ def test_stroke_limits_are_min_max(model_description) -> None:
 
 def test_fmu_carries_the_plant_and_slave_sources(hha_fmu_path: Path) -> None:
     root = Path(__file__).resolve().parents[1]
+    runtime = plant_runtime_modules()
+    assert {"__init__.py", "integrator.py", "dynamics.py", "params.py"} <= {f.name for f in runtime}
     with zipfile.ZipFile(hha_fmu_path) as zf:
         names = set(zf.namelist())
-        for source in sorted((root / "hha_plant").glob("*.py")):
+        for source in runtime:
             assert zf.read(f"resources/hha_plant/{source.name}") == source.read_bytes()
         assert zf.read("resources/hha_slave.py") == (root / "fmu" / "hha_slave.py").read_bytes()
         assert zf.read("resources/slavemodule.txt") == b"hha_slave"
+    bundled = {n.split("/")[-1] for n in names if n.startswith("resources/hha_plant/")}
+    assert bundled == {f.name for f in runtime}
+    assert "commands.py" not in bundled  # the CLI module is not runtime code
     assert "binaries/linux64/HHA.so" in names
     assert not any("__pycache__" in n for n in names)
+
+
+def test_fmu_runtime_code_imports_only_the_standard_library(hha_fmu_path: Path) -> None:
+    """Every import statement (also inside functions) of the slave and the bundled plant
+    names a standard-library module, hha_plant or pythonfmu (itself stdlib-only)."""
+    allowed = set(sys.stdlib_module_names) | {"__future__", "hha_plant", "pythonfmu"}
+    with zipfile.ZipFile(hha_fmu_path) as zf:
+        sources = [n for n in zf.namelist() if n.startswith("resources/") and n.endswith(".py")]
+        for name in sources:
+            for node in ast.walk(ast.parse(zf.read(name))):
+                if isinstance(node, ast.Import):
+                    tops = [a.name.split(".")[0] for a in node.names]
+                elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                    tops = [(node.module or "").split(".")[0]]
+                else:
+                    continue
+                assert set(tops) <= allowed, (name, tops)
 
 
 def test_build_is_reproducible(tmp_path: Path, hha_fmu_path: Path) -> None:
