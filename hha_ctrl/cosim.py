@@ -377,7 +377,12 @@ def run_cosimulation(
                 fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
             except FMICallException as exc:
                 detail = " ".join(m for m in log[-3:] if m) or str(exc)
-                message = f"diverged: the FMU refused the step at t = {t:.6f} s: {detail}"
+                message = (
+                    f"diverged: the FMU refused the step at t = {t:.6f} s ({detail}); last "
+                    f"state q = {tuple(round(x, 6) for x in q)} m, dq = "
+                    f"{tuple(round(x, 6) for x in dq)} m/s, thrust "
+                    f"{tuple(round(x, 3) for x in tau)} N"
+                )
                 break
             n += 1
             if hook is None:

@@ -1,0 +1,184 @@
+"""Integration tests: the controllers co-simulated with the HHA FMU through fmpy.
+
+The paper's claims are asserted as measured properties of the paper's 4 s scenario
+(default gains and scenario, eq. (20) disturbance, nominal model = plant). Where our
+measurement contradicts a claim the test is an xfail(strict=True) naming the numbers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hha_ctrl.controllers import make_controller
+from hha_ctrl.cosim import (
+    COLUMNS,
+    Action,
+    CosimConfig,
+    StepCommand,
+    read_csv,
+    run_cosimulation,
+)
+from hha_ctrl.metrics import estimated_disturbance, joint_metrics
+from hha_ctrl.trajectory import CallableTrajectory
+
+
+@pytest.fixture(scope="module")
+def fmu_path(tmp_path_factory):
+    from fmu.build import ensure_fmu
+
+    return ensure_fmu(tmp_path_factory.mktemp("fmu") / "HHA.fmu")
+
+
+@pytest.fixture(scope="module")
+def paper_runs(fmu_path):
+    cfg = CosimConfig(fmu_path=fmu_path)
+    return {
+        name: run_cosimulation(make_controller(name), cfg)
+        for name in ("smc", "smc-eso", "fsmc-eso")
+    }
+
+
+@pytest.fixture(scope="module")
+def metrics(paper_runs):
+    return {name: joint_metrics(r.data, name) for name, r in paper_runs.items()}
+
+
+def test_result_array_and_csv(paper_runs, tmp_path):
+    r = paper_runs["fsmc-eso"]
+    assert r.completed and r.message == "completed"
+    assert r.data.dtype.names == COLUMNS and COLUMNS[0] == "time"
+    assert len(r.data) == 4001
+    np.testing.assert_array_equal(r.data["time"], np.arange(4001) * 1e-3)
+    np.testing.assert_allclose(r.data["e1"], r.data["qd1"] - r.data["q1"], atol=1e-15)
+    np.testing.assert_allclose(r.data[["q1", "q2", "q3"]][0].tolist(), (0.22, 0.17, 0.10))
+    path = r.to_csv(tmp_path / "run.csv")
+    assert path.read_text().splitlines()[0] == ",".join(COLUMNS)
+    back = read_csv(path)
+    np.testing.assert_allclose(back["tau2"], r.data["tau2"], rtol=1e-11)
+
+
+def test_fmu_loop_equals_in_process_plant(paper_runs):
+    """Cross-check of the FMU plumbing: the same controller on hha_plant.rk4_step."""
+    from hha_plant import ArmParams, rk4_step
+
+    c = make_controller("smc-eso")
+    q, dq = (0.22, 0.17, 0.10), (0.0, 0.0, 0.0)
+    c.reset(q, dq)
+    data = paper_runs["smc-eso"].data
+    for n in range(300):
+        tau = c.step(n * 1e-3, q, dq)
+        np.testing.assert_allclose(tau, [data[f"tau{i}"][n] for i in (1, 2, 3)], rtol=1e-9)
+        res = rk4_step(n * 1e-3, q, dq, tau, 1e-3, ArmParams())
+        q, dq = res.q, res.dq
+
+
+def test_claim_all_three_converge(metrics):
+    # measured: settling to 1 mm within 0.10..0.21 s, RMS error over 1..4 s <= 0.23 mm
+    for rows in metrics.values():
+        for m in rows:
+            assert m.settling_time < 0.5, m
+            assert m.rms_error < 0.5e-3, m
+
+
+def test_claim_eso_estimate_tracks_true_disturbance(paper_runs):
+    """Bound: over 1..4 s the force-equivalent estimate -M0 z3 has an RMS error below 6 N
+    and a median absolute error below 1.5 N against the FMU's D (5..25 N); measured RMS
+    1.3..5.4 N, median 0.33..1.09 N. The RMS is dominated by the transients after the
+    Coulomb jumps 5 sgn(q') at velocity reversals (Fig. 7)."""
+    for name in ("smc-eso", "fsmc-eso"):
+        data = paper_runs[name].data
+        t = data["time"]
+        window = (t >= 1.0) & (t <= 4.0)
+        dhat = estimated_disturbance(data)
+        for i in (1, 2, 3):
+            err = dhat[window, i - 1] - data[f"D{i}"][window]
+            assert math.sqrt(np.mean(err**2)) < 6.0, (name, i)
+            assert np.median(np.abs(err)) < 1.5, (name, i)
+
+
+def test_claim_smc_eso_chatters_less_than_smc(metrics):
+    # measured TV(tau)/s over 1..4 s: smc 5.35e5 6.33e5 1.47e5, smc-eso 1.86e5 2.24e5 5.0e4 N/s
+    for smc, eso in zip(metrics["smc"], metrics["smc-eso"], strict=True):
+        assert eso.chattering < 0.5 * smc.chattering
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured: FSMC-ESO chatters MORE than SMC (TV(tau)/s over 1-4 s: 6.12e5, 6.90e5, "
+    "1.90e5 N/s vs SMC 5.35e5, 6.33e5, 1.47e5): its fuzzy gain settles at the M set, about "
+    "20 m/s^2 (our reading of Fig. 5c), above SMC-ESO's 3/7/4 and about SMC's 16/21/18",
+)
+def test_claim_fsmc_eso_chatters_less_than_smc(metrics):
+    for smc, fsmc in zip(metrics["smc"], metrics["fsmc-eso"], strict=True):
+        assert fsmc.chattering < smc.chattering
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured overshoot (mm) smc 0.167/0.169/0.006, smc-eso 0.825/0.127/0.068, "
+    "fsmc-eso 0.321/0.289/0.269: FSMC-ESO's is not the smallest on any joint",
+)
+def test_claim_fsmc_eso_has_the_smallest_overshoot(metrics):
+    for smc, eso, fsmc in zip(metrics["smc"], metrics["smc-eso"], metrics["fsmc-eso"], strict=True):
+        assert fsmc.overshoot < min(smc.overshoot, eso.overshoot)
+
+
+def test_divergence_stops_with_message_and_data(fmu_path):
+    """A trajectory beyond S1's stroke (max 0.315 m) drives q1 out: the run stops cleanly."""
+    traj = CallableTrajectory(
+        position=lambda t: (0.22 + 0.5 * t, 0.17, 0.10),
+        velocity=lambda t: (0.5, 0.0, 0.0),
+        acceleration=lambda t: (0.0, 0.0, 0.0),
+    )
+    c = make_controller("smc", trajectory=traj)
+    r = run_cosimulation(c, CosimConfig(fmu_path=fmu_path, t_end=1.0))
+    assert not r.completed
+    assert "diverged" in r.message and "t = 0.19" in r.message  # q1 reaches 0.315 m there
+    assert 10 < len(r.data) < 1000
+    for name in COLUMNS:  # z3 is nan by design for the SMC (no observer)
+        assert np.isfinite(r.data[name]).all() != name.startswith("z3"), name
+
+
+def test_hook_stop_reset_and_swap(fmu_path):
+    cfg = CosimConfig(fmu_path=fmu_path, t_end=0.05)
+    seen = []
+
+    def stop_hook(rec):
+        seen.append(rec.n)
+        return StepCommand(Action.STOP) if rec.n == 9 else None
+
+    r = run_cosimulation(make_controller("smc"), cfg, stop_hook)
+    assert not r.completed and len(r.data) == 10 and seen == list(range(10))
+
+    resets = []
+
+    def reset_hook(rec):
+        if rec.n == 20 and not resets:
+            resets.append(rec.time)
+            return StepCommand(Action.RESET)
+        return None
+
+    r = run_cosimulation(make_controller("smc"), cfg, reset_hook)
+    assert r.completed and len(r.data) == 51 and r.data["time"][0] == 0.0
+    full = run_cosimulation(make_controller("smc"), cfg)
+    np.testing.assert_allclose(r.data["q1"], full.data["q1"], rtol=0, atol=1e-15)
+
+    def swap_hook(rec):
+        return StepCommand(controller=make_controller("smc-eso")) if rec.n == 4 else None
+
+    r = run_cosimulation(make_controller("smc"), cfg, swap_hook)
+    assert r.controller == "smc-eso"
+    np.testing.assert_array_equal(r.data["lambda1"][:5], 16.0)
+    np.testing.assert_array_equal(r.data["lambda1"][5:], 3.0)
+
+
+def test_bad_cosim_input(fmu_path):
+    with pytest.raises(ValueError, match="differs from the communication step"):
+        run_cosimulation(make_controller("smc", step=5e-4), CosimConfig(fmu_path=fmu_path))
+    with pytest.raises(ValueError, match="positive multiple"):
+        CosimConfig(t_end=4.0, step=0.0015)
+    with pytest.raises(ValueError, match=r"CosimConfig\.step"):
+        CosimConfig(step=-1e-3)
