@@ -150,14 +150,25 @@ def derive() -> str:
         rod(E, F, c["m_ef"], c["l11"], alpha_ef),  # rod EF
     ]
 
+    def bias(expr: sp.Expr) -> sp.Expr:
+        """Velocity-product part of d/dt of ``expr`` (an expression linear in dq)."""
+        return sum(dq_total(expr, k) * dq[k] for k in range(3))
+
     Mq = sp.zeros(3, 3)
     V = sp.Integer(0)
+    # h = C(q, dq) dq computed per body as J^T m (dJ/dt dq): the same vector as the
+    # Christoffel form below (a test checks it), with far fewer operations.
+    hq = sp.zeros(3, 1)
     for com, mass, inertia, angle in bodies:
         Jv = jac(com)
         Mq += mass * (Jv.T * Jv)
+        vel = Jv * dq
+        acc_bias = sp.Matrix([bias(vel[0]), bias(vel[1])])
+        hq += mass * (Jv.T * acc_bias)
         if angle is not None and inertia != 0:
             Jw = ang_jac(angle)
             Mq += inertia * (Jw.T * Jw)
+            hq += inertia * Jw.T * bias((Jw * dq)[0])
         V += mass * (c["g_sin"] * com[0] + c["g_cos"] * com[1])
     Gq = [dq_total(V, i) for i in range(3)]
     dM = [[[dq_total(Mq[i, j], k) for k in range(3)] for j in range(3)] for i in range(3)]
@@ -195,6 +206,7 @@ def derive() -> str:
         Theta=(Theta, Theta1, Theta2, cos_theta),
         Mq=Mq,
         Cq=Cq,
+        hq=hq,
         Gq=Gq,
         V=V,
         points=points,
@@ -294,7 +306,7 @@ def _emit(**kw) -> str:
         "Mass matrix entries (6, kg), Coriolis times velocity C(q, dq) dq (3, N) and "
         "gravity G(q) (3, N) in one pass.",
         linkage_pre,
-        m_entries + [sum(Cq[i, j] * kw["dq"][j] for j in range(3)) for i in range(3)] + Gq,
+        m_entries + [kw["hq"][i] for i in range(3)] + Gq,
         coeffs,
     )
     out += ["", ""]

@@ -199,3 +199,15 @@ def test_coriolis_from_lagrange_equations_numerically() -> None:
         expected = _mdot(q, dq, P) @ dq - 0.5 * grad
         got = np.array(hp.coriolis_matrix(tuple(q), tuple(dq), P)) @ dq
         np.testing.assert_allclose(got, expected, rtol=1e-6, atol=1e-6)
+
+
+@settings(max_examples=200, deadline=None)
+@given(q=poses(), dq=velocities())
+def test_bias_force_equals_christoffel_coriolis(q: tuple, dq: tuple) -> None:
+    """The integrator's h = sum_b J^T m (dJ/dt dq) and the public Christoffel C(q, dq) dq
+    are two separate derivations of the same vector."""
+    from hha_plant import _generated_dynamics as gen
+
+    h = np.array(gen.dynamics_terms(*q, *dq, P.coefficients)[6:9])
+    c_dq = np.array(hp.coriolis_matrix(q, dq, P)) @ np.array(dq)
+    np.testing.assert_allclose(h, c_dq, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(c_dq).max()))
