@@ -139,11 +139,11 @@ def joint_metrics(
 
 #: Table columns: (field, header with unit, scale, format).
 TABLE_COLUMNS: tuple[tuple[str, str, float, str], ...] = (
-    ("peak_error", "peak |e| t>=0.2 s (mm)", 1e3, "{:.3f}"),
+    ("peak_error", "peak abs(e), t >= 0.2 s (mm)", 1e3, "{:.3f}"),
     ("rms_error", "RMS e 1-4 s (mm)", 1e3, "{:.4f}"),
     ("overshoot", "overshoot (mm)", 1e3, "{:.3f}"),
     ("settling_time", "settling to 1 mm (s)", 1.0, "{:.3f}"),
-    ("peak_thrust", "peak |tau| (N)", 1.0, "{:.1f}"),
+    ("peak_thrust", "peak abs(tau) (N)", 1.0, "{:.1f}"),
     ("control_energy", "int tau^2 dt (N^2 s)", 1.0, "{:.4g}"),
     ("chattering", "TV(tau)/s 1-4 s (N/s)", 1.0, "{:.4g}"),
     ("estimate_rms_error", "RMS(-M0 z3 - D) 1-4 s (N)", 1.0, "{:.2f}"),
