@@ -215,6 +215,7 @@ def _skfuzzy_simulation(cfg: FuzzySchedulerConfig):
 _SIM = None
 
 
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")  # scikit-fuzzy's own np.maximum call
 @settings(max_examples=60, deadline=None)
 @given(st.floats(-0.04, 0.04), st.floats(-2.0, 2.0))
 def test_fuzzy_matches_scikit_fuzzy_to_1e9(e, de):
