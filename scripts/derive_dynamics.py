@@ -133,12 +133,19 @@ def derive() -> str:
     def rod(p0: sp.Matrix, p1: sp.Matrix, mass: sp.Symbol, length: sp.Expr, angle: sp.Expr):
         return ((p0 + p1) / 2, mass, mass * length**2 / 12, angle)
 
-    alpha_ab = sp.atan2(B[1] - A[1], B[0] - A[0])
-    alpha_ef = sp.atan2(F[1] - E[1], F[0] - E[0])
+    def rod_by_points(p0: sp.Matrix, p1: sp.Matrix, mass: sp.Symbol) -> list:
+        """A uniform rod whose angle is not a coordinate: exactly equivalent (same mass,
+        centre and inertia about it) to mass/6 at each end and 2 mass/3 at the middle."""
+        return [
+            (p0, mass / 6, 0, None),
+            ((p0 + p1) / 2, 2 * mass / 3, 0, None),
+            (p1, mass / 6, 0, None),
+        ]
+
     bodies = [
         (C, c["m_s1"], 0, None),  # slip tube S1 translates
         (A, c["m_s2"], 0, None),  # slip tube S2 translates
-        rod(A, B, c["m_ab"], c["l2"], alpha_ab),  # leg AB
+        *rod_by_points(A, B, c["m_ab"]),  # leg AB
         rod(C, B, c["m_cb"], c["l6"], phi),  # handspike bar CB
         rod(R, B, c["m_rb"], sp.sqrt(c["l6"] ** 2 - c["l3"] ** 2), phi),  # handspike bar RB
         rod(C, D, c["m_cd"], c["l5"], phi),  # forearm beam C-R-D
@@ -147,29 +154,51 @@ def derive() -> str:
         rod(D, E, c["m_de"], c["l10"], a_c),  # wrist crank DE
         rod(D, I, c["m_di"], c["l15"], a_c),  # hand DI (rigid with the crank)
         (I, c["m_pay"], 0, None),  # payload m9
-        rod(E, F, c["m_ef"], c["l11"], alpha_ef),  # rod EF
+        *rod_by_points(E, F, c["m_ef"]),  # rod EF
     ]
 
-    def bias(expr: sp.Expr) -> sp.Expr:
-        """Velocity-product part of d/dt of ``expr`` (an expression linear in dq)."""
-        return sum(dq_total(expr, k) * dq[k] for k in range(3))
+    # Hot path (integrator): Lagrange in the redundant coordinates u = (q1, q2, q3, phi, th),
+    # where every body is a plain function of u, then mapped to q with the loop-closure
+    # Jacobian T = du/dq and its bias b = dT/dt dq:  M = T^T Mu T, h = T^T (Mu b + hu),
+    # G = T^T Gu. h equals the Christoffel C(q, dq) dq below (a test checks it).
+    u = (q1, q2, q3, phi, th)
+    du = sp.Matrix(sp.symbols("du1:6", real=True))
 
+    def ujac(vec: sp.Matrix) -> sp.Matrix:
+        return sp.Matrix([[sp.diff(vec[k], x) for x in u] for k in range(vec.shape[0])])
+
+    def ubias(expr: sp.Expr) -> sp.Expr:
+        return sum(sp.diff(expr, u[k]) * du[k] for k in range(5))
+
+    Mu = sp.zeros(5, 5)
+    hu = sp.zeros(5, 1)
+    Gu = sp.zeros(5, 1)
     Mq = sp.zeros(3, 3)
     V = sp.Integer(0)
-    # h = C(q, dq) dq computed per body as J^T m (dJ/dt dq): the same vector as the
-    # Christoffel form below (a test checks it), with far fewer operations.
-    hq = sp.zeros(3, 1)
     for com, mass, inertia, angle in bodies:
+        Ju = ujac(com)
+        Mu += mass * (Ju.T * Ju)
+        vel = Ju * du
+        hu += mass * (Ju.T * sp.Matrix([ubias(vel[0]), ubias(vel[1])]))
         Jv = jac(com)
         Mq += mass * (Jv.T * Jv)
-        vel = Jv * dq
-        acc_bias = sp.Matrix([bias(vel[0]), bias(vel[1])])
-        hq += mass * (Jv.T * acc_bias)
         if angle is not None and inertia != 0:
+            Jwu = ujac(sp.Matrix([angle]))
+            Mu += inertia * (Jwu.T * Jwu)
+            hu += inertia * Jwu.T * ubias((Jwu * du)[0])
             Jw = ang_jac(angle)
             Mq += inertia * (Jw.T * Jw)
-            hq += inertia * Jw.T * bias((Jw * dq)[0])
         V += mass * (c["g_sin"] * com[0] + c["g_cos"] * com[1])
+    Gu = sp.Matrix([sp.diff(V, x) for x in u])
+    T = sp.Matrix([[1, 0, 0], [0, 1, 0], [0, 0, 1], [phi1, phi1, 0], [0, 0, -th1]])
+    sig_dot = dq[0] + dq[1]
+    b = sp.Matrix([0, 0, 0, phi2 * sig_dot**2, th2 * dq[2] ** 2])
+    du_of_dq = dict(zip(du, T * dq, strict=True))
+    hot = {
+        "M": T.T * Mu * T,
+        "h": T.T * (Mu * b + hu.subs(du_of_dq)),
+        "G": T.T * Gu,
+    }
     Gq = [dq_total(V, i) for i in range(3)]
     dM = [[[dq_total(Mq[i, j], k) for k in range(3)] for j in range(3)] for i in range(3)]
     Cq = sp.zeros(3, 3)
@@ -206,7 +235,7 @@ def derive() -> str:
         Theta=(Theta, Theta1, Theta2, cos_theta),
         Mq=Mq,
         Cq=Cq,
-        hq=hq,
+        hot=hot,
         Gq=Gq,
         V=V,
         points=points,
@@ -306,7 +335,9 @@ def _emit(**kw) -> str:
         "Mass matrix entries (6, kg), Coriolis times velocity C(q, dq) dq (3, N) and "
         "gravity G(q) (3, N) in one pass.",
         linkage_pre,
-        m_entries + [kw["hq"][i] for i in range(3)] + Gq,
+        [kw["hot"]["M"][i, j] for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))]
+        + [kw["hot"]["h"][i] for i in range(3)]
+        + [kw["hot"]["G"][i] for i in range(3)],
         coeffs,
     )
     out += ["", ""]
