@@ -342,7 +342,7 @@ def run_cosimulation(
             fmu.setInteger([vr["substeps"]], [plant.substeps])
 
     try:
-        fmu.instantiate(callbacks=callbacks)
+        fmu.instantiate(callbacks=callbacks, loggingOn=True)  # else the FMU drops its messages
         instantiated = True
         try:
             _initialize(cfg.plant)
