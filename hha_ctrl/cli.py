@@ -18,6 +18,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "hha_plant.commands",
     "hha_ctrl.commands",
     "fmu.commands",
+    "hha_ctrl.sweep_commands",
 )
 
 
