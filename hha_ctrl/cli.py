@@ -19,6 +19,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "hha_ctrl.commands",
     "fmu.commands",
     "hha_ctrl.sweep_commands",
+    "dashboard.commands",
 )
 
 

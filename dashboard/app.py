@@ -1,0 +1,417 @@
+"""The viser dashboard: GUI, 3D scene, traces, wired to the simulation thread.
+
+Data flow (one direction each way):
+
+* GUI callbacks write only to the :class:`dashboard.settings.SettingsStore`
+  (validated settings, pause / single-step / reset requests);
+* the :class:`dashboard.sim_thread.SimulationThread` reads the store every step and
+  appends rows to its history ring;
+* a publisher thread reads the ring and draws: the arm at ``frame_rate`` (30 Hz), the
+  traces and wrist trails at ``plot_rate`` (10 Hz), the readouts at ``readout_rate``;
+* an analysis thread has ``hha_ctrl.analysis.analyze`` (python-control, about 0.2 s)
+  run in a worker process (:mod:`dashboard.observer_report`) for the observer settings
+  once they have been still for ``analysis_delay`` s.
+
+Every GUI element is a server-wide one, so every open tab shows and steers the same
+simulation; a tab that closes leaves nothing behind (no per-client state is kept).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import math
+import multiprocessing
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import viser
+
+from dashboard.observer_report import analysis_markdown
+from dashboard.plots import PlotConfig, TracePanel, window_metrics
+from dashboard.scene import ArmScene, WristTrails
+from dashboard.settings import DashboardSettings, RunState, SettingsStore
+from dashboard.sim_thread import SimulationConfig, SimulationThread
+from hha_ctrl.controllers import CONTROLLER_NAMES
+from hha_ctrl.cosim import CosimConfig, CosimResult
+from hha_plant import PAPER_INITIAL_POSITION, ArmParams
+
+#: Speed choices of the dropdown: label -> simulated s per wall-clock s.
+SPEEDS: dict[str, float] = {
+    "0.05x": 0.05, "0.1x": 0.1, "0.25x": 0.25, "0.5x": 0.5, "1x (real time)": 1.0,
+    "2x": 2.0, "5x": 5.0, "as fast as it goes": math.inf,
+}  # fmt: skip
+
+#: Slider (min, max, step) per settings field; units in the labels.
+SLIDER_RANGES: dict[str, tuple[float, float, float]] = {
+    "surface_gain": (1.0, 200.0, 1.0),
+    "switching_gain": (0.5, 100.0, 0.5),
+    "reaching_gain": (0.5, 50.0, 0.5),
+    "observer_bandwidth": (10.0, 2500.0, 10.0),
+    "disturbance_gain": (0.0, 5.0, 0.1),
+    "payload_mass": (0.0, 10.0, 0.1),
+}
+
+
+@dataclass(frozen=True)
+class DashboardConfig:
+    """Where the dashboard listens and how often it redraws."""
+
+    host: str = "127.0.0.1"
+    """Interface to listen on."""
+    port: int = 8080
+    """TCP port (viser picks the next free one if it is taken)."""
+    simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    """Step, history length and pacing of the background co-simulation."""
+    plots: PlotConfig = field(default_factory=PlotConfig)
+    """Rolling window and sampling of the traces."""
+    frame_rate: float = 30.0
+    """3D pose updates per wall-clock s."""
+    plot_rate: float = 10.0
+    """Trace and trail updates per wall-clock s."""
+    readout_rate: float = 2.0
+    """Status and metrics updates per wall-clock s."""
+    analysis_delay: float = 0.4
+    """The observer analysis runs once its inputs have been still this long, s."""
+    trail_length: float = 2.0
+    """Length of the hand's actual / desired trails, simulated s."""
+    initial: DashboardSettings = field(default_factory=DashboardSettings)
+    """Settings at start (the library's defaults)."""
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.port, int) and 0 <= self.port <= 65535):
+            raise ValueError(
+                f"DashboardConfig.port must be an integer in [0, 65535], got {self.port!r}"
+            )
+        for name in ("frame_rate", "plot_rate", "readout_rate", "analysis_delay", "trail_length"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ValueError(f"DashboardConfig.{name} must be a finite number > 0, got {v!r}")
+
+
+def run_csv(rows: np.ndarray, controller: str, step: float) -> bytes:
+    """The kept history as CSV bytes in the format of ``CosimResult.to_csv``."""
+    result = CosimResult(
+        data=rows, completed=False, message="dashboard export", controller=controller,
+        config=CosimConfig(t_end=math.inf, step=step, record=False),
+    )  # fmt: skip
+    with tempfile.TemporaryDirectory() as tmp:
+        path = result.to_csv(Path(tmp) / "run.csv")
+        return path.read_bytes()
+
+
+class Dashboard:
+    """The viser server with its GUI, the simulation thread and the drawing threads."""
+
+    def __init__(self, config: DashboardConfig | None = None) -> None:
+        """config: address, rates and initial settings (defaults: the paper's scenario)."""
+        self.config = cfg = config or DashboardConfig()
+        self.store = SettingsStore(cfg.initial)
+        self.sim = SimulationThread(self.store, cfg.simulation)
+        self.params = ArmParams()
+        self.server = viser.ViserServer(host=cfg.host, port=cfg.port, label="HHA co-simulation")
+        self._stop = threading.Event()
+        self._analysis_pool: concurrent.futures.ProcessPoolExecutor | None = None
+        self._build_scene()
+        self._build_gui()
+        self._threads = [
+            threading.Thread(target=self._publish_loop, name="hha-publisher", daemon=True),
+            threading.Thread(target=self._analysis_loop, name="hha-analysis", daemon=True),
+        ]
+
+    # -- lifecycle ---------------------------------------------------------------------
+    @property
+    def port(self) -> int:
+        """The TCP port the server listens on."""
+        return self.server.get_port()
+
+    @property
+    def url(self) -> str:
+        """Address to open in a browser."""
+        host = self.config.host if self.config.host not in ("0.0.0.0", "") else "127.0.0.1"
+        return f"http://{host}:{self.port}"
+
+    def start(self) -> Dashboard:
+        """Start the simulation and drawing threads; returns self."""
+        self._analysis_pool = concurrent.futures.ProcessPoolExecutor(
+            max_workers=1, mp_context=multiprocessing.get_context("spawn")
+        )
+        self.sim.start()
+        for t in self._threads:
+            t.start()
+        return self
+
+    def stop(self) -> None:
+        """Stop every thread and the server."""
+        self._stop.set()
+        self.sim.stop()
+        for t in self._threads:
+            if t.is_alive():
+                t.join(5.0)
+        if self._analysis_pool is not None:
+            self._analysis_pool.shutdown(wait=True, cancel_futures=True)
+        self.server.stop()
+
+    def __enter__(self) -> Dashboard:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    # -- scene ---------------------------------------------------------------------------
+    def _build_scene(self) -> None:
+        scene = self.server.scene
+        scene.set_up_direction("+z")
+        scene.add_grid(
+            "/ground", width=1.2, height=1.0, position=(0.3, 0.0, -0.08),
+            cell_size=0.05, section_size=0.25, plane="xy",
+        )  # fmt: skip
+        q0 = PAPER_INITIAL_POSITION
+        self.ghost = ArmScene(self.server, self.params, q0, prefix="/desired", ghost=True)
+        self.arm = ArmScene(self.server, self.params, q0, prefix="/arm")
+        self.trails = WristTrails(self.server, self.params)
+        cam = self.server.initial_camera
+        cam.look_at = (0.34, 0.0, 0.24)
+        cam.position = (0.22, -0.78, 0.42)
+        cam.up = (0.0, 0.0, 1.0)
+        cam.fov = 50.0 * math.pi / 180.0
+
+    # -- GUI -----------------------------------------------------------------------------
+    def _build_gui(self) -> None:
+        gui = self.server.gui
+        gui.configure_theme(
+            control_width="large", show_share_button=False, brand_color=(31, 119, 180),
+            titlebar_content=None,
+        )  # fmt: skip
+        gui.main_panel.dock_left()
+        _, settings = self.store.snapshot()
+        self.status_md = gui.add_markdown("**starting**")
+        self.run_buttons = gui.add_button_group("Run", ("Pause", "Resume", "Reset"))
+        self.run_buttons.on_click(self._on_run_button)
+        self.step_buttons = gui.add_button_group("Single-step", ("+1 step", "+10", "+100"))
+        self.step_buttons.on_click(self._on_step_button)
+        speed_label = next(k for k, v in SPEEDS.items() if v == settings.speed)
+        self.speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value=speed_label)
+        self.speed.on_update(lambda _: self._write(speed=SPEEDS[self.speed.value]))
+        self.refused_md = gui.add_markdown("")
+
+        with gui.add_folder("Controller"):
+            self.controller = gui.add_dropdown(
+                "Controller", CONTROLLER_NAMES, initial_value=settings.controller
+            )
+            self.controller.on_update(self._on_controller)
+            self.sliders: dict[str, list[viser.GuiSliderHandle[float]]] = {}
+            self._add_joint_sliders("surface_gain", "K{} (1/s)", settings.surface_gain)
+            lam = settings.switching_gain or settings.eso_switching_gain
+            self._add_joint_sliders("switching_gain", "Lambda{} (m/s^2)", lam)
+            self._add_joint_sliders("reaching_gain", "k{} (1/s)", settings.reaching_gain)
+            self.paper_button = gui.add_button("Paper gains")
+            self.paper_button.on_click(lambda _: self._paper_gains())
+        with gui.add_folder("ESO"):
+            self._add_joint_sliders(
+                "observer_bandwidth", "w0_{} (rad/s)", settings.observer_bandwidth
+            )
+            self.analysis_md = gui.add_markdown("analysis pending")
+        with gui.add_folder("Plant"):
+            for name, label in (
+                ("disturbance_gain", "disturbance gain (1)"), ("payload_mass", "payload (kg)"),
+            ):  # fmt: skip
+                lo, hi, st = SLIDER_RANGES[name]
+                slider = gui.add_slider(label, lo, hi, st, float(getattr(settings, name)))
+                slider.on_update(lambda ev, n=name: self._write(**{n: float(ev.target.value)}))
+                self.sliders[name] = [slider]
+        with gui.add_folder("Readouts (last 3 s)"):
+            self.metrics_md = gui.add_markdown("waiting for data")
+        self.export_button = gui.add_button("Export run to CSV")
+        self.export_button.on_click(self._on_export)
+        self._sync_switching_sliders(settings)
+
+        self.plot_panel = gui.add_panel()
+        with self.plot_panel.add_tab("Traces"):
+            self.plots = TracePanel(self.server, self.config.plots, self.config.simulation.step)
+        self.plot_panel.dock_right()
+        self.plot_panel.set_width(470)
+
+    def _add_joint_sliders(self, name: str, label: str, values: tuple[float, ...]) -> None:
+        lo, hi, st = SLIDER_RANGES[name]
+        handles = []
+        for j in range(3):
+            slider = self.server.gui.add_slider(label.format(j + 1), lo, hi, st, float(values[j]))
+            slider.on_update(lambda ev, n=name, j=j: self._write_joint(n, j, ev.target.value))
+            handles.append(slider)
+        self.sliders[name] = handles
+
+    # -- GUI callbacks (write the store only) ---------------------------------------------
+    def _write(self, **changes: object) -> None:
+        try:
+            self.store.update(**changes)
+        except ValueError as exc:
+            self.refused_md.content = f"**Not accepted:** {exc}"
+
+    def _write_joint(self, name: str, joint: int, value: float) -> None:
+        if name == "switching_gain":
+            _, s = self.store.snapshot()
+            if s.controller == "fsmc-eso":
+                return
+            name = "smc_switching_gain" if s.controller == "smc" else "eso_switching_gain"
+        try:
+            self.store.set_joint(name, joint, float(value))
+        except ValueError as exc:
+            self.refused_md.content = f"**Not accepted:** {exc}"
+
+    def _on_controller(self, _event: object) -> None:
+        settings = self.store.update(controller=self.controller.value)
+        self._sync_switching_sliders(settings)
+
+    def _sync_switching_sliders(self, settings: DashboardSettings) -> None:
+        lam = settings.switching_gain
+        for j, slider in enumerate(self.sliders["switching_gain"]):
+            slider.disabled = lam is None
+            slider.hint = (
+                "FSMC-ESO: lambda from the fuzzy scheduler (see the trace)" if lam is None
+                else f"fixed switching gain of the {settings.controller}"
+            )  # fmt: skip
+            if lam is not None:
+                slider.value = float(lam[j])
+
+    def _paper_gains(self) -> None:
+        base = DashboardSettings()
+        settings = self.store.update(
+            surface_gain=base.surface_gain, smc_switching_gain=base.smc_switching_gain,
+            eso_switching_gain=base.eso_switching_gain, reaching_gain=base.reaching_gain,
+            observer_bandwidth=base.observer_bandwidth,
+        )  # fmt: skip
+        for name in ("surface_gain", "reaching_gain", "observer_bandwidth"):
+            for j, slider in enumerate(self.sliders[name]):
+                slider.value = float(getattr(settings, name)[j])
+        self._sync_switching_sliders(settings)
+
+    def _on_run_button(self, event: viser.GuiEvent) -> None:
+        choice = self.run_buttons.value
+        if choice == "Pause":
+            self.store.set_paused(True)
+        elif choice == "Resume":
+            self.store.set_paused(False)
+        elif choice == "Reset":
+            self.store.request_reset()
+
+    def _on_step_button(self, _event: object) -> None:
+        count = {"+1 step": 1, "+10": 10, "+100": 100}[self.step_buttons.value]
+        self.store.set_paused(True)
+        self.store.request_steps(count)
+
+    def _on_export(self, event: viser.GuiEvent) -> None:
+        if event.client is None:
+            return
+        rows = self.sim.history.last()
+        status = self.store.status()
+        data = run_csv(rows, status.controller, self.config.simulation.step)
+        event.client.send_file_download(f"hha_{status.controller or 'run'}.csv", data)
+
+    # -- drawing -------------------------------------------------------------------------
+    def _publish_loop(self) -> None:
+        cfg = self.config
+        frame_dt = 1.0 / cfg.frame_rate
+        next_plot = next_readout = 0.0
+        last_time = math.nan
+        last_payload = math.nan
+        h = cfg.simulation.step
+        while not self._stop.is_set():
+            start = time.monotonic()
+            try:
+                row = self.sim.history.latest()
+                if row is not None and row["time"] != last_time:
+                    last_time = float(row["time"])
+                    payload = self.store.status().plant
+                    m = payload.payload_mass if payload is not None else None
+                    with self.server.atomic():
+                        self.arm.update(
+                            (row["q1"], row["q2"], row["q3"]),
+                            m if m is not None and m != last_payload else None,
+                        )
+                        self.ghost.update((row["qd1"], row["qd2"], row["qd3"]))
+                    last_payload = m if m is not None else last_payload
+                if start >= next_plot:
+                    next_plot = start + 1.0 / cfg.plot_rate
+                    rows = self.sim.history.last(round(cfg.plots.window / h))
+                    if len(rows) >= 2:
+                        trail = rows[rows["time"] >= rows["time"][-1] - cfg.trail_length]
+                        trail = trail[:: max(1, round(0.02 / h))]
+                        q = np.column_stack([trail[f"q{i}"] for i in (1, 2, 3)])
+                        qd = np.column_stack([trail[f"qd{i}"] for i in (1, 2, 3)])
+                        with self.server.atomic():
+                            self.plots.update(rows)
+                            self.trails.update(q, qd)
+                if start >= next_readout:
+                    next_readout = start + 1.0 / cfg.readout_rate
+                    self._update_readouts()
+            except Exception as exc:  # drawing must never stop; show what went wrong
+                self.refused_md.content = f"**Drawing error:** {type(exc).__name__}: {exc}"
+            self._stop.wait(max(0.0, frame_dt - (time.monotonic() - start)))
+
+    def _update_readouts(self) -> None:
+        status = self.store.status()
+        rtf = status.real_time_factor
+        rtf_text = f"{rtf:.2f}" if math.isfinite(rtf) else "-"
+        state = status.state.value
+        text = (
+            f"**{state}** | t = {status.time:.3f} s | real-time factor {rtf_text} | "
+            f"controller **{status.controller or '-'}** | run {status.run_id}"
+        )
+        if status.state is RunState.STOPPED and status.message:
+            text += (
+                f"\n\n**Run stopped:** {status.message}\n\n"
+                "Change the setting, then press Reset."
+            )
+        if self.status_md.content != text:
+            self.status_md.content = text
+        refused = ""
+        if status.refused:
+            refused = f"**Not applied (the run goes on with the previous gains):** {status.refused}"
+        if self.refused_md.content != refused and not self.refused_md.content.startswith(
+            "**Drawing error"
+        ):
+            self.refused_md.content = refused
+        if status.controller:
+            rows = self.sim.history.last(round(3.0 / self.config.simulation.step) + 1)
+            metrics = window_metrics(rows, status.controller)
+            if metrics is not None:
+                lines = [
+                    "| joint | RMS e (mm) | chattering (N/s) | peak tau (N) |", "|---|---|---|---|",
+                ] + [
+                    f"| {m.joint} | {m.rms_error * 1e3:.3f} | {m.chattering:.4g} | "
+                    f"{m.peak_thrust:.1f} |"
+                    for m in metrics
+                ]  # fmt: skip
+                self.metrics_md.content = "\n".join(lines)
+
+    def _analysis_loop(self) -> None:
+        analysed: object = None
+        while not self._stop.is_set():
+            self._stop.wait(0.1)
+            _, settings = self.store.snapshot()
+            key = (settings.controller, settings.surface_gain, settings.reaching_gain,
+                   settings.observer_bandwidth)  # fmt: skip
+            quiet = time.monotonic() - self.store.last_change() >= self.config.analysis_delay
+            if key == analysed or not quiet:
+                continue
+            analysed = key
+            assert self._analysis_pool is not None
+            try:
+                future = self._analysis_pool.submit(
+                    analysis_markdown, settings, self.config.simulation.step
+                )
+                while not self._stop.is_set():
+                    try:
+                        text = future.result(timeout=0.2)
+                        break
+                    except concurrent.futures.TimeoutError:
+                        continue
+                else:
+                    return
+            except Exception as exc:  # an analysis failure is shown, not fatal
+                text = f"**Analysis failed:** {type(exc).__name__}: {exc}"
+            self.analysis_md.content = text

@@ -1,0 +1,46 @@
+"""``hha dashboard``: the live viser dashboard (standard library at import time)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``dashboard`` subcommand to the ``hha`` parser."""
+    dash = subparsers.add_parser(
+        "dashboard",
+        help="live 3D view, traces and gain tuning of the co-simulated arm in the browser",
+    )
+    dash.add_argument("--host", default="127.0.0.1", help="interface to listen on")
+    dash.add_argument("--port", type=int, default=8080, help="TCP port (default 8080)")
+    dash.add_argument(
+        "--duration", type=float, default=None,
+        help="stop after this many wall-clock seconds (default: until Ctrl-C)",
+    )  # fmt: skip
+    dash.set_defaults(func=_run_dashboard)
+
+
+def _run_dashboard(args: argparse.Namespace) -> int:
+    if not 0 <= args.port <= 65535:
+        print(f"--port must be in [0, 65535], got {args.port}", file=sys.stderr)
+        return 2
+    if args.duration is not None and not args.duration > 0:
+        print(f"--duration must be > 0 s, got {args.duration}", file=sys.stderr)
+        return 2
+    print("preparing the HHA FMU ...", flush=True)
+    from fmu.build import ensure_fmu
+
+    ensure_fmu()
+    from dashboard.app import Dashboard, DashboardConfig
+
+    dashboard = Dashboard(DashboardConfig(host=args.host, port=args.port)).start()
+    print(f"HHA dashboard running at {dashboard.url} (Ctrl-C to stop)", flush=True)
+    try:
+        deadline = None if args.duration is None else time.monotonic() + args.duration
+        while deadline is None or time.monotonic() < deadline:
+            time.sleep(0.2)
+    finally:
+        dashboard.stop()
+    return 0

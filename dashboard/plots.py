@@ -1,0 +1,192 @@
+"""Rolling-window traces (viser's uPlot) and the readout metrics of the last window.
+
+Data preparation is pure (:func:`trace_arrays`, :func:`window_metrics` take a
+history slice, a structured array of ``hha_ctrl.cosim.RESULT_DTYPE``); :class:`TracePanel`
+only pushes the arrays into uPlot handles. The traces sample the 1 kHz history every
+``sample_every`` steps: the plots show the trend, the metrics use every step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+import viser.uplot as uplot
+
+from hha_ctrl.metrics import WINDOW, JointMetrics, estimated_disturbance, joint_metrics
+
+JOINT_COLOURS: tuple[str, str, str] = ("#1f77b4", "#d62728", "#2ca02c")
+"""Trace colour of joints 1, 2, 3 (CSS)."""
+
+
+@dataclass(frozen=True)
+class PlotConfig:
+    """What the traces show."""
+
+    window: float = 4.0
+    """Rolling window, simulated s (> 0)."""
+    sample_every: int = 10
+    """One plotted point per this many communication steps (integer >= 1)."""
+    height: int = 165
+    """Height of each chart, CSS px."""
+
+    def __post_init__(self) -> None:
+        w = self.window
+        if not (isinstance(w, int | float) and math.isfinite(w) and w > 0):
+            raise ValueError(f"PlotConfig.window must be a finite number > 0 s, got {w!r}")
+        if not (isinstance(self.sample_every, int) and self.sample_every >= 1):
+            raise ValueError(
+                f"PlotConfig.sample_every must be an integer >= 1, got {self.sample_every!r}"
+            )
+
+
+@dataclass(frozen=True)
+class TraceSpec:
+    """One chart: a title and which columns (times ``scale``) it draws."""
+
+    key: str
+    """Identifier."""
+    title: str
+    """Chart title with the unit."""
+    labels: tuple[str, ...]
+    """Legend label of each series."""
+    scale: float = 1.0
+    """Factor from the SI column to the plotted unit."""
+
+
+TRACES: tuple[TraceSpec, ...] = (
+    TraceSpec("e", "tracking error e = qd - q (mm)", ("e1", "e2", "e3"), 1e3),
+    TraceSpec("tau", "thrust tau (N)", ("tau1", "tau2", "tau3")),
+    TraceSpec("lambda", "switching gain lambda (m/s^2)", ("lambda1", "lambda2", "lambda3")),
+    TraceSpec(
+        "D",
+        "disturbance D (N): plant (solid) vs ESO -M0 z3 (dashed)",
+        ("D1", "D2", "D3", "est1", "est2", "est3"),
+    ),
+)
+
+
+def step_index(rows: np.ndarray, step: float) -> np.ndarray:
+    """The communication-step number ``round(t / h)`` of each row (integers)."""
+    return np.rint(np.asarray(rows["time"]) / step).astype(np.int64)
+
+
+def sampled(rows: np.ndarray, every: int, step: float) -> np.ndarray:
+    """The rows whose step number is a multiple of ``every`` (stable as the window moves)."""
+    if len(rows) == 0:
+        return rows
+    return rows[step_index(rows, step) % every == 0]
+
+
+def trace_arrays(
+    rows: np.ndarray, spec: TraceSpec, estimate: np.ndarray | None = None
+) -> tuple[tuple[np.ndarray, ...], bool]:
+    """(time s, series...) for ``spec`` from history rows, and whether all are finite.
+
+    For the disturbance chart the estimate series are ``-M0 z3`` of
+    ``hha_ctrl.metrics.estimated_disturbance`` (pass it as ``estimate``, (n, 3) N, to
+    reuse values computed earlier); without an observer they are zeros and the flag is
+    False (the chart hides them: uPlot cannot range NaN).
+    """
+    t = np.asarray(rows["time"], dtype=np.float64)
+    if spec.key == "D":
+        if estimate is None:
+            estimate = estimated_disturbance(rows) if len(rows) else np.zeros((0, 3))
+        est = estimate
+        finite = bool(len(est) == 0 or np.isfinite(est).all())
+        est = np.where(np.isfinite(est), est, 0.0)
+        series = [rows[f"D{i}"] for i in (1, 2, 3)] + [est[:, i] for i in range(3)]
+        return (t, *(np.asarray(s, dtype=np.float64) for s in series)), finite
+    series = [np.asarray(rows[label], dtype=np.float64) * spec.scale for label in spec.labels]
+    return (t, *series), True
+
+
+def window_metrics(rows: np.ndarray, controller: str) -> tuple[JointMetrics, ...] | None:
+    """``hha_ctrl.metrics.joint_metrics`` of the last window of rows (None if too short).
+
+    The library's RMS error and chattering index are defined over its fixed window
+    ``WINDOW`` (1-4 s of a run); the dashboard applies them to the latest
+    ``WINDOW[1] - WINDOW[0]`` simulated seconds by shifting that slice's time so it
+    starts at ``WINDOW[0]``. Only time is shifted; the z3 columns are blanked so the
+    (unused, costly) estimate error is skipped.
+    """
+    span = WINDOW[1] - WINDOW[0]
+    if len(rows) < 3:
+        return None
+    t = rows["time"]
+    recent = rows[t >= t[-1] - span - 1e-12].copy()
+    if len(recent) < 3:
+        return None
+    recent["time"] = recent["time"] - recent["time"][0] + WINDOW[0]
+    for i in (1, 2, 3):  # the estimate's RMS is not shown; it costs a mass matrix per row
+        recent[f"z3{i}"] = np.nan
+    return joint_metrics(recent, controller)
+
+
+def _series(spec: TraceSpec, show_estimate: bool) -> tuple[uplot.Series, ...]:
+    out: list[uplot.Series] = [uplot.Series(label="t (s)")]
+    for n, label in enumerate(spec.labels):
+        colour = JOINT_COLOURS[n % 3]
+        s = uplot.Series(label=label, stroke=colour, width=1.5)
+        if n >= 3:  # the ESO estimates of the disturbance chart
+            s = uplot.Series(label=label, stroke=colour, width=1.5, dash=(6.0, 4.0))
+            s["show"] = show_estimate
+        out.append(s)
+    return tuple(out)
+
+
+class TracePanel:
+    """The four uPlot charts of :data:`TRACES`, added to the current GUI container."""
+
+    def __init__(
+        self, server: viser.ViserServer, config: PlotConfig | None = None, step: float = 1e-3
+    ) -> None:
+        """server: where the charts go; config: window, sampling and chart height;
+        step: the communication step, s."""
+        self.config = config or PlotConfig()
+        self.step = step
+        self._estimates: dict[int, np.ndarray] = {}
+        self._show_estimate = True
+        self.handles: dict[str, viser.GuiUplotHandle] = {}
+        empty = np.zeros(2)
+        for spec in TRACES:
+            self.handles[spec.key] = server.gui.add_uplot(
+                data=tuple(np.array([0.0, self.config.window]) if k == 0 else empty
+                           for k in range(len(spec.labels) + 1)),
+                series=_series(spec, True),
+                title=spec.title,
+                scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=True)},
+                legend=uplot.Legend(show=True),
+                height=self.config.height,
+                aspect=2.0,
+            )  # fmt: skip
+
+    def update(self, rows: np.ndarray) -> None:
+        """Redraw every chart from the rows of the rolling window (oldest first)."""
+        if len(rows) < 2:
+            return
+        rows = sampled(rows, self.config.sample_every, self.step)
+        estimate = self._estimate(rows)
+        for spec in TRACES:
+            data, finite = trace_arrays(rows, spec, estimate)
+            handle = self.handles[spec.key]
+            if spec.key == "D" and finite != self._show_estimate:
+                self._show_estimate = finite
+                handle.series = _series(spec, finite)
+            handle.data = data
+
+    def _estimate(self, rows: np.ndarray) -> np.ndarray:
+        """-M0 z3 per row (N), computed once per sampled step and cached for the window."""
+        index = step_index(rows, self.step)
+        new = np.array([n not in self._estimates for n in index], dtype=bool)
+        if new.any():
+            for n, value in zip(index[new], estimated_disturbance(rows[new]), strict=True):
+                self._estimates[int(n)] = value
+        keep = set(index.tolist())
+        for n in [n for n in self._estimates if n not in keep]:
+            del self._estimates[n]
+        if len(rows) == 0:
+            return np.zeros((0, 3))
+        return np.array([self._estimates[int(n)] for n in index])

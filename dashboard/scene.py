@@ -1,0 +1,200 @@
+"""3D drawing of the arm from ``hha_plant.forward_kinematics`` (viser scene nodes).
+
+The mechanism is planar (y0 = 0); each rigid member is a cylinder between two named
+points of the kinematics (the same members as ``hha_plant.figures``), the motors are
+boxes, the hand carries a sphere whose size grows with the payload. :class:`ArmScene`
+draws one pose (the measured one, or a translucent ghost of the desired one);
+:class:`WristTrails` draws the hand point's actual and desired paths.
+Units: metres in the fixed frame {O0} (x0 forward, z0 up), which is viser's z-up world.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+
+from hha_plant import ArmParams, forward_kinematics
+
+Point = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Member:
+    """One rigid member drawn as a cylinder between two kinematic points."""
+
+    start: str
+    """Point name (of forward_kinematics, or ``A+`` / ``C+``: the far tube ends)."""
+    end: str
+    """Point name."""
+    label: str
+    """What it is."""
+    colour: tuple[int, int, int]
+    """RGB, 0-255."""
+    radius: float
+    """Drawn radius, m."""
+
+
+MEMBERS: tuple[Member, ...] = (
+    Member("N", "A+", "slip tube S2", (31, 119, 180), 0.011),
+    Member("C+", "M", "slip tube S1", (255, 127, 14), 0.011),
+    Member("A", "B", "leg AB", (110, 110, 110), 0.005),
+    Member("C", "B", "elbow handspike", (44, 160, 44), 0.007),
+    Member("B", "R", "elbow handspike", (44, 160, 44), 0.007),
+    Member("C", "D", "forearm C-D", (140, 86, 75), 0.008),
+    Member("H", "F", "slip tube S3", (148, 103, 189), 0.009),
+    Member("E", "F", "rod EF", (110, 110, 110), 0.004),
+    Member("D", "E", "wrist crank DE", (214, 39, 40), 0.007),
+    Member("D", "I", "hand DI", (214, 39, 40), 0.006),
+)
+"""The drawn members, as in ``hha_plant.figures``."""
+
+MOTORS: tuple[tuple[str, str, str], ...] = (("Q", "M1", "O"), ("O", "M2", "Q"), ("G", "M3", "D"))
+"""(point, motor name, point that gives the motor's axis direction)."""
+
+
+def drawing_points(q: Sequence[float], p: ArmParams) -> dict[str, Point]:
+    """forward_kinematics(q, p) plus the far ends ``A+`` of S2 and ``C+`` of S1, m."""
+    pts = dict(forward_kinematics(q, p))
+    pts["A+"] = tuple(2 * a - n for a, n in zip(pts["A"], pts["N"], strict=True))  # type: ignore[assignment]
+    pts["C+"] = tuple(2 * c - m for c, m in zip(pts["C"], pts["M"], strict=True))  # type: ignore[assignment]
+    return pts
+
+
+def segment_pose(a: Point, b: Point) -> tuple[np.ndarray, np.ndarray, float]:
+    """(midpoint m, wxyz quaternion turning +z onto a->b, length m) of a segment."""
+    pa, pb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    d = pb - pa
+    length = float(np.linalg.norm(d))
+    mid = (pa + pb) / 2
+    if length == 0.0:
+        return mid, np.array([1.0, 0.0, 0.0, 0.0]), 0.0
+    u = d / length
+    z = np.array([0.0, 0.0, 1.0])
+    c = float(np.dot(z, u))
+    if c < -1.0 + 1e-12:
+        return mid, np.array([0.0, 1.0, 0.0, 0.0]), length
+    axis = np.cross(z, u)
+    w = 1.0 + c
+    quat = np.array([w, *axis])
+    return mid, quat / np.linalg.norm(quat), length
+
+
+def payload_radius(payload_mass: float) -> float:
+    """Drawn radius of the payload sphere, m, for a payload in kg (>= 0)."""
+    return 0.012 + 0.008 * max(payload_mass, 0.0) ** (1.0 / 3.0)
+
+
+class ArmScene:
+    """The arm at one pose as viser scene nodes under ``prefix``."""
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        params: ArmParams,
+        q: Sequence[float],
+        prefix: str = "/arm",
+        ghost: bool = False,
+    ) -> None:
+        """params: geometry; q: initial pose, m; ghost: translucent (the desired pose)."""
+        self.params = params
+        self.prefix = prefix
+        scene = server.scene
+        pts = drawing_points(q, params)
+        opacity = 0.28 if ghost else None
+        self._members: list[tuple[Member, viser.CylinderHandle]] = []
+        for k, m in enumerate(MEMBERS):
+            mid, quat, length = segment_pose(pts[m.start], pts[m.end])
+            colour = (170, 170, 190) if ghost else m.colour
+            handle = scene.add_cylinder(
+                f"{prefix}/member{k}", radius=m.radius * (0.8 if ghost else 1.0), height=length,
+                color=colour, opacity=opacity, position=mid, wxyz=quat, radial_segments=16,
+                cast_shadow=not ghost, receive_shadow=False,
+            )  # fmt: skip
+            self._members.append((m, handle))
+        self._motors: list[tuple[str, str, viser.BoxHandle]] = []
+        self._hand: viser.IcosphereHandle | None = None
+        self._labels: dict[str, viser.LabelHandle] = {}
+        if ghost:
+            return
+        for point, name, towards in MOTORS:
+            _, quat, _ = segment_pose(pts[point], pts[towards])
+            box = scene.add_box(
+                f"{prefix}/{name}", dimensions=(0.05, 0.05, 0.06), color=(40, 40, 48),
+                position=pts[point], wxyz=quat,
+            )  # fmt: skip
+            self._motors.append((point, towards, box))
+            self._labels[name] = scene.add_label(
+                f"{prefix}/{name}_label", name, position=_above(pts[point], 0.045),
+                font_size_mode="screen", font_screen_scale=0.8,
+            )  # fmt: skip
+        self._hand = scene.add_icosphere(
+            f"{prefix}/payload", radius=payload_radius(params.payload_mass),
+            color=(214, 39, 40), position=pts["I"],
+        )  # fmt: skip
+        self._labels["hand"] = scene.add_label(
+            f"{prefix}/hand_label", "hand I", position=_above(pts["I"], 0.04),
+            font_size_mode="screen", font_screen_scale=0.8,
+        )  # fmt: skip
+        # the upper-arm orbits (fixed rails along x1 through O and through Q)
+        ci, si = math.cos(params.incline), math.sin(params.incline)
+        for n, y1 in enumerate((0.0, -params.orbit_spacing)):
+            xs = (-0.03, params.l0 + 0.03)
+            a = (xs[0] * ci - y1 * si, 0.02, xs[0] * si + y1 * ci)
+            b = (xs[1] * ci - y1 * si, 0.02, xs[1] * si + y1 * ci)
+            mid, quat, length = segment_pose(a, b)
+            scene.add_cylinder(
+                f"{prefix}/orbit{n}", radius=0.004, height=length, color=(150, 150, 150),
+                position=mid, wxyz=quat, radial_segments=12,
+            )  # fmt: skip
+
+    def update(self, q: Sequence[float], payload_mass: float | None = None) -> None:
+        """Move every node to pose q (m); resize the payload sphere if given (kg)."""
+        pts = drawing_points(q, self.params)
+        for m, handle in self._members:
+            mid, quat, _ = segment_pose(pts[m.start], pts[m.end])
+            handle.position = mid
+            handle.wxyz = quat
+        for point, towards, box in self._motors:
+            _, quat, _ = segment_pose(pts[point], pts[towards])
+            box.position = pts[point]
+            box.wxyz = quat
+        if "M3" in self._labels:
+            self._labels["M3"].position = _above(pts["G"], 0.045)
+        if self._hand is not None:
+            self._hand.position = pts["I"]
+            self._labels["hand"].position = _above(pts["I"], 0.04)
+            if payload_mass is not None:
+                self._hand.radius = payload_radius(payload_mass)
+
+
+def _above(p: Point, dz: float) -> Point:
+    return (p[0], p[1], p[2] + dz)
+
+
+class WristTrails:
+    """The hand point I's actual (red) and desired (grey) paths as line segments."""
+
+    def __init__(
+        self, server: viser.ViserServer, params: ArmParams, prefix: str = "/trails"
+    ) -> None:
+        """params: geometry for forward_kinematics."""
+        self.params = params
+        zero = np.zeros((1, 2, 3), dtype=np.float32)
+        self.actual = server.scene.add_line_segments(
+            f"{prefix}/actual", zero, (214, 39, 40), thickness=3.0, thickness_units="screen"
+        )
+        self.desired = server.scene.add_line_segments(
+            f"{prefix}/desired", zero, (120, 120, 140), thickness=2.0, thickness_units="screen"
+        )
+
+    def update(self, q_path: np.ndarray, qd_path: np.ndarray) -> None:
+        """Draw the hand paths of positions (n, 3) m and desired positions (n, 3) m."""
+        for handle, path in ((self.actual, q_path), (self.desired, qd_path)):
+            if len(path) < 2:
+                continue
+            pts = np.array([forward_kinematics(tuple(qk), self.params)["I"] for qk in path])
+            handle.points = np.stack([pts[:-1], pts[1:]], axis=1).astype(np.float32)

@@ -1,0 +1,322 @@
+"""What the user set, as a frozen snapshot behind a lock, and what the run reports back.
+
+The GUI writes only here (:class:`SettingsStore`); the simulation thread reads a
+:class:`DashboardSettings` snapshot once per step (a version number compare, no copy)
+and publishes a :class:`RunStatus`. The mapping from settings to the library's objects
+(:func:`controller_config`, :func:`plant_settings`) is field copying only: every gain
+keeps the meaning and validation it has in :mod:`hha_ctrl.controllers`.
+
+Defaults are the library's (the paper's Section 4): K, k and both fixed Lambdas from
+``hha_ctrl.controllers``, the ESO bandwidths from ``hha_ctrl.eso.EsoConfig``, payload and
+disturbance gain from ``hha_plant.ArmParams``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+from enum import Enum
+
+from hha_ctrl.controllers import (
+    CONTROLLER_NAMES,
+    ControllerConfig,
+    FsmcEsoConfig,
+    SmcConfig,
+    SmcEsoConfig,
+)
+from hha_ctrl.cosim import PlantSettings
+from hha_ctrl.eso import EsoConfig
+from hha_ctrl.trajectory import Vector3
+from hha_plant import ArmParams
+
+_SMC = SmcConfig()
+_SMC_ESO = SmcEsoConfig()
+_ESO = EsoConfig()
+_ARM = ArmParams()
+
+#: Slowest and fastest pacing the dashboard accepts, simulated s per wall-clock s.
+SPEED_RANGE: tuple[float, float] = (0.01, 100.0)
+
+
+def _check_vector(name: str, value: tuple[float, ...], unit: str) -> None:
+    if len(value) != 3 or not all(
+        isinstance(v, int | float) and math.isfinite(v) and v > 0 for v in value
+    ):
+        raise ValueError(
+            f"DashboardSettings.{name} must be 3 finite numbers > 0 {unit} (one per joint), "
+            f"got {value!r}"
+        )
+
+
+@dataclass(frozen=True)
+class DashboardSettings:
+    """Everything the user can change while the run goes on (SI units)."""
+
+    controller: str = "fsmc-eso"
+    """Controller name, one of ``hha_ctrl.controllers.CONTROLLER_NAMES``."""
+    surface_gain: Vector3 = _SMC.surface_gain
+    """K per joint, 1/s (> 0); shared by the three controllers."""
+    smc_switching_gain: Vector3 = _SMC.switching_gain
+    """Lambda per joint of the SMC, m/s^2 (> 0)."""
+    eso_switching_gain: Vector3 = _SMC_ESO.switching_gain
+    """Lambda per joint of the SMC-ESO, m/s^2 (> 0); FSMC-ESO schedules its own."""
+    reaching_gain: Vector3 = _SMC.reaching_gain
+    """k per joint, 1/s (> 0); shared by the three controllers."""
+    observer_bandwidth: Vector3 = tuple(w for w in _ESO.bandwidths)  # type: ignore[assignment]
+    """ESO bandwidth w0 per joint, rad/s (> 0): gains (3 w0, 3 w0^2, w0^3)."""
+    disturbance_gain: float = _ARM.disturbance_gain
+    """Gain on the plant's eq. (20) disturbance, 1 (>= 0; 1 = the paper's)."""
+    payload_mass: float = _ARM.payload_mass
+    """Payload at the hand, kg (>= 0); the controller's nominal model does not know it."""
+    speed: float = 1.0
+    """Pacing, simulated s per wall-clock s, in SPEED_RANGE; inf = as fast as it goes."""
+
+    def __post_init__(self) -> None:
+        if self.controller not in CONTROLLER_NAMES:
+            raise ValueError(
+                f"DashboardSettings.controller must be one of {CONTROLLER_NAMES}, "
+                f"got {self.controller!r}"
+            )
+        _check_vector("surface_gain", self.surface_gain, "1/s")
+        _check_vector("smc_switching_gain", self.smc_switching_gain, "m/s^2")
+        _check_vector("eso_switching_gain", self.eso_switching_gain, "m/s^2")
+        _check_vector("reaching_gain", self.reaching_gain, "1/s")
+        _check_vector("observer_bandwidth", self.observer_bandwidth, "rad/s")
+        for name in ("disturbance_gain", "payload_mass"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ValueError(
+                    f"DashboardSettings.{name} must be a finite number >= 0, got {v!r}"
+                )
+        lo, hi = SPEED_RANGE
+        s = self.speed
+        if not (isinstance(s, int | float) and (s == math.inf or lo <= s <= hi)):
+            raise ValueError(
+                f"DashboardSettings.speed must be in [{lo:g}, {hi:g}] (simulated s per s) or "
+                f"inf, got {s!r}"
+            )
+
+    @property
+    def switching_gain(self) -> Vector3 | None:
+        """The fixed Lambda of the chosen controller, m/s^2 (None for FSMC-ESO)."""
+        return {
+            "smc": self.smc_switching_gain,
+            "smc-eso": self.eso_switching_gain,
+        }.get(self.controller)
+
+    def control_fields(self) -> tuple[object, ...]:
+        """The values the controller is built from (a change needs a new controller)."""
+        return (
+            self.controller, self.surface_gain, self.switching_gain, self.reaching_gain,
+            self.observer_bandwidth if self.controller != "smc" else None,
+        )  # fmt: skip
+
+
+def controller_config(settings: DashboardSettings, name: str | None = None) -> ControllerConfig:
+    """The ``hha_ctrl`` configuration of controller ``name`` (default: the chosen one)."""
+    name = name or settings.controller
+    observer = EsoConfig.from_bandwidths(settings.observer_bandwidth)
+    common = {"surface_gain": settings.surface_gain, "reaching_gain": settings.reaching_gain}
+    if name == "smc":
+        return SmcConfig(switching_gain=settings.smc_switching_gain, **common)
+    if name == "smc-eso":
+        return SmcEsoConfig(switching_gain=settings.eso_switching_gain, observer=observer, **common)
+    if name == "fsmc-eso":
+        return FsmcEsoConfig(observer=observer, **common)
+    raise ValueError(f"unknown controller {name!r}; choose one of {CONTROLLER_NAMES}")
+
+
+def plant_settings(settings: DashboardSettings) -> PlantSettings:
+    """The FMU's tunable parameters for ``settings``."""
+    return PlantSettings(
+        payload_mass=float(settings.payload_mass),
+        disturbance_gain=float(settings.disturbance_gain),
+    )
+
+
+class RunState(Enum):
+    """What the simulation thread is doing."""
+
+    STARTING = "starting"
+    RUNNING = "running"
+    PAUSED = "paused"
+    STOPPED = "stopped"
+
+
+@dataclass(frozen=True)
+class RunStatus:
+    """What the simulation thread last reported (read by the GUI)."""
+
+    state: RunState = RunState.STARTING
+    """Running, paused, or stopped (diverged / could not start: see ``message``)."""
+    message: str = ""
+    """Why the run stopped, or an empty string."""
+    refused: str = ""
+    """Why the latest settings were not applied (the library refused them), or empty."""
+    time: float = 0.0
+    """Simulated time of the latest step, s."""
+    real_time_factor: float = math.nan
+    """Simulated s per wall-clock s over the last second of running, 1."""
+    controller: str = ""
+    """Name of the controller in use."""
+    controller_config: ControllerConfig | None = None
+    """The configuration the controller in use was built from."""
+    plant: PlantSettings | None = None
+    """The plant parameters in use."""
+    run_id: int = 0
+    """Number of the run (incremented by every reset)."""
+    applied_version: int = -1
+    """Settings version the run has applied (compare with SettingsStore.version)."""
+
+
+@dataclass
+class _Requests:
+    paused: bool = False
+    step_credit: int = 0
+    reset: bool = False
+    shutdown: bool = False
+    changed_at: float = field(default_factory=time.monotonic)
+
+
+class SettingsStore:
+    """The lock-protected settings the GUI writes and the simulation thread reads.
+
+    ``update`` validates through :class:`DashboardSettings` (ValueError names the field)
+    and bumps ``version``; run requests (pause, single-step, reset, shutdown) wake a
+    thread blocked in :meth:`wait_for_run`.
+    """
+
+    def __init__(self, initial: DashboardSettings | None = None) -> None:
+        """initial: the starting settings (default: the library's defaults)."""
+        self._lock = threading.Condition()
+        self._settings = initial or DashboardSettings()
+        self._version = 0
+        self._requests = _Requests()
+        self._status = RunStatus()
+
+    # -- settings ------------------------------------------------------------------------
+    def snapshot(self) -> tuple[int, DashboardSettings]:
+        """(version, settings) at this moment."""
+        with self._lock:
+            return self._version, self._settings
+
+    @property
+    def version(self) -> int:
+        """Incremented by every accepted update."""
+        return self._version
+
+    def last_change(self) -> float:
+        """``time.monotonic()`` of the latest accepted update, s."""
+        with self._lock:
+            return self._requests.changed_at
+
+    def update(self, **changes: object) -> DashboardSettings:
+        """Replace fields (names of DashboardSettings); returns the new settings."""
+        with self._lock:
+            new = dataclasses.replace(self._settings, **changes)
+            if new != self._settings:
+                self._settings = new
+                self._version += 1
+                self._requests.changed_at = time.monotonic()
+                self._lock.notify_all()
+            return new
+
+    def set_joint(self, name: str, joint: int, value: float) -> DashboardSettings:
+        """Set entry ``joint`` (0, 1, 2) of the 3-vector field ``name``."""
+        if joint not in (0, 1, 2):
+            raise ValueError(f"joint index must be 0, 1 or 2, got {joint!r}")
+        with self._lock:
+            vector = list(getattr(self._settings, name))
+            vector[joint] = float(value)
+            return self.update(**{name: tuple(vector)})
+
+    # -- run requests --------------------------------------------------------------------
+    def set_paused(self, paused: bool) -> None:
+        """Pause (the thread blocks between steps) or resume."""
+        with self._lock:
+            self._requests.paused = bool(paused)
+            self._requests.step_credit = 0
+            self._lock.notify_all()
+
+    @property
+    def paused(self) -> bool:
+        """True while the user asked for a pause."""
+        return self._requests.paused
+
+    def request_steps(self, count: int) -> None:
+        """While paused: let ``count`` (>= 1) more communication steps run."""
+        if not (isinstance(count, int) and count >= 1):
+            raise ValueError(f"single-step count must be an integer >= 1, got {count!r}")
+        with self._lock:
+            self._requests.step_credit += count
+            self._lock.notify_all()
+
+    def request_reset(self) -> None:
+        """Start a new run from the initial state with the current settings."""
+        with self._lock:
+            self._requests.reset = True
+            self._lock.notify_all()
+
+    def request_shutdown(self) -> None:
+        """Ask the simulation thread to end."""
+        with self._lock:
+            self._requests.shutdown = True
+            self._lock.notify_all()
+
+    @property
+    def shutdown_requested(self) -> bool:
+        """True once :meth:`request_shutdown` was called."""
+        return self._requests.shutdown
+
+    @property
+    def reset_requested(self) -> bool:
+        """True while a reset request waits to be taken."""
+        return self._requests.reset
+
+    def take_reset(self) -> bool:
+        """True (once) if a reset was requested since the last call."""
+        with self._lock:
+            wanted, self._requests.reset = self._requests.reset, False
+            return wanted
+
+    def wait_for_run(self, timeout: float) -> bool:
+        """Block while paused without step credit; True if one step may run now.
+
+        Returns False after ``timeout`` s, or at once on a reset/shutdown request, so
+        the caller can handle those. Consumes one step credit when paused.
+        """
+        deadline = time.monotonic() + timeout
+        with self._lock:
+            while True:
+                r = self._requests
+                if r.shutdown or r.reset:
+                    return False
+                if not r.paused:
+                    return True
+                if r.step_credit > 0:
+                    r.step_credit -= 1
+                    return True
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self._lock.wait(left)
+
+    def wait_for_request(self, timeout: float) -> None:
+        """Block up to ``timeout`` s or until any update or request arrives."""
+        with self._lock:
+            self._lock.wait(timeout)
+
+    # -- status --------------------------------------------------------------------------
+    def publish(self, **changes: object) -> RunStatus:
+        """Replace fields of the run status (called by the simulation thread)."""
+        with self._lock:
+            self._status = dataclasses.replace(self._status, **changes)
+            return self._status
+
+    def status(self) -> RunStatus:
+        """The latest run status."""
+        with self._lock:
+            return self._status
