@@ -18,7 +18,7 @@ Matrix3 = tuple[Vector3, Vector3, Vector3]
 
 #: Eq. (20) of the paper, per joint: (constant N, viscous N s/m, sin(q) N, Coulomb N).
 #: The paper writes ``sin(q_i)`` with q_i in metres; we keep that literally.
-DISTURBANCE_COEFFICIENTS: tuple[Vector3 | tuple[float, float, float, float], ...] = (
+DISTURBANCE_COEFFICIENTS: tuple[tuple[float, float, float, float], ...] = (
     (10.0, 20.0, 20.0, 5.0),
     (10.0, 20.0, 20.0, 5.0),
     (8.0, 15.0, 15.0, 3.0),
@@ -117,18 +117,82 @@ def _accel(
     q1: float, q2: float, q3: float, v1: float, v2: float, v3: float,
     t1: float, t2: float, t3: float, p: ArmParams,
 ) -> Vector3:  # fmt: skip
+    return _accel_signed(
+        q1, q2, q3, v1, v2, v3, t1, t2, t3, p, _sign(v1), _sign(v2), _sign(v3)
+    )  # fmt: skip
+
+
+def _accel_signed(
+    q1: float, q2: float, q3: float, v1: float, v2: float, v3: float,
+    t1: float, t2: float, t3: float, p: ArmParams, s1: float, s2: float, s3: float,
+) -> Vector3:  # fmt: skip
+    """Accelerations with the Coulomb signs of eq. (20) given (s_i in {-1, 0, 1}) instead of
+    taken from v: the integrator holds them over an interval between velocity reversals."""
     m11, m12, m13, m22, m23, m33, h1, h2, h3, g1, g2, g3 = gen.dynamics_terms(
         q1, q2, q3, v1, v2, v3, p.coefficients
     )
     k = p.disturbance_gain
     if k:
-        d1, d2, d3 = disturbance((q1, q2, q3), (v1, v2, v3), k)
-    else:
-        d1 = d2 = d3 = 0.0
+        (a1, b1, c1, e1), (a2, b2, c2, e2), (a3, b3, c3, e3) = DISTURBANCE_COEFFICIENTS
+        h1 += k * (a1 + b1 * v1 + c1 * math.sin(q1) + e1 * s1)
+        h2 += k * (a2 + b2 * v2 + c2 * math.sin(q2) + e2 * s2)
+        h3 += k * (a3 + b3 * v3 + c3 * math.sin(q3) + e3 * s3)
     return solve_symmetric3(
-        m11, m12, m13, m22, m23, m33,
-        t1 - h1 - g1 - d1, t2 - h2 - g2 - d2, t3 - h3 - g3 - d3,
+        m11, m12, m13, m22, m23, m33, t1 - h1 - g1, t2 - h2 - g2, t3 - h3 - g3
     )  # fmt: skip
+
+
+def _accel_stuck(
+    q1: float, q2: float, q3: float, v1: float, v2: float, v3: float,
+    t1: float, t2: float, t3: float, p: ArmParams, s1: float, s2: float, s3: float,
+    stuck: tuple[bool, bool, bool],
+) -> tuple[float, float, float, float, float, float]:  # fmt: skip
+    """Accelerations (m/s^2) with the ``stuck`` tubes held at rest by Coulomb friction,
+    and for each stuck tube the sign ratio s* = (friction force needed) / (Coulomb force
+    of eq. 20) (|s*| <= 1 while it can stick; 0 for tubes that slide with signs s_i)."""
+    m11, m12, m13, m22, m23, m33, h1, h2, h3, g1, g2, g3 = gen.dynamics_terms(
+        q1, q2, q3, v1, v2, v3, p.coefficients
+    )
+    k = p.disturbance_gain
+    (a1, b1, c1, e1), (a2, b2, c2, e2), (a3, b3, c3, e3) = DISTURBANCE_COEFFICIENTS
+    coulomb = (k * e1, k * e2, k * e3)
+    signs = (s1, s2, s3)
+    f = [
+        t1 - h1 - g1 - k * (a1 + b1 * v1 + c1 * math.sin(q1)),
+        t2 - h2 - g2 - k * (a2 + b2 * v2 + c2 * math.sin(q2)),
+        t3 - h3 - g3 - k * (a3 + b3 * v3 + c3 * math.sin(q3)),
+    ]
+    rows = [[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]]
+    rhs = list(f)
+    for j in range(3):
+        if stuck[j]:
+            rows[j] = [1.0 if i == j else 0.0 for i in range(3)]
+            rhs[j] = 0.0
+        else:
+            rhs[j] -= coulomb[j] * signs[j]
+    acc = _solve3(rows, rhs)
+    full = ((m11, m12, m13), (m12, m22, m23), (m13, m23, m33))
+    ratio = [0.0, 0.0, 0.0]
+    for j in range(3):
+        if stuck[j]:
+            needed = f[j] - sum(full[j][i] * acc[i] for i in range(3))
+            ratio[j] = needed / coulomb[j] if coulomb[j] > 0 else math.copysign(math.inf, needed)
+    return (acc[0], acc[1], acc[2], ratio[0], ratio[1], ratio[2])
+
+
+def _solve3(a: list[list[float]], b: list[float]) -> Vector3:
+    """Solve a general 3x3 system by Cramer's rule (plain floats)."""
+    (a11, a12, a13), (a21, a22, a23), (a31, a32, a33) = a
+    c11 = a22 * a33 - a23 * a32
+    c12 = a23 * a31 - a21 * a33
+    c13 = a21 * a32 - a22 * a31
+    inv = 1.0 / (a11 * c11 + a12 * c12 + a13 * c13)
+    b1, b2, b3 = b
+    return (
+        (b1 * c11 + b2 * (a13 * a32 - a12 * a33) + b3 * (a12 * a23 - a13 * a22)) * inv,
+        (b1 * c12 + b2 * (a11 * a33 - a13 * a31) + b3 * (a13 * a21 - a11 * a23)) * inv,
+        (b1 * c13 + b2 * (a12 * a31 - a11 * a32) + b3 * (a11 * a22 - a12 * a21)) * inv,
+    )
 
 
 def inverse_dynamics(

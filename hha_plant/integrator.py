@@ -12,7 +12,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from hha_plant.dynamics import Vector3, _accel
+from hha_plant.dynamics import Vector3, _accel_signed, _accel_stuck
 from hha_plant.params import ArmParams
 
 
@@ -48,6 +48,188 @@ def _check_state(t: float, q: Vector3, dq: Vector3, p: ArmParams) -> None:
             )
 
 
+#: Stick-slip events (a tube reversing, or a stuck tube breaking away) located per substep;
+#: past this many in one substep the rest of it is a plain step with the modes it has.
+MAX_EVENTS_PER_SUBSTEP = 8
+#: Time tolerance of a located event, relative to the substep length.
+EVENT_TIME_TOLERANCE = 1e-12
+
+State6 = tuple[float, float, float, float, float, float]
+Flags3 = tuple[bool, bool, bool]
+NOT_STUCK: Flags3 = (False, False, False)
+
+
+def _sign(x: float) -> float:
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+def _rk4_frozen(
+    x: State6, dt: float, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3 = NOT_STUCK
+) -> State6:
+    """One classical RK4 step of length dt (s) with the Coulomb signs of eq. (20) held and
+    the ``stuck`` tubes held at rest."""
+    q1, q2, q3, v1, v2, v3 = x
+    t1, t2, t3 = tau
+    s1, s2, s3 = signs
+    if stuck == NOT_STUCK:
+        acc = _accel_signed
+
+        def accel(*state: float) -> Vector3:
+            return acc(*state, t1, t2, t3, p, s1, s2, s3)
+    else:
+
+        def accel(*state: float) -> Vector3:
+            return _accel_stuck(*state, t1, t2, t3, p, s1, s2, s3, stuck)[:3]
+
+    half = 0.5 * dt
+    a1, a2, a3 = accel(q1, q2, q3, v1, v2, v3)
+    w1, w2, w3 = v1 + half * a1, v2 + half * a2, v3 + half * a3
+    b1, b2, b3 = accel(q1 + half * v1, q2 + half * v2, q3 + half * v3, w1, w2, w3)
+    x1, x2, x3 = v1 + half * b1, v2 + half * b2, v3 + half * b3
+    c1, c2, c3 = accel(q1 + half * w1, q2 + half * w2, q3 + half * w3, x1, x2, x3)
+    y1, y2, y3 = v1 + dt * c1, v2 + dt * c2, v3 + dt * c3
+    d1, d2, d3 = accel(q1 + dt * x1, q2 + dt * x2, q3 + dt * x3, y1, y2, y3)
+    sixth = dt / 6.0
+    return (
+        q1 + sixth * (v1 + 2 * w1 + 2 * x1 + y1),
+        q2 + sixth * (v2 + 2 * w2 + 2 * x2 + y2),
+        q3 + sixth * (v3 + 2 * w3 + 2 * x3 + y3),
+        v1 + sixth * (a1 + 2 * b1 + 2 * c1 + d1),
+        v2 + sixth * (a2 + 2 * b2 + 2 * c2 + d2),
+        v3 + sixth * (a3 + 2 * b3 + 2 * c3 + d3),
+    )
+
+
+def _stick_ratio(x: State6, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3, j: int):
+    """s* of stuck tube j at state x (friction needed over Coulomb force; |s*| > 1: it slips)."""
+    return _accel_stuck(*x, *tau, p, *signs, stuck)[3 + j]
+
+
+def _resolve_rest(
+    x: State6, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3, at_rest: list[int]
+) -> tuple[Vector3, Flags3]:
+    """Modes of tubes at rest (v = 0). eq. (20)'s sgn(0) is, in Filippov's sense, any value
+    in [-1, 1]: a tube at rest sticks while the friction needed to hold it, s* times the
+    Coulomb force, is within the Coulomb force (|s*| <= 1); otherwise it moves off in the
+    direction it is pushed, sign(s*). All tubes at rest start held; those that slip are
+    released, and the check repeats with the new modes until nothing changes."""
+    s, k = list(signs), list(stuck)
+    for j in at_rest:  # first hold every tube at rest, then release those that slip
+        k[j] = True
+        s[j] = 0.0
+    for _ in range(3):
+        released = False
+        for j in at_rest:
+            if not k[j]:
+                continue
+            ratio = _stick_ratio(x, tau, p, (s[0], s[1], s[2]), (k[0], k[1], k[2]), j)
+            if abs(ratio) > 1.0:
+                k[j] = False
+                s[j] = 1.0 if ratio > 0 else -1.0
+                released = True
+        if not released:
+            break
+    return (s[0], s[1], s[2]), (k[0], k[1], k[2])
+
+
+def _event_time(f0: float, f1: float, span: float, f: Callable[[float], float]) -> float:
+    """Root in (0, span] s of f, which has f(0) = f0 and f(span) = f1 of opposite signs
+    (Illinois regula falsi); returns a time at or just past the root."""
+    lo, hi, f_lo, f_hi = 0.0, span, f0, f1
+    side = 0
+    for _ in range(60):
+        if hi - lo <= EVENT_TIME_TOLERANCE * span:
+            break
+        mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+        if not (lo < mid < hi):
+            mid = 0.5 * (lo + hi)
+        f_mid = f(mid)
+        if f_mid == 0.0:
+            return mid
+        if (f_mid > 0) == (f_lo > 0):
+            lo, f_lo = mid, f_mid
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+        else:
+            hi, f_hi = mid, f_mid
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+    return hi
+
+
+def _first_event(
+    x: State6, end: State6, span: float, tau: Vector3, p: ArmParams, signs: Vector3,
+    stuck: Flags3,
+) -> tuple[float, int, str] | None:  # fmt: skip
+    """Earliest (time s, joint, "reversal" | "breakaway") in (0, span] of the step from x
+    that ends at ``end`` with these modes, or None."""
+
+    def state(t: float) -> State6:
+        return _rk4_frozen(x, t, tau, p, signs, stuck)
+
+    def slip_margin(xt: State6, j: int) -> float:
+        return abs(_stick_ratio(xt, tau, p, signs, stuck, j)) - 1.0
+
+    events: list[tuple[float, int, str]] = []
+    for j in range(3):
+        if not stuck[j] and end[3 + j] * signs[j] < 0.0:
+            t_j = _event_time(x[3 + j], end[3 + j], span, lambda t, j=j: state(t)[3 + j])
+            events.append((t_j, j, "reversal"))
+        elif stuck[j]:
+            margin_end = slip_margin(end, j)
+            if margin_end > 0.0:
+                t_j = _event_time(
+                    slip_margin(x, j), margin_end, span, lambda t, j=j: slip_margin(state(t), j)
+                )
+                events.append((t_j, j, "breakaway"))
+    return min(events) if events else None
+
+
+def _substep(x: State6, dt: float, tau: Vector3, p: ArmParams) -> State6:
+    """Advance by dt (s), treating eq. (20)'s Coulomb term sgn(q') as stick-slip friction.
+
+    sgn(q') is discontinuous where a tube reverses, and a plain RK4 step across that is
+    only first-order accurate. So each reversal is located (to ``EVENT_TIME_TOLERANCE``),
+    the tube is brought to rest there and then sticks or moves off (``_resolve_rest``);
+    a stuck tube is held at rest until the friction it needs exceeds the Coulomb force,
+    and that breakaway is located too. Between events the motion is smooth and RK4 keeps
+    its fourth order."""
+    signs = (_sign(x[3]), _sign(x[4]), _sign(x[5]))
+    if not p.disturbance_gain:
+        return _rk4_frozen(x, dt, tau, p, signs)
+    stuck = NOT_STUCK
+    at_rest = [j for j in range(3) if signs[j] == 0.0]
+    remaining = dt
+    for _ in range(MAX_EVENTS_PER_SUBSTEP):
+        if at_rest:
+            signs, stuck = _resolve_rest(x, tau, p, signs, stuck, at_rest)
+            at_rest = []
+        end = _rk4_frozen(x, remaining, tau, p, signs, stuck)
+        event = _first_event(x, end, remaining, tau, p, signs, stuck)
+        if event is None:
+            return end
+        t_event, joint, kind = event
+        x = _rk4_frozen(x, t_event, tau, p, signs, stuck)
+        s, k = list(signs), list(stuck)
+        if kind == "reversal":
+            x = (*x[: 3 + joint], 0.0, *x[4 + joint :])  # type: ignore[assignment]
+            s[joint] = 0.0
+            at_rest = [joint]
+        else:
+            ratio = _stick_ratio(x, tau, p, signs, stuck, joint)
+            k[joint] = False
+            s[joint] = 1.0 if ratio > 0 else -1.0
+        signs, stuck = (s[0], s[1], s[2]), (k[0], k[1], k[2])
+        remaining -= t_event
+        if remaining <= EVENT_TIME_TOLERANCE * dt:
+            if at_rest:
+                _, stuck = _resolve_rest(x, tau, p, signs, stuck, at_rest)
+            return x
+    return _rk4_frozen(x, remaining, tau, p, signs, stuck)
+
+
 def rk4_step(
     t: float,
     q: Sequence[float],
@@ -59,50 +241,31 @@ def rk4_step(
 ) -> StepResult:
     """Advance the plant from time ``t`` (s) by ``h`` (s) under constant thrust ``tau`` (N).
 
-    q: m; dq: m/s. Raises ``ValueError`` for a non-positive or non-finite ``h``, a
-    ``substeps`` < 1, or non-finite thrust; ``StrokeRangeError`` if a tube leaves its
-    stroke and ``PlantDivergenceError`` on NaN/inf, both naming the time.
+    q: m; dq: m/s. ``substeps`` RK4 steps per ``h``; velocity reversals inside a substep
+    are located and stepped across (see ``_substep``). Raises ``ValueError`` for a
+    non-positive or non-finite ``h``, a ``substeps`` < 1, or non-finite thrust;
+    ``StrokeRangeError`` if a tube leaves its stroke and ``PlantDivergenceError`` on
+    NaN/inf, both naming the time.
     """
     if not (math.isfinite(h) and h > 0):
         raise ValueError(f"step size h must be a finite number > 0 s, got {h!r}")
     if not (isinstance(substeps, int) and substeps >= 1):
         raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
-    t1, t2, t3 = (float(x) for x in tau)
-    if not (math.isfinite(t1) and math.isfinite(t2) and math.isfinite(t3)):
+    thrust = (float(tau[0]), float(tau[1]), float(tau[2]))
+    if not all(math.isfinite(x) for x in thrust):
         raise ValueError(f"thrust tau must be finite, got {tuple(tau)} at t = {t:.6f} s")
-    q1, q2, q3 = (float(x) for x in q)
-    v1, v2, v3 = (float(x) for x in dq)
+    x: State6 = (float(q[0]), float(q[1]), float(q[2]), float(dq[0]), float(dq[1]), float(dq[2]))
     dt = h / substeps
-    half = 0.5 * dt
-    sixth = dt / 6.0
     for k in range(substeps):
         try:
-            a1, a2, a3 = _accel(q1, q2, q3, v1, v2, v3, t1, t2, t3, p)
-            b1, b2, b3 = _accel(
-                q1 + half * v1, q2 + half * v2, q3 + half * v3,
-                v1 + half * a1, v2 + half * a2, v3 + half * a3, t1, t2, t3, p,
-            )  # fmt: skip
-            w1, w2, w3 = v1 + half * a1, v2 + half * a2, v3 + half * a3
-            c1, c2, c3 = _accel(
-                q1 + half * w1, q2 + half * w2, q3 + half * w3,
-                v1 + half * b1, v2 + half * b2, v3 + half * b3, t1, t2, t3, p,
-            )  # fmt: skip
-            x1, x2, x3 = v1 + half * b1, v2 + half * b2, v3 + half * b3
-            y1, y2, y3 = v1 + dt * c1, v2 + dt * c2, v3 + dt * c3
-            d1, d2, d3 = _accel(q1 + dt * x1, q2 + dt * x2, q3 + dt * x3, y1, y2, y3, t1, t2, t3, p)
+            x = _substep(x, dt, thrust, p)
         except (ValueError, ZeroDivisionError) as exc:  # acos/sqrt domain: not assembled
             raise StrokeRangeError(
                 f"the linkage cannot be assembled during the step at t = "
-                f"{t + k * dt:.6f} s (q = {(q1, q2, q3)}): {exc}"
+                f"{t + k * dt:.6f} s (q = {x[:3]}): {exc}"
             ) from exc
-        q1 += sixth * (v1 + 2 * w1 + 2 * x1 + y1)
-        q2 += sixth * (v2 + 2 * w2 + 2 * x2 + y2)
-        q3 += sixth * (v3 + 2 * w3 + 2 * x3 + y3)
-        v1 += sixth * (a1 + 2 * b1 + 2 * c1 + d1)
-        v2 += sixth * (a2 + 2 * b2 + 2 * c2 + d2)
-        v3 += sixth * (a3 + 2 * b3 + 2 * c3 + d3)
-        _check_state(t + (k + 1) * dt, (q1, q2, q3), (v1, v2, v3), p)
-    return StepResult(q=(q1, q2, q3), dq=(v1, v2, v3))
+        _check_state(t + (k + 1) * dt, x[:3], x[3:], p)
+    return StepResult(q=x[:3], dq=x[3:])
 
 
 def simulate_open_loop(

@@ -8,6 +8,8 @@ and everything else as an error-status log message (see fmu/README.md).
 
 from __future__ import annotations
 
+import re
+
 import math
 
 import numpy as np
@@ -83,7 +85,7 @@ def test_step_leaving_the_stroke_is_discarded_and_names_the_joint(hha_instance) 
     before = instance.get(*OUTPUTS)
     instance.set(tau1=30000.0)
     message = assert_discarded_unchanged(instance, 0.0, H, before)
-    assert "q1 = 0.320359 m left the stroke range [0.185, 0.315] m" in message
+    assert re.search(r"q1 = 0\.3203\d\d m left the stroke range \[0\.185, 0\.315\] m", message)
     instance.set(tau1=0.0)
     assert instance.step(0.0, H) == 0  # the instance is still usable
 

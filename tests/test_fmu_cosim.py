@@ -143,17 +143,16 @@ def test_gravity_balance_holds_still(hha_instance) -> None:
     assert np.max(np.abs(run[:, 3:6])) < 1e-12
 
 
-def test_static_balance_with_disturbance_stays_within_coulomb_chatter(hha_instance) -> None:
-    """With eq. (20) on, G(q0) + D(q0, 0) balances the arm at rest, but the Coulomb term
-    5 sgn(q') switches on round-off velocities, so the arm chatters (|dq| ~ 1e-3 m/s)
-    and creeps: under 0.1 mm in 1 s (about 1.4 mm in 4 s; see fmu/README.md)."""
+def test_static_balance_with_disturbance_holds_still(hha_instance) -> None:
+    """With eq. (20) on, G(q0) + D(q0, 0) balances the arm at rest; the Coulomb term holds
+    it there (the integrator's Filippov treatment of sgn(0), see hha_plant/README.md)."""
     instance = hha_instance()
     instance.initialize()
     tau = static_balance()
     run = fmu_run(instance, constant(tau), 1000)
     np.testing.assert_array_equal(run, reference(constant(tau), 1000))
-    assert np.max(np.abs(run[:, :3] - PAPER_INITIAL_POSITION)) < 1e-4
-    assert np.max(np.abs(run[:, 3:6])) < 2e-3
+    assert np.max(np.abs(run[:, :3] - PAPER_INITIAL_POSITION)) < 1e-12
+    assert np.max(np.abs(run[:, 3:6])) < 1e-12
 
 
 def test_two_instances_are_independent(hha_instance) -> None:

@@ -142,3 +142,55 @@ def test_leaving_stroke_raises_with_joint_and_time() -> None:
         for n in range(2000):
             r = hp.rk4_step(n * 1e-3, q, dq, (2000.0, 0.0, 0.0), 1e-3, P)
             q, dq = r.q, r.dq
+
+
+def test_static_balance_with_eq20_sticks_at_rest() -> None:
+    """At rest eq. (20) is 10 + 20 sin(q) plus a Coulomb force of up to 5 N (3 N) that holds
+    the tube while the rest of the forces are within it (Filippov's sgn(0) in [-1, 1])."""
+    rest = hp.disturbance(Q_MID, (0, 0, 0))
+    balance = [g + d for g, d in zip(hp.gravity_vector(Q_MID, P), rest, strict=True)]
+    for push in (0.0, 4.9, -4.9):  # within the 5 N Coulomb force on tube 1: it stays
+        tau = (balance[0] + push, balance[1], balance[2])
+        traj = hp.simulate_open_loop(Q_MID, (0, 0, 0), lambda t, tau=tau: tau, 0.5, 1e-3, P)
+        assert traj[-1][1] == Q_MID
+        assert traj[-1][2] == (0.0, 0.0, 0.0)
+    tau = (balance[0] + 5.5, balance[1], balance[2])  # beyond it: tube 1 breaks away, forward
+    traj = hp.simulate_open_loop(Q_MID, (0, 0, 0), lambda t: tau, 0.1, 1e-3, P)
+    assert traj[-1][2][0] > 0.0
+
+
+def _computed_torque_run(substeps: int, p: hp.ArmParams) -> np.ndarray:
+    """2 s of the paper's trajectory under tau = M (qd'' + 400 e + 40 e') + C q' + G with no
+    compensation of eq. (20): the tubes reverse, stick and break away many times."""
+    w = math.pi
+    q, dq = hp.PAPER_INITIAL_POSITION, (0.0, 0.0, 0.0)
+    rows = [(*q, *dq)]
+    for n in range(2000):
+        t = n * 1e-3
+        qd = (
+            0.25 - 0.05 * math.sin(w * t),
+            0.15 + 0.05 * math.sin(w * t),
+            0.09 + 0.03 * math.cos(w * t),
+        )
+        vd = (-0.05 * w * math.cos(w * t), 0.05 * w * math.cos(w * t), -0.03 * w * math.sin(w * t))
+        ad = (
+            0.05 * w * w * math.sin(w * t),
+            -0.05 * w * w * math.sin(w * t),
+            -0.03 * w * w * math.cos(w * t),
+        )
+        acc = [ad[i] + 400 * (qd[i] - q[i]) + 40 * (vd[i] - dq[i]) for i in range(3)]
+        tau = hp.inverse_dynamics(q, dq, acc, p)
+        res = hp.rk4_step(t, q, dq, tau, 1e-3, p, substeps)
+        q, dq = res.q, res.dq
+        rows.append((*q, *dq))
+    return np.array(rows)
+
+
+def test_stick_slip_keeps_fourth_order_accuracy() -> None:
+    """Located reversals and breakaways: 1 substep is within 1e-10 m of 16 substeps (a plain
+    RK4 step across sgn(q') was first-order here: 1e-5 m)."""
+    fine = _computed_torque_run(16, P)
+    coarse = _computed_torque_run(1, P)
+    assert np.abs(coarse[:, :3] - fine[:, :3]).max() < 1e-10
+    # the scenario does exercise the friction: velocities change sign many times
+    assert (np.diff(np.sign(fine[:, 3:]), axis=0) != 0).sum() > 10
