@@ -193,23 +193,9 @@ def test_fuzzy_is_symmetric_positive_and_saturates(e, de):
 
 
 def _skfuzzy_simulation(cfg: FuzzySchedulerConfig):
-    fz = pytest.importorskip("skfuzzy")
-    ctrl = pytest.importorskip("skfuzzy.control")
-    e = ctrl.Antecedent(np.linspace(-0.03, 0.03, 61), "e")
-    r = ctrl.Antecedent(np.linspace(-1.8, 1.8, 61), "de")
-    lam = ctrl.Consequent(cfg.output.grid, "lam", defuzzify_method="centroid")
-    for lab, s in zip(cfg.error.labels, cfg.error.sets, strict=True):
-        e[lab] = fz.trimf(e.universe, list(s))
-    for lab, s in zip(cfg.rate.labels, cfg.rate.sets, strict=True):
-        r[lab] = fz.trimf(r.universe, list(s))
-    for lab, s in zip(cfg.output.labels, cfg.output.sets, strict=True):
-        lam[lab] = fz.trimf(lam.universe, list(s))
-    rules = [
-        ctrl.Rule(e[el] & r[rl], lam[cfg.rules[i][j]])
-        for i, rl in enumerate(cfg.rate.labels)
-        for j, el in enumerate(cfg.error.labels)
-    ]
-    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
+    from hha_ctrl.fuzzy_reference import skfuzzy_simulation  # scikit-fuzzy: test extra
+
+    return skfuzzy_simulation(cfg)
 
 
 _SIM = None
