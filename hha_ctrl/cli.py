@@ -20,6 +20,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "fmu.commands",
     "hha_ctrl.sweep_commands",
     "dashboard.commands",
+    "hha_ctrl.bench_commands",
 )
 
 

@@ -18,8 +18,10 @@ from hha_ctrl.fuzzy import FuzzySchedulerConfig
 INPUT_SAMPLES = 61
 
 
-def skfuzzy_simulation(config: FuzzySchedulerConfig | None = None) -> Any:
-    """A ControlSystemSimulation with inputs ``e`` (m), ``de`` (m/s), output ``lam`` (m/s^2)."""
+def skfuzzy_simulation(config: FuzzySchedulerConfig | None = None, cache: bool = True) -> Any:
+    """A ControlSystemSimulation with inputs ``e`` (m), ``de`` (m/s), output ``lam`` (m/s^2).
+
+    ``cache=False`` turns off scikit-fuzzy's memo of earlier inputs (for timing)."""
     import skfuzzy as fz
     from skfuzzy import control as ctrl
 
@@ -38,7 +40,7 @@ def skfuzzy_simulation(config: FuzzySchedulerConfig | None = None) -> Any:
         for i, rl in enumerate(cfg.rate.labels)
         for j, el in enumerate(cfg.error.labels)
     ]
-    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
+    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules), cache=cache)
 
 
 def skfuzzy_evaluate(simulation: Any, e: float, de: float) -> float:

@@ -1,0 +1,463 @@
+"""``hha bench``: how fast the closed loop runs, against the FMU floor and scikit-fuzzy,
+and how accurate the fixed-step plant is.
+
+Each measurement returns numbers (``BenchReport``); printing and JSON are separate.
+Timings are wall-clock ``time.perf_counter`` over a batch of calls, repeated: the
+reported figure is the median over repeats, with min and max as the spread. Items:
+
+1. floor: a trivial pythonfmu FMU (one input, one output, ``y = 2 u``) stepped through
+   fmpy's ``FMU2Slave`` (setReal, doStep, getReal), us per step;
+2. the HHA FMU alone under a constant thrust, us per step (default substeps), from a pose
+   it holds (``G(q)`` with eq. (20) off, so no stick-slip events: a smooth RK4 step);
+3. the same plant stepped in process (``hha_plant.rk4_step``), us per step, and the FMU's
+   overhead as a ratio;
+4. each controller's ``step`` alone, us;
+5. the full loop through the FMU, the paper's 4 s scenario at 1 ms, per controller: us per
+   step and real-time factor (simulated time / wall time);
+6. the fuzzy scheduler for three joints against scikit-fuzzy's ControlSystemSimulation
+   built from the same sets, rules and centroid (three scalar evaluations), us, the ratio,
+   and the largest output difference over random (e, e') points;
+7. accuracy: the paper scenario's closed loop (controller held over each 1 ms) with the
+   fixed-step plant against ``hha_plant.reference.reference_step`` (DOP853, rtol 1e-10,
+   events located by solve_ivp): largest position difference, per controller.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hha_ctrl.controllers import CONTROLLER_NAMES, make_controller
+from hha_ctrl.cosim import CosimConfig, simulate
+from hha_plant import PAPER_INITIAL_POSITION, ArmParams, gravity_vector, rk4_step
+
+FLOOR_SLAVE = Path(__file__).resolve().parent.parent / "fmu" / "floor_slave.py"
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Median and spread of repeated timings."""
+
+    median: float
+    """Median over repeats, us."""
+    low: float
+    """Fastest repeat, us."""
+    high: float
+    """Slowest repeat, us."""
+
+    def text(self) -> str:
+        return f"{self.median:9.2f}  ({self.low:.2f} .. {self.high:.2f})"
+
+
+@dataclass(frozen=True)
+class BenchSettings:
+    """How long each item runs."""
+
+    steps: int = 20000
+    """FMU / plant / controller calls per repeat."""
+    repeats: int = 5
+    """Repeats of each timing."""
+    loop_t_end: float = 4.0
+    """Simulated time of the full-loop runs, s."""
+    fuzzy_evaluations: int = 2000
+    """Evaluations per repeat of our fuzzy scheduler (scikit-fuzzy gets a tenth)."""
+    fuzzy_points: int = 3000
+    """Random (e, e') points of the output comparison."""
+    accuracy_t_end: float = 4.0
+    """Simulated time of the accuracy runs, s."""
+
+    @classmethod
+    def quick(cls) -> BenchSettings:
+        return cls(
+            steps=1000, repeats=3, loop_t_end=0.5, fuzzy_evaluations=200, fuzzy_points=200,
+            accuracy_t_end=0.3,
+        )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class BenchReport:
+    """Everything ``hha bench`` measured, in one run on one machine."""
+
+    machine: dict[str, str]
+    """CPU model, cores, Python, numpy, fmpy, pythonfmu versions."""
+    settings: BenchSettings
+    """The run lengths used."""
+    floor_us_per_step: Timing
+    """Trivial pythonfmu FMU through fmpy: set, doStep, get, us per step."""
+    fmu_us_per_step: Timing
+    """HHA FMU alone, constant thrust, us per step."""
+    inprocess_us_per_step: Timing
+    """The same plant step in process, us per step."""
+    controller_us: dict[str, Timing]
+    """Each controller's step alone, us."""
+    loop_us_per_step: dict[str, Timing]
+    """Full loop through the FMU, us per 1 ms step."""
+    real_time_factor: dict[str, float]
+    """Simulated time / wall time of the full loop (median repeat)."""
+    fuzzy_us: Timing
+    """Our scheduler, three joints, us per evaluation."""
+    skfuzzy_us: Timing
+    """scikit-fuzzy, three joints (three scalar computes), us per evaluation."""
+    fuzzy_max_abs_diff: float
+    """Largest |ours - scikit-fuzzy| over the random points, m/s^2."""
+    max_position_error_m: float
+    """Largest position difference from the reference over all controllers, m."""
+    position_error_by_controller_m: dict[str, float] = field(default_factory=dict)
+    """The same per controller, m."""
+
+    @property
+    def fmu_overhead_ratio(self) -> float:
+        """HHA FMU step / in-process plant step."""
+        return self.fmu_us_per_step.median / self.inprocess_us_per_step.median
+
+    def to_json(self) -> dict:
+        """A JSON-ready dict with the documented keys (timings as their medians, us)."""
+
+        def med(x: Timing | dict) -> float | dict:
+            return {k: v.median for k, v in x.items()} if isinstance(x, dict) else x.median
+
+        return {
+            "machine": self.machine,
+            "settings": asdict(self.settings),
+            "floor_us_per_step": med(self.floor_us_per_step),
+            "fmu_us_per_step": med(self.fmu_us_per_step),
+            "inprocess_us_per_step": med(self.inprocess_us_per_step),
+            "fmu_overhead_ratio": self.fmu_overhead_ratio,
+            "controller_us": med(self.controller_us),
+            "loop_us_per_step": med(self.loop_us_per_step),
+            "real_time_factor": self.real_time_factor,
+            "fuzzy_us": med(self.fuzzy_us),
+            "skfuzzy_us": med(self.skfuzzy_us),
+            "fuzzy_speed_ratio": self.skfuzzy_us.median / self.fuzzy_us.median,
+            "fuzzy_max_abs_diff": self.fuzzy_max_abs_diff,
+            "max_position_error_m": self.max_position_error_m,
+            "position_error_by_controller_m": self.position_error_by_controller_m,
+            "spread_us": {
+                "floor_us_per_step": asdict(self.floor_us_per_step),
+                "fmu_us_per_step": asdict(self.fmu_us_per_step),
+                "inprocess_us_per_step": asdict(self.inprocess_us_per_step),
+                "controller_us": {k: asdict(v) for k, v in self.controller_us.items()},
+                "loop_us_per_step": {k: asdict(v) for k, v in self.loop_us_per_step.items()},
+                "fuzzy_us": asdict(self.fuzzy_us),
+                "skfuzzy_us": asdict(self.skfuzzy_us),
+            },
+        }
+
+
+def _timing(samples_us: list[float]) -> Timing:
+    return Timing(statistics.median(samples_us), min(samples_us), max(samples_us))
+
+
+def _repeat(fn: Callable[[], float], repeats: int) -> Timing:
+    """``fn`` runs one batch and returns its us per call."""
+    return _timing([fn() for _ in range(repeats)])
+
+
+def machine_info() -> dict[str, str]:
+    """What the figures were measured on."""
+    import fmpy
+    import pythonfmu
+
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {
+        "cpu": cpu,
+        "cores": str(os.cpu_count()),
+        "platform": platform.platform(),
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+        "fmpy": fmpy.__version__,
+        "pythonfmu": pythonfmu.__version__,
+    }
+
+
+class _Slave:
+    """An fmpy FMU2Slave with the lifecycle in one place: use as a context manager."""
+
+    def __init__(self, fmu_path: Path, start: dict[str, float] | None = None) -> None:
+        from fmpy import extract, read_model_description
+
+        self._md = read_model_description(str(fmu_path))
+        self._dir = extract(str(fmu_path))
+        self.vr = {v.name: v.valueReference for v in self._md.modelVariables}
+        self._start = start or {}
+
+    def __enter__(self):
+        import shutil
+
+        from fmpy.fmi2 import FMU2Slave
+
+        self.slave = FMU2Slave(
+            guid=self._md.guid, unzipDirectory=self._dir,
+            modelIdentifier=self._md.coSimulation.modelIdentifier, instanceName="bench",
+        )  # fmt: skip
+        self._cleanup = shutil.rmtree
+        self.slave.instantiate()
+        self.slave.setupExperiment(startTime=0.0)
+        self.slave.enterInitializationMode()
+        if self._start:
+            self.slave.setReal([self.vr[k] for k in self._start], list(self._start.values()))
+        self.slave.exitInitializationMode()
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        try:
+            self.slave.terminate()
+        finally:
+            self.slave.freeInstance()
+            self._cleanup(self._dir, ignore_errors=True)
+
+
+def build_floor_fmu(dest_dir: Path) -> Path:
+    """Build the trivial pythonfmu FMU of item 1 into ``dest_dir``."""
+    from pythonfmu.builder import FmuBuilder
+
+    return Path(FmuBuilder.build_FMU(FLOOR_SLAVE, dest=dest_dir))
+
+
+def _fmu_steps(slave: _Slave, u_names: list[str], u: list[float], y_names: list[str],
+               n: int, h: float) -> float:  # fmt: skip
+    s = slave.slave
+    vr_u = [slave.vr[k] for k in u_names]
+    vr_y = [slave.vr[k] for k in y_names]
+    t0 = time.perf_counter()
+    for k in range(n):
+        s.setReal(vr_u, u)
+        s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+        s.getReal(vr_y)
+    return (time.perf_counter() - t0) / n * 1e6
+
+
+def bench_floor(cfg: BenchSettings, work: Path) -> Timing:
+    """Item 1."""
+    path = build_floor_fmu(work)
+    with _Slave(path) as slave:
+        return _repeat(lambda: _fmu_steps(slave, ["u"], [1.0], ["y"], cfg.steps, 1e-3), cfg.repeats)
+
+
+def _holding_thrust() -> tuple[list[float], ArmParams]:
+    p = ArmParams(disturbance_gain=0.0)
+    return list(gravity_vector(PAPER_INITIAL_POSITION, p)), p
+
+
+def bench_hha_fmu(cfg: BenchSettings) -> Timing:
+    """Item 2: the HHA FMU at its default substeps, holding the paper's q(0)."""
+    from fmu.build import ensure_fmu
+
+    tau, _ = _holding_thrust()
+    outputs = [f"{n}{i}" for n in ("q", "dq", "D") for i in (1, 2, 3)]
+    with _Slave(ensure_fmu(), {"disturbance_gain": 0.0}) as slave:
+        return _repeat(
+            lambda: _fmu_steps(slave, ["tau1", "tau2", "tau3"], tau, outputs, cfg.steps, 1e-3),
+            cfg.repeats,
+        )
+
+
+def bench_inprocess(cfg: BenchSettings) -> Timing:
+    """Item 3: ``rk4_step`` on the same case."""
+    tau, p = _holding_thrust()
+    q, dq = PAPER_INITIAL_POSITION, (0.0, 0.0, 0.0)
+
+    def batch() -> float:
+        t0 = time.perf_counter()
+        for k in range(cfg.steps):
+            rk4_step(k * 1e-3, q, dq, tau, 1e-3, p)
+        return (time.perf_counter() - t0) / cfg.steps * 1e6
+
+    return _repeat(batch, cfg.repeats)
+
+
+def bench_controllers(cfg: BenchSettings) -> dict[str, Timing]:
+    """Item 4: ``step`` along a fixed state (the ESO's state evolves)."""
+    out = {}
+    for name in CONTROLLER_NAMES:
+        ctrl = make_controller(name)
+        ctrl.reset(PAPER_INITIAL_POSITION, (0.0, 0.0, 0.0))
+
+        def batch(ctrl=ctrl) -> float:
+            t0 = time.perf_counter()
+            for k in range(cfg.steps):
+                ctrl.step(k * 1e-3, PAPER_INITIAL_POSITION, (0.0, 0.0, 0.0))
+            return (time.perf_counter() - t0) / cfg.steps * 1e6
+
+        out[name] = _repeat(batch, cfg.repeats)
+    return out
+
+
+def bench_loop(cfg: BenchSettings) -> tuple[dict[str, Timing], dict[str, float]]:
+    """Item 5: ``simulate`` through the FMU (lifecycle included)."""
+    from fmu.build import ensure_fmu
+
+    ensure_fmu()
+    steps = round(cfg.loop_t_end / 1e-3)
+    timings, rtf = {}, {}
+    for name in CONTROLLER_NAMES:
+
+        def batch(name: str = name) -> float:
+            t0 = time.perf_counter()
+            result = simulate(name, CosimConfig(t_end=cfg.loop_t_end))
+            if not result.completed:
+                raise RuntimeError(f"benchmark run of {name} did not complete: {result.message}")
+            return (time.perf_counter() - t0) / steps * 1e6
+
+        timings[name] = _repeat(batch, cfg.repeats)
+        rtf[name] = 1e3 / timings[name].median
+    return timings, rtf
+
+
+def bench_fuzzy(cfg: BenchSettings) -> tuple[Timing, Timing, float]:
+    """Item 6."""
+    import warnings
+
+    from hha_ctrl.fuzzy import FuzzyScheduler
+    from hha_ctrl.fuzzy_reference import skfuzzy_evaluate, skfuzzy_simulation
+
+    ours = FuzzyScheduler()
+    ref = skfuzzy_simulation(ours.config, cache=False)
+    rng = np.random.default_rng(0)
+    e_lo, e_hi = ours.config.error.universe
+    r_lo, r_hi = ours.config.rate.universe
+    points = np.column_stack([rng.uniform(e_lo, e_hi, (cfg.fuzzy_points, 3)),
+                              rng.uniform(r_lo, r_hi, (cfg.fuzzy_points, 3))])  # fmt: skip
+
+    def ours_batch() -> float:
+        t0 = time.perf_counter()
+        for k in range(cfg.fuzzy_evaluations):
+            row = points[k % len(points)]  # distinct inputs: nothing can be memoized
+            ours.evaluate((row[0], row[1], row[2]), (row[3], row[4], row[5]))
+        return (time.perf_counter() - t0) / cfg.fuzzy_evaluations * 1e6
+
+    n_ref = max(10, cfg.fuzzy_evaluations // 10)
+    offset = [0]
+
+    def ref_batch() -> float:
+        t0 = time.perf_counter()
+        for k in range(n_ref):
+            row = points[(offset[0] + k) % len(points)]
+            for j in range(3):
+                skfuzzy_evaluate(ref, row[j], row[3 + j])
+        offset[0] += n_ref
+        return (time.perf_counter() - t0) / n_ref * 1e6
+
+    diff = 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # scikit-fuzzy's own numpy use
+        skf = _repeat(ref_batch, cfg.repeats)
+        for row in points:
+            mine = ours.evaluate((row[0], row[1], row[2]), (row[3], row[4], row[5]))
+            for j in range(3):
+                diff = max(diff, abs(mine[j] - skfuzzy_evaluate(ref, row[j], row[3 + j])))
+    return _repeat(ours_batch, cfg.repeats), skf, diff
+
+
+def bench_accuracy(cfg: BenchSettings) -> dict[str, float]:
+    """Item 7: fixed-step plant vs the DOP853 reference, same closed loop, per controller."""
+    from hha_plant.reference import reference_step
+
+    p = ArmParams()
+    h = 1e-3
+    n_steps = round(cfg.accuracy_t_end / h)
+    out = {}
+    for name in CONTROLLER_NAMES:
+        ours, ref = make_controller(name), make_controller(name)
+        q_a = q_b = PAPER_INITIAL_POSITION
+        v_a = v_b = (0.0, 0.0, 0.0)
+        ours.reset(q_a, v_a)
+        ref.reset(q_b, v_b)
+        worst = 0.0
+        for n in range(n_steps):
+            t = n * h
+            step_a = rk4_step(t, q_a, v_a, ours.step(t, q_a, v_a), h, p)
+            step_b = reference_step(q_b, v_b, ref.step(t, q_b, v_b), h, p)
+            q_a, v_a, q_b, v_b = step_a.q, step_a.dq, step_b.q, step_b.dq
+            worst = max(worst, *(abs(a - b) for a, b in zip(q_a, q_b, strict=True)))
+        out[name] = worst
+    return out
+
+
+def run_benchmark(
+    cfg: BenchSettings | None = None, progress: Callable[[str], None] | None = None
+) -> BenchReport:
+    """Run items 1-7 in order; ``progress(label)`` is called before each."""
+    cfg = cfg or BenchSettings()
+    say = progress or (lambda _label: None)
+    with tempfile.TemporaryDirectory() as work:
+        say("1/7 trivial FMU floor")
+        floor = bench_floor(cfg, Path(work))
+    say("2/7 HHA FMU alone")
+    fmu_t = bench_hha_fmu(cfg)
+    say("3/7 plant in process")
+    inproc = bench_inprocess(cfg)
+    say("4/7 controller steps")
+    ctrl = bench_controllers(cfg)
+    say("5/7 full loops through the FMU")
+    loop, rtf = bench_loop(cfg)
+    say("6/7 fuzzy scheduler vs scikit-fuzzy")
+    fz, skf, fz_diff = bench_fuzzy(cfg)
+    say("7/7 accuracy vs DOP853 reference")
+    acc = bench_accuracy(cfg)
+    return BenchReport(
+        machine=machine_info(), settings=cfg, floor_us_per_step=floor, fmu_us_per_step=fmu_t,
+        inprocess_us_per_step=inproc, controller_us=ctrl, loop_us_per_step=loop,
+        real_time_factor=rtf, fuzzy_us=fz, skfuzzy_us=skf, fuzzy_max_abs_diff=fz_diff,
+        max_position_error_m=max(acc.values()), position_error_by_controller_m=acc,
+    )  # fmt: skip
+
+
+def format_report(r: BenchReport) -> str:
+    """The table ``hha bench`` prints (median, then min .. max over repeats)."""
+    m = r.machine
+    lines = [
+        f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy {m['numpy']}, "
+        f"fmpy {m['fmpy']}, pythonfmu {m['pythonfmu']}",
+        f"repeats: {r.settings.repeats}; timings in us: median (min .. max)",
+        "",
+        f"{'item':<48} {'median (min .. max)':>30}",
+        f"{'1 trivial FMU floor, per step':<48} {r.floor_us_per_step.text():>30}",
+        f"{'2 HHA FMU alone, per step':<48} {r.fmu_us_per_step.text():>30}",
+        f"{'3 plant in process, per step':<48} {r.inprocess_us_per_step.text():>30}",
+        f"{'  FMU overhead ratio (2 / 3)':<48} {r.fmu_overhead_ratio:>30.2f}",
+    ]
+    for name, t in r.controller_us.items():
+        lines.append(f"{'4 controller step, ' + name:<48} {t.text():>30}")
+    for name, t in r.loop_us_per_step.items():
+        label = f"5 full loop via FMU, {name}, per step"
+        lines.append(f"{label:<48} {t.text():>30}")
+        ratio = t.median / r.floor_us_per_step.median
+        lines.append(
+            f"{'    real-time factor / x floor':<48} "
+            f"{f'{r.real_time_factor[name]:.1f}x RT, {ratio:.1f}x floor':>30}"
+        )
+    lines += [
+        f"{'6 fuzzy, ours, 3 joints':<48} {r.fuzzy_us.text():>30}",
+        f"{'6 fuzzy, scikit-fuzzy, 3 joints':<48} {r.skfuzzy_us.text():>30}",
+        f"{'    speed ratio':<48} {r.skfuzzy_us.median / r.fuzzy_us.median:>29.0f}x",
+        f"{'    largest output difference (m/s^2)':<48} {r.fuzzy_max_abs_diff:>30.2e}",
+    ]
+    for name, err in r.position_error_by_controller_m.items():
+        lines.append(f"{'7 position error vs DOP853 (m), ' + name:<48} {err:>30.2e}")
+    return "\n".join(lines)
+
+
+def write_json(r: BenchReport, path: Path) -> Path:
+    """Write ``r.to_json()`` to ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(r.to_json(), indent=2, allow_nan=True) + "\n")
+    return path
