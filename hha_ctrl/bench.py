@@ -79,8 +79,8 @@ class BenchSettings:
     @classmethod
     def quick(cls) -> BenchSettings:
         return cls(
-            steps=1000, repeats=3, loop_t_end=0.5, fuzzy_evaluations=200, fuzzy_points=200,
-            accuracy_t_end=0.3,
+            steps=500, repeats=2, loop_t_end=0.2, fuzzy_evaluations=100, fuzzy_points=100,
+            accuracy_t_end=0.2,
         )  # fmt: skip
 
 
