@@ -158,12 +158,10 @@ def _run(args: argparse.Namespace) -> int:
         )
         return 130
     bar.close()
-    where = (
-        f"{outcome.workers} workers" if outcome.workers else "in this process (no Dask)"
-    )
+    where = f"on {outcome.workers} workers" if outcome.workers else "in this process (no Dask)"
     rate = f"{outcome.cases_per_second:.2f} cases/s" if outcome.ran else "nothing to run"
     print(
-        f"{outcome.ran} cases run, {outcome.skipped} already done, on {where}: "
+        f"{outcome.ran} cases run, {outcome.skipped} already done, {where}: "
         f"{outcome.run_seconds:.1f} s ({rate}; startup {outcome.startup_seconds:.1f} s)"
     )
     print(f"wrote {outcome.path}")
