@@ -1,0 +1,35 @@
+"""The reconstructed plant against the paper's Fig. 9: the plain SMC's thrust peaks."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location(
+        "calibration_report", ROOT / "scripts" / "calibration_report.py"
+    )
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_smc_thrust_peaks_within_3x_of_fig9() -> None:
+    cal = _script()
+    peaks = cal.smc_peak_thrust()
+    ratios = peaks / np.array(cal.PAPER_PEAK_THRUST)
+    assert np.all(ratios > 1 / 3) and np.all(ratios < 3), ratios
+
+
+def test_inverse_dynamics_along_the_paper_motion_is_small_next_to_the_peaks() -> None:
+    """Fig. 9's peaks are the transient and the switching term: the steady motion itself
+    needs tens of newtons (gravity, eq. 20 and the small accelerations)."""
+    lo, hi = _script().inverse_dynamics_range()
+    assert np.all(np.abs(lo) < 100) and np.all(np.abs(hi) < 100)
+    assert np.all(hi - lo > 1.0)  # it does vary along the motion
