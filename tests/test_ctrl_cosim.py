@@ -107,9 +107,10 @@ def test_claim_smc_eso_chatters_less_than_smc(metrics):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: FSMC-ESO chatters MORE than SMC (TV(tau)/s over 1-4 s: 6.12e5, 6.90e5, "
-    "1.90e5 N/s vs SMC 5.35e5, 6.33e5, 1.47e5): its fuzzy gain settles at the M set, about "
-    "20 m/s^2 (our reading of Fig. 5c), above SMC-ESO's 3/7/4 and about SMC's 16/21/18",
+    reason="measured: FSMC-ESO chatters about as much as SMC, more on joint 3 (TV(tau)/s over "
+    "1-4 s: 5.28e5, 6.00e5, 1.77e5 N/s vs SMC 5.34e5, 6.33e5, 1.47e5): its fuzzy gain settles "
+    "at the M set, about 20 m/s^2 (our reading of Fig. 5c), above SMC-ESO's 3/7/4 and about "
+    "SMC's 16/21/18",
 )
 def test_claim_fsmc_eso_chatters_less_than_smc(metrics):
     for smc, fsmc in zip(metrics["smc"], metrics["fsmc-eso"], strict=True):
@@ -118,8 +119,8 @@ def test_claim_fsmc_eso_chatters_less_than_smc(metrics):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured overshoot (mm) smc 0.167/0.169/0.006, smc-eso 0.825/0.127/0.068, "
-    "fsmc-eso 0.321/0.289/0.269: FSMC-ESO's is not the smallest on any joint",
+    reason="measured overshoot (mm) smc 0.168/0.162/0.024, smc-eso 0.818/0.129/0.065, "
+    "fsmc-eso 0.269/0.272/0.275: FSMC-ESO's is not the smallest on any joint",
 )
 def test_claim_fsmc_eso_has_the_smallest_overshoot(metrics):
     for smc, eso, fsmc in zip(metrics["smc"], metrics["smc-eso"], metrics["fsmc-eso"], strict=True):
