@@ -165,17 +165,26 @@ class Dashboard:
     def _build_scene(self) -> None:
         scene = self.server.scene
         scene.set_up_direction("+z")
+        # Plain lights, no environment map and no shadows: an order of magnitude cheaper
+        # to render (measured 4 -> 25 frames/s in software WebGL), same readability.
+        scene.configure_environment_map(None)
+        scene.configure_default_lights(enabled=False, cast_shadow=False)
+        scene.add_light_ambient("/light/ambient", intensity=1.6)
+        scene.add_light_directional(
+            "/light/key", intensity=2.2, position=(0.2, -1.0, 1.2), cast_shadow=False
+        )
+        scene.add_light_directional("/light/fill", intensity=0.8, position=(0.6, 1.0, 0.5))
         scene.add_grid(
             "/ground", width=1.2, height=1.0, position=(0.3, 0.0, -0.08),
-            cell_size=0.05, section_size=0.25, plane="xy",
+            cell_size=0.05, section_size=0.25, plane="xy", shadow_opacity=0.0,
         )  # fmt: skip
         q0 = PAPER_INITIAL_POSITION
         self.ghost = ArmScene(self.server, self.params, q0, prefix="/desired", ghost=True)
         self.arm = ArmScene(self.server, self.params, q0, prefix="/arm")
         self.trails = WristTrails(self.server, self.params)
         cam = self.server.initial_camera
-        cam.look_at = (0.34, 0.0, 0.24)
-        cam.position = (0.22, -0.78, 0.42)
+        cam.look_at = (0.33, 0.0, 0.25)
+        cam.position = (0.2, -0.95, 0.48)
         cam.up = (0.0, 0.0, 1.0)
         cam.fov = 50.0 * math.pi / 180.0
 
@@ -183,7 +192,7 @@ class Dashboard:
     def _build_gui(self) -> None:
         gui = self.server.gui
         gui.configure_theme(
-            control_width="large", show_share_button=False, brand_color=(31, 119, 180),
+            control_width="medium", show_share_button=False, brand_color=(31, 119, 180),
             titlebar_content=None,
         )  # fmt: skip
         gui.main_panel.dock_left()
@@ -233,7 +242,7 @@ class Dashboard:
         with self.plot_panel.add_tab("Traces"):
             self.plots = TracePanel(self.server, self.config.plots, self.config.simulation.step)
         self.plot_panel.dock_right()
-        self.plot_panel.set_width(470)
+        self.plot_panel.set_width(430)
 
     def _add_joint_sliders(self, name: str, label: str, values: tuple[float, ...]) -> None:
         lo, hi, st = SLIDER_RANGES[name]
@@ -309,7 +318,9 @@ class Dashboard:
         rows = self.sim.history.last()
         status = self.store.status()
         data = run_csv(rows, status.controller, self.config.simulation.step)
-        event.client.send_file_download(f"hha_{status.controller or 'run'}.csv", data)
+        event.client.send_file_download(
+            f"hha_{status.controller or 'run'}.csv", data, save_immediately=True
+        )
 
     # -- drawing -------------------------------------------------------------------------
     def _publish_loop(self) -> None:

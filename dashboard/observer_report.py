@@ -14,15 +14,17 @@ import numpy as np
 from dashboard.settings import DashboardSettings, controller_config
 
 
-def _format_roots(values: np.ndarray, digits: int = 4) -> str:
-    parts = []
+def format_roots(values: np.ndarray, digits: int = 4) -> str:
+    """Roots as text, equal ones (to ``digits`` significant digits) grouped: ``-80 (x3)``."""
+    parts: list[str] = []
     for v in np.atleast_1d(values):
         v = complex(v)
         if abs(v.imag) < 1e-4 * max(1.0, abs(v)):
             parts.append(f"{v.real:.{digits}g}")
         else:
             parts.append(f"{v.real:.{digits}g}{v.imag:+.{digits}g}j")
-    return ", ".join(parts)
+    grouped = [(p, parts.count(p)) for p in dict.fromkeys(parts)]
+    return ", ".join(p if n == 1 else f"{p} (x{n})" for p, n in grouped)
 
 
 def analysis_markdown(settings: DashboardSettings, step: float) -> str:
@@ -39,15 +41,15 @@ def analysis_markdown(settings: DashboardSettings, step: float) -> str:
         f"python-control, {name}, h = {step * 1e3:g} ms, "
         f"{results[0].discretization} observer",
         "",
-        "| joint | observer poles (rad/s) | discrete poles z | max abs z | loop radius |",
+        "| joint | poles s (rad/s) | poles z | max abs z | loop radius |",
         "|---|---|---|---|---|",
     ]
     warnings = []
     for r in results:
         zmax = float(np.max(np.abs(r.observer_z_poles)))
         lines.append(
-            f"| {r.joint} | {_format_roots(r.observer_poles)} | "
-            f"{_format_roots(r.observer_z_poles)} | {zmax:.4f} | "
+            f"| {r.joint} | {format_roots(r.observer_poles)} | "
+            f"{format_roots(r.observer_z_poles)} | {zmax:.4f} | "
             f"{r.closed_loop_spectral_radius:.4f} |"
         )
         if not r.observer_discrete_stable:

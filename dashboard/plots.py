@@ -62,7 +62,7 @@ TRACES: tuple[TraceSpec, ...] = (
     TraceSpec("lambda", "switching gain lambda (m/s^2)", ("lambda1", "lambda2", "lambda3")),
     TraceSpec(
         "D",
-        "disturbance D (N): plant (solid) vs ESO -M0 z3 (dashed)",
+        "disturbance D (N): plant (solid), ESO -M0 z3 (dashed; 0 if no ESO)",
         ("D1", "D2", "D3", "est1", "est2", "est3"),
     ),
 )
@@ -87,8 +87,8 @@ def trace_arrays(
 
     For the disturbance chart the estimate series are ``-M0 z3`` of
     ``hha_ctrl.metrics.estimated_disturbance`` (pass it as ``estimate``, (n, 3) N, to
-    reuse values computed earlier); without an observer they are zeros and the flag is
-    False (the chart hides them: uPlot cannot range NaN).
+    reuse values computed earlier); without an observer they are zeros (uPlot cannot
+    range NaN, and changing the series would rebuild the chart) and the flag is False.
     """
     t = np.asarray(rows["time"], dtype=np.float64)
     if spec.key == "D":
@@ -125,15 +125,14 @@ def window_metrics(rows: np.ndarray, controller: str) -> tuple[JointMetrics, ...
     return joint_metrics(recent, controller)
 
 
-def _series(spec: TraceSpec, show_estimate: bool) -> tuple[uplot.Series, ...]:
+def _series(spec: TraceSpec) -> tuple[uplot.Series, ...]:
     out: list[uplot.Series] = [uplot.Series(label="t (s)")]
     for n, label in enumerate(spec.labels):
         colour = JOINT_COLOURS[n % 3]
-        s = uplot.Series(label=label, stroke=colour, width=1.5)
         if n >= 3:  # the ESO estimates of the disturbance chart
-            s = uplot.Series(label=label, stroke=colour, width=1.5, dash=(6.0, 4.0))
-            s["show"] = show_estimate
-        out.append(s)
+            out.append(uplot.Series(label=label, stroke=colour, width=1.5, dash=(6.0, 4.0)))
+        else:
+            out.append(uplot.Series(label=label, stroke=colour, width=1.5))
     return tuple(out)
 
 
@@ -148,17 +147,17 @@ class TracePanel:
         self.config = config or PlotConfig()
         self.step = step
         self._estimates: dict[int, np.ndarray] = {}
-        self._show_estimate = True
         self.handles: dict[str, viser.GuiUplotHandle] = {}
         empty = np.zeros(2)
         for spec in TRACES:
             self.handles[spec.key] = server.gui.add_uplot(
                 data=tuple(np.array([0.0, self.config.window]) if k == 0 else empty
                            for k in range(len(spec.labels) + 1)),
-                series=_series(spec, True),
+                series=_series(spec),
                 title=spec.title,
                 scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=True)},
                 legend=uplot.Legend(show=True),
+                axes=(uplot.Axis(), uplot.Axis(size=56)),
                 height=self.config.height,
                 aspect=2.0,
             )  # fmt: skip
@@ -170,12 +169,8 @@ class TracePanel:
         rows = sampled(rows, self.config.sample_every, self.step)
         estimate = self._estimate(rows)
         for spec in TRACES:
-            data, finite = trace_arrays(rows, spec, estimate)
-            handle = self.handles[spec.key]
-            if spec.key == "D" and finite != self._show_estimate:
-                self._show_estimate = finite
-                handle.series = _series(spec, finite)
-            handle.data = data
+            data, _ = trace_arrays(rows, spec, estimate)
+            self.handles[spec.key].data = data
 
     def _estimate(self, rows: np.ndarray) -> np.ndarray:
         """-M0 z3 per row (N), computed once per sampled step and cached for the window."""

@@ -112,7 +112,7 @@ class ArmScene:
             handle = scene.add_cylinder(
                 f"{prefix}/member{k}", radius=m.radius * (0.8 if ghost else 1.0), height=length,
                 color=colour, opacity=opacity, position=mid, wxyz=quat, radial_segments=16,
-                cast_shadow=not ghost, receive_shadow=False,
+                cast_shadow=False, receive_shadow=False,
             )  # fmt: skip
             self._members.append((m, handle))
         self._motors: list[tuple[str, str, viser.BoxHandle]] = []
@@ -124,7 +124,7 @@ class ArmScene:
             _, quat, _ = segment_pose(pts[point], pts[towards])
             box = scene.add_box(
                 f"{prefix}/{name}", dimensions=(0.05, 0.05, 0.06), color=(40, 40, 48),
-                position=pts[point], wxyz=quat,
+                position=pts[point], wxyz=quat, cast_shadow=False, receive_shadow=False,
             )  # fmt: skip
             self._motors.append((point, towards, box))
             self._labels[name] = scene.add_label(
@@ -133,7 +133,7 @@ class ArmScene:
             )  # fmt: skip
         self._hand = scene.add_icosphere(
             f"{prefix}/payload", radius=payload_radius(params.payload_mass),
-            color=(214, 39, 40), position=pts["I"],
+            color=(214, 39, 40), position=pts["I"], cast_shadow=False, receive_shadow=False,
         )  # fmt: skip
         self._labels["hand"] = scene.add_label(
             f"{prefix}/hand_label", "hand I", position=_above(pts["I"], 0.04),
@@ -148,7 +148,8 @@ class ArmScene:
             mid, quat, length = segment_pose(a, b)
             scene.add_cylinder(
                 f"{prefix}/orbit{n}", radius=0.004, height=length, color=(150, 150, 150),
-                position=mid, wxyz=quat, radial_segments=12,
+                position=mid, wxyz=quat, radial_segments=12, cast_shadow=False,
+                receive_shadow=False,
             )  # fmt: skip
 
     def update(self, q: Sequence[float], payload_mass: float | None = None) -> None:

@@ -170,6 +170,8 @@ class RunStatus:
     """Number of the run (incremented by every reset)."""
     applied_version: int = -1
     """Settings version the run has applied (compare with SettingsStore.version)."""
+    applied_time: float = 0.0
+    """Simulated time from which the latest applied settings act, s."""
 
 
 @dataclass

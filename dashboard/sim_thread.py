@@ -277,7 +277,7 @@ class SimulationThread(threading.Thread):
         self.store.publish(
             state=RunState.RUNNING, message="", refused="", time=0.0, run_id=self._run_id,
             controller=controller.name, controller_config=controller.config, plant=plant,
-            applied_version=version, real_time_factor=math.nan,
+            applied_version=version, applied_time=0.0, real_time_factor=math.nan,
         )  # fmt: skip
         cfg = CosimConfig(
             t_end=math.inf, step=self.config.step, plant=plant, record=False,
@@ -328,7 +328,7 @@ class SimulationThread(threading.Thread):
         if version != self._processed_version and now - self._last_apply >= (
             self.config.apply_interval
         ):
-            command = self._apply(version, settings)
+            command = self._apply(version, settings, record.time + self.config.step)
             self._last_apply = now
         wait = self._pacer.delay(record.time + self.config.step, settings.speed, now)
         while wait > 0:
@@ -346,8 +346,10 @@ class SimulationThread(threading.Thread):
         self._pacer.reanchor()
         self._meter.clear()
 
-    def _apply(self, version: int, settings: DashboardSettings) -> StepCommand | None:
-        """Turn changed settings into a StepCommand (None if nothing to do)."""
+    def _apply(
+        self, version: int, settings: DashboardSettings, t_next: float
+    ) -> StepCommand | None:
+        """Turn changed settings into a StepCommand acting from ``t_next`` (s), or None."""
         self._processed_version = version
         in_use = self._in_use
         assert in_use is not None
@@ -365,7 +367,10 @@ class SimulationThread(threading.Thread):
                 **{f: getattr(settings, f) for f in _OTHER_FIELDS},
             }
         )
-        changes: dict[str, object] = {"applied_version": version, "refused": refused}
+        changes: dict[str, object] = {
+            "applied_version": version, "refused": refused, "applied_time": t_next,
+            "time": t_next,
+        }  # fmt: skip
         if new_controller is not None:
             changes.update(controller=new_controller.name, controller_config=new_controller.config)
         if plant_changed:

@@ -1,0 +1,239 @@
+"""The dashboard in a real headless Chromium (Debian's ``/usr/bin/chromium``, via Playwright).
+
+One dashboard (in-process server, real FMU) and one browser serve the module; the
+tests run in order and drive the GUI as a user would: drag a slider, pick from a
+dropdown, click buttons, type a value. A screenshot goes to ``test-artifacts/``.
+"""
+
+from __future__ import annotations
+
+import socket
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dashboard.app import Dashboard, DashboardConfig
+from dashboard.settings import RunState
+from dashboard.sim_thread import SimulationConfig
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+]  # fmt: skip
+ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
+VIEWPORT = {"width": 1600, "height": 1000}
+
+
+def wait_until(condition: Callable[[], bool], timeout: float = 20.0, what: str = "") -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what or 'a condition'}")
+        time.sleep(0.05)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def dashboard(hha_fmu_path: Path) -> Iterator[Dashboard]:
+    cfg = DashboardConfig(
+        port=free_port(), simulation=SimulationConfig(fmu_path=hha_fmu_path, apply_interval=0.2)
+    )
+    with Dashboard(cfg) as dash:
+        yield dash
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[object]:
+    if not CHROMIUM.is_file():
+        pytest.fail(f"{CHROMIUM} is missing: install Debian's chromium package")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def page(browser, dashboard: Dashboard):  # type: ignore[no-untyped-def]
+    context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
+    pg = context.new_page()
+    pg.goto(dashboard.url)
+    yield pg
+    context.close()
+
+
+def control_id(page, label: str) -> str:  # type: ignore[no-untyped-def]
+    """The element id a GUI label points to (as a screen reader finds the control)."""
+    return page.locator("label", has_text=label).first.get_attribute("for")
+
+
+def drag_slider(page, label: str, fraction: float) -> None:  # type: ignore[no-untyped-def]
+    """Drag the slider's thumb with the mouse to ``fraction`` of its track."""
+    root = page.locator(f"[id='{control_id(page, label)}']")
+    thumb = root.locator("[role=slider]")
+    box = root.bounding_box()
+    tb = thumb.bounding_box()
+    page.mouse.move(tb["x"] + tb["width"] / 2, tb["y"] + tb["height"] / 2)
+    page.mouse.down()
+    y = box["y"] + box["height"] / 2
+    for k in range(1, 4):  # a few intermediate positions, as a hand drags
+        page.mouse.move(box["x"] + box["width"] * fraction * k / 3, y)
+    page.mouse.up()
+
+
+def choose(page, label: str, option: str) -> None:  # type: ignore[no-untyped-def]
+    page.locator(f"[id='{control_id(page, label)}']").click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
+def status_text(page) -> str:  # type: ignore[no-untyped-def]
+    return page.locator("body").inner_text()
+
+
+def test_page_shows_the_3d_canvas_the_gui_and_traces(page, dashboard: Dashboard) -> None:  # type: ignore[no-untyped-def]
+    page.wait_for_selector("canvas", timeout=30000)
+    page.get_by_text("Controller").first.wait_for(timeout=30000)
+    page.get_by_text("tracking error e = qd - q (mm)").wait_for(timeout=30000)
+    wait_until(lambda: "running" in status_text(page), what="the running status in the page")
+    # the WebGL canvas is the largest one; it must draw something (not one flat colour)
+    canvases = page.locator("canvas")
+    sizes = [canvases.nth(k).bounding_box() for k in range(canvases.count())]
+    big = max(range(len(sizes)), key=lambda k: sizes[k]["width"] * sizes[k]["height"])
+    png = canvases.nth(big).screenshot()
+    from io import BytesIO
+
+    from PIL import Image
+
+    image = np.asarray(Image.open(BytesIO(png)).convert("RGB")).reshape(-1, 3)
+    assert len(np.unique(image // 16, axis=0)) > 20, "the 3D view renders nothing"
+    assert dashboard.sim.is_alive()
+
+
+def test_slider_drag_changes_the_running_gain_and_the_trace(page, dashboard: Dashboard) -> None:  # type: ignore[no-untyped-def]
+    choose(page, "Controller", "smc-eso")
+    store = dashboard.store
+    wait_until(lambda: store.status().controller == "smc-eso", what="smc-eso in use")
+    slider = dashboard.sliders["switching_gain"][0]
+    assert slider.value == 3.0  # the paper's SMC-ESO Lambda1
+    drag_slider(page, "Lambda1", 0.3)
+    wait_until(lambda: slider.value > 15.0, what="the slider value on the server")
+    wanted = slider.value
+    wait_until(
+        lambda: store.status().controller_config.switching_gain[0] == wanted,
+        what="the simulation thread using the new Lambda1",
+    )
+    t_applied = store.status().applied_time
+    lam = dashboard.plots.handles["lambda"]
+
+    def trace_shows_new_value() -> bool:
+        t, lam1 = lam.data[0], lam.data[1]
+        after, before = lam1[t >= t_applied - 1e-9], lam1[t < t_applied - 1e-9]
+        return len(after) > 5 and bool(np.all(after == wanted)) and bool(np.any(before != wanted))
+
+    wait_until(trace_shows_new_value, what="the lambda1 trace stepping to the new value")
+
+
+def test_switch_controller_pause_and_resume(page, dashboard: Dashboard) -> None:  # type: ignore[no-untyped-def]
+    store = dashboard.store
+    choose(page, "Controller", "fsmc-eso")
+    wait_until(lambda: store.status().controller == "fsmc-eso", what="fsmc-eso in use")
+    lam1 = page.locator(f"[id='{control_id(page, 'Lambda1')}']")
+    wait_until(  # the fuzzy scheduler sets lambda: the slider is off
+        lambda: lam1.evaluate("e => e.outerHTML.includes('disabled')"),
+        what="the Lambda1 slider disabled",
+    )
+    page.get_by_role("button", name="Pause", exact=True).click()
+    wait_until(lambda: store.status().state is RunState.PAUSED, what="paused")
+    wait_until(lambda: "paused" in status_text(page), what="paused in the page")
+    t = store.status().time
+    time.sleep(0.5)
+    assert store.status().time == t
+    page.get_by_role("button", name="+10", exact=True).click()
+    wait_until(lambda: store.status().time >= t + 0.0099, what="ten single steps")
+    page.get_by_role("button", name="Resume", exact=True).click()
+    wait_until(lambda: store.status().time > t + 0.3, what="time running again")
+    assert store.status().state is RunState.RUNNING
+
+
+def test_second_tab_sees_and_steers_the_same_run(page, browser, dashboard: Dashboard) -> None:  # type: ignore[no-untyped-def]
+    context = browser.new_context(viewport=VIEWPORT)
+    other = context.new_page()
+    try:
+        other.goto(dashboard.url)
+        other.wait_for_selector("canvas", timeout=30000)
+        ctrl = control_id(other, "Controller")
+        wait_until(
+            lambda: other.locator(f"[id='{ctrl}']").input_value() == "fsmc-eso",
+            what="the second tab's controller dropdown",
+        )
+        run = f"run {dashboard.store.status().run_id}"
+        wait_until(lambda: run in status_text(other), what="the same run in the second tab")
+        # steer from the second tab; the first tab follows
+        choose(other, "Controller", "smc")
+        wait_until(lambda: dashboard.store.status().controller == "smc", what="smc from tab 2")
+        first = control_id(page, "Controller")
+        wait_until(
+            lambda: page.locator(f"[id='{first}']").input_value() == "smc",
+            what="the first tab showing smc",
+        )
+    finally:
+        context.close()
+
+
+def test_divergence_is_reported_and_reset_recovers(page, dashboard: Dashboard) -> None:  # type: ignore[no-untyped-def]
+    store = dashboard.store
+    assert store.status().controller == "smc"
+    slider = page.locator(f"[id='{control_id(page, 'payload (kg)')}']")
+    box = slider.locator("..").locator("input[type=text]")  # the number box beside it
+    box.fill("5")
+    box.press("Enter")
+    wait_until(lambda: store.status().state is RunState.STOPPED, timeout=40, what="divergence")
+    wait_until(lambda: "Run stopped" in status_text(page), what="the reason in the page")
+    assert "diverged" in status_text(page) and dashboard.sim.is_alive()
+    box.fill("0")
+    box.press("Enter")
+    wait_until(lambda: store.snapshot()[1].payload_mass == 0.0, what="payload back to 0")
+    run_id = store.status().run_id
+    page.get_by_role("button", name="Reset", exact=True).click()
+    wait_until(
+        lambda: store.status().run_id == run_id + 1 and store.status().state is RunState.RUNNING,
+        what="a new run after reset",
+    )
+    wait_until(lambda: store.status().time > 1.0, what="the new run advancing")
+
+
+def test_export_and_screenshot(page, dashboard: Dashboard) -> None:  # type: ignore[no-untyped-def]
+    with page.expect_download(timeout=20000) as info:
+        page.get_by_role("button", name="Export run to CSV", exact=True).click()
+    path = info.value.path()
+    header = Path(path).read_text().splitlines()[0]
+    assert header.startswith("time,q1,q2,q3")
+    choose(page, "Controller", "fsmc-eso")
+    wait_until(lambda: dashboard.store.status().controller == "fsmc-eso", what="fsmc-eso")
+    wait_until(lambda: dashboard.store.status().time > 3.5, what="a few seconds of traces")
+    from playwright.sync_api import Error as PlaywrightError
+
+    for _ in range(5):  # close notifications (e.g. "software WebGL") before the screenshot
+        buttons = page.locator("button.mantine-Notification-closeButton")
+        if buttons.count() == 0:
+            break
+        try:
+            buttons.first.click(timeout=2000)
+        except PlaywrightError:
+            pass
+    time.sleep(1.0)  # let the notification fade out and the plots catch up
+    ARTIFACTS.mkdir(exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / "dashboard.png"))
+    assert (ARTIFACTS / "dashboard.png").stat().st_size > 50_000
