@@ -60,11 +60,16 @@ import zlib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+import numpy as np
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from hha_ctrl.controllers import CONTROLLER_NAMES
+
+if TYPE_CHECKING:
+    from hha_ctrl.controllers import ControllerConfig
+    from hha_ctrl.cosim import CosimConfig
 
 # --------------------------------------------------------------------------- parameters
 
@@ -187,8 +192,6 @@ class RandomAxis:
 
     def draw(self, seed: int, sample: int) -> float:
         """The value of sample ``sample`` (from ``default_rng([seed, sample, crc32(name)])``)."""
-        import numpy as np
-
         rng = np.random.default_rng([seed, sample, zlib.crc32(self.name.encode())])
         a, b = self.arguments
         if self.distribution == "uniform":
@@ -443,7 +446,7 @@ class CaseResult:
     """Wall time of the case, s."""
 
 
-def controller_config(controller: str, values: Mapping[str, float]):
+def controller_config(controller: str, values: Mapping[str, float]) -> ControllerConfig:
     """The paper's configuration of ``controller`` with the sweep's ``values`` applied
     (parameters that do not apply to it are ignored)."""
     from hha_ctrl.controllers import default_config
@@ -492,7 +495,7 @@ def _per_joint(
     return (out[0], out[1], out[2])
 
 
-def cosim_config(case: SweepCase, fmu_path: Path):
+def cosim_config(case: SweepCase, fmu_path: Path) -> CosimConfig:
     """The :class:`hha_ctrl.cosim.CosimConfig` of ``case`` with the FMU at ``fmu_path``."""
     from hha_ctrl.cosim import CosimConfig, PlantSettings
 
@@ -656,10 +659,10 @@ class ResultTable:
         """The parameter columns."""
         return tuple(c for c in self.columns if c in PARAMETERS)
 
-    def column(self, name: str, rows: Sequence[dict[str, str | float]] | None = None):
+    def column(
+        self, name: str, rows: Sequence[dict[str, str | float]] | None = None
+    ) -> np.ndarray:
         """A column as a numpy array (float, or object for text columns)."""
-        import numpy as np
-
         source = self.rows if rows is None else rows
         values = [r.get(name, "" if name in STRING_COLUMNS else math.nan) for r in source]
         return np.array(values, dtype=object if name in STRING_COLUMNS else float)
@@ -824,8 +827,6 @@ def run_sweep(
     different FMU, or a missing FMU file. Cases never raise (see :func:`run_case`); a
     KeyboardInterrupt stops the sweep with every finished case on disk.
     """
-    from hha_ctrl.cosim import CosimConfig  # noqa: F401  (import errors surface here)
-
     out = Path(run.out)
     fmu_path = _resolve_fmu(run.fmu_path)
     content = fmu_path.read_bytes()
@@ -983,10 +984,10 @@ class ControllerSummary:
         return self.converged / self.cases if self.cases else math.nan
 
 
-def worst_joint(table: ResultTable, metric: str, rows: Sequence[dict] | None = None):
+def worst_joint(
+    table: ResultTable, metric: str, rows: Sequence[dict[str, str | float]] | None = None
+) -> np.ndarray:
     """Per row the largest of ``metric_1..3`` (nan if all nan), numpy array."""
-    import numpy as np
-
     stacked = np.column_stack([table.column(f"{metric}_{j}", rows) for j in (1, 2, 3)])
     out = np.full(len(stacked), np.nan)
     finite = np.isfinite(stacked).any(axis=1)
@@ -996,8 +997,6 @@ def worst_joint(table: ResultTable, metric: str, rows: Sequence[dict] | None = N
 
 def summarize(table: ResultTable) -> tuple[ControllerSummary, ...]:
     """One :class:`ControllerSummary` per controller in the table (CONTROLLER_NAMES order)."""
-    import numpy as np
-
     present = {str(r["controller"]) for r in table.rows}
     names = [c for c in CONTROLLER_NAMES if c in present] + sorted(present - set(CONTROLLER_NAMES))
     out = []

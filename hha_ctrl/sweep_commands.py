@@ -146,7 +146,7 @@ def _run(args: argparse.Namespace) -> int:
     bar = ProgressBar()
     try:
         outcome = run_sweep(spec, run, bar)
-    except ValueError as exc:
+    except (ValueError, OSError) as exc:  # bad spec/table; scheduler unreachable (OSError)
         bar.close()
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -185,10 +185,10 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_plots(table, directory: Path) -> None:
+def _write_plots(table: object, directory: Path) -> None:
     from hha_ctrl.sweep_plots import save_sweep_plots
 
-    for path in save_sweep_plots(table, directory):
+    for path in save_sweep_plots(table, directory):  # type: ignore[arg-type]
         print(f"wrote {path}")
 
 

@@ -184,6 +184,12 @@ def test_more_samples_keep_the_earlier_draws(seed: int, n: int, extra: int) -> N
         c.values["payload_mass"] for c in more[:n]
     ]
     assert all(0.0 <= c.values["payload_mass"] < 2.0 for c in more)
+    both = expand_cases(
+        SweepSpec(controllers=("smc", "fsmc-eso"), random=(axis,), samples=n, seed=seed)
+    )
+    draws = {c.controller: [d.values["payload_mass"] for d in both if d.controller == c.controller]
+             for c in both}  # fmt: skip
+    assert draws["smc"] == draws["fsmc-eso"]  # common random numbers across controllers
 
 
 def test_spec_file_and_command_line_forms(tmp_path: Path) -> None:
