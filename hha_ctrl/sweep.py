@@ -823,7 +823,7 @@ def run_sweep(
 ) -> SweepOutcome:
     """Run every case of ``spec`` not yet in the table ``run.out`` and write the table.
 
-    Raises ValueError for an existing table without ``resume``, a table computed with a
+    Raises ValueError for an existing table with rows without ``resume``, a table computed with a
     different FMU, or a missing FMU file. Cases never raise (see :func:`run_case`); a
     KeyboardInterrupt stops the sweep with every finished case on disk.
     """
@@ -835,9 +835,9 @@ def run_sweep(
     existing: tuple[dict[str, str | float], ...] = ()
     old_columns: tuple[str, ...] = ()
     if out.exists():
-        if not run.resume:
-            raise ValueError(f"{out} exists; pass resume (--resume) to continue it")
         table = read_results(out)
+        if table.rows and not run.resume:
+            raise ValueError(f"{out} exists; pass resume (--resume) to continue it")
         old_columns, existing = table.columns, table.rows
         other = sorted({str(r.get("fmu_sha256")) for r in existing} - {digest})
         if other:
