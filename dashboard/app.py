@@ -202,9 +202,13 @@ class Dashboard:
         self.run_buttons.on_click(self._on_run_button)
         self.step_buttons = gui.add_button_group("Single-step", ("+1 step", "+10", "+100"))
         self.step_buttons.on_click(self._on_step_button)
-        speed_label = next(k for k, v in SPEEDS.items() if v == settings.speed)
-        self.speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value=speed_label)
-        self.speed.on_update(lambda _: self._write(speed=SPEEDS[self.speed.value]))
+        speeds = dict(SPEEDS)
+        label = next((k for k, v in speeds.items() if v == settings.speed), None)
+        if label is None:  # an initial speed that is not one of the choices
+            label = f"{settings.speed:g}x"
+            speeds[label] = settings.speed
+        self.speed = gui.add_dropdown("Speed", tuple(speeds), initial_value=label)
+        self.speed.on_update(lambda _: self._write(speed=speeds[self.speed.value]))
         self.refused_md = gui.add_markdown("")
 
         with gui.add_folder("Controller"):

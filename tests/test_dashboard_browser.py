@@ -7,6 +7,7 @@ dropdown, click buttons, type a value. A screenshot goes to ``test-artifacts/``.
 
 from __future__ import annotations
 
+import contextlib
 import socket
 import time
 from collections.abc import Callable, Iterator
@@ -14,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from playwright.sync_api import Browser, Page, sync_playwright
+from playwright.sync_api import Error as PlaywrightError
 
 from dashboard.app import Dashboard, DashboardConfig
 from dashboard.settings import RunState
@@ -54,11 +57,9 @@ def dashboard(hha_fmu_path: Path) -> Iterator[Dashboard]:
 
 
 @pytest.fixture(scope="module")
-def browser() -> Iterator[object]:
+def browser() -> Iterator[Browser]:
     if not CHROMIUM.is_file():
         pytest.fail(f"{CHROMIUM} is missing: install Debian's chromium package")
-    from playwright.sync_api import sync_playwright
-
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         yield b
@@ -66,7 +67,7 @@ def browser() -> Iterator[object]:
 
 
 @pytest.fixture(scope="module")
-def page(browser, dashboard: Dashboard):  # type: ignore[no-untyped-def]
+def page(browser: Browser, dashboard: Dashboard) -> Iterator[Page]:
     context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
     pg = context.new_page()
     pg.goto(dashboard.url)
@@ -74,12 +75,14 @@ def page(browser, dashboard: Dashboard):  # type: ignore[no-untyped-def]
     context.close()
 
 
-def control_id(page, label: str) -> str:  # type: ignore[no-untyped-def]
+def control_id(page: Page, label: str) -> str:
     """The element id a GUI label points to (as a screen reader finds the control)."""
-    return page.locator("label", has_text=label).first.get_attribute("for")
+    found = page.locator("label", has_text=label).first.get_attribute("for")
+    assert found, f"no GUI control labelled {label!r}"
+    return found
 
 
-def drag_slider(page, label: str, fraction: float) -> None:  # type: ignore[no-untyped-def]
+def drag_slider(page: Page, label: str, fraction: float) -> None:
     """Drag the slider's thumb with the mouse to ``fraction`` of its track."""
     root = page.locator(f"[id='{control_id(page, label)}']")
     thumb = root.locator("[role=slider]")
@@ -93,16 +96,16 @@ def drag_slider(page, label: str, fraction: float) -> None:  # type: ignore[no-u
     page.mouse.up()
 
 
-def choose(page, label: str, option: str) -> None:  # type: ignore[no-untyped-def]
+def choose(page: Page, label: str, option: str) -> None:
     page.locator(f"[id='{control_id(page, label)}']").click()
     page.get_by_role("option", name=option, exact=True).click()
 
 
-def status_text(page) -> str:  # type: ignore[no-untyped-def]
+def status_text(page: Page) -> str:
     return page.locator("body").inner_text()
 
 
-def test_page_shows_the_3d_canvas_the_gui_and_traces(page, dashboard: Dashboard) -> None:  # type: ignore[no-untyped-def]
+def test_page_shows_the_3d_canvas_the_gui_and_traces(page: Page, dashboard: Dashboard) -> None:
     page.wait_for_selector("canvas", timeout=30000)
     page.get_by_text("Controller").first.wait_for(timeout=30000)
     page.get_by_text("tracking error e = qd - q (mm)").wait_for(timeout=30000)
@@ -121,7 +124,9 @@ def test_page_shows_the_3d_canvas_the_gui_and_traces(page, dashboard: Dashboard)
     assert dashboard.sim.is_alive()
 
 
-def test_slider_drag_changes_the_running_gain_and_the_trace(page, dashboard: Dashboard) -> None:  # type: ignore[no-untyped-def]
+def test_slider_drag_changes_the_running_gain_and_the_trace(
+    page: Page, dashboard: Dashboard
+) -> None:
     choose(page, "Controller", "smc-eso")
     store = dashboard.store
     wait_until(lambda: store.status().controller == "smc-eso", what="smc-eso in use")
@@ -145,7 +150,7 @@ def test_slider_drag_changes_the_running_gain_and_the_trace(page, dashboard: Das
     wait_until(trace_shows_new_value, what="the lambda1 trace stepping to the new value")
 
 
-def test_switch_controller_pause_and_resume(page, dashboard: Dashboard) -> None:  # type: ignore[no-untyped-def]
+def test_switch_controller_pause_and_resume(page: Page, dashboard: Dashboard) -> None:
     store = dashboard.store
     choose(page, "Controller", "fsmc-eso")
     wait_until(lambda: store.status().controller == "fsmc-eso", what="fsmc-eso in use")
@@ -167,7 +172,9 @@ def test_switch_controller_pause_and_resume(page, dashboard: Dashboard) -> None:
     assert store.status().state is RunState.RUNNING
 
 
-def test_second_tab_sees_and_steers_the_same_run(page, browser, dashboard: Dashboard) -> None:  # type: ignore[no-untyped-def]
+def test_second_tab_sees_and_steers_the_same_run(
+    page: Page, browser: Browser, dashboard: Dashboard
+) -> None:
     context = browser.new_context(viewport=VIEWPORT)
     other = context.new_page()
     try:
@@ -192,7 +199,7 @@ def test_second_tab_sees_and_steers_the_same_run(page, browser, dashboard: Dashb
         context.close()
 
 
-def test_divergence_is_reported_and_reset_recovers(page, dashboard: Dashboard) -> None:  # type: ignore[no-untyped-def]
+def test_divergence_is_reported_and_reset_recovers(page: Page, dashboard: Dashboard) -> None:
     store = dashboard.store
     assert store.status().controller == "smc"
     slider = page.locator(f"[id='{control_id(page, 'payload (kg)')}']")
@@ -214,7 +221,7 @@ def test_divergence_is_reported_and_reset_recovers(page, dashboard: Dashboard) -
     wait_until(lambda: store.status().time > 1.0, what="the new run advancing")
 
 
-def test_export_and_screenshot(page, dashboard: Dashboard) -> None:  # type: ignore[no-untyped-def]
+def test_export_and_screenshot(page: Page, dashboard: Dashboard) -> None:
     with page.expect_download(timeout=20000) as info:
         page.get_by_role("button", name="Export run to CSV", exact=True).click()
     path = info.value.path()
@@ -223,16 +230,12 @@ def test_export_and_screenshot(page, dashboard: Dashboard) -> None:  # type: ign
     choose(page, "Controller", "fsmc-eso")
     wait_until(lambda: dashboard.store.status().controller == "fsmc-eso", what="fsmc-eso")
     wait_until(lambda: dashboard.store.status().time > 3.5, what="a few seconds of traces")
-    from playwright.sync_api import Error as PlaywrightError
-
     for _ in range(5):  # close notifications (e.g. "software WebGL") before the screenshot
         buttons = page.locator("button.mantine-Notification-closeButton")
         if buttons.count() == 0:
             break
-        try:
+        with contextlib.suppress(PlaywrightError):  # it may fade out by itself
             buttons.first.click(timeout=2000)
-        except PlaywrightError:
-            pass
     time.sleep(1.0)  # let the notification fade out and the plots catch up
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "dashboard.png"))
