@@ -160,3 +160,28 @@ def test_observer_report_warns_when_the_discrete_observer_is_unstable() -> None:
     bad = analysis_markdown(DashboardSettings(observer_bandwidth=(2100.0, 60.0, 60.0)), H)
     assert "joint 1's discrete observer is UNSTABLE" in bad
     assert "1.1000" in bad  # |1 - 2100 * 0.001|
+
+
+def test_a_slider_drag_does_not_rebuild_the_controller_per_update(
+    sim: SimulationThread, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import dashboard.sim_thread as sim_thread
+
+    builds: list[float] = []
+    real = sim_thread.make_controller
+
+    def counting(*args: object, **kwargs: object) -> object:
+        builds.append(time.monotonic())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(sim_thread, "make_controller", counting)
+    store = sim.store
+    t0 = time.monotonic()
+    for k in range(200):  # a drag: 200 values in about 0.6 s
+        store.set_joint("surface_gain", 0, 30.0 + 0.1 * (k + 1))
+        time.sleep(0.003)
+    wall = time.monotonic() - t0
+    wait_until(lambda: store.status().controller_config.surface_gain[0] == pytest.approx(50.0))
+    interval = sim.config.apply_interval
+    assert 1 <= len(builds) <= wall / interval + 2
+    assert np.all(np.diff(builds) >= interval * 0.9)
