@@ -8,9 +8,8 @@ and everything else as an error-status log message (see fmu/README.md).
 
 from __future__ import annotations
 
-import re
-
 import math
+import re
 
 import numpy as np
 import pytest
