@@ -24,8 +24,9 @@ API for a step-wise driver (e.g. a dashboard running this in a background thread
 :class:`StepRecord`; it may block (pause), return ``None`` (continue: one more step,
 which is single-stepping when the caller blocks again in the next call), or a
 :class:`StepCommand` with ``action`` ``STOP`` / ``RESET`` (back to the initial state,
-recorded rows cleared, FMU reset through ``fmi2Reset``), a new ``controller`` (same
-step; it continues from the measured state: :meth:`SlidingModeController.reset`) and/or
+recorded rows cleared, FMU reset through ``fmi2Reset``, the plant settings kept as the
+hook last set them), a new ``controller`` (same step; it continues from the measured
+state: :meth:`SlidingModeController.reset`) and/or
 new ``plant`` settings. With ``t_end = inf`` the run lasts until the hook says STOP; set
 ``CosimConfig.record = False`` then, so rows are not kept.
 """
@@ -33,6 +34,7 @@ new ``plant`` settings. With ``t_end = inf`` the run lasts until the hook says S
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import shutil
 from collections.abc import Callable
@@ -325,6 +327,7 @@ def run_cosimulation(
     completed = False
     instantiated = initialized = False
     h, t0, n_steps = cfg.step, cfg.t_start, cfg.n_steps
+    plant_now = cfg.plant  # tunable plant settings in force (the hook may change them)
 
     def _initialize(plant: PlantSettings) -> None:
         fmu.setupExperiment(startTime=t0)
@@ -400,13 +403,18 @@ def run_cosimulation(
                 controller = new
             if command.plant is not None:
                 _set_plant(command.plant, initial=False)
+                plant_now = dataclasses.replace(
+                    plant_now,
+                    **{k: v for k, v in dataclasses.asdict(command.plant).items()
+                       if v is not None and k != "substeps"},
+                )  # fmt: skip
             if command.action is Action.STOP:
                 message = f"stopped by the hook at t = {t0 + n * h:.6f} s"
                 break
             if command.action is Action.RESET:
                 fmu.reset()
                 initialized = False
-                _initialize(cfg.plant)
+                _initialize(plant_now)  # the plant as the hook last set it
                 initialized = True
                 controller.reset(tuple(cfg.initial_position), tuple(cfg.initial_velocity))
                 rows.clear()

@@ -17,6 +17,7 @@ from hha_ctrl.cosim import (
     COLUMNS,
     Action,
     CosimConfig,
+    PlantSettings,
     StepCommand,
     read_csv,
     run_cosimulation,
@@ -174,6 +175,31 @@ def test_hook_stop_reset_and_swap(fmu_path):
     assert r.controller == "smc-eso"
     np.testing.assert_array_equal(r.data["lambda1"][:5], 16.0)
     np.testing.assert_array_equal(r.data["lambda1"][5:], 3.0)
+
+
+def test_reset_keeps_the_plant_settings_the_hook_set(fmu_path):
+    """RESET restarts from the initial state with the plant as the hook last set it."""
+    cfg = CosimConfig(fmu_path=fmu_path, t_end=0.05)
+    done = []
+
+    def hook(rec):
+        if rec.n == 3 and not done:
+            done.append("plant")
+            return StepCommand(plant=PlantSettings(disturbance_gain=0.0, payload_mass=0.2))
+        if rec.n == 10 and len(done) == 1:
+            done.append("reset")
+            return StepCommand(Action.RESET)
+        return None
+
+    r = run_cosimulation(make_controller("smc"), cfg, hook)
+    assert done == ["plant", "reset"] and r.completed
+    changed = CosimConfig(
+        fmu_path=fmu_path, t_end=0.05,
+        plant=PlantSettings(disturbance_gain=0.0, payload_mass=0.2),
+    )  # fmt: skip
+    expected = run_cosimulation(make_controller("smc"), changed)
+    np.testing.assert_array_equal(r.data["q1"], expected.data["q1"])
+    np.testing.assert_array_equal(r.data["D1"], 0.0)
 
 
 def test_bad_cosim_input(fmu_path):
