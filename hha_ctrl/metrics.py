@@ -73,12 +73,18 @@ def estimated_disturbance(data: np.ndarray, nominal: ArmParams | None = None) ->
     """
     p = nominal or ArmParams()
     out = np.full((len(data), 3), np.nan)
-    for n in range(len(data)):
-        z = (data["z31"][n], data["z32"][n], data["z33"][n])
-        if not all(math.isfinite(x) for x in z):
-            continue
-        m = mass_matrix((data["q1"][n], data["q2"][n], data["q3"][n]), p)
-        out[n] = [-(m[i][0] * z[0] + m[i][1] * z[1] + m[i][2] * z[2]) for i in range(3)]
+    q_rows = np.column_stack([data[f"q{i}"] for i in (1, 2, 3)]).tolist()
+    z_rows = np.column_stack([data[f"z3{i}"] for i in (1, 2, 3)])
+    finite = np.isfinite(z_rows).all(axis=1)
+    z_list = z_rows.tolist()
+    for n in np.flatnonzero(finite).tolist():  # plain floats: no per-element numpy access
+        z1, z2, z3 = z_list[n]
+        m = mass_matrix(q_rows[n], p)
+        out[n] = (
+            -(m[0][0] * z1 + m[0][1] * z2 + m[0][2] * z3),
+            -(m[1][0] * z1 + m[1][1] * z2 + m[1][2] * z3),
+            -(m[2][0] * z1 + m[2][1] * z2 + m[2][2] * z3),
+        )
     return out
 
 
