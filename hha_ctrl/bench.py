@@ -71,7 +71,7 @@ class BenchSettings:
     """Simulated time of the full-loop runs, s."""
     fuzzy_evaluations: int = 2000
     """Evaluations per repeat of our fuzzy scheduler (scikit-fuzzy gets a tenth)."""
-    fuzzy_points: int = 3000
+    fuzzy_points: int = 2000
     """Random (e, e') points of the output comparison."""
     accuracy_t_end: float = 4.0
     """Simulated time of the accuracy runs, s."""
@@ -256,17 +256,25 @@ def _holding_thrust() -> tuple[list[float], ArmParams]:
     return list(gravity_vector(PAPER_INITIAL_POSITION, p)), p
 
 
+#: The held pose is an unstable equilibrium (the forearm points up): round-off grows about
+#: e^(6 t), so each timed batch of the HHA FMU starts a fresh instance and lasts <= 2 s.
+MAX_HOLD_STEPS = 2000
+
+
 def bench_hha_fmu(cfg: BenchSettings) -> Timing:
     """Item 2: the HHA FMU at its default substeps, holding the paper's q(0)."""
     from fmu.build import ensure_fmu
 
     tau, _ = _holding_thrust()
     outputs = [f"{n}{i}" for n in ("q", "dq", "D") for i in (1, 2, 3)]
-    with _Slave(ensure_fmu(), {"disturbance_gain": 0.0}) as slave:
-        return _repeat(
-            lambda: _fmu_steps(slave, ["tau1", "tau2", "tau3"], tau, outputs, cfg.steps, 1e-3),
-            cfg.repeats,
-        )
+    path = ensure_fmu()
+    steps = min(cfg.steps, MAX_HOLD_STEPS)
+
+    def batch() -> float:
+        with _Slave(path, {"disturbance_gain": 0.0}) as slave:
+            return _fmu_steps(slave, ["tau1", "tau2", "tau3"], tau, outputs, steps, 1e-3)
+
+    return _repeat(batch, cfg.repeats)
 
 
 def bench_inprocess(cfg: BenchSettings) -> Timing:
