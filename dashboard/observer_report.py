@@ -12,19 +12,12 @@ from __future__ import annotations
 import numpy as np
 
 from dashboard.settings import DashboardSettings, controller_config
+from hha_ctrl import analysis
 
 
 def format_roots(values: np.ndarray, digits: int = 4) -> str:
     """Roots as text, equal ones (to ``digits`` significant digits) grouped: ``-80 (x3)``."""
-    parts: list[str] = []
-    for v in np.atleast_1d(values):
-        v = complex(v)
-        if abs(v.imag) < 1e-4 * max(1.0, abs(v)):
-            parts.append(f"{v.real:.{digits}g}")
-        else:
-            parts.append(f"{v.real:.{digits}g}{v.imag:+.{digits}g}j")
-    grouped = [(p, parts.count(p)) for p in dict.fromkeys(parts)]
-    return ", ".join(p if n == 1 else f"{p} (x{n})" for p, n in grouped)
+    return analysis.format_roots(values, digits, group=True, imag_tol=1e-4)
 
 
 def analysis_markdown(settings: DashboardSettings, step: float) -> str:

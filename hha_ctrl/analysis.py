@@ -141,15 +141,26 @@ def _discrete_bandwidth(sys: ct.StateSpace, step: float) -> float:
     return float(w[below[0]]) if len(below) else math.nan
 
 
-def _fmt(values: np.ndarray, digits: int = 4) -> str:
-    parts = []
+def format_roots(
+    values: np.ndarray, digits: int = 4, group: bool = False, imag_tol: float = 1e-6
+) -> str:
+    """Roots (or any numbers) as text to ``digits`` significant digits; an imaginary part
+    below ``imag_tol`` relative is dropped; ``group`` writes equal ones as ``-80 (x3)``."""
+    parts: list[str] = []
     for v in np.atleast_1d(values):
         v = complex(v)
-        if abs(v.imag) < 1e-6 * max(1.0, abs(v)):
+        if abs(v.imag) < imag_tol * max(1.0, abs(v)):
             parts.append(f"{v.real:.{digits}g}")
         else:
             parts.append(f"{v.real:.{digits}g}{v.imag:+.{digits}g}j")
-    return "[" + ", ".join(parts) + "]"
+    if not group:
+        return ", ".join(parts)
+    grouped = [(p, parts.count(p)) for p in dict.fromkeys(parts)]
+    return ", ".join(p if n == 1 else f"{p} (x{n})" for p, n in grouped)
+
+
+def _fmt(values: np.ndarray, digits: int = 4) -> str:
+    return "[" + format_roots(values, digits) + "]"
 
 
 def format_report(results: tuple[JointAnalysis, ...], name: str) -> str:
