@@ -61,6 +61,16 @@ def _check_boundary_layer(owner: str, value: float) -> None:
         raise ValueError(f"{owner}.boundary_layer must be a finite number >= 0 m/s, got {value!r}")
 
 
+def _check_sliding_config(config: SmcConfig | SmcEsoConfig | FsmcEsoConfig) -> None:
+    """The checks every controller config shares: K, k (and Lambda where fixed) > 0, phi >= 0."""
+    owner = type(config).__name__
+    _check_gains(owner, "surface_gain", config.surface_gain, "1/s")
+    if hasattr(config, "switching_gain"):
+        _check_gains(owner, "switching_gain", config.switching_gain, "m/s^2")
+    _check_gains(owner, "reaching_gain", config.reaching_gain, "1/s")
+    _check_boundary_layer(owner, config.boundary_layer)
+
+
 @dataclass(frozen=True)
 class SmcConfig:
     """Conventional SMC, eq. (8)-(10); defaults: Section 4 of the paper."""
@@ -77,10 +87,7 @@ class SmcConfig:
     name = "smc"
 
     def __post_init__(self) -> None:
-        _check_gains("SmcConfig", "surface_gain", self.surface_gain, "1/s")
-        _check_gains("SmcConfig", "switching_gain", self.switching_gain, "m/s^2")
-        _check_gains("SmcConfig", "reaching_gain", self.reaching_gain, "1/s")
-        _check_boundary_layer("SmcConfig", self.boundary_layer)
+        _check_sliding_config(self)
 
 
 @dataclass(frozen=True)
@@ -101,10 +108,7 @@ class SmcEsoConfig:
     name = "smc-eso"
 
     def __post_init__(self) -> None:
-        _check_gains("SmcEsoConfig", "surface_gain", self.surface_gain, "1/s")
-        _check_gains("SmcEsoConfig", "switching_gain", self.switching_gain, "m/s^2")
-        _check_gains("SmcEsoConfig", "reaching_gain", self.reaching_gain, "1/s")
-        _check_boundary_layer("SmcEsoConfig", self.boundary_layer)
+        _check_sliding_config(self)
 
 
 @dataclass(frozen=True)
@@ -125,9 +129,7 @@ class FsmcEsoConfig:
     name = "fsmc-eso"
 
     def __post_init__(self) -> None:
-        _check_gains("FsmcEsoConfig", "surface_gain", self.surface_gain, "1/s")
-        _check_gains("FsmcEsoConfig", "reaching_gain", self.reaching_gain, "1/s")
-        _check_boundary_layer("FsmcEsoConfig", self.boundary_layer)
+        _check_sliding_config(self)
 
 
 ControllerConfig = SmcConfig | SmcEsoConfig | FsmcEsoConfig
