@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
-from hha_plant import ArmParams, forward_kinematics
+from hha_plant import ArmParams, drawing_points, forward_kinematics
 
 Point = tuple[float, float, float]
 
@@ -54,14 +54,6 @@ MEMBERS: tuple[Member, ...] = (
 
 MOTORS: tuple[tuple[str, str, str], ...] = (("Q", "M1", "O"), ("O", "M2", "Q"), ("G", "M3", "D"))
 """(point, motor name, point that gives the motor's axis direction)."""
-
-
-def drawing_points(q: Sequence[float], p: ArmParams) -> dict[str, Point]:
-    """forward_kinematics(q, p) plus the far ends ``A+`` of S2 and ``C+`` of S1, m."""
-    pts = dict(forward_kinematics(q, p))
-    pts["A+"] = tuple(2 * a - n for a, n in zip(pts["A"], pts["N"], strict=True))  # type: ignore[assignment]
-    pts["C+"] = tuple(2 * c - m for c, m in zip(pts["C"], pts["M"], strict=True))  # type: ignore[assignment]
-    return pts
 
 
 def segment_pose(a: Point, b: Point) -> tuple[np.ndarray, np.ndarray, float]:

@@ -26,6 +26,7 @@ from hha_plant.integrator import (
 )
 from hha_plant.kinematics import (
     LinkageAngles,
+    drawing_points,
     forward_kinematics,
     linkage_angles,
     linkage_jacobian,
@@ -49,6 +50,7 @@ __all__ = [
     "check_in_stroke",
     "coriolis_matrix",
     "disturbance",
+    "drawing_points",
     "forward_dynamics",
     "forward_kinematics",
     "gravity_vector",

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from hha_plant.kinematics import forward_kinematics
+from hha_plant.kinematics import drawing_points
 from hha_plant.params import ArmParams
 
 if TYPE_CHECKING:
@@ -41,10 +41,7 @@ def _xz(point: tuple[float, float, float]) -> tuple[float, float]:
 
 def draw_pose(ax: Axes, q: Sequence[float], p: ArmParams, ghost: bool = False) -> None:
     """Draw the arm at positions q (m) on matplotlib axes ``ax`` in the (x0, z0) plane."""
-    pts = dict(forward_kinematics(q, p))
-    # far ends of the upper-arm slip tubes (N and M are their ends inside the motors)
-    pts["A+"] = tuple(2 * a - n for a, n in zip(pts["A"], pts["N"], strict=True))
-    pts["C+"] = tuple(2 * c - m for c, m in zip(pts["C"], pts["M"], strict=True))
+    pts = drawing_points(q, p)
     alpha = 0.25 if ghost else 1.0
     for start, end, label, colour, width in _MEMBERS:
         (x0, z0), (x1, z1) = _xz(pts[start]), _xz(pts[end])

@@ -12,7 +12,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from hha_plant.dynamics import Vector3, _accel_signed, _accel_stuck
+from hha_plant.dynamics import Vector3, _accel_signed, _accel_stuck, _sign
 from hha_plant.params import ArmParams
 
 
@@ -57,10 +57,6 @@ EVENT_TIME_TOLERANCE = 1e-12
 State6 = tuple[float, float, float, float, float, float]
 Flags3 = tuple[bool, bool, bool]
 NOT_STUCK: Flags3 = (False, False, False)
-
-
-def _sign(x: float) -> float:
-    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
 def _rk4_frozen(

@@ -69,6 +69,16 @@ def forward_kinematics(q: Sequence[float], p: ArmParams) -> dict[str, Point3]:
     }
 
 
+def drawing_points(q: Sequence[float], p: ArmParams) -> dict[str, Point3]:
+    """``forward_kinematics(q, p)`` plus the far ends ``A+`` of slip tube S2 and ``C+`` of
+    S1 (mirror images of their inner ends N, M about the centres A, C), m: what a drawing
+    of the whole tubes needs."""
+    pts = dict(forward_kinematics(q, p))
+    pts["A+"] = tuple(2 * a - n for a, n in zip(pts["A"], pts["N"], strict=True))  # type: ignore[assignment]
+    pts["C+"] = tuple(2 * c - m for c, m in zip(pts["C"], pts["M"], strict=True))  # type: ignore[assignment]
+    return pts
+
+
 def wrist_jacobian(q: Sequence[float], p: ArmParams) -> tuple[Point3, Point3, Point3]:
     """Jacobian d(x0, y0, z0)_I / dq of the hand point I, rows x0, y0, z0, m/m."""
     check_in_stroke(q, p)

@@ -16,13 +16,12 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from hha_plant.dynamics import Vector3, _accel_stuck
+from hha_plant.dynamics import Vector3, _accel_stuck, _sign
 from hha_plant.integrator import (
     NOT_STUCK,
     Flags3,
     StepResult,
     _resolve_rest,
-    _sign,
     _stick_ratio,
 )
 from hha_plant.params import ArmParams
