@@ -1,7 +1,6 @@
 """Fuzzy switching-gain scheduler (Table 1, Fig. 5): lambda_i = f(e_i, e_i') per joint.
 
-Mamdani inference, exactly as scikit-fuzzy's ``ControlSystemSimulation`` computes it
-(so a benchmark can compare the two to 1e-9 on the same discretized output universe):
+Mamdani inference as scikit-fuzzy's ``ControlSystemSimulation`` does it:
 
 1. Fuzzification: triangular input sets ``(left, peak, right)``; an input outside its
    universe is taken at the universe's edge (scikit-fuzzy's ``clip_to_bounds``), so the
@@ -9,35 +8,44 @@ Mamdani inference, exactly as scikit-fuzzy's ``ControlSystemSimulation`` compute
    side, ``(right - x)/(right - peak)`` on the falling side, 1 at the peak.
 2. Rules: AND = min of the two antecedent memberships; a consequent's activation is the
    max over the rules that name it (accumulation max).
-3. Implication = clipping: each output set's sampled membership ``mu_k(x_j)`` on the
-   discretized output universe is cut at its activation ``c_k``; aggregation = max.
-4. Defuzzification = centroid of the piecewise-linear aggregate. As scikit-fuzzy does,
-   the universe is first refined with the points where each output set's (linearly
-   interpolated) membership equals its activation, so the clipped plateaus are exact;
-   the centroid of the resulting polyline is summed segment by segment.
+3. Implication = clipping: each output set is cut at its activation ``c_k``;
+   aggregation = max. The aggregate is piecewise linear.
+4. Defuzzification = centroid of the aggregate over the output universe, in one of two
+   ways (:attr:`FuzzySchedulerConfig.defuzzification`):
 
-Output sets with activation 0 would add their zero-level crossings, which lie on grid
-points (up to one ulp): they are skipped, a difference below 1e-15 relative.
+   * ``"exact"`` (default): the centroid of the continuous aggregate in closed form from the
+     sets that fire; no sampled universe. With a partition (every set's feet at its
+     neighbours' peaks) the aggregate between two neighbouring peaks is
+     ``max(min(c_k, 1 - t), min(c_k+1, t))`` and area and moment are sums of the clipped
+     triangles' minus their pairwise overlaps (:class:`_PartitionCentroid`); with any other
+     ordered triangles the layer-cake formula is used (:func:`_layer_cake_centroid`).
+   * ``"discretized"``: scikit-fuzzy's arithmetic on the sampled universe
+     ``linspace(min, max, n)``: the sampled sets are clipped and max-aggregated, the
+     universe is refined with the points where each set's interpolated membership equals
+     its activation, and the centroid of that polyline is summed segment by segment
+     (:class:`_SampledCentroid`). Output sets with activation 0 would add their zero-level
+     crossings, which lie on grid points (up to one ulp): they are skipped, a difference
+     below 1e-15 relative.
 
 Membership functions and the rule table are data (:class:`FuzzySchedulerConfig`).
 Defaults: the input sets of Fig. 5(a), (b) and the FAM of Table 1 as decoded in the
-project's reading notes; the output peaks of Fig. 5(c) are a *reading* (its numbers are
-scrambled in the paper's text): VVS..VVB at 2, 8, 14, 20, 30, 40, 50 (m/s^2), read from
-the tick labels "0.2 0.8 1.4 2 3 4 5" in units of 10 -- M = 20 is about the conventional
-SMC's gains (16..21), which Section 3.3 says the fuzzy gain moves "smaller or bigger"
-than; Fig. 8 shows lambda_i within 0..60. The output universe is [0, 60] m/s^2 sampled
-every 0.1. Every output set lies on lambda > 0, so lambda > 0 always (the Lyapunov
-argument of Section 3.3 needs it).
+project's reading notes. The output sets of Fig. 5(c) are a *reading* (its numbers are
+scrambled in the paper's text, "3 | 0.2 0.8 1.4 2 | 4 | 50 | 5 | 60 70 80"): the named
+readings and set shapes are in :data:`READINGS` and :data:`SHAPES`
+(:meth:`FuzzySchedulerConfig.from_reading`); the default is ``tens`` with feet at the
+neighbouring peaks: VVS..VVB at 2, 8, 14, 20, 30, 40, 50 m/s^2 on [0, 60]. Every output
+set lies on lambda > 0, so lambda > 0 always (the Lyapunov argument of Section 3.3 needs
+it).
 
-Evaluation for three joints is one call of :meth:`FuzzyScheduler.evaluate`: the
-fuzzification and rule firing are sparse pure Python (at most 2 x 2 rules fire per joint
-with the default partitions); the aggregate and its centroid are one numpy pass for all
-three joints plus a small correction per refined grid cell.
+The exact mode's hot path (uniform input partitions and a partitioned output, which all
+the ``neighbour`` readings are) is pure Python on floats: at most 2 x 2 rules fire per
+joint and the centroid needs only the sets they name.
 """
 
 from __future__ import annotations
 
 import bisect
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -60,13 +68,14 @@ PAPER_RULE_TABLE: tuple[tuple[str, ...], ...] = (
     ("M", "S", "VS", "VVS", "VS", "S", "M"),
 )
 
+#: Ways to compute the centroid (see the module docstring).
+DEFUZZIFICATIONS: tuple[str, ...] = ("exact", "discretized")
+
 
 def partition_triangles(peaks: Sequence[float]) -> tuple[Triangle, ...]:
     """Triangles with feet at the neighbouring peaks; the outer two saturate (shoulders)."""
     p = [float(x) for x in peaks]
-    return tuple(
-        (p[max(i - 1, 0)], p[i], p[min(i + 1, len(p) - 1)]) for i in range(len(p))
-    )
+    return tuple((p[max(i - 1, 0)], p[i], p[min(i + 1, len(p) - 1)]) for i in range(len(p)))
 
 
 def trimf(x: np.ndarray, abc: Triangle) -> np.ndarray:
@@ -81,6 +90,24 @@ def trimf(x: np.ndarray, abc: Triangle) -> np.ndarray:
         y[idx] = (c - x[idx]) / float(c - b)
     y[np.nonzero(x == b)] = 1.0
     return y
+
+
+def uncovered_point(
+    sets: Sequence[Triangle], lo: float, hi: float, ends: bool = True
+) -> float | None:
+    """A point of [lo, hi] where every set's membership is 0, or None.
+
+    Exact: between consecutive vertices every membership is linear, so the maximum is 0 on
+    such an interval if and only if it is 0 at its midpoint; vertices are tested directly.
+    ``ends=False`` allows 0 at ``lo`` and ``hi`` themselves (an output set's outer foot)."""
+    vertices = sorted({v for s in sets for v in s if lo < v < hi} | {lo, hi})
+    points = [*vertices, *((x + y) / 2 for x, y in itertools.pairwise(vertices))]
+    if not ends:
+        points = [x for x in points if lo < x < hi]
+    for x in sorted(points):
+        if max(_tri(x, s) for s in sets) <= 0.0:
+            return x
+    return None
 
 
 @dataclass(frozen=True)
@@ -113,12 +140,12 @@ class InputVariable:
                 raise ValueError(
                     f"InputVariable set {label}: a triangle needs a width, got {(a, b, c)}"
                 )
-        # Every point of the universe must belong to some set, or a rule may never fire.
-        for x in np.linspace(lo, hi, 1001):
-            if max(_tri(float(x), s) for s in self.sets) <= 0.0:
-                raise ValueError(
-                    f"InputVariable: no set covers x = {x:.6g} of the universe {self.universe}"
-                )
+        # Every point of the universe must belong to some set, or no rule may fire.
+        gap = uncovered_point(self.sets, lo, hi)
+        if gap is not None:
+            raise ValueError(
+                f"InputVariable: no set covers x = {gap:.6g} of the universe {self.universe}"
+            )
 
     def memberships(self, x: float) -> list[tuple[int, float]]:
         """Nonzero memberships ``[(set index, degree), ...]`` of ``x`` (clipped to the universe)."""
@@ -145,12 +172,14 @@ def _tri(x: float, abc: Triangle) -> float:
 
 @dataclass(frozen=True)
 class OutputVariable:
-    """The consequent lambda: a discretized universe and triangular sets on it."""
+    """The consequent lambda: a universe (sampled in the discretized mode) and triangles."""
 
     universe: tuple[float, float, int]
-    """(min, max, number of points) of the sampled output universe, m/s^2 (min >= 0)."""
+    """(min, max, number of points): the output universe, m/s^2 (min >= 0); the number of
+    points is used by the ``discretized`` defuzzification only."""
     sets: tuple[Triangle, ...]
-    """(left, peak, right) per set, m/s^2, in the order of the labels."""
+    """(left, peak, right) per set, m/s^2, in the order of the labels; parts beyond the
+    universe are cut off."""
     labels: tuple[str, ...] = OUTPUT_LABELS
     """Set names, one per triangle."""
 
@@ -184,12 +213,24 @@ class OutputVariable:
                     f"OutputVariable set {label} {(a, b, c)} has no sample on the universe "
                     f"{self.universe}"
                 )
+        gap = uncovered_point(self.sets, lo, hi, ends=False)
+        if gap is not None:
+            raise ValueError(
+                f"OutputVariable: no set covers lambda = {gap:.6g} of the universe [{lo}, {hi}]"
+            )
 
     @property
     def grid(self) -> np.ndarray:
         """The sampled universe, m/s^2 (``numpy.linspace(min, max, n)``)."""
         lo, hi, n = self.universe
         return np.linspace(lo, hi, n)
+
+    def is_ordered(self) -> bool:
+        """Left feet, peaks and right feet each non-decreasing in label order (the exact
+        defuzzification needs it)."""
+        return all(
+            p[0] <= q[0] and p[1] <= q[1] and p[2] <= q[2] for p, q in itertools.pairwise(self.sets)
+        )
 
 
 def paper_error_input() -> InputVariable:
@@ -204,8 +245,110 @@ def paper_rate_input() -> InputVariable:
     return InputVariable(universe=(-1.8, 1.8), sets=partition_triangles(peaks))
 
 
-#: Chosen output peaks VVS..VVB, m/s^2 (a reading of Fig. 5c, see the module docstring).
-DEFAULT_OUTPUT_PEAKS: tuple[float, ...] = (2.0, 8.0, 14.0, 20.0, 30.0, 40.0, 50.0)
+# --- readings of Fig. 5(c) ---------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One reading of Fig. 5(c)'s scrambled numbers: the seven output peaks and the universe."""
+
+    name: str
+    """Name used by :meth:`FuzzySchedulerConfig.from_reading`."""
+    peaks: tuple[float, ...]
+    """Peaks of VVS, VS, S, M, B, VB, VVB, m/s^2."""
+    universe: tuple[float, float, int]
+    """(min, max, points) of the output universe, m/s^2; the points (every 0.1 or 0.01,
+    so that every printed number is a sample) serve the discretized mode only."""
+    derivation: str
+    """How the numbers follow from the printed "3 | 0.2 0.8 1.4 2 | 4 | 50 | 5 | 60 70 80"."""
+
+
+#: The readings of Fig. 5(c); each is crossed with the two :data:`SHAPES`.
+READINGS: dict[str, Reading] = {
+    r.name: r
+    for r in (
+        Reading(
+            name="tens",
+            peaks=(2.0, 8.0, 14.0, 20.0, 30.0, 40.0, 50.0),
+            universe=(0.0, 60.0, 601),
+            derivation=(
+                "the seven small numbers 0.2 0.8 1.4 2 3 4 5 read in units of 10; universe to "
+                "the printed 60 (Fig. 8's lambda range 0..60)"
+            ),
+        ),
+        Reading(
+            name="literal",
+            peaks=(0.2, 0.8, 1.4, 2.0, 3.0, 4.0, 5.0),
+            universe=(0.0, 6.0, 601),
+            derivation=(
+                "the seven small numbers 0.2 0.8 1.4 2 3 4 5 as printed; universe to 6, the "
+                "printed 60 at the same scale (tens divided by 10)"
+            ),
+        ),
+        Reading(
+            name="split-m2",
+            peaks=(0.2, 0.8, 1.4, 2.0, 50.0, 60.0, 70.0),
+            universe=(0.0, 80.0, 801),
+            derivation=(
+                "VVS VS S M from 0.2 0.8 1.4 2, B VB VVB from 50 60 70; the last printed "
+                "number, 80, ends the universe"
+            ),
+        ),
+        Reading(
+            name="split-m50",
+            peaks=(0.2, 0.8, 1.4, 50.0, 60.0, 70.0, 80.0),
+            universe=(0.0, 80.0, 801),
+            derivation=(
+                "VVS VS S from 0.2 0.8 1.4, M B VB VVB from 50 60 70 80; the universe ends at "
+                "VVB's peak 80 (VVB saturates there, as NB/PB do in Fig. 5a, b); the printed 2 "
+                "names no set"
+            ),
+        ),
+    )
+}
+
+#: Set shapes a figure like Fig. 5(c) can show: ``neighbour`` = feet at the neighbouring
+#: peaks (VVS's left foot at the universe's min, VVB's right foot at its max);
+#: ``equal`` = triangles of one half-width ``w`` around every peak, cut at the universe's
+#: ends, ``w`` = the largest gap between neighbouring peaks (the smallest half-width at
+#: which every set's feet reach its neighbours' peaks, as they do in Fig. 5a, b).
+SHAPES: tuple[str, ...] = ("neighbour", "equal")
+
+
+def reading_names() -> tuple[str, ...]:
+    """Names of the readings of Fig. 5(c) (see :data:`READINGS`)."""
+    return tuple(READINGS)
+
+
+def neighbour_sets(peaks: Sequence[float], lo: float, hi: float) -> tuple[Triangle, ...]:
+    """Feet at the neighbouring peaks; the first left foot at ``lo``, the last right at ``hi``."""
+    p = [float(x) for x in peaks]
+    return tuple(
+        (p[i - 1] if i > 0 else lo, p[i], p[i + 1] if i + 1 < len(p) else hi) for i in range(len(p))
+    )
+
+
+def equal_sets(peaks: Sequence[float]) -> tuple[Triangle, ...]:
+    """Triangles of one half-width around every peak: the largest neighbouring gap."""
+    p = [float(x) for x in peaks]
+    w = max(b - a for a, b in itertools.pairwise(p))
+    return tuple((x - w, x, x + w) for x in p)
+
+
+def reading_output(reading: str = "tens", shape: str = "neighbour") -> OutputVariable:
+    """The output variable of a named reading (:data:`READINGS`) and shape (:data:`SHAPES`)."""
+    if reading not in READINGS:
+        raise ValueError(f"unknown fuzzy reading {reading!r}; allowed: {', '.join(READINGS)}")
+    if shape not in SHAPES:
+        raise ValueError(f"unknown fuzzy set shape {shape!r}; allowed: {', '.join(SHAPES)}")
+    r = READINGS[reading]
+    lo, hi, _ = r.universe
+    sets = neighbour_sets(r.peaks, lo, hi) if shape == "neighbour" else equal_sets(r.peaks)
+    return OutputVariable(universe=r.universe, sets=sets)
+
+
+#: Chosen output peaks VVS..VVB, m/s^2: the ``tens`` reading.
+DEFAULT_OUTPUT_PEAKS: tuple[float, ...] = READINGS["tens"].peaks
 
 
 def default_output(
@@ -214,18 +357,12 @@ def default_output(
 ) -> OutputVariable:
     """Output sets with feet at the neighbouring peaks; VVS's left foot and VVB's right foot
     at the universe's ends (symmetric end sets when the ends are one step away)."""
-    p = [float(x) for x in peaks]
-    lo, hi, _ = universe
-    sets = tuple(
-        (p[i - 1] if i > 0 else lo, p[i], p[i + 1] if i + 1 < len(p) else hi)
-        for i in range(len(p))
-    )
-    return OutputVariable(universe=universe, sets=sets)
+    return OutputVariable(universe=universe, sets=neighbour_sets(peaks, universe[0], universe[1]))
 
 
 @dataclass(frozen=True)
 class FuzzySchedulerConfig:
-    """Membership functions and rules of the switching-gain scheduler."""
+    """Membership functions, rules and defuzzification of the switching-gain scheduler."""
 
     error: InputVariable = field(default_factory=paper_error_input)
     """Antecedent e_i = qd_i - q_i, m."""
@@ -235,6 +372,9 @@ class FuzzySchedulerConfig:
     """Consequent lambda_i, m/s^2."""
     rules: tuple[tuple[str, ...], ...] = PAPER_RULE_TABLE
     """FAM: ``rules[rate set][error set]`` = output label (rows e_i', columns e_i)."""
+    defuzzification: str = "exact"
+    """``"exact"``: closed-form centroid of the continuous aggregate; ``"discretized"``:
+    scikit-fuzzy's centroid on the sampled universe (``output.universe`` points)."""
 
     def __post_init__(self) -> None:
         if len(self.rules) != len(self.rate.labels) or any(
@@ -251,6 +391,24 @@ class FuzzySchedulerConfig:
                         f"FuzzySchedulerConfig.rules: unknown output set {label!r}; "
                         f"allowed {self.output.labels}"
                     )
+        if self.defuzzification not in DEFUZZIFICATIONS:
+            raise ValueError(
+                f"FuzzySchedulerConfig.defuzzification must be one of "
+                f"{', '.join(DEFUZZIFICATIONS)}, got {self.defuzzification!r}"
+            )
+        if self.defuzzification == "exact" and not self.output.is_ordered():
+            raise ValueError(
+                "FuzzySchedulerConfig: the exact defuzzification needs output sets whose left "
+                "feet, peaks and right feet each grow in label order; use 'discretized'"
+            )
+
+    @classmethod
+    def from_reading(
+        cls, reading: str = "tens", shape: str = "neighbour", defuzzification: str = "exact"
+    ) -> FuzzySchedulerConfig:
+        """The paper's inputs and rules with a named reading of Fig. 5(c)
+        (:func:`reading_names`) and set shape (:data:`SHAPES`)."""
+        return cls(output=reading_output(reading, shape), defuzzification=defuzzification)
 
 
 class FuzzyScheduler:
@@ -258,17 +416,300 @@ class FuzzyScheduler:
 
     def __init__(self, config: FuzzySchedulerConfig | None = None) -> None:
         self.config = config or FuzzySchedulerConfig()
-        out = self.config.output
+        cfg = self.config
+        idx = {label: k for k, label in enumerate(cfg.output.labels)}
+        self._rule_index = tuple(tuple(idx[label] for label in row) for row in cfg.rules)
+        self._error_lookup = _InputLookup(cfg.error)
+        self._rate_lookup = _InputLookup(cfg.rate)
+        self._sampled: _SampledCentroid | None = None
+        self._partition: _PartitionCentroid | None = None
+        self._fast: _FastExact | None = None
+        if cfg.defuzzification == "discretized":
+            self._sampled = _SampledCentroid(cfg.output)
+        else:
+            self._partition = _PartitionCentroid.build(cfg.output)
+            self._fast = _FastExact.build(cfg, self._rule_index, self._partition)
+
+    def activations(self, e: float, de: float) -> list[float]:
+        """Activation (0..1) of each output set for one joint: e in m, de in m/s."""
+        cuts = [0.0] * len(self.config.output.sets)
+        rules = self._rule_index
+        rate = self._rate_lookup.memberships(de)
+        for ke, mue in self._error_lookup.memberships(e):
+            for kr, mur in rate:
+                s = mue if mue < mur else mur
+                term = rules[kr][ke]
+                if s > cuts[term]:
+                    cuts[term] = s
+        return cuts
+
+    def evaluate(self, e: Sequence[float], de: Sequence[float]) -> tuple[float, ...]:
+        """lambda per joint, m/s^2, for errors ``e`` (m) and error rates ``de`` (m/s)."""
+        if len(e) != len(de):
+            raise ValueError(f"fuzzy scheduler: {len(e)} errors for {len(de)} error rates")
+        if self._fast is not None:
+            return tuple(map(self._fast.joint, e, de))
+        cuts = [self.activations(a, b) for a, b in zip(e, de, strict=True)]
+        if self._sampled is not None:
+            moments = self._sampled.moments(cuts)
+        elif self._partition is not None:
+            moments = [self._partition.moments(c) for c in cuts]
+        else:
+            sets, (lo, hi, _) = self.config.output.sets, self.config.output.universe
+            moments = [_layer_cake_moments(c, sets, lo, hi) for c in cuts]
+        out = []
+        for j, (num, den) in enumerate(moments):
+            if den <= 0.0:
+                raise ValueError(
+                    f"fuzzy scheduler: no rule fired for e = {e[j]!r} m, e' = {de[j]!r} m/s"
+                )
+            out.append(num / den)
+        return tuple(out)
+
+
+# --- exact centroid ----------------------------------------------------------------------
+#
+# Notation: a set (a, b, c) cut at height h. On its rising side x = a + (b - a) t and the
+# clipped membership is min(h, t); on its falling side x = b + (c - b) t, min(h, 1 - t).
+#   F(h) = int_0^1 min(h, t) dt   = h - h^2/2
+#   G(h) = int_0^1 t min(h, t) dt = h/2 - h^3/6
+# so a clipped triangle has area (c - a) F and moment
+#   F (a L1 + b L2 + L2^2) + G (L1^2 - L2^2),  L1 = b - a, L2 = c - b.
+# In a partition, between neighbouring peaks p_k, p_k+1 (L = p_k+1 - p_k) the two sets are
+# 1 - t and t, and max(f, g) = f + g - min(f, g) with min = min(m, t, 1 - t),
+# m = min(h_k, h_k+1):  T(m) = int_0^1 min(m, t, 1 - t) dt = m - m^2 (m < 1/2), else 1/4,
+# symmetric about t = 1/2, so the overlap has area L T and moment (p_k + L/2) L T.
+
+
+class _PartitionCentroid:
+    """Closed-form centroid for output sets that partition the universe (feet at the
+    neighbouring peaks, outer feet inside the universe)."""
+
+    def __init__(self, sets: Sequence[Triangle]) -> None:
+        self.width, self.p_coef, self.q_coef = [], [], []
+        for a, b, c in sets:
+            l1, l2 = b - a, c - b
+            self.width.append(l1 + l2)
+            self.p_coef.append(a * l1 + b * l2 + l2 * l2)
+            self.q_coef.append(l1 * l1 - l2 * l2)
+        peaks = [s[1] for s in sets]
+        self.gap = [q - p for p, q in itertools.pairwise(peaks)]
+        self.gap_moment = [(p + 0.5 * g) * g for p, g in zip(peaks[:-1], self.gap, strict=True)]
+
+    @classmethod
+    def build(cls, output: OutputVariable) -> _PartitionCentroid | None:
+        """The partition centroid if ``output``'s sets are a partition, else None."""
+        s = output.sets
+        lo, hi, _ = output.universe
+        inner = all(s[k][0] == s[k - 1][1] and s[k - 1][2] == s[k][1] for k in range(1, len(s)))
+        return cls(s) if inner and s[0][0] >= lo and s[-1][2] <= hi else None
+
+    def moments(self, cuts: Sequence[float]) -> tuple[float, float]:
+        """(moment m^2/s^4, area m/s^2) of the aggregate of sets cut at ``cuts``."""
+        area = mom = 0.0
+        for k, h in enumerate(cuts):
+            if h > 0.0:
+                f = h - 0.5 * h * h
+                area += self.width[k] * f
+                mom += self.p_coef[k] * f + self.q_coef[k] * h * (0.5 - h * h / 6.0)
+        for k in range(len(cuts) - 1):
+            m = min(cuts[k], cuts[k + 1])
+            if m > 0.0:
+                t = m - m * m if m < 0.5 else 0.25
+                area -= self.gap[k] * t
+                mom -= self.gap_moment[k] * t
+        return mom, area
+
+
+class _FastExact:
+    """The exact mode's hot path: uniform input partitions, partitioned output.
+
+    Fuzzification by index arithmetic (peak spacing ``step``): x at u = (x - min)/step
+    lies between the sets i = floor(u) and i + 1 with degrees 1 - t and t, t = u - i, so
+    exactly the 2 x 2 rules of one FAM block fire."""
+
+    def __init__(
+        self, error: tuple[float, float, float, int], rate: tuple[float, float, float, int],
+        rules: tuple[tuple[int, ...], ...], partition: _PartitionCentroid, n_terms: int,
+    ) -> None:  # fmt: skip
+        self._e = error
+        self._r = rate
+        self._n = n_terms
+        self._blocks = [
+            [
+                (rules[j][i], rules[j][i + 1], rules[j + 1][i], rules[j + 1][i + 1])
+                for i in range(error[3] + 1)
+            ]
+            for j in range(rate[3] + 1)
+        ]
+        self._ranges = [[(min(b), max(b) + 1) for b in row] for row in self._blocks]
+        p = partition
+        self._own = list(zip(p.width, p.p_coef, p.q_coef, strict=True))
+        self._pair = list(zip(p.gap, p.gap_moment, strict=True))
+
+    @classmethod
+    def build(
+        cls, cfg: FuzzySchedulerConfig, rules: tuple[tuple[int, ...], ...],
+        partition: _PartitionCentroid | None,
+    ) -> _FastExact | None:  # fmt: skip
+        """The hot path if the configuration allows it, else None."""
+        error, rate = _uniform_partition(cfg.error), _uniform_partition(cfg.rate)
+        if partition is None or error is None or rate is None:
+            return None
+        return cls(error, rate, rules, partition, len(cfg.output.sets))
+
+    def joint(self, e: float, de: float) -> float:
+        """lambda (m/s^2) of one joint from e (m) and e' (m/s)."""
+        i, t = _cell(e, self._e)
+        j, v = _cell(de, self._r)
+        k00, k01, k10, k11 = self._blocks[j][i]
+        kmin, kmax = self._ranges[j][i]
+        te, tr = 1.0 - t, 1.0 - v
+        h = [0.0] * self._n
+        h[k00] = tr if tr < te else te
+        m = tr if tr < t else t
+        if m > h[k01]:
+            h[k01] = m
+        m = v if v < te else te
+        if m > h[k10]:
+            h[k10] = m
+        m = v if v < t else t
+        if m > h[k11]:
+            h[k11] = m
+        area = mom = 0.0
+        own = self._own
+        for k in range(kmin, kmax):
+            c = h[k]
+            if c > 0.0:
+                f = c - 0.5 * c * c
+                w, p, q = own[k]
+                area += w * f
+                mom += p * f + q * c * (0.5 - c * c / 6.0)
+        pair = self._pair
+        for k in range(kmin, kmax - 1):
+            c, d = h[k], h[k + 1]
+            m = c if c < d else d
+            if m > 0.0:
+                g = m - m * m if m < 0.5 else 0.25
+                gap, gm = pair[k]
+                area -= gap * g
+                mom -= gm * g
+        return mom / area
+
+
+def _cell(x: float, grid: tuple[float, float, float, int]) -> tuple[int, float]:
+    """(i, t): x (clipped to the universe) lies between uniform sets i and i + 1, at t."""
+    lo, hi, inv_step, last = grid
+    if x <= lo:
+        return 0, 0.0
+    if x >= hi:
+        return last, 1.0
+    u = (x - lo) * inv_step
+    i = int(u)
+    if i > last:
+        return last, 1.0
+    return i, u - i
+
+
+def _uniform_partition(variable: InputVariable) -> tuple[float, float, float, int] | None:
+    """(min, max, 1/step, n - 2) if the sets are evenly spaced peaks from min to max with
+    feet at the neighbouring peaks (outer sets saturating), else None."""
+    lo, hi = variable.universe
+    n = len(variable.sets)
+    if n < 2:
+        return None
+    step = (hi - lo) / (n - 1)
+    peaks = [lo + k * step for k in range(n)]
+    for k, (a, b, c) in enumerate(variable.sets):
+        want = (peaks[max(k - 1, 0)], peaks[k], peaks[min(k + 1, n - 1)])
+        if any(abs(x - y) > 1e-12 * (hi - lo) for x, y in zip((a, b, c), want, strict=True)):
+            return None
+    return lo, hi, 1.0 / step, n - 2
+
+
+def _layer_cake_moments(
+    cuts: Sequence[float], sets: Sequence[Triangle], lo: float, hi: float
+) -> tuple[float, float]:
+    """(moment, area) of max_k min(cut_k, mu_k) on [lo, hi] for ordered triangles.
+
+    Layer cake: area = int_0^1 |U(s)| ds, moment = int_0^1 int_U(s) x dx ds, U(s) the union
+    of the level intervals I_k(s) = [a + s (b - a), c - s (c - b)] of the sets with cut > s,
+    cut to [lo, hi]. Ordered sets have ordered level intervals (both ends non-decreasing in
+    k), so |U| = sum |I_k| - sum |I_i n I_j| over the pairs consecutive among the sets
+    present at level s: i < j are consecutive for s from the largest cut between them up
+    to min(cut_i, cut_j). Each term is an integral of a linear (area) or quadratic
+    (moment) integrand, done exactly by :func:`_band`."""
+    active = [(k, h) for k, h in enumerate(cuts) if h > 0.0]
+    area = mom = 0.0
+    for k, h in active:
+        a, b, c = sets[k]
+        da, dm = _band(a, b - a, c, c - b, 0.0, h, lo, hi)
+        area += da
+        mom += dm
+    for x, (i, hi_cut) in enumerate(active):
+        floor = 0.0
+        for j, hj in active[x + 1 :]:
+            top = min(hi_cut, hj)
+            _, bi, ci = sets[i]
+            aj, bj, _ = sets[j]
+            if top > floor and ci > aj:
+                da, dm = _band(aj, bj - aj, ci, ci - bi, floor, top, lo, hi)
+                area -= da
+                mom -= dm
+            floor = max(floor, hj)
+            if floor >= hi_cut:
+                break
+    return mom, area
+
+
+def _band(
+    l0: float, l1: float, r0: float, r1: float, s0: float, s1: float, lo: float, hi: float
+) -> tuple[float, float]:
+    """(int |[L, R]| ds, int int_L^R x dx ds) over s in [s0, s1], with
+    L(s) = max(lo, l0 + l1 s), R(s) = min(hi, r0 - r1 s), l1, r1 >= 0, where R > L.
+
+    The s-range is split where L or R meets the universe's ends; on each piece L and R are
+    linear, R - L decreases, and the piece is cut where it reaches 0. Area: trapezoid rule,
+    moment (R^2 - L^2)/2: Simpson's rule, both exact on the pieces."""
+    knots = [s0, s1]
+    if l1 > 0.0 and s0 < (lo - l0) / l1 < s1:
+        knots.append((lo - l0) / l1)
+    if r1 > 0.0 and s0 < (r0 - hi) / r1 < s1:
+        knots.append((r0 - hi) / r1)
+    knots.sort()
+    area = mom = 0.0
+    for u, w in itertools.pairwise(knots):
+        lu, ru = max(lo, l0 + l1 * u), min(hi, r0 - r1 * u)
+        lw, rw = max(lo, l0 + l1 * w), min(hi, r0 - r1 * w)
+        du, dw = ru - lu, rw - lw
+        if du <= 0.0:
+            break
+        if dw < 0.0:
+            w = u + (w - u) * du / (du - dw)
+            lw, rw = max(lo, l0 + l1 * w), min(hi, r0 - r1 * w)
+            dw = 0.0
+        lm, rm = 0.5 * (lu + lw), 0.5 * (ru + rw)
+        area += 0.5 * (w - u) * (du + dw)
+        mom += (w - u) / 12.0 * (ru * ru - lu * lu + 4.0 * (rm * rm - lm * lm) + rw * rw - lw * lw)
+    return area, mom
+
+
+# --- discretized centroid (scikit-fuzzy's arithmetic) ------------------------------------
+
+
+class _SampledCentroid:
+    """Centroid of the clipped, max-aggregated sets sampled on ``linspace(min, max, n)``,
+    refined with each active set's cut points, as scikit-fuzzy computes it. The aggregate
+    and its plain polyline sums are one numpy pass for all joints, plus a small correction
+    per refined grid cell."""
+
+    def __init__(self, out: OutputVariable) -> None:
         x = out.grid
         self._xl = x.tolist()
         mf = np.array([trimf(x, s) for s in out.sets])
         self._mfl = mf.tolist()
         n_terms, n_points = mf.shape
         self._n_terms = n_terms
-        idx = {label: k for k, label in enumerate(out.labels)}
-        self._rule_index = tuple(tuple(idx[label] for label in row) for row in self.config.rules)
-        self._error_lookup = _InputLookup(self.config.error)
-        self._rate_lookup = _InputLookup(self.config.rate)
         # Unimodal sampled sets: the rising part ends at the first peak sample, the falling
         # part starts at the last one; level crossings are searched by bisection on each side.
         self._sides = []
@@ -304,22 +745,8 @@ class FuzzyScheduler:
         w_den[1:] += dx / 2.0
         self._w = np.stack([w_num, w_den], axis=1)
 
-    def activations(self, e: float, de: float) -> list[float]:
-        """Activation (0..1) of each output set for one joint: e in m, de in m/s."""
-        cuts = [0.0] * self._n_terms
-        rules = self._rule_index
-        rate = self._rate_lookup.memberships(de)
-        for ke, mue in self._error_lookup.memberships(e):
-            for kr, mur in rate:
-                s = mue if mue < mur else mur
-                term = rules[kr][ke]
-                if s > cuts[term]:
-                    cuts[term] = s
-        return cuts
-
-    def evaluate(self, e: Sequence[float], de: Sequence[float]) -> tuple[float, ...]:
-        """lambda per joint, m/s^2, for errors ``e`` (m) and error rates ``de`` (m/s)."""
-        cuts = [self.activations(a, b) for a, b in zip(e, de, strict=True)]
+    def moments(self, cuts: list[list[float]]) -> list[tuple[float, float]]:
+        """(moment, area) per joint of the sampled aggregate for each joint's activations."""
         c = np.array(cuts)
         y = None
         for gather, values in self._gather:
@@ -336,12 +763,8 @@ class FuzzyScheduler:
                     dn, dd = self._cell_correction(cell, points, joint_cuts, yj)
                     num += dn
                     den += dd
-            if den <= 0.0:
-                raise ValueError(
-                    f"fuzzy scheduler: no rule fired for e = {e[j]!r} m, e' = {de[j]!r} m/s"
-                )
-            out.append(num / den)
-        return tuple(out)
+            out.append((num, den))
+        return out
 
     def _refinement(self, cuts: list[float]) -> dict[int, list[float]]:
         """Points strictly inside grid cells where an active set's membership equals its cut,
