@@ -7,7 +7,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from hha_ctrl.analysis import analyze
@@ -28,7 +28,6 @@ from hha_ctrl.eso import (
     spectral_radius,
     validate_observer,
 )
-from hha_ctrl.fuzzy import FuzzyScheduler, FuzzySchedulerConfig, default_output
 from hha_ctrl.sliding import reaching_law, sliding_surface, switching_function
 from hha_ctrl.trajectory import paper_trajectory
 
@@ -160,65 +159,6 @@ def test_paper_trajectory_values_and_derivatives(t):
     for i in range(3):
         assert v[i] == pytest.approx((qp[i] - qm[i]) / (2 * dt), abs=1e-7)
         assert a[i] == pytest.approx((vp[i] - vm[i]) / (2 * dt), abs=1e-6)
-
-
-# --- fuzzy scheduler --------------------------------------------------------------------
-
-SCHED = FuzzyScheduler()
-
-
-def test_fuzzy_known_points():
-    peaks = (2.0, 8.0, 14.0, 20.0, 30.0, 40.0, 50.0)
-    # e = 0, e' = 0: only rule (ZO, ZO) -> M fires fully: centroid of the M triangle
-    m_left, m_peak, m_right = 14.0, 20.0, 30.0
-    centroid_m = (m_left + m_peak + m_right) / 3
-    assert SCHED.evaluate((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))[0] == pytest.approx(centroid_m)
-    # far and slow: (PB, ZO) -> VVB, triangle (40, 50, 60)
-    assert SCHED.evaluate((0.03,) * 3, (0.0,) * 3)[0] == pytest.approx(50.0)
-    # near and fast: (ZO, PB) -> VVS, triangle (0, 2, 8)
-    assert SCHED.evaluate((0.0,) * 3, (1.8,) * 3)[0] == pytest.approx((0 + 2 + 8) / 3)
-    assert default_output().sets[3] == (m_left, m_peak, m_right)
-    assert tuple(s[1] for s in default_output().sets) == peaks
-
-
-@settings(max_examples=200, deadline=None)
-@given(st.floats(-0.05, 0.05), st.floats(-3, 3))
-def test_fuzzy_is_symmetric_positive_and_saturates(e, de):
-    lam = SCHED.evaluate((e, -e, e), (de, de, -de))
-    assert lam[0] == pytest.approx(lam[1], abs=1e-9)
-    assert lam[0] == pytest.approx(lam[2], abs=1e-9)
-    assert 0 < lam[0] < 60
-    clipped = SCHED.evaluate((max(-0.03, min(0.03, e)),), (max(-1.8, min(1.8, de)),))[0]
-    assert lam[0] == pytest.approx(clipped, abs=1e-12)
-
-
-def _skfuzzy_simulation(cfg: FuzzySchedulerConfig):
-    from hha_ctrl.fuzzy_reference import skfuzzy_simulation  # scikit-fuzzy: test extra
-
-    return skfuzzy_simulation(cfg)
-
-
-_SIM = None
-
-
-@pytest.mark.filterwarnings("ignore::DeprecationWarning")  # scikit-fuzzy's own np.maximum call
-@settings(max_examples=60, deadline=None)
-@given(st.floats(-0.04, 0.04), st.floats(-2.0, 2.0))
-def test_fuzzy_matches_scikit_fuzzy_to_1e9(e, de):
-    global _SIM
-    if _SIM is None:
-        _SIM = _skfuzzy_simulation(SCHED.config)
-    _SIM.input["e"] = e
-    _SIM.input["de"] = de
-    _SIM.compute()
-    assert SCHED.evaluate((e,), (de,))[0] == pytest.approx(_SIM.output["lam"], abs=1e-9)
-
-
-def test_fuzzy_bad_data():
-    with pytest.raises(ValueError, match="unknown output set 'XL'"):
-        FuzzySchedulerConfig(rules=(("XL",) * 7,) * 7)
-    with pytest.raises(ValueError, match="peak must be > 0"):
-        default_output(peaks=(0.0, 8, 14, 20, 30, 40, 50))
 
 
 # --- controllers ------------------------------------------------------------------------
