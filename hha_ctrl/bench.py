@@ -14,9 +14,11 @@ reported figure is the median over repeats, with min and max as the spread. Item
 4. each controller's ``step`` alone, us;
 5. the full loop through the FMU, the paper's 4 s scenario at 1 ms, per controller: us per
    step and real-time factor (simulated time / wall time);
-6. the fuzzy scheduler for three joints against scikit-fuzzy's ControlSystemSimulation
-   built from the same sets, rules and centroid (three scalar evaluations), us, the ratio,
-   and the largest output difference over random (e, e') points;
+6. the fuzzy scheduler for three joints (the exact centroid, the default) against
+   scikit-fuzzy's ControlSystemSimulation of the paper's sets and rules (three scalar
+   evaluations on its own 601-point universe), us, the ratio, and the largest output
+   difference from scikit-fuzzy on the fine universe (``fuzzy_reference.fine_points``,
+   60,001 points) over random (e, e') points;
 7. accuracy: the paper scenario's closed loop (controller held over each 1 ms) with the
    fixed-step plant against ``hha_plant.reference.reference_step`` (DOP853, rtol 1e-10,
    events located by solve_ivp): largest position difference, per controller.
@@ -72,7 +74,10 @@ class BenchSettings:
     fuzzy_evaluations: int = 2000
     """Evaluations per repeat of our fuzzy scheduler (scikit-fuzzy gets a tenth)."""
     fuzzy_points: int = 2000
-    """Random (e, e') points of the output comparison."""
+    """Random (e, e') points (three joints each) of the timings."""
+    fuzzy_check_points: int = 100
+    """Of those, how many are compared with scikit-fuzzy on the fine universe (about 0.1 s
+    per joint each)."""
     accuracy_t_end: float = 4.0
     """Simulated time of the accuracy runs, s."""
 
@@ -80,7 +85,7 @@ class BenchSettings:
     def quick(cls) -> BenchSettings:
         return cls(
             steps=500, repeats=2, loop_t_end=0.2, fuzzy_evaluations=100, fuzzy_points=100,
-            accuracy_t_end=0.2,
+            fuzzy_check_points=5, accuracy_t_end=0.2,
         )  # fmt: skip
 
 
@@ -109,7 +114,7 @@ class BenchReport:
     skfuzzy_us: Timing
     """scikit-fuzzy, three joints (three scalar computes), us per evaluation."""
     fuzzy_max_abs_diff: float
-    """Largest |ours - scikit-fuzzy| over the random points, m/s^2."""
+    """Largest |ours - scikit-fuzzy on the fine universe| over the checked points, m/s^2."""
     max_position_error_m: float
     """Largest position difference from the reference over all controllers, m."""
     position_error_by_controller_m: dict[str, float] = field(default_factory=dict)
@@ -334,10 +339,11 @@ def bench_fuzzy(cfg: BenchSettings) -> tuple[Timing, Timing, float]:
     import warnings
 
     from hha_ctrl.fuzzy import FuzzyScheduler
-    from hha_ctrl.fuzzy_reference import skfuzzy_evaluate, skfuzzy_simulation
+    from hha_ctrl.fuzzy_reference import fine_points, skfuzzy_evaluate, skfuzzy_simulation
 
     ours = FuzzyScheduler()
     ref = skfuzzy_simulation(ours.config, cache=False)
+    fine = skfuzzy_simulation(ours.config, fine_points(ours.config), cache=False)
     rng = np.random.default_rng(0)
     e_lo, e_hi = ours.config.error.universe
     r_lo, r_hi = ours.config.rate.universe
@@ -367,10 +373,10 @@ def bench_fuzzy(cfg: BenchSettings) -> tuple[Timing, Timing, float]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)  # scikit-fuzzy's own numpy use
         skf = _repeat(ref_batch, cfg.repeats)
-        for row in points:
+        for row in points[: cfg.fuzzy_check_points]:
             mine = ours.evaluate((row[0], row[1], row[2]), (row[3], row[4], row[5]))
             for j in range(3):
-                diff = max(diff, abs(mine[j] - skfuzzy_evaluate(ref, row[j], row[3 + j])))
+                diff = max(diff, abs(mine[j] - skfuzzy_evaluate(fine, row[j], row[3 + j])))
     return _repeat(ours_batch, cfg.repeats), skf, diff
 
 

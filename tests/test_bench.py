@@ -23,8 +23,8 @@ def test_bench_quick_writes_every_documented_figure(tmp_path: Path, capsys) -> N
     for key in ("controller_us", "loop_us_per_step", "real_time_factor"):
         assert set(data[key]) == CONTROLLERS, key
         assert all(math.isfinite(v) and v > 0 for v in data[key].values()), key
-    # results, not timings: the same outputs as scikit-fuzzy, and the plant's accuracy
-    assert data["fuzzy_max_abs_diff"] <= 1e-9
+    # results, not timings: scikit-fuzzy's outputs on the fine universe, the plant's accuracy
+    assert data["fuzzy_max_abs_diff"] <= 1e-4
     assert set(data["position_error_by_controller_m"]) == CONTROLLERS
     assert 0 <= data["max_position_error_m"] <= 1e-6
     for field in ("cpu", "cores", "python", "numpy"):
