@@ -23,8 +23,10 @@ import sys
 import tempfile
 import uuid
 import zipfile
+from collections.abc import Sequence
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 #: Model identifier (and file stem) of the FMU.
 MODEL_IDENTIFIER = "HHA"
@@ -100,13 +102,31 @@ def ensure_fmu(path: Path | None = None) -> Path:
 
 
 def build_fmu(dest: Path) -> Path:
-    """Build the FMU to ``dest`` (a ``.fmu`` file path; parent directories are created).
+    """Build the plant FMU to ``dest`` (a ``.fmu`` file path; parent directories are
+    created). Returns ``dest``. Raises ``ValueError`` if ``dest`` does not end in ``.fmu``.
+    """
+    from fmu.hha_slave import VARIABLES
 
-    Returns ``dest``. Raises ``ValueError`` if ``dest`` does not end in ``.fmu``.
+    return build_python_fmu(
+        _SLAVE_SCRIPT, VARIABLES, {"hha_plant": plant_runtime_modules()}, Path(dest),
+        canHandleVariableCommunicationStepSize=True,
+    )  # fmt: skip
+
+
+def build_python_fmu(
+    script: Path,
+    variables: Sequence[Any],
+    packages: dict[str, list[Path]],
+    dest: Path,
+    canHandleVariableCommunicationStepSize: bool,
+) -> Path:
+    """Package the pythonfmu slave ``script`` with the project ``packages`` (name -> the
+    module files to bundle under ``resources/<name>/``) as an FMI 2.0 co-simulation FMU
+    at ``dest``; ``variables`` is the slave's variable table (completes the
+    modelDescription.xml). Reproducible: sorted entries, fixed timestamps, content GUID.
     """
     from pythonfmu import FmuBuilder
 
-    from fmu.hha_slave import VARIABLES
     from fmu.model_description import complete_model_description
 
     dest = Path(dest)
@@ -116,12 +136,15 @@ def build_fmu(dest: Path) -> Path:
     with tempfile.TemporaryDirectory(prefix="hha_fmu_build_") as tmp:
         stage = Path(tmp) / "stage"
         stage.mkdir()
-        script = stage / _SLAVE_SCRIPT.name
-        shutil.copy2(_SLAVE_SCRIPT, script)
-        plant = stage / "hha_plant"
-        plant.mkdir()
-        for source in plant_runtime_modules():
-            shutil.copy2(source, plant / source.name)
+        staged_script = stage / script.name
+        shutil.copy2(script, staged_script)
+        project_files = []
+        for name, sources in sorted(packages.items()):
+            folder = stage / name
+            folder.mkdir()
+            for source in sources:
+                shutil.copy2(source, folder / source.name)
+            project_files.append(folder)
         documentation = Path(tmp) / "documentation"
         documentation.mkdir()
         if (_PACKAGE_DIR / "README.md").is_file():
@@ -129,10 +152,11 @@ def build_fmu(dest: Path) -> Path:
         raw = Path(tmp) / "raw.fmu"
         try:
             FmuBuilder.build_FMU(
-                script, dest=raw, project_files=[plant], documentation_folder=documentation,
-                needsExecutionTool=True, canGetAndSetFMUstate=True, canSerializeFMUstate=True,
-                canHandleVariableCommunicationStepSize=True, canInterpolateInputs=False,
-                canBeInstantiatedOnlyOncePerProcess=False,
+                staged_script, dest=raw, project_files=project_files,
+                documentation_folder=documentation, needsExecutionTool=True,
+                canGetAndSetFMUstate=True, canSerializeFMUstate=True,
+                canHandleVariableCommunicationStepSize=canHandleVariableCommunicationStepSize,
+                canInterpolateInputs=False, canBeInstantiatedOnlyOncePerProcess=False,
             )  # fmt: skip
         finally:
             _forget_staged_modules(stage)
@@ -141,7 +165,7 @@ def build_fmu(dest: Path) -> Path:
         xml_name = "modelDescription.xml"
         placeholder = "{00000000-0000-0000-0000-000000000000}"
         draft = complete_model_description(
-            entries[xml_name], VARIABLES, guid=placeholder, version=_project_version(),
+            entries[xml_name], variables, guid=placeholder, version=_project_version(),
             generation_date=_generation_date(),
         )  # fmt: skip
         digest = hashlib.sha256()
@@ -196,3 +220,106 @@ def _write_zip(entries: dict[str, bytes], dest: Path) -> None:
         os.replace(tmp, dest)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+# ------------------------------------------------- the controller FMU and the demo plant
+
+#: Model identifier (and file stem) of the controller FMU.
+CONTROLLER_IDENTIFIER = "HHAController"
+#: Model identifier (and file stem) of the demo plant FMU.
+DEMO_PLANT_IDENTIFIER = "MassDamper3"
+_PROJECT_PACKAGES = ("fmu", "hha_ctrl", "hha_plant")
+_CONTROLLER_SCRIPT = _PACKAGE_DIR / "controller_slave.py"
+_DEMO_PLANT_SCRIPT = _PACKAGE_DIR / "demo_plant_slave.py"
+
+
+def runtime_modules(script: Path) -> dict[str, list[Path]]:
+    """The project modules (of ``fmu``, ``hha_ctrl``, ``hha_plant``) that ``script``'s
+    imports reach, transitively and with each package's ``__init__.py``: package name
+    -> sorted files. What an FMU built from ``script`` must carry."""
+    root = _PACKAGE_DIR.parent
+    reached: set[Path] = set()
+    todo = [Path(script)]
+    while todo:
+        path = todo.pop()
+        if path in reached:
+            continue
+        reached.add(path)
+        package = path.parent.name if path.parent.parent == root else None
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            for pkg, module in _project_imports(node, package):
+                todo.append(root / pkg / "__init__.py")
+                if module and (root / pkg / f"{module}.py").is_file():
+                    todo.append(root / pkg / f"{module}.py")
+    out: dict[str, list[Path]] = {}
+    for path in reached - {Path(script)}:
+        out.setdefault(path.parent.name, []).append(path)
+    return {name: sorted(files) for name, files in sorted(out.items())}
+
+
+def _project_imports(node: ast.AST, package: str | None) -> list[tuple[str, str | None]]:
+    """(package, submodule or None) pairs of project packages an import may load."""
+    if isinstance(node, ast.Import):
+        parts = [a.name.split(".") for a in node.names]
+        return [(p[0], p[1] if len(p) > 1 else None) for p in parts if p[0] in _PROJECT_PACKAGES]
+    if not isinstance(node, ast.ImportFrom):
+        return []
+    parts = (node.module or "").split(".") if node.module else []
+    if node.level == 1 and package is not None:
+        parts = [package, *parts]
+    if not parts or parts[0] not in _PROJECT_PACKAGES:
+        return []
+    if len(parts) > 1:
+        return [(parts[0], parts[1])]
+    return [(parts[0], a.name) for a in node.names]
+
+
+def default_controller_fmu_path() -> Path:
+    """``build/HHAController.fmu`` under ``project_root()``."""
+    return project_root() / "build" / f"{CONTROLLER_IDENTIFIER}.fmu"
+
+
+def default_demo_plant_fmu_path() -> Path:
+    """``build/MassDamper3.fmu`` under ``project_root()``."""
+    return project_root() / "build" / f"{DEMO_PLANT_IDENTIFIER}.fmu"
+
+
+def build_controller_fmu(dest: Path) -> Path:
+    """Build the controller FMU (``HHAController``) to ``dest`` (ends in ``.fmu``)."""
+    from fmu.controller_slave import VARIABLES
+
+    return build_python_fmu(
+        _CONTROLLER_SCRIPT, VARIABLES, runtime_modules(_CONTROLLER_SCRIPT), Path(dest),
+        canHandleVariableCommunicationStepSize=False,
+    )  # fmt: skip
+
+
+def build_demo_plant_fmu(dest: Path) -> Path:
+    """Build the demo plant FMU (``MassDamper3``) to ``dest`` (ends in ``.fmu``)."""
+    from fmu.demo_plant_slave import VARIABLES
+
+    return build_python_fmu(
+        _DEMO_PLANT_SCRIPT, VARIABLES, runtime_modules(_DEMO_PLANT_SCRIPT), Path(dest),
+        canHandleVariableCommunicationStepSize=True,
+    )  # fmt: skip
+
+
+def _ensure(path: Path, script: Path, builder: Any) -> Path:
+    sources = [script, *(f for files in runtime_modules(script).values() for f in files),
+               _PACKAGE_DIR / "build.py", _PACKAGE_DIR / "model_description.py"]  # fmt: skip
+    if path.is_file() and path.stat().st_mtime >= max(f.stat().st_mtime for f in sources):
+        return path
+    return builder(path)
+
+
+def ensure_controller_fmu(path: Path | None = None) -> Path:
+    """An up-to-date controller FMU at ``path`` (default ``build/HHAController.fmu``),
+    built when missing or older than the files it is made from."""
+    path = default_controller_fmu_path() if path is None else Path(path)
+    return _ensure(path, _CONTROLLER_SCRIPT, build_controller_fmu)
+
+
+def ensure_demo_plant_fmu(path: Path | None = None) -> Path:
+    """An up-to-date demo plant FMU at ``path`` (default ``build/MassDamper3.fmu``)."""
+    path = default_demo_plant_fmu_path() if path is None else Path(path)
+    return _ensure(path, _DEMO_PLANT_SCRIPT, build_demo_plant_fmu)

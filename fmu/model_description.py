@@ -15,6 +15,9 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 
 from fmu.hha_slave import FmuVariable
+from fmu.table_slave import Variable
+
+AnyVariable = FmuVariable | Variable
 
 #: SI base-unit exponents of every unit the FMU uses (FMI 2.0 ``BaseUnit`` attributes).
 UNIT_EXPONENTS: dict[str, dict[str, int]] = {
@@ -23,6 +26,11 @@ UNIT_EXPONENTS: dict[str, dict[str, int]] = {
     "N": {"kg": 1, "m": 1, "s": -2},
     "kg": {"kg": 1},
     "1": {},
+    "m/s2": {"m": 1, "s": -2},
+    "1/s": {"s": -1},
+    "rad/s": {"rad": 1, "s": -1},
+    "s": {"s": 1},
+    "N.s/m": {"kg": 1, "s": -1},
 }
 
 # Order of the children of <fmiModelDescription> in the FMI 2.0 schema.
@@ -34,7 +42,7 @@ _CHILD_ORDER = (
 
 def complete_model_description(
     xml: bytes,
-    variables: Sequence[FmuVariable],
+    variables: Sequence[AnyVariable],
     guid: str,
     version: str | None = None,
     generation_date: str | None = None,
@@ -72,8 +80,10 @@ def complete_model_description(
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def _complete_type_element(sv: ET.Element, var: FmuVariable) -> None:
-    type_name = "Integer" if var.is_integer else "Real"
+def _complete_type_element(sv: ET.Element, var: AnyVariable) -> None:
+    # The plant's table has Real and Integer variables; fmu.table_slave.Variable names
+    # its FMI type (Real, Integer, Boolean) in ``type_name``.
+    type_name = getattr(var, "type_name", "Integer" if var.is_integer else "Real")
     type_element = sv.find(type_name)
     if type_element is None:
         raise ValueError(f"{var.name}: pythonfmu wrote no <{type_name}> element")
@@ -92,11 +102,13 @@ def _complete_type_element(sv: ET.Element, var: FmuVariable) -> None:
     type_element.attrib.update(attrib)
 
 
-def _number(value: float | int) -> str:
+def _number(value: float | int | bool) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
     return str(value) if isinstance(value, int) else repr(float(value))
 
 
-def _unit_definitions(variables: Sequence[FmuVariable]) -> ET.Element:
+def _unit_definitions(variables: Sequence[AnyVariable]) -> ET.Element:
     used = [u for u in UNIT_EXPONENTS if any(v.unit == u for v in variables)]
     unknown = {v.unit for v in variables if v.unit is not None} - set(used)
     if unknown:
@@ -108,7 +120,7 @@ def _unit_definitions(variables: Sequence[FmuVariable]) -> ET.Element:
     return element
 
 
-def _model_structure(variables: Sequence[FmuVariable], index: dict[str, int]) -> ET.Element:
+def _model_structure(variables: Sequence[AnyVariable], index: dict[str, int]) -> ET.Element:
     """Outputs with no direct feedthrough (``dependencies=""``: each output at a
     communication point is a function of the state only, not of the inputs set at that
     point) and InitialUnknowns with the parameters each output's initial value uses."""

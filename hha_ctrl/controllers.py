@@ -8,9 +8,10 @@ All three compute, per joint i, with e = qd - q (m), e' = qd' - q' (m/s) and
 and the thrust ``tau = M0(q) a + C0(q, q') q' + G0(q)`` (N), i.e.
 ``tau_eq + tau_sw (+ tau_ESO)`` of eq. (8)-(10) and (13)-(14) with
 ``tau_eq = M0 qd'' + M0 K e' + C0 q' + G0``, ``tau_sw = M0 Lambda sgn(S) + M0 k S``,
-``tau_ESO = -M0 z3``. M0, C0, G0 are the plant package's model evaluated with the
-*nominal* :class:`hha_plant.ArmParams` given to the controller (never the plant's truth),
-through the public ``hha_plant.inverse_dynamics``. Variants:
+``tau_ESO = -M0 z3``. M0, C0, G0 are the *nominal* model given to the controller (never
+the plant's truth, :mod:`hha_ctrl.nominal`): by default the plant package's model with
+:class:`hha_plant.ArmParams` through ``hha_plant.inverse_dynamics``, or a decoupled
+mass-damper-load model for other plants. Variants:
 
 * ``smc``: no observer (z3 = 0), fixed Lambda = diag(16, 21, 18) m/s^2;
 * ``smc-eso``: the ESO of :mod:`hha_ctrl.eso` supplies z3, Lambda = diag(3, 7, 4);
@@ -37,9 +38,10 @@ from typing import NamedTuple
 from hha_ctrl.eso import EsoConfig, discretize, observer_update, validate_observer
 from hha_ctrl.fuzzy import FuzzyScheduler, FuzzySchedulerConfig
 from hha_ctrl.linear_model import sampled_closed_loop, spectral_radius
+from hha_ctrl.nominal import NominalModel, nominal_inverse_dynamics
 from hha_ctrl.sliding import switching_function
 from hha_ctrl.trajectory import Trajectory, Vector3, paper_trajectory
-from hha_plant import ArmParams, inverse_dynamics
+from hha_plant import ArmParams
 
 CONTROLLER_NAMES: tuple[str, ...] = ("smc", "smc-eso", "fsmc-eso")
 NAN3: Vector3 = (math.nan, math.nan, math.nan)
@@ -211,10 +213,11 @@ class SlidingModeController:
         config: ControllerConfig,
         step: float = 1e-3,
         trajectory: Trajectory | None = None,
-        nominal: ArmParams | None = None,
+        nominal: NominalModel | None = None,
     ) -> None:
         """config: gains; step: controller step h, s; trajectory: qd(t) (paper's by
-        default); nominal: the model parameters the controller believes (defaults)."""
+        default); nominal: the model the controller believes (:mod:`hha_ctrl.nominal`;
+        default: the arm's ``ArmParams()``)."""
         if not isinstance(config, SmcConfig | SmcEsoConfig | FsmcEsoConfig):
             raise ValueError(f"unknown controller configuration {config!r}")
         validate_step(config, step)
@@ -222,6 +225,7 @@ class SlidingModeController:
         self.step_size = float(step)
         self.trajectory = trajectory or paper_trajectory()
         self.nominal = nominal or ArmParams()
+        self._inverse_dynamics = nominal_inverse_dynamics(self.nominal)
         observer = getattr(config, "observer", None)
         self._observers = (
             tuple(discretize(g, step, observer.discretization) for g in observer.gains)
@@ -272,7 +276,7 @@ class SlidingModeController:
             ad2 + K2 * de[1] + lam[1] * switching_function(s[1], phi) + k2 * s[1] - z3[1],
             ad3 + K3 * de[2] + lam[2] * switching_function(s[2], phi) + k3 * s[2] - z3[2],
         )
-        tau = inverse_dynamics(q, dq, a, self.nominal)
+        tau = self._inverse_dynamics(q, dq, a)
         if self._observers is not None:
             o = self._observers
             self.observer_state = (
@@ -293,7 +297,7 @@ def make_controller(
     step: float = 1e-3,
     config: ControllerConfig | None = None,
     trajectory: Trajectory | None = None,
-    nominal: ArmParams | None = None,
+    nominal: NominalModel | None = None,
 ) -> SlidingModeController:
     """A controller by name (``smc``, ``smc-eso``, ``fsmc-eso``) with the paper's gains
     unless ``config`` is given (its type must match ``name``); step in s."""

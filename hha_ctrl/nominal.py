@@ -1,0 +1,96 @@
+"""The nominal model a controller believes: ``tau = M0(q) a + C0(q, q') q' + G0(q)``.
+
+The controllers of :mod:`hha_ctrl.controllers` compute a commanded acceleration ``a``
+(m/s^2) and turn it into thrust (N) through a nominal model. Two models:
+
+* :class:`hha_plant.ArmParams`: the HHA arm's Lagrange model (``hha_plant.inverse_dynamics``
+  without the eq. (20) disturbance), defined only inside the slip-tube strokes;
+* :class:`MassDamperLoad`: three decoupled joints ``tau_i = m_i a_i + c_i q_i' + f_i``
+  (mass kg, damping N s/m, constant load N), defined for every q. This is the model of
+  a user's own simple plant, e.g. the demo plant FMU of ``fmu/demo_plant_slave.py``.
+
+:func:`nominal_inverse_dynamics` gives the thrust function of either, and
+:func:`measurement_problem` says why a measured q is outside the model's domain (or
+None). Pure Python, no numpy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from hha_plant import ArmParams, check_in_stroke, inverse_dynamics
+
+Vector3 = tuple[float, float, float]
+InverseDynamics = Callable[[Vector3, Vector3, Vector3], Vector3]
+
+
+def _check3(name: str, value: tuple[float, ...], unit: str, positive: bool) -> None:
+    if len(value) != 3:
+        raise ValueError(
+            f"MassDamperLoad.{name} must have 3 entries (one per joint), got {value!r}"
+        )
+    for joint, v in enumerate(value, start=1):
+        finite = isinstance(v, int | float) and math.isfinite(v)
+        if not finite or (positive and v <= 0) or (not positive and v < 0):
+            bound = "> 0" if positive else ">= 0"
+            raise ValueError(
+                f"MassDamperLoad.{name}[{joint - 1}] (joint {joint}) must be a finite number "
+                f"{bound} {unit}, got {v!r}"
+            )
+
+
+@dataclass(frozen=True)
+class MassDamperLoad:
+    """Three decoupled joints ``m_i q_i'' + c_i q_i' + f_i = tau_i``."""
+
+    mass: Vector3 = (1.0, 1.0, 1.0)
+    """m_i, kg (> 0)."""
+    damping: Vector3 = (0.0, 0.0, 0.0)
+    """c_i, N s/m (>= 0)."""
+    load: Vector3 = (0.0, 0.0, 0.0)
+    """f_i, constant load force opposing the thrust, N (finite, any sign)."""
+
+    def __post_init__(self) -> None:
+        _check3("mass", self.mass, "kg", positive=True)
+        _check3("damping", self.damping, "N s/m", positive=False)
+        if len(self.load) != 3 or not all(
+            isinstance(v, int | float) and math.isfinite(v) for v in self.load
+        ):
+            raise ValueError(f"MassDamperLoad.load must be 3 finite numbers (N), got {self.load!r}")
+
+    def inverse_dynamics(self, q: Vector3, dq: Vector3, a: Vector3) -> Vector3:
+        """Thrust tau_i = m_i a_i + c_i dq_i + f_i, N (q: m, unused; dq: m/s; a: m/s^2)."""
+        m, c, f = self.mass, self.damping, self.load
+        return (
+            m[0] * a[0] + c[0] * dq[0] + f[0],
+            m[1] * a[1] + c[1] * dq[1] + f[1],
+            m[2] * a[2] + c[2] * dq[2] + f[2],
+        )
+
+
+NominalModel = ArmParams | MassDamperLoad
+
+
+def nominal_inverse_dynamics(model: NominalModel) -> InverseDynamics:
+    """``(q m, dq m/s, a m/s^2) -> tau N`` of ``model`` (raises ValueError for an unknown type)."""
+    if isinstance(model, MassDamperLoad):
+        return model.inverse_dynamics
+    if isinstance(model, ArmParams):
+        return lambda q, dq, a: inverse_dynamics(q, dq, a, model)
+    raise ValueError(f"unknown nominal model {model!r}; expected ArmParams or MassDamperLoad")
+
+
+def measurement_problem(model: NominalModel, q: Vector3) -> str | None:
+    """Why the model cannot be evaluated at the measured ``q`` (m), or None.
+
+    The arm model needs every slip tube inside its stroke; the mass-damper model takes
+    any finite q.
+    """
+    if isinstance(model, ArmParams):
+        try:
+            check_in_stroke(q, model)
+        except ValueError as exc:
+            return f"nominal arm model: {exc}"
+    return None
