@@ -1,4 +1,5 @@
-"""``hha build-fmu``: package the plant as the FMI 2.0 co-simulation FMU ``HHA.fmu``."""
+"""``hha build-fmu`` and ``hha build-ssp``: the FMUs (plant, controller, demo plant) and
+the closed loop as an SSP archive."""
 
 from __future__ import annotations
 
@@ -7,32 +8,79 @@ from pathlib import Path
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the FMU's subcommand to the ``hha`` parser."""
+    """Add the FMU subcommands to the ``hha`` parser."""
     parser = subparsers.add_parser(
         "build-fmu",
-        help="build the plant FMU (FMI 2.0 co-simulation, model identifier HHA)",
+        help="build an FMU (FMI 2.0 co-simulation): the plant HHA (default), the "
+        "controller HHAController or the demo plant MassDamper3",
         description="Build HHA.fmu from fmu/hha_slave.py and hha_plant with pythonfmu "
-        "(always rebuilds; commands that need the FMU build it only when it is stale).",
+        "(always rebuilds; commands that need the FMU build it only when it is stale). "
+        "--controller builds the controller FMU, --demo-plant the mass-damper demo plant.",
     )
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--controller", action="store_true",
+                       help="build HHAController.fmu (SMC, SMC-ESO, FSMC-ESO)")  # fmt: skip
+    which.add_argument("--demo-plant", action="store_true",
+                       help="build MassDamper3.fmu (3 mass-damper joints with a load)")  # fmt: skip
     parser.add_argument(
         "-o", "--output", type=Path, default=None, metavar="PATH",
-        help="FMU file to write, must end in .fmu (default: build/HHA.fmu in the project)",
+        help="FMU file to write, must end in .fmu (default: build/<model identifier>.fmu "
+        "in the project)",
     )  # fmt: skip
     parser.set_defaults(func=_run_build_fmu)
+
+    ssp = subparsers.add_parser(
+        "build-ssp",
+        help="build the closed loop (controller FMU + plant FMU) as an SSP 1.0 archive",
+        description="Write an .ssp archive holding the controller FMU, the plant FMU and "
+        "a SystemStructure.ssd wiring q, dq from the plant to the controller and tau back, "
+        "with the paper's parameter values (FMUs are built when stale).",
+    )
+    ssp.add_argument("--demo-plant", action="store_true",
+                     help="use the demo plant MassDamper3 (FSMC-ESO with a matching "
+                     "mass-damper-load nominal model) instead of the HHA arm")  # fmt: skip
+    ssp.add_argument("-o", "--output", type=Path, default=None, metavar="PATH",
+                     help="SSP file to write, must end in .ssp (default: "
+                     "build/HHA_closed_loop.ssp or build/MassDamper3_closed_loop.ssp)")  # fmt: skip
+    ssp.set_defaults(func=_run_build_ssp)
 
 
 def _run_build_fmu(args: argparse.Namespace) -> int:
     import time
 
-    from fmu.build import build_fmu, default_fmu_path
+    from fmu import build
 
-    dest = default_fmu_path() if args.output is None else args.output
+    if args.controller:
+        default, builder = build.default_controller_fmu_path(), build.build_controller_fmu
+    elif args.demo_plant:
+        default, builder = build.default_demo_plant_fmu_path(), build.build_demo_plant_fmu
+    else:
+        default, builder = build.default_fmu_path(), build.build_fmu
+    dest = default if args.output is None else args.output
     if dest.suffix != ".fmu":
         print(f"hha build-fmu: -o/--output must end in .fmu, got {str(dest)!r}")
         return 2
     print(f"building {dest} ...", flush=True)
     start = time.perf_counter()
-    path = build_fmu(dest)
+    path = builder(dest)
+    size_kb = path.stat().st_size / 1024
+    print(f"wrote {path} ({size_kb:.0f} kB) in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def _run_build_ssp(args: argparse.Namespace) -> int:
+    import time
+
+    from fmu.ssp import build_ssp, default_ssp_path
+
+    plant = "demo" if args.demo_plant else "hha"
+    dest = default_ssp_path(plant) if args.output is None else args.output
+    if dest.suffix != ".ssp":
+        print(f"hha build-ssp: -o/--output must end in .ssp, got {str(dest)!r}")
+        return 2
+    print(f"building {dest} ...", flush=True)
+    start = time.perf_counter()
+    path = build_ssp(dest, plant)
     size_kb = path.stat().st_size / 1024
     print(f"wrote {path} ({size_kb:.0f} kB) in {time.perf_counter() - start:.1f} s")
     return 0

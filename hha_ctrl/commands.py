@@ -16,9 +16,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sim = subparsers.add_parser(
         "simulate", help="co-simulate a controller with the HHA FMU and print metrics"
     )
-    sim.add_argument("--controller", choices=CONTROLLERS, default="fsmc-eso")
-    sim.add_argument("--t-end", type=float, default=4.0, help="end time, s (default 4)")
-    sim.add_argument("--step", type=float, default=0.001, help="communication step, s")
+    sim.add_argument(
+        "--controller", choices=CONTROLLERS, default=None,
+        help="controller (default fsmc-eso; with --ssp: the SSP's kind)",
+    )  # fmt: skip
+    sim.add_argument("--t-end", type=float, default=None,
+                     help="end time, s (default 4; with --ssp: the SSP's stop time)")  # fmt: skip
+    sim.add_argument("--step", type=float, default=None,
+                     help="communication step, s (default 0.001; with --ssp: the "
+                     "controller's sample_period)")  # fmt: skip
+    sim.add_argument(
+        "--ssp", type=Path, default=None, metavar="PATH",
+        help="run this SSP (hha build-ssp) instead: Gauss-Seidel, controller FMU first, "
+        "then the plant FMU",
+    )  # fmt: skip
     sim.add_argument("--out", type=Path, default=None, help="write the run as CSV here")
     sim.add_argument("--fmu", type=Path, default=None, help="FMU file (default: build/HHA.fmu)")
     sim.add_argument(
@@ -102,6 +113,11 @@ class ProgressBar:
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
+    if args.ssp is not None:
+        return _run_simulate_ssp(args)
+    args.controller = args.controller or "fsmc-eso"
+    args.t_end = 4.0 if args.t_end is None else args.t_end
+    args.step = 0.001 if args.step is None else args.step
     from hha_ctrl.controllers import SlidingModeController
     from hha_ctrl.cosim import CosimConfig, run_cosimulation
     from hha_ctrl.figures import summary_lines
@@ -123,6 +139,39 @@ def _run_simulate(args: argparse.Namespace) -> int:
     print(f"{args.controller}: {result.message} ({len(result.data)} rows)")
     if len(result.data) >= 2:
         for line in summary_lines(joint_metrics(result.data, args.controller)):
+            print(line)
+    return 0 if result.completed else 1
+
+
+def _run_simulate_ssp(args: argparse.Namespace) -> int:
+    from hha_ctrl.figures import summary_lines
+    from hha_ctrl.metrics import joint_metrics
+    from hha_ctrl.ssp_master import SspRun, run_ssp
+
+    unsupported = [flag for flag, value in (("--fmu", args.fmu), ("--eso-bandwidths",
+                   args.eso_bandwidths)) if value is not None]  # fmt: skip
+    if args.eso_discretization != "euler":
+        unsupported.append("--eso-discretization")
+    if unsupported:
+        print(f"error: {', '.join(unsupported)} cannot be combined with --ssp (set the "
+              "parameters in the SSP)", file=sys.stderr)  # fmt: skip
+        return 2
+    try:
+        run = SspRun(controller=args.controller, t_end=args.t_end, step=args.step)
+        steps = round((args.t_end or 4.0) / (args.step or 0.001))
+        bar = ProgressBar(args.controller or "ssp", steps)
+        try:
+            result = run_ssp(args.ssp, run, hook=bar)
+        finally:
+            bar.close()
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.out is not None:
+        print(f"wrote {result.to_csv(args.out)}")
+    print(f"{result.controller} ({args.ssp}): {result.message} ({len(result.data)} rows)")
+    if len(result.data) >= 2:
+        for line in summary_lines(joint_metrics(result.data, result.controller)):
             print(line)
     return 0 if result.completed else 1
 

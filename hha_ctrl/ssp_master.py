@@ -177,7 +177,7 @@ def _stop_time(ssd: Any) -> float:
 
 def _instantiate(ssd: Any, ssp_dir: str, components: list[_Component]) -> None:
     from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
     for element in ssd.system.elements:
         if not hasattr(element, "source"):
@@ -192,7 +192,18 @@ def _instantiate(ssd: Any, ssp_dir: str, components: list[_Component]) -> None:
                                unzipdir)  # fmt: skip
         component.model_identifier = md.coSimulation.modelIdentifier  # type: ignore[attr-defined]
         components.append(component)
-        fmu.instantiate(loggingOn=False)
+        log = component.log = []  # type: ignore[attr-defined]
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(
+            lambda _env, _name, _status, _category, message, log=log: log.append(
+                message.decode("utf-8", "replace") if message else "")
+        )  # fmt: skip
+        callbacks.allocateMemory, callbacks.freeMemory = (
+            defaultCallbacks.allocateMemory,
+            defaultCallbacks.freeMemory,
+        )
+        component.callbacks = callbacks  # type: ignore[attr-defined]  # keep alive
+        fmu.instantiate(callbacks=callbacks, loggingOn=True)  # else the FMUs drop messages
     by_name = {c.name: c for c in components}
     for connection in ssd.system.connections:
         end = by_name.get(connection.endElement)
@@ -225,9 +236,15 @@ def _initialize(components: list[_Component], values: dict[str, Any], t0: float)
         if comp not in by_name:
             raise ValueError(f"parameter {full_name!r}: no component {comp!r} in the SSP")
         _set(by_name[comp], var, value)
+    from fmpy.fmi1 import FMICallException
+
     for c in components:
-        c.fmu.enterInitializationMode()
-        c.fmu.exitInitializationMode()
+        try:
+            c.fmu.enterInitializationMode()
+            c.fmu.exitInitializationMode()
+        except FMICallException as exc:
+            detail = " ".join(m for m in c.log[-3:] if m) or str(exc)  # type: ignore[attr-defined]
+            raise ValueError(f"{c.name} failed to initialize: {detail}") from exc
         c.initialized = True
 
 
@@ -253,8 +270,9 @@ def _loop(order: list[_Component], cfg: CosimConfig, hook: Any) -> tuple[list, b
             try:
                 component.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
             except FMICallException as exc:
-                return rows, False, f"diverged: {component.name} refused the step at " \
-                                    f"t = {t:.6f} s ({exc})"  # fmt: skip
+                detail = " ".join(m for m in component.log[-3:] if m) or str(exc)  # type: ignore[attr-defined]
+                return rows, False, f"stopped: {component.name} refused the step at " \
+                                    f"t = {t:.6f} s ({detail})"  # fmt: skip
             if component is controller:
                 rows.append(_row(t, controller, plant, has_d))
         if hook is not None:
