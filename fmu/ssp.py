@@ -197,9 +197,17 @@ def validate_ssd(xml: bytes) -> list[str]:
     return [f"line {e.line}: {e.message}" for e in schema.error_log]
 
 
-def build_ssp(dest: Path, plant: str = "hha", overrides: dict[str, Any] | None = None) -> Path:
-    """Write the ``.ssp`` archive of the loop with ``plant`` to ``dest`` (up-to-date FMUs
-    from the ``build/`` directory are built when needed). Returns ``dest``."""
+def build_ssp(
+    dest: Path,
+    plant: str = "hha",
+    overrides: dict[str, Any] | None = None,
+    fmus: tuple[Path, Path] | None = None,
+) -> Path:
+    """Write the ``.ssp`` archive of the loop with ``plant`` to ``dest``; returns ``dest``.
+
+    ``fmus`` = (controller FMU, plant FMU) files to bundle; None = the up-to-date FMUs
+    of the ``build/`` directory (built when missing or stale).
+    """
     from fmu.build import ensure_controller_fmu, ensure_demo_plant_fmu, ensure_fmu
 
     dest = Path(dest)
@@ -209,11 +217,14 @@ def build_ssp(dest: Path, plant: str = "hha", overrides: dict[str, Any] | None =
     problems = validate_ssd(xml)
     if problems:
         raise ValueError("the SSD does not validate: " + "; ".join(problems))
-    plant_fmu = ensure_fmu() if plant == "hha" else ensure_demo_plant_fmu()
+    if fmus is None:
+        plant_fmu = ensure_fmu() if plant == "hha" else ensure_demo_plant_fmu()
+        fmus = (ensure_controller_fmu(), plant_fmu)
+    plant_name = "HHA.fmu" if plant == "hha" else "MassDamper3.fmu"
     entries = {
         SSD_NAME: xml,
-        "resources/HHAController.fmu": ensure_controller_fmu().read_bytes(),
-        f"resources/{plant_fmu.name}": plant_fmu.read_bytes(),
+        "resources/HHAController.fmu": Path(fmus[0]).read_bytes(),
+        f"resources/{plant_name}": Path(fmus[1]).read_bytes(),
     }
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")

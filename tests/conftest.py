@@ -44,6 +44,7 @@ class HHAInstance:
         md = read_model_description(str(unzip_dir))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         self.integers = {v.name for v in md.modelVariables if v.type == "Integer"}
+        self.booleans = {v.name for v in md.modelVariables if v.type == "Boolean"}
         self.log: list[tuple[int, str]] = []
 
         def logger(env: object, name: bytes, status: int, category: bytes, message: bytes) -> None:
@@ -63,9 +64,11 @@ class HHAInstance:
         self._freed = False
 
     def set(self, **values: float) -> None:
-        """Set variables by name (Real, or Integer for ``substeps``)."""
+        """Set variables by name (Real, Integer or Boolean by the variable's type)."""
         for name, value in values.items():
-            if name in self.integers:
+            if name in self.booleans:
+                self.slave.setBoolean([self.vr[name]], [bool(value)])
+            elif name in self.integers:
                 self.slave.setInteger([self.vr[name]], [int(value)])
             else:
                 self.slave.setReal([self.vr[name]], [float(value)])
@@ -109,6 +112,41 @@ def _instances(unzip_dir: Path):
     yield make
     for instance in made:
         instance.free()
+
+
+@pytest.fixture(scope="session")
+def controller_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The controller FMU (HHAController), built once per test session."""
+    from fmu.build import build_controller_fmu
+
+    return build_controller_fmu(tmp_path_factory.mktemp("fmu") / "HHAController.fmu")
+
+
+@pytest.fixture(scope="session")
+def demo_plant_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The demo plant FMU (MassDamper3), built once per test session."""
+    from fmu.build import build_demo_plant_fmu
+
+    return build_demo_plant_fmu(tmp_path_factory.mktemp("fmu") / "MassDamper3.fmu")
+
+
+def _extracted(path: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    directory = tmp_path_factory.mktemp(f"{path.stem}_extracted")
+    with zipfile.ZipFile(path) as zf:
+        zf.extractall(directory)
+    return directory
+
+
+@pytest.fixture(scope="session")
+def controller_instance(controller_fmu_path: Path, tmp_path_factory: pytest.TempPathFactory):
+    """Factory ``make(instance_name) -> HHAInstance`` of the controller FMU (freed at the end)."""
+    yield from _instances(_extracted(controller_fmu_path, tmp_path_factory))
+
+
+@pytest.fixture(scope="session")
+def demo_plant_instance(demo_plant_fmu_path: Path, tmp_path_factory: pytest.TempPathFactory):
+    """Factory ``make(instance_name) -> HHAInstance`` of the demo plant FMU."""
+    yield from _instances(_extracted(demo_plant_fmu_path, tmp_path_factory))
 
 
 @pytest.fixture

@@ -1,0 +1,202 @@
+"""The controller FMU (HHAController) and the demo plant FMU (MassDamper3) through fmpy."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+H = 1e-3
+Q0 = (0.22, 0.17, 0.10)
+OUTPUTS = [f"{p}{j}" for p in ("tau", "S", "z3", "lambda", "e", "qref") for j in (1, 2, 3)]
+
+
+@pytest.fixture(scope="module")
+def measured() -> np.ndarray:
+    """Plant states of a closed-loop run (from the Python master), to feed the controller."""
+    from hha_ctrl.cosim import CosimConfig, simulate
+
+    return simulate("fsmc-eso", CosimConfig(t_end=0.3)).data
+
+
+def _feed(ctrl, data: np.ndarray, start: int, stop: int) -> np.ndarray:
+    """Step the controller FMU through rows ``start..stop-1``; its outputs per row."""
+    out = []
+    for n in range(start, stop):
+        row = data[n]
+        ctrl.set(**{f"q{j}": row[f"q{j}"] for j in (1, 2, 3)},
+                 **{f"dq{j}": row[f"dq{j}"] for j in (1, 2, 3)})  # fmt: skip
+        assert ctrl.step(n * H, H) == 0
+        out.append(ctrl.get(*OUTPUTS))
+    return np.array(out)
+
+
+def test_fmus_validate(controller_fmu_path: Path, demo_plant_fmu_path: Path) -> None:
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(controller_fmu_path)) == []
+    assert validate_fmu(str(demo_plant_fmu_path)) == []
+    md = read_model_description(str(controller_fmu_path))
+    units = {v.name: v.unit for v in md.modelVariables}
+    assert units["tau1"] == "N" and units["surface_gain1"] == "1/s" and units["q1"] == "m"
+    assert all(v.unit for v in md.modelVariables if v.type == "Real")  # every Real has a unit
+    kinds = {v.name: (v.causality, v.type) for v in md.modelVariables}
+    assert kinds["kind"] == ("parameter", "Integer")
+    assert kinds["use_trajectory_inputs"] == ("parameter", "Boolean")
+    assert not md.coSimulation.canHandleVariableCommunicationStepSize  # fixed sample period
+
+
+@pytest.mark.parametrize("kind", ["smc", "smc-eso", "fsmc-eso"])
+def test_outputs_equal_the_in_process_controller(controller_instance, measured, kind) -> None:
+    """Fed the same measurements, the FMU gives the Python controller's tau, S, z3, lambda."""
+    from hha_ctrl.controllers import make_controller
+
+    ctrl = controller_instance(f"same_{kind}")
+    ctrl.initialize(kind=("smc", "smc-eso", "fsmc-eso").index(kind) + 1)
+    fmu_out = _feed(ctrl, measured, 0, len(measured))
+    law = make_controller(kind)
+    for n, row in enumerate(measured):
+        q = tuple(row[f"q{j}"] for j in (1, 2, 3))
+        tau = law.step(n * H, q, tuple(row[f"dq{j}"] for j in (1, 2, 3)))
+        s = law.signals
+        z3 = s.z3 if kind != "smc" else (0.0, 0.0, 0.0)
+        assert list(fmu_out[n]) == [*tau, *s.s, *z3, *s.lam, *s.e, *s.qd], n
+
+
+def test_trajectory_inputs_replace_the_built_in_trajectory(controller_instance, measured) -> None:
+    from hha_ctrl.trajectory import paper_trajectory
+
+    built_in = controller_instance("built_in")
+    built_in.initialize()
+    external = controller_instance("external")
+    external.initialize(use_trajectory_inputs=True)
+    shifted = controller_instance("shifted")
+    shifted.initialize(use_trajectory_inputs=True)
+    for n in range(50):
+        row, t = measured[n], n * H
+        qd, dqd, ddqd = paper_trajectory().evaluate(t)
+        meas = {f"{p}{j}": row[f"{p}{j}"] for p in ("q", "dq") for j in (1, 2, 3)}
+        ref = {f"{p}{j}": v[j - 1] for p, v in (("qd", qd), ("dqd", dqd), ("ddqd", ddqd))
+               for j in (1, 2, 3)}  # fmt: skip
+        for inst, extra in (
+            (built_in, {}),
+            (external, ref),
+            (shifted, {**ref, "qd1": qd[0] + 0.01}),
+        ):
+            inst.set(**meas, **extra)
+            assert inst.step(t, H) == 0
+        assert external.get(*OUTPUTS) == built_in.get(*OUTPUTS)
+        assert shifted.get("qref1", "e1") == pytest.approx([qd[0] + 0.01, qd[0] + 0.01 - row["q1"]])
+
+
+def test_get_set_state_rolls_back_exactly(controller_instance, measured) -> None:
+    ctrl = controller_instance("rollback")
+    ctrl.initialize()
+    _feed(ctrl, measured, 0, 100)
+    state = ctrl.slave.getFMUstate()
+    first = _feed(ctrl, measured, 100, 150)
+    ctrl.slave.setFMUstate(state)
+    again = _feed(ctrl, measured, 100, 150)
+    assert np.array_equal(first, again)
+    serialized = ctrl.slave.serializeFMUstate(state)
+    other = controller_instance("other")
+    other.initialize(kind=1)  # different parameters: the state carries them
+    other.slave.setFMUstate(other.slave.deSerializeFMUstate(serialized))
+    assert np.array_equal(_feed(other, measured, 100, 150), first)
+    ctrl.slave.freeFMUstate(state)
+
+
+def test_bad_parameters_are_refused_with_a_message(controller_instance) -> None:
+    ctrl = controller_instance("bad_params")
+    ctrl.initialize(surface_gain2=-1.0)
+    assert any("surface_gain2 = -1.0 1/s is not allowed" in m for _, m in ctrl.log)
+    assert ctrl.step(0.0, H) == 2  # fmi2Discard, not fmi2Fatal
+    assert any("initialization failed" in m for s, m in ctrl.log if s == 2)
+    ctrl.slave.reset()  # usable again after fmi2Reset
+    ctrl.initialize()
+    assert ctrl.step(0.0, H) == 0
+    for name, value, text in (("kind", 4, "kind = 4 is not allowed"),
+                              ("fuzzy_reading", 2, "fuzzy_reading = 2 is not allowed"),
+                              ("eso_bandwidth1", 2500.0, "ESO joint 1"),
+                              ("sample_period", 0.0, "sample_period = 0.0 s")):  # fmt: skip
+        ctrl.slave.reset()
+        ctrl.log.clear()
+        ctrl.initialize(**{name: value})
+        assert ctrl.step(0.0, H) == 2, name
+        assert any(text in m for _, m in ctrl.log), (name, ctrl.log)
+
+
+def test_bad_inputs_and_steps_are_discarded_state_unchanged(controller_instance, measured) -> None:
+    ctrl = controller_instance("bad_inputs")
+    ctrl.initialize()
+    reference = controller_instance("reference")
+    reference.initialize()
+    _feed(ctrl, measured, 0, 10)
+    _feed(reference, measured, 0, 10)
+    before = ctrl.get(*OUTPUTS)
+    ctrl.set(dq2=math.nan)
+    assert ctrl.step(10 * H, H) == 2
+    assert any("input dq2 = nan is not a finite number" in m for _, m in ctrl.log)
+    assert ctrl.step(10 * H, 2 * H) == 2  # not the sample period
+    assert any("differs from sample_period" in m for _, m in ctrl.log)
+    assert ctrl.get(*OUTPUTS) == before
+    assert np.array_equal(_feed(ctrl, measured, 10, 30), _feed(reference, measured, 10, 30))
+    ctrl.set(surface_gain1=1.0)  # fixed parameter after initialization: ignored
+    assert any("fixed parameter" in m for _, m in ctrl.log)
+    assert np.array_equal(_feed(ctrl, measured, 30, 35), _feed(reference, measured, 30, 35))
+
+
+def test_measurement_outside_the_stroke_holds_the_thrust(controller_instance, measured) -> None:
+    """A q the arm model cannot evaluate (e.g. a master's 0 before the first exchange):
+    tau is held, the observer not updated, held_steps counts it, a warning is logged."""
+    ctrl = controller_instance("held")
+    ctrl.initialize()
+    reference = controller_instance("held_reference")
+    reference.initialize()
+    ctrl.set(q1=0.0, q2=0.0, q3=0.0)
+    assert ctrl.step(0.0, H) == 0
+    assert ctrl.get("tau1", "tau2", "tau3") == [0.0, 0.0, 0.0]
+    assert ctrl.slave.getInteger([ctrl.vr["held_steps"]]) == [1]
+    assert any(s == 1 and "outside the stroke range" in m for s, m in ctrl.log)
+    # then it starts as a fresh controller would at the first valid sample
+    out = _feed(ctrl, measured, 1, 20)
+    reference_out = []
+    for n in range(1, 20):
+        row = measured[n]
+        reference.set(**{f"{p}{j}": row[f"{p}{j}"] for p in ("q", "dq") for j in (1, 2, 3)})
+        assert reference.step(n * H, H) == 0
+        reference_out.append(reference.get(*OUTPUTS))
+    assert np.array_equal(out, np.array(reference_out))
+
+
+def test_demo_plant_step_is_the_exact_solution(demo_plant_instance) -> None:
+    """Against the matrix exponential of the augmented linear system (scipy)."""
+    from scipy.linalg import expm
+
+    plant = demo_plant_instance("exact")
+    params = {"mass1": 2.0, "damping1": 8.0, "load1": 20.0, "mass2": 1.5, "damping2": 0.0,
+              "load2": -3.0, "q1_0": 0.1, "dq1_0": -0.2, "q2_0": 0.0, "dq2_0": 0.5}  # fmt: skip
+    plant.initialize(**params)
+    assert plant.get("D1", "D2", "q1", "dq2") == [20.0, -3.0, 0.1, 0.5]
+    tau = (35.0, 4.0, 0.0)
+    plant.set(tau1=tau[0], tau2=tau[1], tau3=tau[2])
+    h = 0.05
+    assert plant.step(0.0, h) == 0
+    for j, m, c in ((1, 2.0, 8.0), (2, 1.5, 0.0)):
+        u = tau[j - 1] - params[f"load{j}"]
+        a = np.array([[0.0, 1.0, 0.0], [0.0, -c / m, u / m], [0.0, 0.0, 0.0]])
+        x = expm(a * h) @ np.array([params[f"q{j}_0"], params[f"dq{j}_0"], 1.0])
+        assert plant.get(f"q{j}", f"dq{j}") == pytest.approx(x[:2], rel=1e-13, abs=1e-15)
+    plant.set(tau3=math.inf)
+    assert plant.step(h, h) == 2
+    assert any("tau3 = inf N is not a finite number" in m for _, m in plant.log)
+
+
+def test_demo_plant_refuses_a_non_positive_mass(demo_plant_instance) -> None:
+    plant = demo_plant_instance("bad_mass")
+    plant.initialize(mass3=0.0)
+    assert plant.step(0.0, H) == 2
+    assert any("mass3 = 0.0 kg is not allowed" in m for _, m in plant.log)

@@ -1,0 +1,187 @@
+"""The closed loop as an SSP: schema, and the three masters that run it.
+
+(a) fmpy's ``fmpy.ssp.simulate_ssp`` (Jacobi: every component steps, then the
+connections are applied, so the plant gets the thrust one step late); (b) our SSP
+master ``hha_ctrl.ssp_master.run_ssp`` (Gauss-Seidel, controller first); (c) the Python
+master ``hha_ctrl.cosim.run_cosimulation`` with the in-process controller.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hha_ctrl.cli import main
+
+H = 1e-3
+
+
+@pytest.fixture(scope="module")
+def ssp_path(tmp_path_factory, controller_fmu_path: Path, hha_fmu_path: Path) -> Path:
+    from fmu.ssp import build_ssp
+
+    return build_ssp(tmp_path_factory.mktemp("ssp") / "loop.ssp", "hha",
+                     fmus=(controller_fmu_path, hha_fmu_path))  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def python_master(hha_fmu_path: Path) -> np.ndarray:
+    """(c): the paper scenario, FSMC-ESO, with today's Python master."""
+    from hha_ctrl.controllers import make_controller
+    from hha_ctrl.cosim import CosimConfig, run_cosimulation
+
+    result = run_cosimulation(make_controller("fsmc-eso"), CosimConfig(fmu_path=hha_fmu_path))
+    assert result.completed
+    return result.data
+
+
+def test_ssd_validates_against_the_ssp_schema(ssp_path: Path) -> None:
+    from fmpy.ssp.ssd import read_ssd
+
+    from fmu.ssp import SSD_NAME, ssd_xml, validate_ssd
+
+    with zipfile.ZipFile(ssp_path) as zf:
+        xml = zf.read(SSD_NAME)
+        assert set(zf.namelist()) == {SSD_NAME, "resources/HHAController.fmu",
+                                      "resources/HHA.fmu"}  # fmt: skip
+    assert validate_ssd(xml) == []
+    assert validate_ssd(ssd_xml("demo")) == []
+    broken = xml.replace(b'kind="input"', b'kind="sideways"', 1)
+    assert validate_ssd(broken) and "sideways" in " ".join(validate_ssd(broken))
+    ssd = read_ssd(str(ssp_path))  # fmpy's reader validates too
+    wires = {(c.startElement, c.startConnector, c.endElement, c.endConnector)
+             for c in ssd.system.connections}  # fmt: skip
+    expected = {
+        ("plant", f"{p}{j}", "controller", f"{p}{j}") for p in ("q", "dq") for j in (1, 2, 3)
+    }
+    expected |= {("controller", f"tau{j}", "plant", f"tau{j}") for j in (1, 2, 3)}
+    assert wires == expected
+    values = {
+        p.name: p.value for p in ssd.system.parameterBindings[0].parameterValues[0].parameters
+    }
+    assert values["controller.kind"] == "3" and values["controller.eso_bandwidth1"] == "80.0"
+    assert values["controller.switching_gain_smc2"] == "21.0" and values["plant.q1_0"] == "0.22"
+
+
+def test_our_ssp_master_equals_the_python_master(ssp_path: Path, python_master) -> None:
+    """(b) == (c) at every communication point (same arithmetic: bit for bit)."""
+    from hha_ctrl.ssp_master import run_ssp
+
+    result = run_ssp(ssp_path)
+    assert result.completed, result.message
+    assert len(result.data) == len(python_master) == 4001
+    for name in ("time", "q1", "q2", "q3", "dq1", "tau1", "tau2", "tau3", "lambda1", "lambda2",
+                 "lambda3", "S1", "z31", "D1", "e2", "qd3"):  # fmt: skip
+        assert np.max(np.abs(result.data[name] - python_master[name])) <= 1e-12, name
+
+
+class OneStepLate:
+    """The in-process controller behind fmpy's Jacobi coupling: at step n it sees the
+    plant's state at t_n (at n = 0 the connectors' initial 0, which the arm model
+    cannot evaluate: the thrust stays 0), and the plant gets the thrust it computed at
+    step n - 1 (0 at n = 0)."""
+
+    def __init__(self, name: str) -> None:
+        from hha_ctrl.controllers import make_controller
+
+        self.inner = make_controller(name)
+        self.step_size, self.nominal, self.name = H, self.inner.nominal, name
+        self.computed: list[tuple[float, ...]] = []
+
+    def reset(self, q, dq) -> None:
+        self.inner.observer_state, self.n, self.pending = None, 0, (0.0, 0.0, 0.0)
+
+    def step(self, t, q, dq):
+        from hha_ctrl.controllers import ControlSignals
+        from hha_ctrl.nominal import measurement_problem
+
+        if self.n == 0:
+            assert measurement_problem(self.nominal, (0.0, 0.0, 0.0)) is not None
+            new, lam = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+        else:
+            new = self.inner.step(t, q, dq)
+            lam = self.inner.signals.lam
+        self.computed.append((*new, *lam))
+        out, self.pending, self.n = self.pending, new, self.n + 1
+        nan3 = (np.nan,) * 3
+        self.signals = ControlSignals(nan3, nan3, nan3, nan3, nan3, nan3, nan3, lam, out)
+        return out
+
+
+def test_fmpy_simulate_ssp_is_the_python_master_one_step_late(
+    ssp_path: Path, python_master, hha_fmu_path: Path
+) -> None:
+    """(a) equals (c) with the thrust delayed by one step (to 1e-9), and the delay is a
+    real difference from (c) (measured here, reported in fmu/README.md)."""
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import read_ssd
+
+    from hha_ctrl.cosim import CosimConfig, run_cosimulation
+
+    parameters = read_ssd(str(ssp_path)).system.parameterBindings[0].parameterValues[0]
+    a = simulate_ssp(str(ssp_path), stop_time=4.0, step_size=H, parameter_set=parameters)
+    late = OneStepLate("fsmc-eso")
+    ref = run_cosimulation(late, CosimConfig(fmu_path=hha_fmu_path)).data
+    computed = np.array(late.computed)
+    # fmpy's row k (time t_k) holds the connector values after step k: q(t_{k+1}) and the
+    # thrust computed at t_k. Its time is accumulated (t += h), so it runs 4001 steps.
+    n = 4000
+    assert len(a) >= n and np.max(np.abs(a["time"][:n] - ref["time"][:n])) < 1e-12
+    for j in (1, 2, 3):
+        assert np.max(np.abs(a[f"plant.q{j}"][:n] - ref[f"q{j}"][1 : n + 1])) <= 1e-9
+        assert np.max(np.abs(a[f"plant.dq{j}"][:n] - ref[f"dq{j}"][1 : n + 1])) <= 1e-9
+        assert np.max(np.abs(a[f"controller.tau{j}"][:n] - computed[:n, j - 1])) <= 1e-9
+        assert np.max(np.abs(a[f"controller.lambda{j}"][:n] - computed[:n, 2 + j])) <= 1e-9
+        delay_effect = np.max(np.abs(a[f"plant.q{j}"][:n] - python_master[f"q{j}"][1 : n + 1]))
+        assert 1e-4 < delay_effect < 2e-3  # 0.46 .. 0.75 mm: the one-step delay, not noise
+    assert a["controller.held_steps"][0] == 1 and a["controller.held_steps"][-1] == 1
+
+
+def test_demo_plant_converges_under_the_controller_fmu(
+    tmp_path: Path, controller_fmu_path: Path, demo_plant_fmu_path: Path
+) -> None:
+    from fmu.ssp import build_ssp
+    from hha_ctrl.ssp_master import SspRun, run_ssp
+
+    path = build_ssp(tmp_path / "demo.ssp", "demo", fmus=(controller_fmu_path, demo_plant_fmu_path))
+    result = run_ssp(path, SspRun(t_end=3.0))
+    assert result.completed and result.controller == "fsmc-eso"
+    late = result.data["time"] >= 2.0
+    for j in (1, 2, 3):
+        e = result.data[f"e{j}"]
+        assert np.max(np.abs(e[late])) <= 1e-3, j
+        assert abs(e[0]) > 0.01  # it did have something to converge from
+        assert result.data[f"D{j}"][0] > 0  # the load the nominal model compensates
+
+
+def test_hha_simulate_ssp_writes_the_csv_of_hha_simulate(ssp_path: Path, tmp_path: Path,
+                                                         hha_fmu_path: Path, capsys) -> None:  # fmt: skip
+    from hha_ctrl.cosim import read_csv
+
+    out_ssp, out_py = tmp_path / "ssp.csv", tmp_path / "py.csv"
+    args = ["--controller", "smc", "--t-end", "0.3"]
+    assert main(["simulate", "--ssp", str(ssp_path), *args, "--out", str(out_ssp)]) == 0
+    assert "smc" in capsys.readouterr().out
+    assert main(["simulate", "--fmu", str(hha_fmu_path), *args, "--out", str(out_py)]) == 0
+    assert out_ssp.read_text().splitlines()[0] == out_py.read_text().splitlines()[0]
+    a, b = read_csv(out_ssp), read_csv(out_py)
+    assert len(a) == len(b) == 301
+    for name in a.dtype.names:
+        if name.startswith("z3"):  # SMC has no observer: the FMU outputs 0, hha simulate nan
+            assert np.all(a[name] == 0) and np.all(np.isnan(b[name]))
+        else:
+            assert np.array_equal(a[name], b[name]), name
+
+
+def test_cli_errors_are_one_line(tmp_path: Path, capsys) -> None:
+    assert main(["simulate", "--ssp", str(tmp_path / "missing.ssp")]) == 2
+    assert "error: no SSP file at" in capsys.readouterr().err
+    not_ssp = tmp_path / "x.ssp"
+    not_ssp.write_bytes(b"not a zip")
+    assert main(["simulate", "--ssp", str(not_ssp)]) == 2
+    assert "is not a valid SSP" in capsys.readouterr().err
+    assert main(["build-ssp", "-o", str(tmp_path / "loop.zip")]) == 2
+    assert "must end in .ssp" in capsys.readouterr().out
