@@ -157,8 +157,9 @@ def test_demo_plant_converges_under_the_controller_fmu(
         assert result.data[f"D{j}"][0] > 0  # the load the nominal model compensates
 
 
-def test_hha_simulate_ssp_writes_the_csv_of_hha_simulate(ssp_path: Path, tmp_path: Path,
-                                                         hha_fmu_path: Path, capsys) -> None:  # fmt: skip
+def test_hha_simulate_ssp_writes_the_csv_of_hha_simulate(
+    ssp_path: Path, tmp_path: Path, hha_fmu_path: Path, capsys
+) -> None:
     from hha_ctrl.cosim import read_csv
 
     out_ssp, out_py = tmp_path / "ssp.csv", tmp_path / "py.csv"
