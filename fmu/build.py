@@ -127,8 +127,6 @@ def build_python_fmu(
     """
     from pythonfmu import FmuBuilder
 
-    from fmu.model_description import complete_model_description
-
     dest = Path(dest)
     if dest.suffix != ".fmu":
         raise ValueError(f"dest must be a path ending in .fmu, got {str(dest)!r}")
@@ -160,22 +158,29 @@ def build_python_fmu(
             )  # fmt: skip
         finally:
             _forget_staged_modules(stage)
-        with zipfile.ZipFile(raw) as zf:
-            entries = {name: zf.read(name) for name in zf.namelist() if not name.endswith("/")}
-        xml_name = "modelDescription.xml"
-        placeholder = "{00000000-0000-0000-0000-000000000000}"
-        draft = complete_model_description(
-            entries[xml_name], variables, guid=placeholder, version=_project_version(),
-            generation_date=_generation_date(),
-        )  # fmt: skip
-        digest = hashlib.sha256()
-        for name in sorted(entries):
-            content = draft if name == xml_name else entries[name]
-            digest.update(name.encode() + b"\0" + hashlib.sha256(content).digest())
-        guid = "{" + str(uuid.uuid5(_GUID_NAMESPACE, digest.hexdigest())) + "}"
-        entries[xml_name] = draft.replace(placeholder.encode(), guid.encode())
-        _write_zip(entries, dest)
+        _finalize(raw, variables, dest)
     return dest
+
+
+def _finalize(raw: Path, variables: Sequence[Any], dest: Path) -> None:
+    """Complete pythonfmu's FMU ``raw`` (modelDescription.xml, content GUID) into ``dest``."""
+    from fmu.model_description import complete_model_description
+
+    with zipfile.ZipFile(raw) as zf:
+        entries = {name: zf.read(name) for name in zf.namelist() if not name.endswith("/")}
+    xml_name = "modelDescription.xml"
+    placeholder = "{00000000-0000-0000-0000-000000000000}"
+    draft = complete_model_description(
+        entries[xml_name], variables, guid=placeholder, version=_project_version(),
+        generation_date=_generation_date(),
+    )  # fmt: skip
+    digest = hashlib.sha256()
+    for name in sorted(entries):
+        content = draft if name == xml_name else entries[name]
+        digest.update(name.encode() + b"\0" + hashlib.sha256(content).digest())
+    guid = "{" + str(uuid.uuid5(_GUID_NAMESPACE, digest.hexdigest())) + "}"
+    entries[xml_name] = draft.replace(placeholder.encode(), guid.encode())
+    _write_zip(entries, dest)
 
 
 def _forget_staged_modules(stage: Path) -> None:
