@@ -66,6 +66,33 @@ def test_outputs_equal_the_in_process_controller(controller_instance, measured, 
         assert list(fmu_out[n]) == [*tau, *s.s, *z3, *s.lam, *s.e, *s.qd], n
 
 
+@pytest.mark.parametrize(("reading", "shape"), [("literal", "equal"), ("split-m50", "neighbour")])
+def test_fuzzy_reading_parameters_select_the_named_readings(
+    controller_instance, measured, reading, shape
+) -> None:
+    from hha_ctrl.controllers import FsmcEsoConfig, SlidingModeController
+    from hha_ctrl.fuzzy import FuzzySchedulerConfig, reading_names
+
+    ctrl = controller_instance(f"reading_{reading}")
+    ctrl.initialize(fuzzy_reading=reading_names().index(reading) + 1,
+                    fuzzy_shape=("neighbour", "equal").index(shape) + 1)  # fmt: skip
+    fmu_out = _feed(ctrl, measured, 0, 60)
+    law = SlidingModeController(
+        FsmcEsoConfig(scheduler=FuzzySchedulerConfig.from_reading(reading, shape)), H
+    )
+    for n, row in enumerate(measured[:60]):
+        law.step(n * H, tuple(row[f"q{j}"] for j in (1, 2, 3)),
+                 tuple(row[f"dq{j}"] for j in (1, 2, 3)))  # fmt: skip
+        assert list(fmu_out[n][9:12]) == list(law.signals.lam), n
+    assert np.max(np.abs(fmu_out[:, 9:12] - _feed_default(controller_instance, measured))) > 0.1
+
+
+def _feed_default(controller_instance, measured: np.ndarray) -> np.ndarray:
+    ctrl = controller_instance("reading_default")
+    ctrl.initialize()
+    return _feed(ctrl, measured, 0, 60)[:, 9:12]
+
+
 def test_trajectory_inputs_replace_the_built_in_trajectory(controller_instance, measured) -> None:
     from hha_ctrl.trajectory import paper_trajectory
 
@@ -119,7 +146,7 @@ def test_bad_parameters_are_refused_with_a_message(controller_instance) -> None:
     ctrl.initialize()
     assert ctrl.step(0.0, H) == 0
     for name, value, text in (("kind", 4, "kind = 4 is not allowed"),
-                              ("fuzzy_reading", 2, "fuzzy_reading = 2 is not allowed"),
+                              ("fuzzy_reading", 5, "fuzzy_reading = 5 is not allowed"),
                               ("eso_bandwidth1", 2500.0, "ESO joint 1"),
                               ("sample_period", 0.0, "sample_period = 0.0 s")):  # fmt: skip
         ctrl.slave.reset()
