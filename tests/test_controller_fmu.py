@@ -227,3 +227,44 @@ def test_demo_plant_refuses_a_non_positive_mass(demo_plant_instance) -> None:
     plant.initialize(mass3=0.0)
     assert plant.step(0.0, H) == 2
     assert any("mass3 = 0.0 kg is not allowed" in m for _, m in plant.log)
+
+
+def test_controller_fmu_bundles_the_control_law_only(controller_fmu_path: Path) -> None:
+    """The FMU carries the slave, the table plumbing, the control-law modules its imports
+    reach and the plant package; nothing of the experiments layer (fmpy, the master)."""
+    import ast
+    import sys
+    import zipfile
+
+    allowed = set(sys.stdlib_module_names) | {"__future__", "pythonfmu", "numpy", "scipy",
+                                              "fmu", "hha_ctrl", "hha_plant"}  # fmt: skip
+    with zipfile.ZipFile(controller_fmu_path) as zf:
+        names = set(zf.namelist())
+        sources = [n for n in names if n.startswith("resources/") and n.endswith(".py")]
+        bundled = {n.split("/", 1)[1] for n in sources if n.count("/") == 2}
+        for name in sources:
+            for node in ast.walk(ast.parse(zf.read(name))):
+                if isinstance(node, ast.Import):
+                    tops = {a.name.split(".")[0] for a in node.names}
+                elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                    tops = {(node.module or "").split(".")[0]}
+                else:
+                    continue
+                assert tops <= allowed, (name, tops)
+    assert {"fmu/table_slave.py", "hha_ctrl/controllers.py", "hha_ctrl/nominal.py",
+            "hha_ctrl/fuzzy.py", "hha_plant/dynamics.py"} <= bundled  # fmt: skip
+    assert not {"hha_ctrl/cosim.py", "hha_ctrl/ssp_master.py", "fmu/hha_slave.py",
+                "fmu/build.py", "hha_ctrl/commands.py"} & bundled  # fmt: skip
+    assert "resources/controller_slave.py" in names
+    assert "binaries/linux64/HHAController.so" in names
+
+
+def test_controller_and_demo_builds_are_reproducible(
+    tmp_path: Path, controller_fmu_path: Path, demo_plant_fmu_path: Path
+) -> None:
+    from fmu.build import build_controller_fmu, build_demo_plant_fmu
+
+    assert build_controller_fmu(tmp_path / "c.fmu").read_bytes() == controller_fmu_path.read_bytes()
+    assert build_demo_plant_fmu(tmp_path / "d.fmu").read_bytes() == demo_plant_fmu_path.read_bytes()
+    with pytest.raises(ValueError, match=r"\.fmu"):
+        build_controller_fmu(tmp_path / "c.zip")

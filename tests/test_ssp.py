@@ -186,3 +186,17 @@ def test_cli_errors_are_one_line(tmp_path: Path, capsys) -> None:
     assert "is not a valid SSP" in capsys.readouterr().err
     assert main(["build-ssp", "-o", str(tmp_path / "loop.zip")]) == 2
     assert "must end in .ssp" in capsys.readouterr().out
+
+
+def test_build_ssp_is_reproducible_and_the_cli_writes_it(
+    ssp_path: Path, tmp_path: Path, controller_fmu_path: Path, hha_fmu_path: Path, capsys
+) -> None:
+    from fmu.ssp import build_ssp
+
+    again = build_ssp(tmp_path / "again.ssp", "hha", fmus=(controller_fmu_path, hha_fmu_path))
+    assert again.read_bytes() == ssp_path.read_bytes()
+    out = tmp_path / "cli" / "demo.ssp"
+    assert main(["build-ssp", "--demo-plant", "-o", str(out)]) == 0
+    assert f"wrote {out}" in capsys.readouterr().out
+    with zipfile.ZipFile(out) as zf:
+        assert "resources/MassDamper3.fmu" in zf.namelist()
