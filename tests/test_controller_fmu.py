@@ -268,3 +268,43 @@ def test_controller_and_demo_builds_are_reproducible(
     assert build_demo_plant_fmu(tmp_path / "d.fmu").read_bytes() == demo_plant_fmu_path.read_bytes()
     with pytest.raises(ValueError, match=r"\.fmu"):
         build_controller_fmu(tmp_path / "c.zip")
+
+
+def test_c_master_runs_the_closed_loop_of_both_fmus(
+    tmp_path: Path, controller_fmu_path: Path, hha_fmu_path: Path
+) -> None:
+    """A C FMI master that knows nothing of Python (tests/fmu_hosts/fmi2_loop.c), coupling
+    the controller FMU and the plant FMU controller first, gives the Python master's q,
+    tau and lambda bit for bit (the host's Python gets numpy from PYTHONPATH)."""
+    import shutil
+    import subprocess
+    import sys
+    import sysconfig
+    import zipfile
+
+    from hha_ctrl.cosim import CosimConfig, simulate
+
+    gcc = shutil.which("gcc")
+    assert gcc is not None, "the C-host test needs gcc on PATH"
+    exe = tmp_path / "fmi2_loop"
+    source = Path(__file__).resolve().parent / "fmu_hosts" / "fmi2_loop.c"
+    flags = ["-std=c99", "-O1", "-Wall", "-Wextra", "-Werror"]
+    subprocess.run([gcc, *flags, "-o", str(exe), str(source), "-ldl", "-lm"], check=True,
+                   capture_output=True, text=True)  # fmt: skip
+    dirs = []
+    for fmu in (controller_fmu_path, hha_fmu_path):
+        dirs.append(tmp_path / fmu.stem)
+        with zipfile.ZipFile(fmu) as zf:
+            zf.extractall(dirs[-1])
+    libpython = Path(sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("INSTSONAME"))
+    env = {"PATH": "/usr/bin:/bin", "LD_PRELOAD": str(libpython), "PYTHONHOME": sys.base_prefix,
+           "PYTHONPATH": sysconfig.get_paths()["purelib"], "PYTHONNOUSERSITE": "1"}  # fmt: skip
+    run = subprocess.run([str(exe), str(dirs[0]), str(dirs[1]), "0.5", "0.001"], env=env,
+                         capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr
+    rows = np.array([[float(x) for x in line.split()[1:]] for line in run.stdout.splitlines()
+                     if line.startswith("ROW ")])  # fmt: skip
+    ref = simulate("fsmc-eso", CosimConfig(t_end=0.5, fmu_path=hha_fmu_path)).data
+    names = ["time", "q1", "q2", "q3", "tau1", "tau2", "tau3", "lambda1", "lambda2", "lambda3"]
+    assert rows.shape == (501, 10)
+    assert np.array_equal(rows, np.column_stack([ref[n] for n in names]))

@@ -1,0 +1,221 @@
+/*
+ * A minimal FMI 2.0 co-simulation master in C for a closed loop of two FMUs, with no
+ * knowledge of Python: the controller FMU (HHAController) and a plant FMU (HHA or
+ * MassDamper3).
+ *
+ * Usage: fmi2_loop CONTROLLER_DIR PLANT_DIR STOP_TIME STEP_SIZE
+ *
+ * Both directories are extracted FMUs. Per step at t = n * STEP_SIZE, Gauss-Seidel,
+ * controller first (as hha simulate and hha simulate --ssp): get the plant's q1..q3,
+ * dq1..dq3, set them as the controller's inputs, step the controller, get its tau1..tau3,
+ * set them as the plant's inputs, step the plant. Prints one line per communication point,
+ * "ROW t q1 q2 q3 tau1 tau2 tau3 lambda1 lambda2 lambda3" (%.17g, exact for doubles); the
+ * last point's row comes from a controller step only. Log messages are printed as
+ * "LOG <instance> status=<s>: <message>". Exit code 0 only if every call returned fmi2OK.
+ */
+#define _XOPEN_SOURCE 700
+#include <dlfcn.h>
+#include <limits.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ---- FMI 2.0 types (fmi2TypesPlatform.h / fmi2FunctionTypes.h) ---- */
+typedef void *fmi2Component;
+typedef void *fmi2ComponentEnvironment;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Boolean;
+typedef const char *fmi2String;
+typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
+typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String,
+                                   fmi2String, ...);
+typedef struct {
+    fmi2CallbackLogger logger;
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
+    fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+
+typedef fmi2Component (*fmi2InstantiateTYPE)(fmi2String, fmi2Type, fmi2String, fmi2String,
+                                             const fmi2CallbackFunctions *, fmi2Boolean,
+                                             fmi2Boolean);
+typedef void (*fmi2FreeInstanceTYPE)(fmi2Component);
+typedef fmi2Status (*fmi2SetupExperimentTYPE)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real,
+                                              fmi2Boolean, fmi2Real);
+typedef fmi2Status (*fmi2ComponentTYPE)(fmi2Component);
+typedef fmi2Status (*fmi2GetSetRealTYPE)(fmi2Component, const fmi2ValueReference[], size_t,
+                                         fmi2Real[]);
+typedef fmi2Status (*fmi2DoStepTYPE)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
+
+/* One loaded FMU: its library, functions, instance and model description text. */
+typedef struct {
+    void *library;
+    fmi2InstantiateTYPE instantiate;
+    fmi2FreeInstanceTYPE freeInstance;
+    fmi2SetupExperimentTYPE setupExperiment;
+    fmi2ComponentTYPE enterInitializationMode, exitInitializationMode, terminate;
+    fmi2GetSetRealTYPE getReal, setReal;
+    fmi2DoStepTYPE doStep;
+    fmi2Component instance;
+    char *xml;
+} Fmu;
+
+static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
+                   fmi2String category, fmi2String message, ...) {
+    (void)env;
+    (void)category;
+    char text[4096];
+    va_list args;
+    va_start(args, message);
+    vsnprintf(text, sizeof text, message, args);
+    va_end(args);
+    printf("LOG %s status=%d: %s\n", instance ? instance : "", (int)status, text);
+    fflush(stdout);
+}
+
+static char *read_file(const char *path) {
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    long size = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *text = malloc((size_t)size + 1);
+    if (text && fread(text, 1, (size_t)size, f) != (size_t)size) {
+        free(text);
+        text = NULL;
+    }
+    if (text) text[size] = '\0';
+    fclose(f);
+    return text;
+}
+
+/* Copy the value of attribute `name` found in the element starting at `element`. */
+static int attribute(const char *element, const char *name, char *out, size_t size) {
+    if (!element) return 0;
+    const char *end = strchr(element, '>');
+    char key[128];
+    snprintf(key, sizeof key, " %s=\"", name);
+    const char *at = strstr(element, key);
+    if (!at || (end && at > end)) return 0;
+    at += strlen(key);
+    const char *close = strchr(at, '"');
+    if (!close || (size_t)(close - at) >= size) return 0;
+    memcpy(out, at, (size_t)(close - at));
+    out[close - at] = '\0';
+    return 1;
+}
+
+/* Value references of `count` variables named prefix1..prefix<count>. */
+static int references(const Fmu *fmu, const char *prefix, int count, fmi2ValueReference *vr) {
+    for (int i = 0; i < count; i++) {
+        char key[160], value[32];
+        snprintf(key, sizeof key, "<ScalarVariable name=\"%s%d\"", prefix, i + 1);
+        if (!attribute(strstr(fmu->xml, key), "valueReference", value, sizeof value)) {
+            fprintf(stderr, "variable %s%d not found\n", prefix, i + 1);
+            return 0;
+        }
+        vr[i] = (fmi2ValueReference)strtoul(value, NULL, 10);
+    }
+    return 1;
+}
+
+static void *symbol(void *library, const char *name, int *missing) {
+    void *f = dlsym(library, name);
+    if (!f) {
+        fprintf(stderr, "missing FMI function %s\n", name);
+        *missing = 1;
+    }
+    return f;
+}
+
+/* Load the FMU extracted in `fmu_dir` and instantiate it as `name`; 0 on failure. */
+static int load(Fmu *fmu, const char *fmu_dir, const char *name, fmi2CallbackFunctions *cb) {
+    char path[PATH_MAX + 256], dir[PATH_MAX], guid[128], identifier[128];
+    if (!realpath(fmu_dir, dir)) return 0;
+    snprintf(path, sizeof path, "%s/modelDescription.xml", dir);
+    if (!(fmu->xml = read_file(path))) return 0;
+    if (!attribute(strstr(fmu->xml, "<fmiModelDescription"), "guid", guid, sizeof guid) ||
+        !attribute(strstr(fmu->xml, "<CoSimulation"), "modelIdentifier", identifier,
+                   sizeof identifier))
+        return 0;
+    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, identifier);
+    if (!(fmu->library = dlopen(path, RTLD_NOW | RTLD_LOCAL))) {
+        fprintf(stderr, "dlopen failed: %s\n", dlerror());
+        return 0;
+    }
+    int missing = 0;
+    void *lib = fmu->library;
+    fmu->instantiate = (fmi2InstantiateTYPE)symbol(lib, "fmi2Instantiate", &missing);
+    fmu->freeInstance = (fmi2FreeInstanceTYPE)symbol(lib, "fmi2FreeInstance", &missing);
+    fmu->setupExperiment = (fmi2SetupExperimentTYPE)symbol(lib, "fmi2SetupExperiment", &missing);
+    fmu->enterInitializationMode =
+        (fmi2ComponentTYPE)symbol(lib, "fmi2EnterInitializationMode", &missing);
+    fmu->exitInitializationMode =
+        (fmi2ComponentTYPE)symbol(lib, "fmi2ExitInitializationMode", &missing);
+    fmu->terminate = (fmi2ComponentTYPE)symbol(lib, "fmi2Terminate", &missing);
+    fmu->getReal = (fmi2GetSetRealTYPE)symbol(lib, "fmi2GetReal", &missing);
+    fmu->setReal = (fmi2GetSetRealTYPE)symbol(lib, "fmi2SetReal", &missing);
+    fmu->doStep = (fmi2DoStepTYPE)symbol(lib, "fmi2DoStep", &missing);
+    if (missing) return 0;
+    char resources[PATH_MAX + 16] = "file://";
+    strncat(resources, dir, sizeof resources - strlen(resources) - 12);
+    strcat(resources, "/resources");
+    fmu->instance = fmu->instantiate(name, fmi2CoSimulation, guid, resources, cb, 0, 1);
+    return fmu->instance != NULL;
+}
+
+static int initialize(Fmu *fmu) {
+    return fmu->setupExperiment(fmu->instance, 0, 0.0, 0.0, 0, 0.0) == fmi2OK &&
+           fmu->enterInitializationMode(fmu->instance) == fmi2OK &&
+           fmu->exitInitializationMode(fmu->instance) == fmi2OK;
+}
+
+int main(int argc, char **argv) {
+    if (argc != 5) {
+        fprintf(stderr, "usage: %s CONTROLLER_DIR PLANT_DIR STOP_TIME STEP_SIZE\n", argv[0]);
+        return 2;
+    }
+    const double stop_time = atof(argv[3]), h = atof(argv[4]);
+    fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+    Fmu ctrl = {0}, plant = {0};
+    if (!load(&ctrl, argv[1], "controller", &callbacks) ||
+        !load(&plant, argv[2], "plant", &callbacks)) {
+        fprintf(stderr, "cannot load the FMUs\n");
+        return 3;
+    }
+    fmi2ValueReference plant_out[6], plant_tau[3], ctrl_in[6], ctrl_out[6];
+    if (!references(&plant, "q", 3, plant_out) || !references(&plant, "dq", 3, plant_out + 3) ||
+        !references(&plant, "tau", 3, plant_tau) || !references(&ctrl, "q", 3, ctrl_in) ||
+        !references(&ctrl, "dq", 3, ctrl_in + 3) || !references(&ctrl, "tau", 3, ctrl_out) ||
+        !references(&ctrl, "lambda", 3, ctrl_out + 3))
+        return 2;
+    int failed = !initialize(&ctrl) || !initialize(&plant);
+    long steps = lround(stop_time / h);
+    for (long n = 0; n <= steps && !failed; n++) {
+        const double t = (double)n * h; /* t = t0 + n h, never accumulated */
+        double state[6], signals[6];
+        failed |= plant.getReal(plant.instance, plant_out, 6, state) != fmi2OK;
+        failed |= ctrl.setReal(ctrl.instance, ctrl_in, 6, state) != fmi2OK;
+        failed |= ctrl.doStep(ctrl.instance, t, h, 1) != fmi2OK;
+        failed |= ctrl.getReal(ctrl.instance, ctrl_out, 6, signals) != fmi2OK;
+        printf("ROW %.17g", t);
+        for (int i = 0; i < 3; i++) printf(" %.17g", state[i]);
+        for (int i = 0; i < 6; i++) printf(" %.17g", signals[i]);
+        printf("\n");
+        if (n == steps) break; /* the last point needs the controller's output only */
+        failed |= plant.setReal(plant.instance, plant_tau, 3, signals) != fmi2OK;
+        failed |= plant.doStep(plant.instance, t, h, 1) != fmi2OK;
+    }
+    failed |= ctrl.terminate(ctrl.instance) != fmi2OK;
+    failed |= plant.terminate(plant.instance) != fmi2OK;
+    ctrl.freeInstance(ctrl.instance);
+    plant.freeInstance(plant.instance);
+    free(ctrl.xml);
+    free(plant.xml);
+    return failed ? 1 : 0;
+}
