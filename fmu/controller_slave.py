@@ -34,7 +34,7 @@ from hha_ctrl.controllers import (
     SmcEsoConfig,
 )
 from hha_ctrl.eso import EsoConfig
-from hha_ctrl.fuzzy import FuzzySchedulerConfig
+from hha_ctrl.fuzzy import DEFUZZIFICATIONS, SHAPES, FuzzySchedulerConfig, reading_names
 from hha_ctrl.nominal import MassDamperLoad, NominalModel, measurement_problem
 from hha_ctrl.trajectory import TrajectoryPoint, paper_trajectory
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams
@@ -43,8 +43,13 @@ from hha_plant import PAPER_INITIAL_POSITION, ArmParams
 KINDS: tuple[str, ...] = ("smc", "smc-eso", "fsmc-eso")
 #: ``eso_discretization`` values: 1 = forward Euler, 2 = zero-order hold.
 DISCRETIZATIONS: tuple[str, ...] = ("euler", "zoh")
-#: ``fuzzy_reading`` values: 1 = the project's default reading of Fig. 5(c).
-FUZZY_READINGS: tuple[str, ...] = ("default",)
+#: ``fuzzy_reading`` values: the named readings of Fig. 5(c) in ``hha_ctrl.fuzzy.READINGS``
+#: order (1 = tens, the default, 2 = literal, 3 = split-m2, 4 = split-m50).
+FUZZY_READINGS: tuple[str, ...] = reading_names()
+#: ``fuzzy_shape`` values: 1 = neighbour, 2 = equal (``hha_ctrl.fuzzy.SHAPES``).
+FUZZY_SHAPES: tuple[str, ...] = SHAPES
+#: ``fuzzy_defuzzification`` values: 1 = exact, 2 = discretized.
+FUZZY_DEFUZZIFICATIONS: tuple[str, ...] = DEFUZZIFICATIONS
 #: ``nominal_model`` values: 1 = the HHA arm, 2 = decoupled mass-damper-load joints.
 NOMINAL_MODELS: tuple[str, ...] = ("hha-arm", "mass-damper-load")
 
@@ -131,6 +136,9 @@ def _parameters() -> list[Variable]:
                  "sgn(S) (paper), > 0 = sat(S/phi)", start=0.0, min=0.0),
         _integer("fuzzy_reading", "Reading of the fuzzy output sets of Fig. 5(c) (kind 3)", 1,
                  FUZZY_READINGS),
+        _integer("fuzzy_shape", "Shape of the fuzzy output sets (kind 3)", 1, FUZZY_SHAPES),
+        _integer("fuzzy_defuzzification", "Centroid of the fuzzy scheduler (kind 3)", 1,
+                 FUZZY_DEFUZZIFICATIONS),
         _integer("nominal_model", "Nominal model M0, C0, G0 the controller believes", 1,
                  NOMINAL_MODELS),
         Variable("nominal_payload_mass", "fixed", "Real", "kg", "HHA arm model "
@@ -221,7 +229,11 @@ def build_controller(values: dict[str, Any]) -> tuple[SlidingModeController, Nom
             switching_gain=_triple(values, "switching_gain_smc_eso"), observer=observer, **common
         )
     else:
-        config = FsmcEsoConfig(observer=observer, scheduler=FuzzySchedulerConfig(), **common)
+        scheduler = FuzzySchedulerConfig.from_reading(
+            FUZZY_READINGS[values["fuzzy_reading"] - 1], FUZZY_SHAPES[values["fuzzy_shape"] - 1],
+            FUZZY_DEFUZZIFICATIONS[values["fuzzy_defuzzification"] - 1],
+        )  # fmt: skip
+        config = FsmcEsoConfig(observer=observer, scheduler=scheduler, **common)
     nominal: NominalModel
     if values["nominal_model"] == 1:
         nominal = ArmParams().replace(
