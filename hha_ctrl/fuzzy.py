@@ -590,7 +590,9 @@ class _FastExact:
             c, d = h[k], h[k + 1]
             m = c if c < d else d
             if m > 0.0:
-                g = m - m * m if m < 0.5 else 0.25
+                # m <= 1/2 here: only the rule (i or i+1, j or j+1) with both degrees >= 1/2
+                # can fire above 1/2, so T(m) = m - m^2 (the m >= 1/2 branch is not needed)
+                g = m - m * m
                 gap, gm = pair[k]
                 area -= gap * g
                 mom -= gm * g

@@ -79,15 +79,23 @@ def accuracy(n: int) -> None:
     for reading in reading_names():
         for shape in SHAPES:
             cfg = FuzzySchedulerConfig.from_reading(reading, shape)
-            sim = skfuzzy_simulation(cfg, fine_points(cfg))
-            sched = FuzzyScheduler(cfg)
-            worst = 0.0
+            own = FuzzySchedulerConfig.from_reading(reading, shape, "discretized")
+            fine, sampled = skfuzzy_simulation(cfg, fine_points(cfg)), skfuzzy_simulation(own)
+            exact, discretized = FuzzyScheduler(cfg), FuzzyScheduler(own)
+            worst_exact = worst_discretized = 0.0
             for _ in range(n):
                 e, de = rng.uniform(-0.035, 0.035), rng.uniform(-2.0, 2.0)
-                ref = skfuzzy_evaluate(sim, e, de)
-                worst = max(worst, abs(sched.evaluate((e,), (de,))[0] / ref - 1.0))
-            print(f"{reading:>10}/{shape:<9} {fine_points(cfg):7d} points: worst rel {worst:.2e}",
-                  flush=True)  # fmt: skip
+                ref = skfuzzy_evaluate(fine, e, de)
+                worst_exact = max(worst_exact, abs(exact.evaluate((e,), (de,))[0] / ref - 1.0))
+                ref = skfuzzy_evaluate(sampled, e, de)
+                ours = discretized.evaluate((e,), (de,))[0]
+                worst_discretized = max(worst_discretized, abs(ours / ref - 1.0))
+            print(
+                f"{reading:>10}/{shape:<9} worst rel: exact vs scikit-fuzzy on "
+                f"{fine_points(cfg)} points {worst_exact:.2e}, discretized vs scikit-fuzzy on "
+                f"{own.output.universe[2]} points {worst_discretized:.2e}",
+                flush=True,
+            )
 
 
 def convergence(samples: tuple[int, ...] = (60001, 120001, 200001), n: int = 300) -> None:

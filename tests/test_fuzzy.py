@@ -19,6 +19,7 @@ from hha_ctrl.fuzzy import (
     InputVariable,
     OutputVariable,
     _layer_cake_moments,
+    _PartitionCentroid,
     default_output,
     reading_names,
     reading_output,
@@ -99,8 +100,8 @@ def test_hand_computed_point_default_reading(mode):
     assert area == pytest.approx(10.52, abs=1e-12)
     assert moment == pytest.approx(167.462666666667, abs=1e-9)
     lam = moment / area  # 15.918504...
-    tol = 1e-12 if mode == "exact" else 1e-3  # 601 samples: the S/VS and S/M crossings
-    assert sched.evaluate((0.004,), (-0.78,))[0] == pytest.approx(lam, rel=tol)
+    # every vertex is a sample of the 601-point universe: the discretized mode is exact here
+    assert sched.evaluate((0.004,), (-0.78,))[0] == pytest.approx(lam, rel=1e-12)
 
 
 @pytest.mark.parametrize("mode", MODES)
@@ -213,14 +214,30 @@ def test_exact_mode_matches_scikit_fuzzy_on_the_fine_universe(preset, e, de):
 
 
 @settings(max_examples=200, deadline=None)
-@given(*_inputs)
-def test_partition_closed_form_equals_the_layer_cake(preset, e, de):
-    """The hot path (neighbour shapes) and the general layer-cake formula agree."""
-    cfg = FuzzySchedulerConfig.from_reading(*preset)
+@given(st.sampled_from(reading_names()), st.floats(-0.04, 0.04), st.floats(-2.2, 2.2))
+def test_partition_closed_form_equals_the_layer_cake(reading, e, de):
+    """The hot path (neighbour shapes) and the general layer-cake formula (which the equal
+    shapes use) agree."""
+    cfg = FuzzySchedulerConfig.from_reading(reading, "neighbour")
     sched = FuzzyScheduler(cfg)
     lo, hi, _ = cfg.output.universe
     moment, area = _layer_cake_moments(sched.activations(e, de), cfg.output.sets, lo, hi)
     assert sched.evaluate((e,), (de,))[0] == pytest.approx(moment / area, rel=1e-12)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(reading_names()), st.lists(st.floats(0, 1), min_size=7, max_size=7))
+def test_partition_moments_equal_the_layer_cake_for_any_cuts(reading, cuts):
+    """Any activations (also two neighbours above 1/2, which the paper's inputs never give):
+    the partition's closed form equals the layer-cake formula."""
+    output = reading_output(reading, "neighbour")
+    lo, hi, _ = output.universe
+    if max(cuts) == 0.0:
+        cuts[3] = 0.5
+    moment, area = _PartitionCentroid.build(output).moments(cuts)
+    ref_moment, ref_area = _layer_cake_moments(cuts, output.sets, lo, hi)
+    assert area == pytest.approx(ref_area, rel=1e-12, abs=1e-300)
+    assert moment / area == pytest.approx(ref_moment / ref_area, rel=1e-12)
 
 
 def test_discretization_error_is_second_order():
