@@ -35,8 +35,8 @@ from dashboard.plots import PlotConfig, TracePanel, window_metrics
 from dashboard.scene import ArmScene, WristTrails
 from dashboard.settings import DashboardSettings, RunState, SettingsStore
 from dashboard.sim_thread import SimulationConfig, SimulationThread
-from hha_ctrl.controllers import CONTROLLER_NAMES
-from hha_ctrl.cosim import CosimConfig, CosimResult
+from hha_ctrl.config import CONTROLLER_NAMES
+from hha_ctrl.experiments.results import write_csv
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams
 
 #: Speed choices of the dropdown: label -> simulated s per wall-clock s.
@@ -93,14 +93,11 @@ class DashboardConfig:
 
 
 def run_csv(rows: np.ndarray, controller: str, step: float) -> bytes:
-    """The kept history as CSV bytes in the format of ``CosimResult.to_csv``."""
-    result = CosimResult(
-        data=rows, completed=False, message="dashboard export", controller=controller,
-        config=CosimConfig(t_end=math.inf, step=step, record=False),
-    )  # fmt: skip
+    """The kept history as CSV bytes, written by ``hha_ctrl.experiments.results.write_csv``
+    (the format of ``hha simulate --out``); ``controller`` and ``step`` (s) are not in
+    the file (kept for the caller's file name)."""
     with tempfile.TemporaryDirectory() as tmp:
-        path = result.to_csv(Path(tmp) / "run.csv")
-        return path.read_bytes()
+        return write_csv(rows, Path(tmp) / "run.csv").read_bytes()
 
 
 class Dashboard:

@@ -16,6 +16,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     dash.add_argument("--host", default="127.0.0.1", help="interface to listen on")
     dash.add_argument("--port", type=int, default=8080, help="TCP port (default 8080)")
     dash.add_argument(
+        "--fmu", default="python", metavar="FMU",
+        help="'python' (default: the pythonfmu build, build/HHA.fmu) or an FMU file",
+    )  # fmt: skip
+    dash.add_argument(
         "--duration", type=float, default=None,
         help="stop after this many wall-clock seconds (default: until Ctrl-C)",
     )  # fmt: skip
@@ -30,12 +34,20 @@ def _run_dashboard(args: argparse.Namespace) -> int:
         print(f"--duration must be > 0 s, got {args.duration}", file=sys.stderr)
         return 2
     print("preparing the HHA FMU ...", flush=True)
-    from fmu.build import ensure_fmu
+    from fmu.select import resolve_fmu
 
-    ensure_fmu()
+    try:
+        fmu_path = resolve_fmu(args.fmu)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     from dashboard.app import Dashboard, DashboardConfig
+    from dashboard.sim_thread import SimulationConfig
 
-    dashboard = Dashboard(DashboardConfig(host=args.host, port=args.port)).start()
+    config = DashboardConfig(
+        host=args.host, port=args.port, simulation=SimulationConfig(fmu_path=fmu_path)
+    )
+    dashboard = Dashboard(config).start()
     print(f"HHA dashboard running at {dashboard.url} (Ctrl-C to stop)", flush=True)
     try:
         deadline = None if args.duration is None else time.monotonic() + args.duration

@@ -1,9 +1,10 @@
 """Rolling-window traces (viser's uPlot) and the readout metrics of the last window.
 
-Data preparation is pure (:func:`trace_arrays`, :func:`window_metrics` take a
-history slice, a structured array of ``hha_ctrl.cosim.RESULT_DTYPE``); :class:`TracePanel`
-only pushes the arrays into uPlot handles. The traces sample the 1 kHz history every
-``sample_every`` steps: the plots show the trend, the metrics use every step.
+Data preparation is pure (:func:`trace_arrays`, :func:`window_metrics` take a history
+slice, a structured array of ``hha_ctrl.experiments.results.RESULT_DTYPE``);
+:class:`TracePanel` only pushes the arrays into uPlot handles. The traces sample the
+1 kHz history every ``sample_every`` steps: the plots show the trend, the metrics use
+every step.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
-from hha_ctrl.metrics import WINDOW, JointMetrics, estimated_disturbance, joint_metrics
+from hha_ctrl.experiments.metrics import WINDOW, JointMetrics, estimated_disturbance, joint_metrics
 
 JOINT_COLOURS: tuple[str, str, str] = ("#1f77b4", "#d62728", "#2ca02c")
 """Trace colour of joints 1, 2, 3 (CSS)."""
@@ -86,7 +87,7 @@ def trace_arrays(
     """(time s, series...) for ``spec`` from history rows, and whether all are finite.
 
     For the disturbance chart the estimate series are ``-M0 z3`` of
-    ``hha_ctrl.metrics.estimated_disturbance`` (pass it as ``estimate``, (n, 3) N, to
+    ``hha_ctrl.experiments.metrics.estimated_disturbance`` (pass it as ``estimate``, (n, 3) N, to
     reuse values computed earlier); without an observer they are zeros (uPlot cannot
     range NaN, and changing the series would rebuild the chart) and the flag is False.
     """
@@ -104,7 +105,8 @@ def trace_arrays(
 
 
 def window_metrics(rows: np.ndarray, controller: str) -> tuple[JointMetrics, ...] | None:
-    """``hha_ctrl.metrics.joint_metrics`` of the last window of rows (None if too short).
+    """``hha_ctrl.experiments.metrics.joint_metrics`` of the last window of rows (None if
+    too short).
 
     The library's RMS error and chattering index are defined over its fixed window
     ``WINDOW`` (1-4 s of a run); the dashboard applies them to the latest

@@ -3,12 +3,13 @@
 The GUI writes only here (:class:`SettingsStore`); the simulation thread reads a
 :class:`DashboardSettings` snapshot once per step (a version number compare, no copy)
 and publishes a :class:`RunStatus`. The mapping from settings to the library's objects
-(:func:`controller_config`, :func:`plant_settings`) is field copying only: every gain
-keeps the meaning and validation it has in :mod:`hha_ctrl.controllers`.
+(:func:`controller_config`, :func:`plant_settings`) goes through the library's one
+override helper, :func:`hha_ctrl.config.apply_overrides` (names ``K1``, ``Lambda2``,
+``eso_bandwidth3``, ...): every gain keeps the meaning and validation it has there.
 
 Defaults are the library's (the paper's Section 4): K, k and both fixed Lambdas from
-``hha_ctrl.controllers``, the ESO bandwidths from ``hha_ctrl.eso.EsoConfig``, payload and
-disturbance gain from ``hha_plant.ArmParams``.
+``hha_ctrl.config.default_config``, the ESO bandwidths from ``hha_ctrl.eso.EsoConfig``,
+payload and disturbance gain from ``hha_plant.ArmParams``.
 """
 
 from __future__ import annotations
@@ -20,20 +21,14 @@ import time
 from dataclasses import dataclass, field
 from enum import Enum
 
-from hha_ctrl.controllers import (
-    CONTROLLER_NAMES,
-    ControllerConfig,
-    FsmcEsoConfig,
-    SmcConfig,
-    SmcEsoConfig,
-)
-from hha_ctrl.cosim import PlantSettings
+from hha_ctrl.config import CONTROLLER_NAMES, ControllerConfig, apply_overrides, default_config
 from hha_ctrl.eso import EsoConfig
-from hha_ctrl.trajectory import Vector3
-from hha_plant import ArmParams
+from hha_ctrl.experiments.cosim import PlantSettings
+from hha_plant import ArmParams, Vector3
+from hha_plant.validators import ParameterError, finite_number, one_of, vector3
 
-_SMC = SmcConfig()
-_SMC_ESO = SmcEsoConfig()
+_SMC = default_config("smc")
+_SMC_ESO = default_config("smc-eso")
 _ESO = EsoConfig()
 _ARM = ArmParams()
 
@@ -42,13 +37,14 @@ SPEED_RANGE: tuple[float, float] = (0.01, 100.0)
 
 
 def _check_vector(name: str, value: tuple[float, ...], unit: str) -> None:
-    if len(value) != 3 or not all(
-        isinstance(v, int | float) and math.isfinite(v) and v > 0 for v in value
-    ):
-        raise ValueError(
+    try:
+        vector3("DashboardSettings", name, value, positive=True, unit=unit)
+    except ParameterError as exc:
+        raise ParameterError(
+            name,
             f"DashboardSettings.{name} must be 3 finite numbers > 0 {unit} (one per joint), "
-            f"got {value!r}"
-        )
+            f"got {value!r}",
+        ) from exc
 
 
 @dataclass(frozen=True)
@@ -59,9 +55,9 @@ class DashboardSettings:
     """Controller name, one of ``hha_ctrl.controllers.CONTROLLER_NAMES``."""
     surface_gain: Vector3 = _SMC.surface_gain
     """K per joint, 1/s (> 0); shared by the three controllers."""
-    smc_switching_gain: Vector3 = _SMC.switching_gain
+    smc_switching_gain: Vector3 = _SMC.fixed_gain  # type: ignore[assignment]
     """Lambda per joint of the SMC, m/s^2 (> 0)."""
-    eso_switching_gain: Vector3 = _SMC_ESO.switching_gain
+    eso_switching_gain: Vector3 = _SMC_ESO.fixed_gain  # type: ignore[assignment]
     """Lambda per joint of the SMC-ESO, m/s^2 (> 0); FSMC-ESO schedules its own."""
     reaching_gain: Vector3 = _SMC.reaching_gain
     """k per joint, 1/s (> 0); shared by the three controllers."""
@@ -75,26 +71,19 @@ class DashboardSettings:
     """Pacing, simulated s per wall-clock s, in SPEED_RANGE; inf = as fast as it goes."""
 
     def __post_init__(self) -> None:
-        if self.controller not in CONTROLLER_NAMES:
-            raise ValueError(
-                f"DashboardSettings.controller must be one of {CONTROLLER_NAMES}, "
-                f"got {self.controller!r}"
-            )
+        one_of("DashboardSettings", "controller", self.controller, CONTROLLER_NAMES)
         _check_vector("surface_gain", self.surface_gain, "1/s")
         _check_vector("smc_switching_gain", self.smc_switching_gain, "m/s^2")
         _check_vector("eso_switching_gain", self.eso_switching_gain, "m/s^2")
         _check_vector("reaching_gain", self.reaching_gain, "1/s")
         _check_vector("observer_bandwidth", self.observer_bandwidth, "rad/s")
         for name in ("disturbance_gain", "payload_mass"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-                raise ValueError(
-                    f"DashboardSettings.{name} must be a finite number >= 0, got {v!r}"
-                )
+            finite_number("DashboardSettings", name, getattr(self, name), at_least=0.0)
         lo, hi = SPEED_RANGE
         s = self.speed
         if not (isinstance(s, int | float) and (s == math.inf or lo <= s <= hi)):
-            raise ValueError(
+            raise ParameterError(
+                "speed",
                 f"DashboardSettings.speed must be in [{lo:g}, {hi:g}] (simulated s per s) or "
                 f"inf, got {s!r}"
             )
@@ -116,17 +105,20 @@ class DashboardSettings:
 
 
 def controller_config(settings: DashboardSettings, name: str | None = None) -> ControllerConfig:
-    """The ``hha_ctrl`` configuration of controller ``name`` (default: the chosen one)."""
+    """The ``hha_ctrl`` configuration of controller ``name`` (default: the chosen one):
+    the paper's, with the settings applied as overrides."""
     name = name or settings.controller
-    observer = EsoConfig.from_bandwidths(settings.observer_bandwidth)
-    common = {"surface_gain": settings.surface_gain, "reaching_gain": settings.reaching_gain}
-    if name == "smc":
-        return SmcConfig(switching_gain=settings.smc_switching_gain, **common)
-    if name == "smc-eso":
-        return SmcEsoConfig(switching_gain=settings.eso_switching_gain, observer=observer, **common)
-    if name == "fsmc-eso":
-        return FsmcEsoConfig(observer=observer, **common)
-    raise ValueError(f"unknown controller {name!r}; choose one of {CONTROLLER_NAMES}")
+    overrides: dict[str, object] = {}
+    for j in range(3):
+        overrides[f"K{j + 1}"] = settings.surface_gain[j]
+        overrides[f"k{j + 1}"] = settings.reaching_gain[j]
+        if name == "smc":
+            overrides[f"Lambda{j + 1}"] = settings.smc_switching_gain[j]
+        elif name == "smc-eso":
+            overrides[f"Lambda{j + 1}"] = settings.eso_switching_gain[j]
+        if name != "smc":
+            overrides[f"eso_bandwidth{j + 1}"] = settings.observer_bandwidth[j]
+    return apply_overrides(default_config(name), overrides)
 
 
 def plant_settings(settings: DashboardSettings) -> PlantSettings:

@@ -1,27 +1,28 @@
 """The co-simulation in a background thread, paced to (a multiple of) real time.
 
-:class:`SimulationThread` runs ``hha_ctrl.cosim.run_cosimulation`` endlessly
-(``t_end = inf``, ``record = False``) with a hook that, after every communication step:
+:class:`SimulationThread` drives an endless :class:`hha_ctrl.experiments.cosim.CoSimulation`
+(``t_end = inf``, ``record = False``) itself, one ``sim.step()`` at a time; after every
+communication step it:
 
-1. appends the step's row (columns of ``hha_ctrl.cosim.COLUMNS``) to a bounded
-   :class:`History` ring that the GUI reads for drawing, plots and CSV export;
-2. stops the run on a reset or shutdown request;
-3. blocks while paused (single-step requests let steps through one by one);
+1. appends the step's row (``sim.last_row``, columns of
+   ``hha_ctrl.experiments.results.COLUMNS``) to a bounded :class:`History` ring that the
+   GUI reads for drawing, plots and CSV export;
+2. ends the run on a reset or shutdown request (the ``with`` block closes the FMU);
+3. waits while paused (single-step requests let steps through one by one);
 4. applies changed settings, at most once per ``apply_interval`` (a controller rebuild
    validates the gains and costs milliseconds; a slider drag must not trigger one per
-   step): a new controller through ``StepCommand.controller``, plant parameters through
-   ``StepCommand.plant``. Settings the library refuses (``ValueError``, e.g. an observer
+   step): a new controller through ``sim.set_controller``, plant parameters through
+   ``sim.set_plant``. Settings the library refuses (``ValueError``, e.g. an observer
    unstable at the step) are not applied; the run continues with what it had and the
    status says why;
 5. sleeps so that simulated time advances at ``speed`` simulated s per wall-clock s
    (:class:`Pacer`).
 
-A run that diverges (``run_cosimulation`` returns ``completed=False`` with the reason)
+A run that diverges (``sim.step()`` returns False with the reason in ``sim.message``)
 or raises leaves the thread alive: the status becomes STOPPED with the message and the
 thread waits for a reset, which starts a fresh run from the initial state with the
-settings of that moment. A reset always starts a new ``run_cosimulation`` (new FMU
-instance) rather than using ``Action.RESET``, so the plant starts with the current
-payload and disturbance gain, not the first run's.
+settings of that moment (a new FMU instance, so the plant starts with the current
+payload and disturbance gain).
 """
 
 from __future__ import annotations
@@ -45,14 +46,8 @@ from dashboard.settings import (
     plant_settings,
 )
 from hha_ctrl.controllers import SlidingModeController, make_controller
-from hha_ctrl.cosim import (
-    COLUMNS,
-    RESULT_DTYPE,
-    CosimConfig,
-    StepCommand,
-    StepRecord,
-    run_cosimulation,
-)
+from hha_ctrl.experiments.cosim import CosimConfig, CoSimulation, PlantSettings
+from hha_ctrl.experiments.results import COLUMNS, RESULT_DTYPE
 
 
 @dataclass(frozen=True)
@@ -71,7 +66,8 @@ class SimulationConfig:
     """Pacing: when the run falls this far behind (wall s), it re-anchors instead of
     racing to catch up."""
     fmu_path: Path | None = None
-    """The FMU; None = ``fmu.build.ensure_fmu()``."""
+    """The FMU file (``hha dashboard`` resolves it with ``fmu.select.resolve_fmu``);
+    None: runs cannot start (the status says so)."""
 
     def __post_init__(self) -> None:
         for name in ("step", "history", "apply_interval", "status_interval", "max_lag"):
@@ -149,17 +145,8 @@ class RateMeter:
         return (s1 - s0) / (w1 - w0) if w1 > w0 else math.nan
 
 
-def step_row(record: StepRecord) -> tuple[float, ...]:
-    """One history row in the order of ``hha_ctrl.cosim.COLUMNS``."""
-    s = record.signals
-    return (
-        record.time, *record.q, *record.dq, *s.qd, *s.e, *s.tau, *s.s, *s.z3,
-        *record.disturbance, *s.lam,
-    )  # fmt: skip
-
-
 class History:
-    """A thread-safe ring of the latest rows (dtype ``hha_ctrl.cosim.RESULT_DTYPE``)."""
+    """A thread-safe ring of the latest rows (``hha_ctrl.experiments.results.RESULT_DTYPE``)."""
 
     def __init__(self, capacity: int) -> None:
         """capacity: rows kept (>= 2)."""
@@ -184,8 +171,8 @@ class History:
         with self._lock:
             self._count = 0
 
-    def append(self, row: tuple[float, ...]) -> None:
-        """Add one row (values in the order of COLUMNS)."""
+    def append(self, row: tuple[float, ...] | np.void) -> None:
+        """Add one row (values in the order of COLUMNS, or a row of RESULT_DTYPE)."""
         with self._lock:
             self._data[self._count % len(self._data)] = row
             self._count += 1
@@ -206,10 +193,6 @@ class History:
             if self._count == 0:
                 return None
             return self._data[(self._count - 1) % len(self._data)].copy()
-
-
-class _RunInterruptedError(Exception):
-    """Internal: the run was asked to end (reset or shutdown)."""
 
 
 class SimulationThread(threading.Thread):
@@ -256,7 +239,7 @@ class SimulationThread(threading.Thread):
             self.join(timeout)
 
     def _one_run(self) -> str | None:
-        """One run_cosimulation; returns why it stopped, or None on reset/shutdown."""
+        """One co-simulation; returns why it stopped, or None on reset/shutdown."""
         self.store.take_reset()
         self.history.clear()
         self._pacer.reanchor()
@@ -266,7 +249,8 @@ class SimulationThread(threading.Thread):
         self._processed_version = version
         self._last_apply = self._clock()
         controller, refused = self._build(settings)
-        if controller is None:
+        if controller is None or self.config.fmu_path is None:
+            refused = refused or "no FMU given (SimulationConfig.fmu_path)"
             self.store.publish(
                 state=RunState.STOPPED, refused=refused, run_id=self._run_id, time=0.0,
                 applied_version=version, controller="", controller_config=None,
@@ -279,17 +263,15 @@ class SimulationThread(threading.Thread):
             controller=controller.name, controller_config=controller.config, plant=plant,
             applied_version=version, applied_time=0.0, real_time_factor=math.nan,
         )  # fmt: skip
-        cfg = CosimConfig(
-            t_end=math.inf, step=self.config.step, plant=plant, record=False,
-            fmu_path=self.config.fmu_path,
-        )  # fmt: skip
-        try:
-            result = run_cosimulation(controller, cfg, self._hook)
-        except _RunInterruptedError:
-            return None
+        cfg = CosimConfig(t_end=math.inf, step=self.config.step, plant=plant, record=False)
+        with CoSimulation(self.config.fmu_path, controller, cfg) as sim:
+            while sim.step():
+                self.history.append(sim.last_row)  # type: ignore[arg-type]
+                if not self._after_step(sim):
+                    return None
         if self.store.shutdown_requested or self.store.take_reset():
             return None
-        return result.message
+        return sim.message
 
     def _build(self, settings: DashboardSettings) -> tuple[SlidingModeController | None, str]:
         """A controller for ``settings``, or (None, why the library refused it)."""
@@ -306,58 +288,65 @@ class SimulationThread(threading.Thread):
             return None, str(exc)
 
     # -- per step ----------------------------------------------------------------------
-    def _hook(self, record: StepRecord) -> StepCommand | None:
-        self.history.append(step_row(record))
+    def _after_step(self, sim: CoSimulation) -> bool:
+        """Everything between two steps; False to end the run (reset or shutdown)."""
         store = self.store
         now = self._clock()
-        self._meter.add(now, record.time)
+        t_next = sim.time
+        self._meter.add(now, t_next - self.config.step)
         if store.shutdown_requested or store.reset_requested:
-            raise _RunInterruptedError
+            return False
         if store.paused:
-            self._wait_paused(record.time)
+            if not self._wait_paused(t_next):
+                return False
             now = self._clock()
         if now - self._last_status >= self.config.status_interval:
             self._last_status = now
             store.publish(
                 state=RunState.PAUSED if store.paused else RunState.RUNNING,
-                time=record.time + self.config.step,
-                real_time_factor=self._meter.rate(),
-            )
-        command = None
+                time=t_next, real_time_factor=self._meter.rate(),
+            )  # fmt: skip
         version, settings = store.snapshot()
         if version != self._processed_version and now - self._last_apply >= (
             self.config.apply_interval
         ):
-            command = self._apply(version, settings, record.time + self.config.step)
-            self._last_apply = now
-        wait = self._pacer.delay(record.time + self.config.step, settings.speed, now)
+            self._apply(sim, version, settings, t_next)
+        self._pace(t_next, settings.speed, now)
+        return True
+
+    def _pace(self, t_next: float, speed: float, now: float) -> None:
+        """Sleep until simulated time ``t_next`` (s) is due at ``speed``."""
+        store = self.store
+        wait = self._pacer.delay(t_next, speed, now)
         while wait > 0:
             time.sleep(min(wait, 0.02))
             if store.shutdown_requested or store.paused:
                 break
-            wait = self._pacer.delay(record.time + self.config.step, settings.speed, self._clock())
-        return command
+            wait = self._pacer.delay(t_next, speed, self._clock())
 
-    def _wait_paused(self, t_sim: float) -> None:
-        self.store.publish(state=RunState.PAUSED, time=t_sim + self.config.step)
+    def _wait_paused(self, t_next: float) -> bool:
+        """Block while paused; False on a reset or shutdown request."""
+        self.store.publish(state=RunState.PAUSED, time=t_next)
         while not self.store.wait_for_run(0.1):
             if self.store.shutdown_requested or self.store.reset_requested:
-                raise _RunInterruptedError
+                return False
         self._pacer.reanchor()
         self._meter.clear()
+        return True
 
     def _apply(
-        self, version: int, settings: DashboardSettings, t_next: float
-    ) -> StepCommand | None:
-        """Turn changed settings into a StepCommand acting from ``t_next`` (s), or None."""
+        self, sim: CoSimulation, version: int, settings: DashboardSettings, t_next: float
+    ) -> None:
+        """Apply changed settings to ``sim`` from ``t_next`` (s) on, and say so."""
         self._processed_version = version
+        self._last_apply = self._clock()  # the interval runs from this build, not the step
         in_use = self._in_use
         assert in_use is not None
         new_controller = None
         refused = ""
         if settings.control_fields() != in_use.control_fields():
             new_controller, refused = self._build(settings)
-        plant = plant_settings(settings)
+        plant: PlantSettings = plant_settings(settings)
         plant_changed = plant != plant_settings(in_use)
         # what is in use now: the new control settings if accepted, the plant always
         kept = in_use if new_controller is None else settings
@@ -372,13 +361,12 @@ class SimulationThread(threading.Thread):
             "time": t_next,
         }  # fmt: skip
         if new_controller is not None:
+            sim.set_controller(new_controller)
             changes.update(controller=new_controller.name, controller_config=new_controller.config)
         if plant_changed:
+            sim.set_plant(plant)
             changes["plant"] = plant
         self.store.publish(**changes)
-        if new_controller is None and not plant_changed:
-            return None
-        return StepCommand(controller=new_controller, plant=plant if plant_changed else None)
 
 
 _CONTROL_FIELDS = (

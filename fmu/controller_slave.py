@@ -27,12 +27,8 @@ from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 from fmu.table_slave import TableSlave, Variable
-from hha_ctrl.controllers import (
-    FsmcEsoConfig,
-    SlidingModeController,
-    SmcConfig,
-    SmcEsoConfig,
-)
+from hha_ctrl.config import ControllerConfig, FixedGain, default_config
+from hha_ctrl.controllers import SlidingModeController
 from hha_ctrl.eso import EsoConfig
 from hha_ctrl.fuzzy import DEFUZZIFICATIONS, SHAPES, FuzzySchedulerConfig, reading_names
 from hha_ctrl.nominal import MassDamperLoad, NominalModel, measurement_problem
@@ -54,8 +50,8 @@ FUZZY_DEFUZZIFICATIONS: tuple[str, ...] = DEFUZZIFICATIONS
 NOMINAL_MODELS: tuple[str, ...] = ("hha-arm", "mass-damper-load")
 
 _J = (1, 2, 3)
-_PAPER = SmcConfig()
-_PAPER_ESO = SmcEsoConfig()
+_PAPER = default_config("smc")
+_PAPER_ESO = default_config("smc-eso")
 
 
 def _vector(prefix: str, kind: str, unit: str, text: str, starts: Any = (None,) * 3,
@@ -126,9 +122,9 @@ def _parameters() -> list[Variable]:
         *_vector("reaching_gain", "fixed", "1/s", "Exponential reaching gain k{j}, 1/s (> 0)",
                  _PAPER.reaching_gain),
         *_vector("switching_gain_smc", "fixed", "m/s2", "Switching gain Lambda{j} of SMC "
-                 "(kind 1), m/s2 (> 0)", _PAPER.switching_gain),
+                 "(kind 1), m/s2 (> 0)", _PAPER.fixed_gain),
         *_vector("switching_gain_smc_eso", "fixed", "m/s2", "Switching gain Lambda{j} of "
-                 "SMC-ESO (kind 2), m/s2 (> 0)", _PAPER_ESO.switching_gain),
+                 "SMC-ESO (kind 2), m/s2 (> 0)", _PAPER_ESO.fixed_gain),
         *_vector("eso_bandwidth", "fixed", "rad/s", "ESO bandwidth w0 of joint {j}, rad/s "
                  "(> 0): gains (3 w0, 3 w0^2, w0^3) (kinds 2, 3)", bw),
         _integer("eso_discretization", "ESO discretization at sample_period", 1, DISCRETIZATIONS),
@@ -223,17 +219,20 @@ def build_controller(values: dict[str, Any]) -> tuple[SlidingModeController, Nom
         _triple(values, "eso_bandwidth"), DISCRETIZATIONS[values["eso_discretization"] - 1]
     )
     if kind == "smc":
-        config: Any = SmcConfig(switching_gain=_triple(values, "switching_gain_smc"), **common)
-    elif kind == "smc-eso":
-        config = SmcEsoConfig(
-            switching_gain=_triple(values, "switching_gain_smc_eso"), observer=observer, **common
+        config = ControllerConfig(
+            switching=FixedGain(_triple(values, "switching_gain_smc")), **common
         )
+    elif kind == "smc-eso":
+        config = ControllerConfig(
+            switching=FixedGain(_triple(values, "switching_gain_smc_eso")), observer=observer,
+            **common,
+        )  # fmt: skip
     else:
         scheduler = FuzzySchedulerConfig.from_reading(
             FUZZY_READINGS[values["fuzzy_reading"] - 1], FUZZY_SHAPES[values["fuzzy_shape"] - 1],
             FUZZY_DEFUZZIFICATIONS[values["fuzzy_defuzzification"] - 1],
         )  # fmt: skip
-        config = FsmcEsoConfig(observer=observer, scheduler=scheduler, **common)
+        config = ControllerConfig(switching=scheduler, observer=observer, **common)
     nominal: NominalModel
     if values["nominal_model"] == 1:
         nominal = ArmParams().replace(
@@ -297,7 +296,8 @@ class HHAController(TableSlave):
                 return str(exc)
         for w in caught:
             self.log(f"controller parameters: {w.message}", Fmi2Status.warning)
-        self._controller.observer_state = self._observer_state
+        if self._controller.observer is not None:
+            self._controller.observer.state = self._observer_state
         return None
 
     def _compute(self, t: float, h: float) -> str | None:
@@ -324,15 +324,17 @@ class HHAController(TableSlave):
             self.log(f"fmi2DoStep at t = {t!r} s: {problem}; thrust held at "
                      f"{self.values(('tau1', 'tau2', 'tau3'))} N", Fmi2Status.warning)  # fmt: skip
             return None
-        before = controller.observer_state
-        tau = controller.step(t, q, dq)  # type: ignore[arg-type]
+        observer = controller.observer
+        before = observer.state if observer is not None else None
+        s = controller.step(t, q, dq)  # type: ignore[arg-type]
+        tau = s.thrust
         if not all(math.isfinite(x) for x in tau):
-            controller.observer_state = before
+            if observer is not None:
+                observer.state = before
             return f"the thrust is not finite: tau = {tau} N"
-        s = controller.signals
-        z3 = s.z3 if controller.observer_state is not None else (0.0, 0.0, 0.0)  # type: ignore[union-attr]
-        self.write(_OUTPUTS, (*tau, *s.s, *z3, *s.lam, *s.e, *s.qd))  # type: ignore[union-attr]
-        self._observer_state = controller.observer_state
+        z3 = s.disturbance_estimate if observer is not None else (0.0, 0.0, 0.0)
+        self.write(_OUTPUTS, (*tau, *s.surface, *z3, *s.switching_gain, *s.error, *s.desired))
+        self._observer_state = observer.state if observer is not None else None
         return None
 
     def _extra_state(self) -> dict[str, Any]:

@@ -27,6 +27,7 @@ from pythonfmu import DefaultExperiment, Fmi2Slave, Integer, Real
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams, disturbance, rk4_step
+from hha_plant.validators import ParameterError, outside_stroke
 
 #: FMU state format written by ``_get_fmu_state``; bumped on incompatible change.
 STATE_FORMAT = "hha-fmu-state/1"
@@ -70,6 +71,11 @@ def _stroke(joint: int) -> tuple[float, float]:
 
 
 def _variables() -> tuple[FmuVariable, ...]:
+    return (*_joint_variables(), *_plant_variables())
+
+
+def _joint_variables() -> list[FmuVariable]:
+    """Inputs, outputs and initial state, three of each (one per joint)."""
     out: list[FmuVariable] = []
     for j in (1, 2, 3):
         out.append(FmuVariable(
@@ -109,6 +115,12 @@ def _variables() -> tuple[FmuVariable, ...]:
             f"dq{j}_0", "fixed", "m/s", f"Initial velocity of slip tube S{j}, m/s (paper: 0)",
             start=0.0,
         ))  # fmt: skip
+    return out
+
+
+def _plant_variables() -> list[FmuVariable]:
+    """The plant's tunable parameters and the fixed substeps."""
+    out: list[FmuVariable] = []
     out.append(FmuVariable(
         "payload_mass", "tunable", "kg",
         "Extra payload at the hand point I, kg (0 = the paper's arm); changes act from the "
@@ -132,7 +144,7 @@ def _variables() -> tuple[FmuVariable, ...]:
         "Number of classical RK4 steps per communication step, 1 (integer >= 1)",
         start=DEFAULT_SUBSTEPS, min=1,
     ))  # fmt: skip
-    return tuple(out)
+    return out
 
 
 #: Every FMI variable, in value-reference order (valueReference = position, from 0).
@@ -265,10 +277,8 @@ class HHA(Fmi2Slave):
             try:
                 self._plant = _DEFAULT_PARAMS.replace(**changes)
                 self._plant_error = None
-            except ValueError as exc:
-                name = next(
-                    (n for n in _PLANT_FIELDS if f"ArmParams.{n} " in str(exc)), "parameters"
-                )
+            except ParameterError as exc:
+                name = exc.field if exc.field in _PLANT_FIELDS else "parameters"
                 value = self._reals[_VR[name]] if name in _VR else changes
                 self._plant_error = f"{name} = {value!r} is not allowed: {exc}"
                 return None
@@ -276,11 +286,13 @@ class HHA(Fmi2Slave):
 
     def _check_initial_state(self) -> str | None:
         r = self._reals
-        for j, (lo, hi) in enumerate(_DEFAULT_PARAMS.stroke_ranges):
-            name = f"q{j + 1}_0"
-            value = r[_Q0[j]]
-            if not (lo <= value <= hi):
-                return f"{name} = {value!r} m is outside the stroke range [{lo}, {hi}] m"
+        ranges = _DEFAULT_PARAMS.stroke_ranges
+        joint = outside_stroke([r[vr] for vr in _Q0], ranges)
+        if joint is not None:
+            lo, hi = ranges[joint]
+            value = r[_Q0[joint]]
+            return f"q{joint + 1}_0 = {value!r} m is outside the stroke range [{lo}, {hi}] m"
+        for j in range(3):
             name = f"dq{j + 1}_0"
             value = r[_DQ0[j]]
             if not math.isfinite(value):

@@ -26,7 +26,7 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
-from hha_ctrl.controllers import ControllerConfig, SmcConfig
+from hha_ctrl.config import ControllerConfig
 from hha_ctrl.eso import continuous_matrices, discretize, is_hurwitz
 from hha_ctrl.linear_model import sampled_closed_loop, spectral_radius
 
@@ -75,7 +75,7 @@ class JointAnalysis:
 
 def analyze(config: ControllerConfig, step: float = 1e-3) -> tuple[JointAnalysis, ...]:
     """Analyze the three joints of ``config`` at controller step ``step`` (s)."""
-    observer = getattr(config, "observer", None)
+    observer = config.observer
     out = []
     for j in range(3):
         K, k = config.surface_gain[j], config.reaching_gain[j]
@@ -272,4 +272,4 @@ def plot_poles(results: tuple[JointAnalysis, ...], path: Path | str) -> Path:
     return path
 
 
-__all__ = ["JointAnalysis", "SmcConfig", "analyze", "format_report", "plot_bode", "plot_poles"]
+__all__ = ["JointAnalysis", "analyze", "format_report", "plot_bode", "plot_poles"]

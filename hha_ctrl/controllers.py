@@ -22,131 +22,43 @@ K = diag(30, 30, 30) 1/s and k = diag(5, 5, 5) 1/s for all (Section 4). The ESO'
 observer is fed ``a`` (no matrix inverse). ``sgn(0) = 0``; an optional boundary layer
 (not in the paper, default 0) replaces sgn by a saturation.
 
-Interface: ``step(t, q, dq) -> tau`` once per controller step at ``t = t0 + n h``;
-``signals`` then holds what that step used (qd, e, S, z1..z3, lambda, tau) for logging;
-``reset(q, dq)`` sets the observer state. State is explicit: ``observer_state``.
+The configuration is one type, :class:`hha_ctrl.config.ControllerConfig`; the variant
+follows from its ``switching`` (fixed or fuzzy) and ``observer`` (ESO or None).
+
+Interface: ``step(t, q, dq) -> ControlSignals`` once per controller step at
+``t = t0 + n h`` (the thrust is ``.thrust``; the other fields are what the step used,
+for logging); ``reset(q, dq)`` starts the observer. State is explicit: the observer is
+an :class:`hha_ctrl.eso.ExtendedStateObserver` (``controller.observer``, its ``state``).
 """
 
 from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import NamedTuple
 
-from hha_ctrl.eso import EsoConfig, discretize, observer_update, validate_observer
-from hha_ctrl.fuzzy import FuzzyScheduler, FuzzySchedulerConfig
+from hha_ctrl.config import CONTROLLER_NAMES, ControllerConfig, default_config
+from hha_ctrl.eso import ExtendedStateObserver, validate_observer
+from hha_ctrl.fuzzy import FuzzyScheduler
 from hha_ctrl.linear_model import sampled_closed_loop, spectral_radius
 from hha_ctrl.nominal import NominalModel, nominal_inverse_dynamics
 from hha_ctrl.sliding import switching_function
-from hha_ctrl.trajectory import Trajectory, Vector3, paper_trajectory
-from hha_plant import ArmParams
+from hha_ctrl.trajectory import Trajectory, paper_trajectory
+from hha_plant import ArmParams, Vector3
+from hha_plant.validators import ParameterError, finite_number
 
-CONTROLLER_NAMES: tuple[str, ...] = ("smc", "smc-eso", "fsmc-eso")
+__all__ = [
+    "CONTROLLER_NAMES",
+    "ControlSignals",
+    "ControllerConfig",
+    "SlidingModeController",
+    "default_config",
+    "make_controller",
+    "validate_step",
+]
+
 NAN3: Vector3 = (math.nan, math.nan, math.nan)
-
-
-def _check_gains(owner: str, name: str, value: tuple[float, ...], unit: str) -> None:
-    if len(value) != 3:
-        raise ValueError(f"{owner}.{name} must have 3 entries (one per joint), got {value!r}")
-    for joint, v in enumerate(value, start=1):
-        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-            raise ValueError(
-                f"{owner}.{name}[{joint - 1}] (joint {joint}) must be a finite number > 0 {unit}, "
-                f"got {v!r}"
-            )
-
-
-def _check_boundary_layer(owner: str, value: float) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-        raise ValueError(f"{owner}.boundary_layer must be a finite number >= 0 m/s, got {value!r}")
-
-
-def _check_sliding_config(config: SmcConfig | SmcEsoConfig | FsmcEsoConfig) -> None:
-    """The checks every controller config shares: K, k (and Lambda where fixed) > 0, phi >= 0."""
-    owner = type(config).__name__
-    _check_gains(owner, "surface_gain", config.surface_gain, "1/s")
-    if hasattr(config, "switching_gain"):
-        _check_gains(owner, "switching_gain", config.switching_gain, "m/s^2")
-    _check_gains(owner, "reaching_gain", config.reaching_gain, "1/s")
-    _check_boundary_layer(owner, config.boundary_layer)
-
-
-@dataclass(frozen=True)
-class SmcConfig:
-    """Conventional SMC, eq. (8)-(10); defaults: Section 4 of the paper."""
-
-    surface_gain: Vector3 = (30.0, 30.0, 30.0)
-    """K, sliding-surface slope per joint, 1/s (> 0)."""
-    switching_gain: Vector3 = (16.0, 21.0, 18.0)
-    """Lambda, switching gain per joint, m/s^2 (> 0)."""
-    reaching_gain: Vector3 = (5.0, 5.0, 5.0)
-    """k, exponential reaching gain per joint, 1/s (> 0)."""
-    boundary_layer: float = 0.0
-    """phi, m/s: 0 = sgn(S) as in the paper, > 0 = sat(S / phi)."""
-
-    name = "smc"
-
-    def __post_init__(self) -> None:
-        _check_sliding_config(self)
-
-
-@dataclass(frozen=True)
-class SmcEsoConfig:
-    """SMC with the ESO's disturbance compensation, eq. (13)-(14); Section 4 defaults."""
-
-    surface_gain: Vector3 = (30.0, 30.0, 30.0)
-    """K, 1/s (> 0)."""
-    switching_gain: Vector3 = (3.0, 7.0, 4.0)
-    """Lambda, m/s^2 (> 0)."""
-    reaching_gain: Vector3 = (5.0, 5.0, 5.0)
-    """k, 1/s (> 0)."""
-    boundary_layer: float = 0.0
-    """phi, m/s: 0 = sgn(S) as in the paper."""
-    observer: EsoConfig = field(default_factory=EsoConfig)
-    """ESO gains (paper: bandwidths 80, 60, 60 rad/s) and discretization."""
-
-    name = "smc-eso"
-
-    def __post_init__(self) -> None:
-        _check_sliding_config(self)
-
-
-@dataclass(frozen=True)
-class FsmcEsoConfig:
-    """SMC-ESO with the fuzzy switching gain of Section 3.3; Section 4 defaults."""
-
-    surface_gain: Vector3 = (30.0, 30.0, 30.0)
-    """K, 1/s (> 0)."""
-    reaching_gain: Vector3 = (5.0, 5.0, 5.0)
-    """k, 1/s (> 0)."""
-    boundary_layer: float = 0.0
-    """phi, m/s: 0 = sgn(S) as in the paper."""
-    observer: EsoConfig = field(default_factory=EsoConfig)
-    """ESO gains and discretization."""
-    scheduler: FuzzySchedulerConfig = field(default_factory=FuzzySchedulerConfig)
-    """Membership functions and rules giving lambda_i(e_i, e_i')."""
-
-    name = "fsmc-eso"
-
-    def __post_init__(self) -> None:
-        _check_sliding_config(self)
-
-
-ControllerConfig = SmcConfig | SmcEsoConfig | FsmcEsoConfig
-
-
-def default_config(name: str) -> ControllerConfig:
-    """The paper's configuration for ``name`` in CONTROLLER_NAMES."""
-    factories: dict[str, Callable[[], ControllerConfig]] = {
-        "smc": SmcConfig,
-        "smc-eso": SmcEsoConfig,
-        "fsmc-eso": FsmcEsoConfig,
-    }
-    if name not in factories:
-        raise ValueError(f"unknown controller {name!r}; choose one of {CONTROLLER_NAMES}")
-    return factories[name]()
+ZERO3: Vector3 = (0.0, 0.0, 0.0)
 
 
 def validate_step(config: ControllerConfig, step: float) -> None:
@@ -158,9 +70,8 @@ def validate_step(config: ControllerConfig, step: float) -> None:
     (:class:`hha_ctrl.eso.UnstableObserverWarning`) for legal observer gains whose
     continuous observer is unstable.
     """
-    if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
-        raise ValueError(f"controller step must be a finite number > 0 s, got {step!r}")
-    observer = getattr(config, "observer", None)
+    finite_number("controller", "step", step, above=0.0, unit="s")
+    observer = config.observer
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         if observer is not None:
@@ -175,38 +86,39 @@ def validate_step(config: ControllerConfig, step: float) -> None:
         disc = observer.discretization if observer is not None else "zoh"
         rho = spectral_radius(sampled_closed_loop(K, k, gains, step, disc)[0])
         if rho >= 1.0:
-            raise ValueError(
+            raise ParameterError(
+                "step",
                 f"the {config.name} controller cannot run at step h = {step:g} s: joint "
                 f"{joint + 1}'s linearized sampled closed loop is unstable (spectral radius "
-                f"{rho:.4f} >= 1 with K = {K:g} 1/s, k = {k:g} 1/s); use a smaller step"
+                f"{rho:.4f} >= 1 with K = {K:g} 1/s, k = {k:g} 1/s); use a smaller step",
             )
 
 
 class ControlSignals(NamedTuple):
-    """What one controller step used and produced (for logging)."""
+    """What one controller step used and produced."""
 
-    qd: Vector3
-    """Desired positions, m."""
-    e: Vector3
-    """Tracking errors qd - q, m."""
-    de: Vector3
-    """Error rates qd' - q', m/s."""
-    s: Vector3
+    desired: Vector3
+    """Desired positions qd, m."""
+    error: Vector3
+    """Tracking errors e = qd - q, m."""
+    error_rate: Vector3
+    """Error rates e' = qd' - q', m/s."""
+    surface: Vector3
     """Sliding variables S = e' + K e, m/s."""
-    z1: Vector3
-    """ESO position estimates, m (nan without observer)."""
-    z2: Vector3
-    """ESO velocity estimates, m/s (nan without observer)."""
-    z3: Vector3
-    """ESO disturbance estimates D, m/s^2 (nan without observer)."""
-    lam: Vector3
+    position_estimate: Vector3
+    """ESO position estimates z1, m (nan without observer)."""
+    velocity_estimate: Vector3
+    """ESO velocity estimates z2, m/s (nan without observer)."""
+    disturbance_estimate: Vector3
+    """ESO disturbance estimates z3 (D of eq. 11), m/s^2 (nan without observer)."""
+    switching_gain: Vector3
     """Switching gains lambda, m/s^2."""
-    tau: Vector3
-    """Thrusts sent to the plant, N."""
+    thrust: Vector3
+    """Thrusts tau sent to the plant, N."""
 
 
 class SlidingModeController:
-    """One of SMC / SMC-ESO / FSMC-ESO (chosen by the config's type) at a fixed step."""
+    """One of SMC / SMC-ESO / FSMC-ESO (from the config's switching and observer)."""
 
     def __init__(
         self,
@@ -218,26 +130,23 @@ class SlidingModeController:
         """config: gains; step: controller step h, s; trajectory: qd(t) (paper's by
         default); nominal: the model the controller believes (:mod:`hha_ctrl.nominal`;
         default: the arm's ``ArmParams()``)."""
-        if not isinstance(config, SmcConfig | SmcEsoConfig | FsmcEsoConfig):
-            raise ValueError(f"unknown controller configuration {config!r}")
+        if not isinstance(config, ControllerConfig):
+            raise ParameterError(
+                "config", f"a controller needs a ControllerConfig, got {config!r}"
+            )
         validate_step(config, step)
         self.config = config
         self.step_size = float(step)
         self.trajectory = trajectory or paper_trajectory()
         self.nominal = nominal or ArmParams()
         self._inverse_dynamics = nominal_inverse_dynamics(self.nominal)
-        observer = getattr(config, "observer", None)
-        self._observers = (
-            tuple(discretize(g, step, observer.discretization) for g in observer.gains)
-            if observer is not None
-            else None
+        self.observer = (
+            ExtendedStateObserver(config.observer, step) if config.observer is not None else None
         )
-        scheduler = getattr(config, "scheduler", None)
-        self._scheduler = FuzzyScheduler(scheduler) if scheduler is not None else None
-        self._fixed_lambda = getattr(config, "switching_gain", None)
-        self.observer_state: tuple[Vector3, Vector3, Vector3] | None = None
-        """Per joint (z1 m, z2 m/s, z3 m/s^2), or None without observer / before reset."""
-        self.signals: ControlSignals | None = None
+        """The ESO (explicit state ``observer.state``), or None for the plain SMC."""
+        fuzzy = config.fuzzy
+        self._scheduler = FuzzyScheduler(fuzzy) if fuzzy is not None else None
+        self._fixed_lambda = config.fixed_gain
 
     @property
     def name(self) -> str:
@@ -246,12 +155,12 @@ class SlidingModeController:
 
     def reset(self, q: Vector3, dq: Vector3) -> None:
         """Start the observer at z1 = q (m), z2 = q' (m/s), z3 = 0."""
-        self.signals = None
-        if self._observers is not None:
-            self.observer_state = tuple((float(q[i]), float(dq[i]), 0.0) for i in range(3))  # type: ignore[assignment]
+        if self.observer is not None:
+            self.observer.reset(q, dq)
 
-    def step(self, t: float, q: Vector3, dq: Vector3) -> Vector3:
-        """Thrust (N) for measured q (m), q' (m/s) at time t (s); updates the observer."""
+    def step(self, t: float, q: Vector3, dq: Vector3) -> ControlSignals:
+        """Signals (thrust in N) for measured q (m), q' (m/s) at time t (s); advances the
+        observer by one step."""
         cfg = self.config
         (qd1, qd2, qd3), (vd1, vd2, vd3), (ad1, ad2, ad3) = self.trajectory.evaluate(t)
         q1, q2, q3 = q
@@ -263,33 +172,27 @@ class SlidingModeController:
         s = (de[0] + K1 * e[0], de[1] + K2 * e[1], de[2] + K3 * e[2])
         lam = self._fixed_lambda or self._scheduler.evaluate(e, de)  # type: ignore[union-attr]
         phi = cfg.boundary_layer
-        state = self.observer_state
-        if self._observers is not None:
-            if state is None:
-                self.reset(q, dq)
-                state = self.observer_state
+        observer = self.observer
+        if observer is not None:
+            if observer.state is None:
+                observer.reset(q, dq)
+            state = observer.state
             z3 = (state[0][2], state[1][2], state[2][2])  # type: ignore[index]
         else:
-            z3 = (0.0, 0.0, 0.0)
+            z3 = ZERO3
         a = (
             ad1 + K1 * de[0] + lam[0] * switching_function(s[0], phi) + k1 * s[0] - z3[0],
             ad2 + K2 * de[1] + lam[1] * switching_function(s[1], phi) + k2 * s[1] - z3[1],
             ad3 + K3 * de[2] + lam[2] * switching_function(s[2], phi) + k3 * s[2] - z3[2],
         )
         tau = self._inverse_dynamics(q, dq, a)
-        if self._observers is not None:
-            o = self._observers
-            self.observer_state = (
-                observer_update(*state[0], q1, a[0], o[0]),  # type: ignore[index]
-                observer_update(*state[1], q2, a[1], o[1]),  # type: ignore[index]
-                observer_update(*state[2], q3, a[2], o[2]),  # type: ignore[index]
-            )
+        if observer is not None:
+            observer.update(q, a)
             z1 = (state[0][0], state[1][0], state[2][0])  # type: ignore[index]
             z2 = (state[0][1], state[1][1], state[2][1])  # type: ignore[index]
         else:
             z1 = z2 = z3 = NAN3
-        self.signals = ControlSignals((qd1, qd2, qd3), e, de, s, z1, z2, z3, tuple(lam), tau)
-        return tau
+        return ControlSignals((qd1, qd2, qd3), e, de, s, z1, z2, z3, tuple(lam), tau)  # type: ignore[arg-type]
 
 
 def make_controller(
@@ -300,8 +203,10 @@ def make_controller(
     nominal: NominalModel | None = None,
 ) -> SlidingModeController:
     """A controller by name (``smc``, ``smc-eso``, ``fsmc-eso``) with the paper's gains
-    unless ``config`` is given (its type must match ``name``); step in s."""
+    unless ``config`` is given (its name must match ``name``); step in s."""
     base = default_config(name)
     if config is not None and config.name != name:
-        raise ValueError(f"config of type {type(config).__name__} is not a {name!r} configuration")
+        raise ParameterError(
+            "config", f"the configuration is a {config.name!r} one, not a {name!r} one"
+        )
     return SlidingModeController(config or base, step, trajectory, nominal)

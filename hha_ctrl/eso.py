@@ -46,6 +46,9 @@ import warnings
 from dataclasses import dataclass
 from typing import Literal
 
+from hha_plant import Vector3
+from hha_plant.validators import finite_number, one_of
+
 Gains = tuple[float, float, float]
 Discretization = Literal["zoh", "euler"]
 DISCRETIZATIONS: tuple[str, ...] = ("zoh", "euler")
@@ -67,9 +70,7 @@ def bandwidth_gains(bandwidth: float) -> Gains:
 
     Units: b1 1/s, b2 1/s^2, b3 1/s^3. Raises ``ValueError`` unless w0 is finite and > 0.
     """
-    if not (isinstance(bandwidth, int | float) and math.isfinite(bandwidth) and bandwidth > 0):
-        raise ValueError(f"ESO bandwidth w0 must be a finite number > 0 rad/s, got {bandwidth!r}")
-    w = float(bandwidth)
+    w = finite_number("ESO", "bandwidth w0", bandwidth, above=0.0, unit="rad/s")
     return (3.0 * w, 3.0 * w * w, w * w * w)
 
 
@@ -97,16 +98,11 @@ class EsoConfig:
                     f"EsoConfig.gains[{joint - 1}] must be (beta1, beta2, beta3), got {g!r}"
                 )
             for k, value in enumerate(g, start=1):
-                if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                    raise ValueError(
-                        f"EsoConfig.gains: beta{k} of joint {joint} must be a finite number > 0 "
-                        f"(1/s^{k}), got {value!r}"
-                    )
-        if self.discretization not in DISCRETIZATIONS:
-            raise ValueError(
-                f"EsoConfig.discretization must be one of {DISCRETIZATIONS}, "
-                f"got {self.discretization!r}"
-            )
+                finite_number(
+                    "EsoConfig.gains", f"beta{k} of joint {joint}", value, above=0.0,
+                    unit=f"(1/s^{k})",
+                )  # fmt: skip
+        one_of("EsoConfig", "discretization", self.discretization, DISCRETIZATIONS)
 
     @classmethod
     def from_bandwidths(
@@ -154,13 +150,23 @@ class DiscreteObserver:
     discretization: str
     """``"zoh"`` or ``"euler"``."""
 
+    @property
+    def spectral_radius(self) -> float:
+        """Largest |eigenvalue| of ``Ad``, 1: the discrete observer is stable iff it is < 1.
+
+        The output injection is already inside ``A`` (``A = A0 - L C``), so the homogeneous
+        part of the discrete estimation error ``E = x - z`` evolves with ``Ad`` itself.
+        """
+        import numpy as np
+
+        return float(max(abs(np.linalg.eigvals(np.array(self.ad)))))
+
 
 def discretize(
     gains: Gains, step: float, discretization: Discretization = "euler"
 ) -> DiscreteObserver:
     """Discretize one joint's observer at step ``h`` (s); see the module docstring."""
-    if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
-        raise ValueError(f"controller step must be a finite number > 0 s, got {step!r}")
+    finite_number("controller", "step", step, above=0.0, unit="s")
     a, b = continuous_matrices(gains)
     if discretization == "euler":
         ad = tuple(
@@ -182,17 +188,6 @@ def discretize(
     return DiscreteObserver(ad=ad, bd=bd, step=float(step), discretization=discretization)
 
 
-def spectral_radius(observer: DiscreteObserver) -> float:
-    """Largest |eigenvalue| of ``Ad``, 1: the discrete observer is stable iff it is < 1.
-
-    The output injection is already inside ``A`` (``A = A0 - L C``), so the homogeneous
-    part of the discrete estimation error ``E = x - z`` evolves with ``Ad`` itself.
-    """
-    import numpy as np
-
-    return float(max(abs(np.linalg.eigvals(np.array(observer.ad)))))
-
-
 def validate_observer(config: EsoConfig, step: float) -> None:
     """Check the observers before a run at step ``h`` (s).
 
@@ -211,7 +206,7 @@ def validate_observer(config: EsoConfig, step: float) -> None:
                 stacklevel=2,
             )
             continue
-        rho = spectral_radius(discretize(g, step, config.discretization))
+        rho = discretize(g, step, config.discretization).spectral_radius
         if rho >= 1.0:
             w = config.bandwidths[joint - 1]
             what = f"bandwidth w0 = {w:g} rad/s" if w is not None else f"gains {g}"
@@ -238,3 +233,36 @@ def observer_update(
         a21 * z1 + a22 * z2 + a23 * z3 + b21 * y + b22 * v,
         a31 * z1 + a32 * z2 + a33 * z3 + b31 * y + b32 * v,
     )
+
+
+class ExtendedStateObserver:
+    """The three per-joint observers as one estimator with explicit state.
+
+    ``state`` holds per joint (z1 m, z2 m/s, z3 m/s^2); :meth:`reset` starts it at
+    ``z1 = q, z2 = q', z3 = 0``; :meth:`update` advances it one step with the measured
+    positions ``y`` (m) and the nominal accelerations ``v`` (m/s^2) of that step.
+    """
+
+    def __init__(self, config: EsoConfig, step: float) -> None:
+        """config: gains and discretization; step: sample time h, s."""
+        self.config = config
+        self.step_size = float(step)
+        self.joints: tuple[DiscreteObserver, DiscreteObserver, DiscreteObserver] = tuple(
+            discretize(g, step, config.discretization) for g in config.gains
+        )  # type: ignore[assignment]
+        self.state: tuple[Vector3, Vector3, Vector3] | None = None
+        """Per joint (z1 m, z2 m/s, z3 m/s^2); None before the first reset."""
+
+    def reset(self, q: Vector3, dq: Vector3) -> None:
+        """Start at z1 = q (m), z2 = q' (m/s), z3 = 0 (m/s^2)."""
+        self.state = tuple((float(q[i]), float(dq[i]), 0.0) for i in range(3))  # type: ignore[assignment]
+
+    def update(self, y: Vector3, v: Vector3) -> None:
+        """``z[n+1] = Ad z[n] + Bd (y[n], v[n])`` for each joint; y in m, v in m/s^2."""
+        s0, s1, s2 = self.state  # type: ignore[misc]
+        o = self.joints
+        self.state = (
+            observer_update(*s0, y[0], v[0], o[0]),
+            observer_update(*s1, y[1], v[1], o[1]),
+            observer_update(*s2, y[2], v[2], o[2]),
+        )

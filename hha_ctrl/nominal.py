@@ -16,29 +16,13 @@ None). Pure Python, no numpy.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from hha_plant import ArmParams, check_in_stroke, inverse_dynamics
+from hha_plant import ArmParams, Vector3, check_in_stroke, inverse_dynamics
+from hha_plant.validators import ParameterError, vector3
 
-Vector3 = tuple[float, float, float]
 InverseDynamics = Callable[[Vector3, Vector3, Vector3], Vector3]
-
-
-def _check3(name: str, value: tuple[float, ...], unit: str, positive: bool) -> None:
-    if len(value) != 3:
-        raise ValueError(
-            f"MassDamperLoad.{name} must have 3 entries (one per joint), got {value!r}"
-        )
-    for joint, v in enumerate(value, start=1):
-        finite = isinstance(v, int | float) and math.isfinite(v)
-        if not finite or (positive and v <= 0) or (not positive and v < 0):
-            bound = "> 0" if positive else ">= 0"
-            raise ValueError(
-                f"MassDamperLoad.{name}[{joint - 1}] (joint {joint}) must be a finite number "
-                f"{bound} {unit}, got {v!r}"
-            )
 
 
 @dataclass(frozen=True)
@@ -53,12 +37,13 @@ class MassDamperLoad:
     """f_i, constant load force opposing the thrust, N (finite, any sign)."""
 
     def __post_init__(self) -> None:
-        _check3("mass", self.mass, "kg", positive=True)
-        _check3("damping", self.damping, "N s/m", positive=False)
-        if len(self.load) != 3 or not all(
-            isinstance(v, int | float) and math.isfinite(v) for v in self.load
-        ):
-            raise ValueError(f"MassDamperLoad.load must be 3 finite numbers (N), got {self.load!r}")
+        vector3("MassDamperLoad", "mass", self.mass, positive=True, unit="kg")
+        vector3("MassDamperLoad", "damping", self.damping, unit="N s/m")
+        if any(v < 0 for v in self.damping):
+            raise ParameterError(
+                "damping", f"MassDamperLoad.damping must be >= 0 N s/m, got {self.damping!r}"
+            )
+        vector3("MassDamperLoad", "load", self.load, unit="N")
 
     def inverse_dynamics(self, q: Vector3, dq: Vector3, a: Vector3) -> Vector3:
         """Thrust tau_i = m_i a_i + c_i dq_i + f_i, N (q: m, unused; dq: m/s; a: m/s^2)."""

@@ -14,7 +14,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
-Vector3 = tuple[float, float, float]
+from hha_plant import Vector3
+from hha_plant.validators import finite_number, vector3
+
 TrajectoryPoint = tuple[Vector3, Vector3, Vector3]
 
 
@@ -22,11 +24,6 @@ class Trajectory(Protocol):
     """A desired motion: ``evaluate(t)`` returns (qd m, dqd m/s, ddqd m/s^2) at ``t`` s."""
 
     def evaluate(self, t: float) -> TrajectoryPoint: ...
-
-
-def _check_vector(name: str, value: tuple[float, ...]) -> None:
-    if len(value) != 3 or not all(isinstance(v, int | float) and math.isfinite(v) for v in value):
-        raise ValueError(f"{name} must be 3 finite numbers, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -43,15 +40,13 @@ class SinusoidalTrajectory:
     """Phase of each slip tube, rad."""
 
     def __post_init__(self) -> None:
-        _check_vector("SinusoidalTrajectory.offset", self.offset)
-        _check_vector("SinusoidalTrajectory.amplitude", self.amplitude)
-        _check_vector("SinusoidalTrajectory.phase", self.phase)
-        w = self.angular_frequency
-        if not (isinstance(w, int | float) and math.isfinite(w) and w >= 0):
-            raise ValueError(
-                f"SinusoidalTrajectory.angular_frequency must be a finite number >= 0 rad/s, "
-                f"got {w!r}"
-            )
+        owner = "SinusoidalTrajectory"
+        vector3(owner, "offset", self.offset, unit="m")
+        vector3(owner, "amplitude", self.amplitude, unit="m")
+        vector3(owner, "phase", self.phase, unit="rad")
+        finite_number(
+            owner, "angular_frequency", self.angular_frequency, at_least=0.0, unit="rad/s"
+        )
 
     def evaluate(self, t: float) -> TrajectoryPoint:
         """Position (m), velocity (m/s), acceleration (m/s^2) at time ``t`` (s)."""

@@ -7,6 +7,7 @@ from the geometry documented in ``hha_plant/README.md``. Pure Python floats, no 
 
 from hha_plant.dynamics import (
     DISTURBANCE_COEFFICIENTS,
+    Vector3,
     coriolis_matrix,
     disturbance,
     forward_dynamics,
@@ -34,6 +35,7 @@ from hha_plant.kinematics import (
     wrist_jacobian,
 )
 from hha_plant.params import SINGULARITY_MARGIN, ArmParams, check_in_stroke
+from hha_plant.validators import ParameterError
 
 #: The paper's initial state reading of Fig. 6: q(0), m (at rest).
 PAPER_INITIAL_POSITION = (0.22, 0.17, 0.10)
@@ -44,9 +46,11 @@ __all__ = [
     "SINGULARITY_MARGIN",
     "ArmParams",
     "LinkageAngles",
+    "ParameterError",
     "PlantDivergenceError",
     "StepResult",
     "StrokeRangeError",
+    "Vector3",
     "check_in_stroke",
     "coriolis_matrix",
     "disturbance",

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from hha_plant.dynamics import Vector3, _accel_signed, _accel_stuck, _sign
 from hha_plant.params import ArmParams
+from hha_plant.validators import outside_stroke
 
 
 class PlantDivergenceError(ArithmeticError):
@@ -40,12 +41,13 @@ def _check_state(t: float, q: Vector3, dq: Vector3, p: ArmParams) -> None:
             raise PlantDivergenceError(
                 f"plant state is not finite at t = {t:.6f} s: q = {q}, dq = {dq}"
             )
-    for joint, (lo, hi) in enumerate(p.stroke_ranges):
-        if not (lo <= q[joint] <= hi):
-            raise StrokeRangeError(
-                f"q{joint + 1} = {q[joint]:.6f} m left the stroke range [{lo}, {hi}] m of "
-                f"slip tube S{joint + 1} at t = {t:.6f} s"
-            )
+    joint = outside_stroke(q, p.stroke_ranges)
+    if joint is not None:
+        lo, hi = p.stroke_ranges[joint]
+        raise StrokeRangeError(
+            f"q{joint + 1} = {q[joint]:.6f} m left the stroke range [{lo}, {hi}] m of "
+            f"slip tube S{joint + 1} at t = {t:.6f} s"
+        )
 
 
 #: Stick-slip events (a tube reversing, or a stuck tube breaking away) located per substep;

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, field, fields
 
 from hha_plant import _generated_dynamics as gen
+from hha_plant.validators import ParameterError, finite_number, outside_stroke
 
 #: Loop-closure ``acos`` argument magnitude (upper linkage) and ``|cos(theta)|`` (wrist
 #: slider-crank) above which a pose counts as too close to a singularity.
@@ -111,38 +112,43 @@ class ArmParams:
 
     def __post_init__(self) -> None:
         for name in _POSITIVE_FIELDS:
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(f"ArmParams.{name} must be a finite number > 0, got {value!r}")
+            finite_number("ArmParams", name, getattr(self, name), above=0.0)
         for name in ("payload_mass", "disturbance_gain", "g"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"ArmParams.{name} must be a finite number >= 0, got {value!r}")
+            finite_number("ArmParams", name, getattr(self, name), at_least=0.0)
         if not (0 <= self.incline < math.pi / 2):
-            raise ValueError(f"ArmParams.incline must be in [0, pi/2) rad, got {self.incline!r}")
+            raise ParameterError(
+                "incline", f"ArmParams.incline must be in [0, pi/2) rad, got {self.incline!r}"
+            )
+        self._check_geometry()
+        object.__setattr__(self, "coefficients", self._build_coefficients())
+        self._check_stroke_is_regular()
+
+    def _check_geometry(self) -> None:
         if abs(self.l3**2 + self.l4**2 - self.l6**2) > 0.01 * self.l6**2:
-            raise ValueError(
+            raise ParameterError(
+                "l6",
                 "ArmParams.l3, l4, l6 must form a right triangle at R "
-                f"(l3^2 + l4^2 = l6^2 within 1 %), got {self.l3}, {self.l4}, {self.l6}"
+                f"(l3^2 + l4^2 = l6^2 within 1 %), got {self.l3}, {self.l4}, {self.l6}",
             )
         if self.orbit_spacing >= self.l0:
-            raise ValueError(
-                f"ArmParams.orbit_spacing must be < l0 = {self.l0} m, got {self.orbit_spacing}"
+            raise ParameterError(
+                "orbit_spacing",
+                f"ArmParams.orbit_spacing must be < l0 = {self.l0} m, got {self.orbit_spacing}",
             )
         if self.forearm_motor_offset >= self.l5:
-            raise ValueError(
+            raise ParameterError(
+                "forearm_motor_offset",
                 f"ArmParams.forearm_motor_offset must be < l5 = {self.l5} m, "
-                f"got {self.forearm_motor_offset}"
+                f"got {self.forearm_motor_offset}",
             )
         for joint in (1, 2, 3):
             lo, hi = getattr(self, f"q{joint}_range")
             if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
-                raise ValueError(
+                raise ParameterError(
+                    f"q{joint}_range",
                     f"ArmParams.q{joint}_range must be (min, max) with 0 <= min < max, "
-                    f"got {(lo, hi)!r}"
+                    f"got {(lo, hi)!r}",
                 )
-        object.__setattr__(self, "coefficients", self._build_coefficients())
-        self._check_stroke_is_regular()
 
     def _build_coefficients(self) -> tuple[float, ...]:
         k = self.mass_scale
@@ -188,10 +194,11 @@ class ArmParams:
             sigma = lo + (hi - lo) * i / 200
             arg = _upper_acos_arg(sigma, c)
             if abs(arg) > SINGULARITY_MARGIN:
-                raise ValueError(
+                raise ParameterError(
+                    "q1_range",
                     f"ArmParams.q1_range/q2_range: the upper linkage is singular or not "
                     f"assembled at q1 + q2 = {sigma:.4f} m (loop-closure argument {arg:.3f}, "
-                    f"allowed |.| <= {SINGULARITY_MARGIN}); narrow the strokes"
+                    f"allowed |.| <= {SINGULARITY_MARGIN}); narrow the strokes",
                 )
         s_lo = self.l5 - self.forearm_motor_offset - self.q3_range[1]
         s_hi = self.l5 - self.forearm_motor_offset - self.q3_range[0]
@@ -199,7 +206,8 @@ class ArmParams:
             s = s_lo + (s_hi - s_lo) * i / 200
             cos_theta = (s**2 + self.l10**2 - self.l11**2) / (2 * s * self.l10) if s > 0 else 2.0
             if abs(cos_theta) > SINGULARITY_MARGIN:
-                raise ValueError(
+                raise ParameterError(
+                    "q3_range",
                     f"ArmParams.q3_range: the wrist slider-crank is at or near a dead point "
                     f"at q3 = {self.l5 - self.forearm_motor_offset - s:.4f} m "
                     f"(cos(theta) = {cos_theta:.3f}, allowed |.| <= {SINGULARITY_MARGIN})"
@@ -230,10 +238,12 @@ def _upper_acos_arg(sigma: float, c: tuple[float, ...]) -> float:
 def check_in_stroke(q: tuple[float, float, float] | list[float], p: ArmParams) -> None:
     """Raise ``ValueError`` naming the joint if ``q`` (m) is outside the stroke or not finite."""
     if len(q) != 3:
-        raise ValueError(f"q must have 3 entries (q1, q2, q3), got {len(q)}")
-    for joint, (value, (lo, hi)) in enumerate(zip(q, p.stroke_ranges, strict=True), start=1):
-        if not (lo <= value <= hi):
-            raise ValueError(
-                f"q{joint} = {value!r} m is outside the stroke range [{lo}, {hi}] m of slip tube "
-                f"S{joint}"
-            )
+        raise ParameterError("q", f"q must have 3 entries (q1, q2, q3), got {len(q)}")
+    joint = outside_stroke(q, p.stroke_ranges)
+    if joint is not None:
+        lo, hi = p.stroke_ranges[joint]
+        raise ParameterError(
+            f"q{joint + 1}",
+            f"q{joint + 1} = {q[joint]!r} m is outside the stroke range [{lo}, {hi}] m of slip "
+            f"tube S{joint + 1}",
+        )

@@ -11,7 +11,7 @@ part of the FMU.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -57,25 +57,7 @@ def reference_step(
             a = _accel_stuck(*y, *thrust, p, *s, k)[:3]
             return np.array([y[3], y[4], y[5], *a])
 
-        events, kinds = [], []
-        if p.disturbance_gain:
-            for j in range(3):
-                if stuck[j]:
-
-                    def slip(_t: float, y: np.ndarray, j: int = j, modes: tuple = modes) -> float:
-                        return abs(_stick_ratio(tuple(y), thrust, p, *modes, j)) - 1.0
-
-                    slip.terminal, slip.direction = True, 1.0  # type: ignore[attr-defined]
-                    events.append(slip)
-                    kinds.append(("breakaway", j))
-                elif signs[j] != 0.0:
-
-                    def reverse(_t: float, y: np.ndarray, j: int = j) -> float:
-                        return float(y[3 + j])
-
-                    reverse.terminal, reverse.direction = True, -signs[j]  # type: ignore[attr-defined]
-                    events.append(reverse)
-                    kinds.append(("reversal", j))
+        events, kinds = _events(thrust, p, signs, stuck)
         sol = solve_ivp(
             rhs, (t, h), x, method="DOP853", rtol=rtol, atol=atol, events=events or None
         )
@@ -87,19 +69,58 @@ def reference_step(
         )
         t = hit[0]
         x = np.array(sol.y_events[hit[1]][0], dtype=float)
-        kind, joint = kinds[hit[1]]
-        s, k = list(signs), list(stuck)
-        if kind == "reversal":
-            x[3 + joint] = 0.0
-            s[joint] = 0.0
-            at_rest = [joint]
-        else:
-            ratio = _stick_ratio(tuple(x), thrust, p, signs, stuck, joint)  # type: ignore[arg-type]
-            k[joint] = False
-            s[joint] = 1.0 if ratio > 0 else -1.0
-        signs, stuck = (s[0], s[1], s[2]), (k[0], k[1], k[2])
+        signs, stuck, at_rest = _after_event(x, kinds[hit[1]], thrust, p, signs, stuck)
         if h - t <= 1e-12 * h:
             break
     else:
         raise RuntimeError(f"more than {MAX_EVENTS_PER_STEP} stick-slip events in one step")
     return StepResult(q=(x[0], x[1], x[2]), dq=(x[3], x[4], x[5]))
+
+
+def _events(
+    thrust: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3
+) -> tuple[list[Callable[[float, np.ndarray], float]], list[tuple[str, int]]]:
+    """The terminal solve_ivp events of the current modes: a stuck tube breaking away, a
+    sliding one reversing; with their (kind, joint)."""
+    events: list[Callable[[float, np.ndarray], float]] = []
+    kinds: list[tuple[str, int]] = []
+    if not p.disturbance_gain:
+        return events, kinds
+    modes = (signs, stuck)
+    for j in range(3):
+        if stuck[j]:
+
+            def slip(_t: float, y: np.ndarray, j: int = j, modes: tuple = modes) -> float:
+                return abs(_stick_ratio(tuple(y), thrust, p, *modes, j)) - 1.0
+
+            slip.terminal, slip.direction = True, 1.0  # type: ignore[attr-defined]
+            events.append(slip)
+            kinds.append(("breakaway", j))
+        elif signs[j] != 0.0:
+
+            def reverse(_t: float, y: np.ndarray, j: int = j) -> float:
+                return float(y[3 + j])
+
+            reverse.terminal, reverse.direction = True, -signs[j]  # type: ignore[attr-defined]
+            events.append(reverse)
+            kinds.append(("reversal", j))
+    return events, kinds
+
+
+def _after_event(
+    x: np.ndarray, event: tuple[str, int], thrust: Vector3, p: ArmParams, signs: Vector3,
+    stuck: Flags3,
+) -> tuple[Vector3, Flags3, list[int]]:  # fmt: skip
+    """Modes after ``event`` at state ``x`` (a reversal zeroes that velocity in place)."""
+    kind, joint = event
+    s, k = list(signs), list(stuck)
+    at_rest: list[int] = []
+    if kind == "reversal":
+        x[3 + joint] = 0.0
+        s[joint] = 0.0
+        at_rest = [joint]
+    else:
+        ratio = _stick_ratio(tuple(x), thrust, p, signs, stuck, joint)  # type: ignore[arg-type]
+        k[joint] = False
+        s[joint] = 1.0 if ratio > 0 else -1.0
+    return (s[0], s[1], s[2]), (k[0], k[1], k[2]), at_rest

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hha_ctrl.cosim import CosimConfig, simulate
+from fmu.select import resolve_fmu
+from hha_ctrl.experiments.cosim import CosimConfig, simulate
 from hha_ctrl.trajectory import paper_trajectory
 from hha_plant import ArmParams, inverse_dynamics
 
@@ -31,7 +32,7 @@ def inverse_dynamics_range(p: ArmParams | None = None) -> tuple[np.ndarray, np.n
 
 def smc_peak_thrust() -> np.ndarray:
     """Peak |tau| per joint of the plain SMC (paper gains) on the paper's 4 s scenario, N."""
-    result = simulate("smc", CosimConfig(t_end=4.0))
+    result = simulate("smc", resolve_fmu("python"), CosimConfig(t_end=4.0))
     if not result.completed:
         raise RuntimeError(result.message)
     return np.abs(result.column("tau")).max(axis=0)

@@ -52,10 +52,15 @@ def main() -> int:
     from playwright.sync_api import sync_playwright
 
     from dashboard.app import Dashboard, DashboardConfig
+    from dashboard.sim_thread import SimulationConfig
+    from fmu.select import resolve_fmu
 
     samples: list[tuple[int, float]] = []
     t_start = time.monotonic()
-    with Dashboard(DashboardConfig(port=free_port())) as dash, sync_playwright() as p:
+    config = DashboardConfig(
+        port=free_port(), simulation=SimulationConfig(fmu_path=resolve_fmu("python"))
+    )
+    with Dashboard(config) as dash, sync_playwright() as p:
         browser = p.chromium.launch(executable_path=args.chromium, args=CHROMIUM_ARGS)
         time.sleep(3.0)  # let the first analysis and the FMU start settle
         print(f"start: RSS {rss_mib():.1f} MiB, {threading.active_count()} threads", flush=True)

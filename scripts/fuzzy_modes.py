@@ -20,10 +20,13 @@ import warnings
 
 import numpy as np
 
-from hha_ctrl.controllers import FsmcEsoConfig, make_controller
-from hha_ctrl.cosim import CosimConfig, run_cosimulation
+from fmu.select import resolve_fmu
+from hha_ctrl.config import ControllerConfig, default_config
+from hha_ctrl.controllers import make_controller
+from hha_ctrl.eso import EsoConfig
+from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
+from hha_ctrl.experiments.metrics import joint_metrics, metrics_markdown
 from hha_ctrl.fuzzy import SHAPES, FuzzyScheduler, FuzzySchedulerConfig, reading_names
-from hha_ctrl.metrics import joint_metrics, metrics_markdown
 
 
 def speed(repeats: int = 5, n: int = 3000) -> None:
@@ -49,10 +52,14 @@ def speed(repeats: int = 5, n: int = 3000) -> None:
 
 def paper_scenario() -> None:
     runs = {}
+    fmu_path = resolve_fmu("python")
     for mode in ("discretized", "exact"):
-        cfg = FsmcEsoConfig(scheduler=FuzzySchedulerConfig(defuzzification=mode))
+        cfg = ControllerConfig(
+            switching=FuzzySchedulerConfig(defuzzification=mode), observer=EsoConfig()
+        )
         t0 = time.perf_counter()
-        result = run_cosimulation(make_controller("fsmc-eso", config=cfg), CosimConfig())
+        controller = make_controller("fsmc-eso", config=cfg)
+        result = run_cosimulation(fmu_path, controller, CosimConfig())
         print(f"paper scenario, {mode}: {time.perf_counter() - t0:.2f} s wall", flush=True)
         runs[mode] = result.data
         print(metrics_markdown(list(joint_metrics(result.data, "fsmc-eso"))), flush=True)
@@ -61,7 +68,7 @@ def paper_scenario() -> None:
     dlam = max(float(np.max(np.abs(x[f"lambda{i}"] - d[f"lambda{i}"]))) for i in (1, 2, 3))
     print(f"exact vs discretized, closed loop: max |dq| = {dq:.3g} m, max |dlambda| = {dlam:.3g}")
     exact = FuzzyScheduler(FuzzySchedulerConfig(defuzzification="exact"))
-    k = FsmcEsoConfig().surface_gain
+    k = default_config("fsmc-eso").surface_gain
     worst = 0.0
     for row in d:
         e = [row[f"e{i}"] for i in (1, 2, 3)]

@@ -6,7 +6,7 @@ import json
 import math
 from pathlib import Path
 
-from hha_ctrl.cli import main
+from hha_cli import main
 
 CONTROLLERS = {"smc", "smc-eso", "fsmc-eso"}
 

@@ -14,11 +14,11 @@ OUTPUTS = [f"{p}{j}" for p in ("tau", "S", "z3", "lambda", "e", "qref") for j in
 
 
 @pytest.fixture(scope="module")
-def measured() -> np.ndarray:
+def measured(hha_fmu_path: Path) -> np.ndarray:
     """Plant states of a closed-loop run (from the Python master), to feed the controller."""
-    from hha_ctrl.cosim import CosimConfig, simulate
+    from hha_ctrl.experiments.cosim import CosimConfig, simulate
 
-    return simulate("fsmc-eso", CosimConfig(t_end=0.3)).data
+    return simulate("fsmc-eso", hha_fmu_path, CosimConfig(t_end=0.3)).data
 
 
 def _feed(ctrl, data: np.ndarray, start: int, stop: int) -> np.ndarray:
@@ -60,10 +60,10 @@ def test_outputs_equal_the_in_process_controller(controller_instance, measured, 
     law = make_controller(kind)
     for n, row in enumerate(measured):
         q = tuple(row[f"q{j}"] for j in (1, 2, 3))
-        tau = law.step(n * H, q, tuple(row[f"dq{j}"] for j in (1, 2, 3)))
-        s = law.signals
-        z3 = s.z3 if kind != "smc" else (0.0, 0.0, 0.0)
-        assert list(fmu_out[n]) == [*tau, *s.s, *z3, *s.lam, *s.e, *s.qd], n
+        s = law.step(n * H, q, tuple(row[f"dq{j}"] for j in (1, 2, 3)))
+        z3 = s.disturbance_estimate if kind != "smc" else (0.0, 0.0, 0.0)
+        expected = [*s.thrust, *s.surface, *z3, *s.switching_gain, *s.error, *s.desired]
+        assert list(fmu_out[n]) == expected, n
 
 
 @pytest.mark.parametrize(("reading", "shape"), [("literal", "equal"), ("split-m50", "neighbour")])

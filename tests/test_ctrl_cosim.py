@@ -13,16 +13,9 @@ import numpy as np
 import pytest
 
 from hha_ctrl.controllers import make_controller
-from hha_ctrl.cosim import (
-    COLUMNS,
-    Action,
-    CosimConfig,
-    PlantSettings,
-    StepCommand,
-    read_csv,
-    run_cosimulation,
-)
-from hha_ctrl.metrics import estimated_disturbance, joint_metrics
+from hha_ctrl.experiments.cosim import CosimConfig, CoSimulation, PlantSettings, run_cosimulation
+from hha_ctrl.experiments.metrics import estimated_disturbance, joint_metrics
+from hha_ctrl.experiments.results import COLUMNS, read_csv
 from hha_ctrl.trajectory import CallableTrajectory
 
 
@@ -35,9 +28,9 @@ def fmu_path(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def paper_runs(fmu_path):
-    cfg = CosimConfig(fmu_path=fmu_path)
+    cfg = CosimConfig()
     return {
-        name: run_cosimulation(make_controller(name), cfg)
+        name: run_cosimulation(fmu_path, make_controller(name), cfg)
         for name in ("smc", "smc-eso", "fsmc-eso")
     }
 
@@ -70,7 +63,7 @@ def test_fmu_loop_equals_in_process_plant(paper_runs):
     c.reset(q, dq)
     data = paper_runs["smc-eso"].data
     for n in range(300):
-        tau = c.step(n * 1e-3, q, dq)
+        tau = c.step(n * 1e-3, q, dq).thrust
         np.testing.assert_allclose(tau, [data[f"tau{i}"][n] for i in (1, 2, 3)], rtol=1e-9)
         res = rk4_step(n * 1e-3, q, dq, tau, 1e-3, ArmParams())
         q, dq = res.q, res.dq
@@ -136,7 +129,7 @@ def test_divergence_stops_with_message_and_data(fmu_path):
         acceleration=lambda t: (0.0, 0.0, 0.0),
     )
     c = make_controller("smc", trajectory=traj)
-    r = run_cosimulation(c, CosimConfig(fmu_path=fmu_path, t_end=1.0))
+    r = run_cosimulation(fmu_path, c, CosimConfig(t_end=1.0))
     assert not r.completed
     assert "diverged" in r.message and "t = 0.19" in r.message  # q1 reaches 0.315 m there
     assert 10 < len(r.data) < 1000
@@ -144,67 +137,94 @@ def test_divergence_stops_with_message_and_data(fmu_path):
         assert np.isfinite(r.data[name]).all() != name.startswith("z3"), name
 
 
-def test_hook_stop_reset_and_swap(fmu_path):
-    cfg = CosimConfig(fmu_path=fmu_path, t_end=0.05)
-    seen = []
-
-    def stop_hook(rec):
-        seen.append(rec.n)
-        return StepCommand(Action.STOP) if rec.n == 9 else None
-
-    r = run_cosimulation(make_controller("smc"), cfg, stop_hook)
+def test_driven_stop_reset_and_swap(fmu_path):
+    cfg = CosimConfig(t_end=0.05)
+    seen: list[int] = []
+    with CoSimulation(
+        fmu_path, make_controller("smc"), cfg, observer=lambda n, t: seen.append(n)
+    ) as sim:
+        r = sim.run(until=0.01)
+        assert sim.n == 10 and not sim.finished
     assert not r.completed and len(r.data) == 10 and seen == list(range(10))
 
-    resets = []
-
-    def reset_hook(rec):
-        if rec.n == 20 and not resets:
-            resets.append(rec.time)
-            return StepCommand(Action.RESET)
-        return None
-
-    r = run_cosimulation(make_controller("smc"), cfg, reset_hook)
+    with CoSimulation(fmu_path, make_controller("smc"), cfg) as sim:
+        sim.run(until=0.021)
+        assert len(sim.data) == 21
+        sim.reset()
+        assert sim.n == 0 and len(sim.data) == 0
+        r = sim.run()
     assert r.completed and len(r.data) == 51 and r.data["time"][0] == 0.0
-    full = run_cosimulation(make_controller("smc"), cfg)
+    full = run_cosimulation(fmu_path, make_controller("smc"), cfg)
     np.testing.assert_allclose(r.data["q1"], full.data["q1"], rtol=0, atol=1e-15)
 
-    def swap_hook(rec):
-        return StepCommand(controller=make_controller("smc-eso")) if rec.n == 4 else None
-
-    r = run_cosimulation(make_controller("smc"), cfg, swap_hook)
+    with CoSimulation(fmu_path, make_controller("smc"), cfg) as sim:
+        sim.run(until=0.005)
+        sim.set_controller(make_controller("smc-eso"))
+        r = sim.run()
     assert r.controller == "smc-eso"
     np.testing.assert_array_equal(r.data["lambda1"][:5], 16.0)
     np.testing.assert_array_equal(r.data["lambda1"][5:], 3.0)
 
 
-def test_reset_keeps_the_plant_settings_the_hook_set(fmu_path):
-    """RESET restarts from the initial state with the plant as the hook last set it."""
-    cfg = CosimConfig(fmu_path=fmu_path, t_end=0.05)
-    done = []
+def test_endless_driven_run_keeps_the_latest_row(fmu_path):
+    cfg = CosimConfig(t_end=math.inf, record=False)
+    with CoSimulation(fmu_path, make_controller("smc"), cfg) as sim:
+        for _ in range(7):
+            assert sim.step()
+        assert sim.last_row["time"] == pytest.approx(0.006) and len(sim.data) == 1
+        with pytest.raises(ValueError, match="endless"):
+            sim.run()
 
-    def hook(rec):
-        if rec.n == 3 and not done:
-            done.append("plant")
-            return StepCommand(plant=PlantSettings(disturbance_gain=0.0, payload_mass=0.2))
-        if rec.n == 10 and len(done) == 1:
-            done.append("reset")
-            return StepCommand(Action.RESET)
-        return None
 
-    r = run_cosimulation(make_controller("smc"), cfg, hook)
-    assert done == ["plant", "reset"] and r.completed
-    changed = CosimConfig(
-        fmu_path=fmu_path, t_end=0.05,
-        plant=PlantSettings(disturbance_gain=0.0, payload_mass=0.2),
+def test_reuse_an_extracted_fmu_and_an_instance(fmu_path, tmp_path):
+    """FMPy style: the caller's unzipped directory and instance are used and kept."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    cfg = CosimConfig(t_end=0.02)
+    full = run_cosimulation(fmu_path, make_controller("smc"), cfg)
+    unzipped = extract(str(fmu_path), unzipdir=str(tmp_path / "x"))
+    md = read_model_description(str(fmu_path))
+    slave = FMU2Slave(
+        guid=md.guid, unzipDirectory=unzipped,
+        modelIdentifier=md.coSimulation.modelIdentifier, instanceName="mine",
     )  # fmt: skip
-    expected = run_cosimulation(make_controller("smc"), changed)
+    slave.instantiate()
+    try:
+        for _ in range(2):  # the instance is reset on close, so it can run again
+            with CoSimulation(
+                fmu_path, make_controller("smc"), cfg, unzip_dir=unzipped, instance=slave
+            ) as sim:
+                r = sim.run()
+            np.testing.assert_array_equal(r.data["q1"], full.data["q1"])
+    finally:
+        slave.freeInstance()
+    assert (tmp_path / "x" / "modelDescription.xml").is_file()
+
+
+def test_reset_keeps_the_plant_settings_last_set(fmu_path):
+    """reset() restarts from the initial state with the plant as last set."""
+    cfg = CosimConfig(t_end=0.05)
+    changed = PlantSettings(disturbance_gain=0.0, payload_mass=0.2)
+    with CoSimulation(fmu_path, make_controller("smc"), cfg) as sim:
+        sim.run(until=0.004)
+        sim.set_plant(changed)
+        sim.run(until=0.011)
+        sim.reset()
+        r = sim.run()
+    assert r.completed and sim.plant == changed
+    expected = run_cosimulation(
+        fmu_path, make_controller("smc"), CosimConfig(t_end=0.05, plant=changed)
+    )
     np.testing.assert_array_equal(r.data["q1"], expected.data["q1"])
     np.testing.assert_array_equal(r.data["D1"], 0.0)
 
 
 def test_bad_cosim_input(fmu_path):
     with pytest.raises(ValueError, match="differs from the communication step"):
-        run_cosimulation(make_controller("smc", step=5e-4), CosimConfig(fmu_path=fmu_path))
+        run_cosimulation(fmu_path, make_controller("smc", step=5e-4), CosimConfig())
+    with pytest.raises(ValueError, match="no FMU file"):
+        run_cosimulation(fmu_path.parent / "missing.fmu", make_controller("smc"))
     with pytest.raises(ValueError, match="positive multiple"):
         CosimConfig(t_end=4.0, step=0.0015)
     with pytest.raises(ValueError, match=r"CosimConfig\.step"):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 
@@ -11,21 +12,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from hha_ctrl.analysis import analyze
-from hha_ctrl.controllers import (
-    FsmcEsoConfig,
-    SmcConfig,
-    SmcEsoConfig,
-    default_config,
-    make_controller,
-    validate_step,
-)
+from hha_ctrl.config import ControllerConfig, FixedGain, default_config
+from hha_ctrl.controllers import make_controller, validate_step
 from hha_ctrl.eso import (
     EsoConfig,
     UnstableObserverWarning,
     bandwidth_gains,
     discretize,
     observer_update,
-    spectral_radius,
     validate_observer,
 )
 from hha_ctrl.sliding import reaching_law, sliding_surface, switching_function
@@ -43,7 +37,7 @@ def test_paper_gains_are_bandwidth_form_80_60_60():
 
 
 def test_analysis_eso_triple_pole_at_minus_80_and_minus_60():
-    results = analyze(SmcEsoConfig(), H)
+    results = analyze(default_config("smc-eso"), H)
     for r, w0 in zip(results, (80.0, 60.0, 60.0), strict=True):
         # characteristic polynomial is exactly (s + w0)^3 ...
         poly = np.poly(np.diag(np.ones(2), 1) - np.outer([*r.observer_gains], [1, 0, 0]))
@@ -75,11 +69,14 @@ def test_euler_unstable_bandwidth_is_an_error_zoh_is_not():
         validate_observer(EsoConfig.from_bandwidths((2500, 60, 60), "euler"), H)
     validate_observer(EsoConfig.from_bandwidths((2500, 60, 60), "zoh"), H)
     validate_observer(EsoConfig.from_bandwidths((1999, 60, 60), "euler"), H)
-    assert spectral_radius(discretize(bandwidth_gains(2500), H, "zoh")) < 1
+    assert discretize(bandwidth_gains(2500), H, "zoh").spectral_radius < 1
 
 
 def test_non_hurwitz_positive_gains_warn_before_the_run():
-    cfg = SmcEsoConfig(observer=EsoConfig(gains=((1.0, 1.0, 5.0), *EsoConfig().gains[1:])))
+    cfg = ControllerConfig(
+        switching=FixedGain((3.0, 7.0, 4.0)),
+        observer=EsoConfig(gains=((1.0, 1.0, 5.0), *EsoConfig().gains[1:])),
+    )
     with pytest.warns(UnstableObserverWarning, match="joint 1"):
         validate_step(cfg, H)
 
@@ -164,19 +161,22 @@ def test_paper_trajectory_values_and_derivatives(t):
 # --- controllers ------------------------------------------------------------------------
 
 def test_configs_have_the_paper_defaults():
-    assert SmcConfig().switching_gain == (16.0, 21.0, 18.0)
-    assert SmcEsoConfig().switching_gain == (3.0, 7.0, 4.0)
-    for cfg in (SmcConfig(), SmcEsoConfig(), FsmcEsoConfig()):
+    assert default_config("smc").fixed_gain == (16.0, 21.0, 18.0)
+    assert default_config("smc-eso").fixed_gain == (3.0, 7.0, 4.0)
+    assert default_config("fsmc-eso").fixed_gain is None
+    for name in ("smc", "smc-eso", "fsmc-eso"):
+        cfg = default_config(name)
+        assert cfg.name == name
         assert cfg.surface_gain == (30.0, 30.0, 30.0)
         assert cfg.reaching_gain == (5.0, 5.0, 5.0)
 
 
 @pytest.mark.parametrize("bad", [0.0, -5.0, math.nan])
 def test_bad_gains_are_errors(bad):
-    with pytest.raises(ValueError, match=r"SmcConfig.switching_gain\[1\] \(joint 2\)"):
-        SmcConfig(switching_gain=(16.0, bad, 18.0))
-    with pytest.raises(ValueError, match=r"FsmcEsoConfig\.reaching_gain"):
-        FsmcEsoConfig(reaching_gain=(bad, 5.0, 5.0))
+    with pytest.raises(ValueError, match=r"FixedGain.switching_gain\[1\] \(joint 2\)"):
+        FixedGain((16.0, bad, 18.0))
+    with pytest.raises(ValueError, match=r"ControllerConfig\.reaching_gain"):
+        dataclasses.replace(default_config("fsmc-eso"), reaching_gain=(bad, 5.0, 5.0))
 
 
 def test_unknown_controller_and_impossible_step():
@@ -194,7 +194,8 @@ def test_smc_thrust_is_eq_8_to_10():
 
     c = make_controller("smc")
     q, dq, t = (0.23, 0.16, 0.11), (0.01, -0.02, 0.03), 0.3
-    tau = c.step(t, q, dq)
+    signals = c.step(t, q, dq)
+    tau = signals.thrust
     qd, vd, ad = paper_trajectory().evaluate(t)
     p = ArmParams()
     m, cm, g = mass_matrix(q, p), coriolis_matrix(q, dq, p), gravity_vector(q, p)
@@ -207,8 +208,8 @@ def test_smc_thrust_is_eq_8_to_10():
         sum(m[i][j] * a[j] + cm[i][j] * dq[j] for j in range(3)) + g[i] for i in range(3)
     ]
     np.testing.assert_allclose(tau, expected, rtol=1e-12)
-    np.testing.assert_allclose(c.signals.s, s)
-    assert all(math.isnan(z) for z in c.signals.z3)
+    np.testing.assert_allclose(signals.surface, s)
+    assert all(math.isnan(z) for z in signals.disturbance_estimate)
 
 
 def test_eso_controller_subtracts_m0_z3():
@@ -217,9 +218,9 @@ def test_eso_controller_subtracts_m0_z3():
     c = make_controller("smc-eso")
     q, dq = (0.23, 0.16, 0.11), (0.0, 0.0, 0.0)
     c.reset(q, dq)
-    tau0 = c.step(0.0, q, dq)
-    c.observer_state = tuple((q[i], dq[i], 1.0) for i in range(3))
-    tau1 = c.step(0.0, q, dq)
+    tau0 = c.step(0.0, q, dq).thrust
+    c.observer.state = tuple((q[i], dq[i], 1.0) for i in range(3))
+    tau1 = c.step(0.0, q, dq).thrust
     m = mass_matrix(q, ArmParams())
     np.testing.assert_allclose(np.subtract(tau1, tau0), -np.array(m) @ np.ones(3), rtol=1e-9)
 

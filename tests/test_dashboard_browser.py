@@ -136,7 +136,7 @@ def test_slider_drag_changes_the_running_gain_and_the_trace(
     wait_until(lambda: slider.value > 15.0, what="the slider value on the server")
     wanted = slider.value
     wait_until(
-        lambda: store.status().controller_config.switching_gain[0] == wanted,
+        lambda: store.status().controller_config.fixed_gain[0] == wanted,
         what="the simulation thread using the new Lambda1",
     )
     t_applied = store.status().applied_time

@@ -19,8 +19,9 @@ from dashboard.settings import (
     plant_settings,
 )
 from dashboard.sim_thread import History, Pacer, RateMeter, SimulationConfig
-from hha_ctrl.controllers import CONTROLLER_NAMES, default_config
-from hha_ctrl.cosim import COLUMNS, PlantSettings
+from hha_ctrl.config import CONTROLLER_NAMES, default_config
+from hha_ctrl.experiments.cosim import PlantSettings
+from hha_ctrl.experiments.results import COLUMNS
 from hha_plant import ArmParams
 
 
@@ -44,10 +45,10 @@ def test_gains_reach_the_library_config_per_controller() -> None:
     )  # fmt: skip
     cfg = controller_config(s)
     assert cfg.surface_gain == (40.0, 30.0, 30.0)
-    assert cfg.switching_gain == (9.0, 7.0, 4.0)
+    assert cfg.fixed_gain == (9.0, 7.0, 4.0)
     assert cfg.reaching_gain == (5.0, 6.0, 5.0)
     assert cfg.observer.bandwidths == pytest.approx((100.0, 60.0, 50.0))
-    assert controller_config(s, "smc").switching_gain == s.smc_switching_gain
+    assert controller_config(s, "smc").fixed_gain == s.smc_switching_gain
     assert controller_config(s, "fsmc-eso").observer == cfg.observer
     assert s.switching_gain == (9.0, 7.0, 4.0)
     assert dataclasses.replace(s, controller="fsmc-eso").switching_gain is None

@@ -18,8 +18,8 @@ from dashboard.observer_report import analysis_markdown
 from dashboard.plots import TRACES, sampled, trace_arrays, window_metrics
 from dashboard.settings import DashboardSettings, RunState, SettingsStore
 from dashboard.sim_thread import SimulationConfig, SimulationThread
-from hha_ctrl.cosim import COLUMNS, read_csv
-from hha_ctrl.metrics import estimated_disturbance
+from hha_ctrl.experiments.metrics import estimated_disturbance
+from hha_ctrl.experiments.results import COLUMNS, read_csv
 
 H = 1e-3
 
@@ -60,7 +60,7 @@ def test_rows_follow_the_step_grid_and_match_the_controller(sim: SimulationThrea
 def test_a_gain_change_reaches_the_running_controller(sim: SimulationThread) -> None:
     store = sim.store
     store.set_joint("eso_switching_gain", 0, 12.5)
-    wait_until(lambda: store.status().controller_config.switching_gain[0] == 12.5)
+    wait_until(lambda: store.status().controller_config.fixed_gain[0] == 12.5)
     t_applied = store.status().applied_time
     wait_until(lambda: sim.history.latest()["time"] > t_applied + 0.2)
     rows = sim.history.last()

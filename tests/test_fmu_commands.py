@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hha_ctrl.cli import main
+from hha_cli import main
 
 
 def test_build_fmu_writes_a_valid_fmu(tmp_path: Path, hha_fmu_path: Path, capsys) -> None:

@@ -2,8 +2,8 @@
 
 (a) fmpy's ``fmpy.ssp.simulate_ssp`` (Jacobi: every component steps, then the
 connections are applied, so the plant gets the thrust one step late); (b) our SSP
-master ``hha_ctrl.ssp_master.run_ssp`` (Gauss-Seidel, controller first); (c) the Python
-master ``hha_ctrl.cosim.run_cosimulation`` with the in-process controller.
+master ``hha_ctrl.experiments.ssp_master.run_ssp`` (Gauss-Seidel, controller first); (c) the Python
+master ``hha_ctrl.experiments.cosim.run_cosimulation`` with the in-process controller.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hha_ctrl.cli import main
+from hha_cli import main
 
 H = 1e-3
 
@@ -31,9 +31,9 @@ def ssp_path(tmp_path_factory, controller_fmu_path: Path, hha_fmu_path: Path) ->
 def python_master(hha_fmu_path: Path) -> np.ndarray:
     """(c): the paper scenario, FSMC-ESO, with today's Python master."""
     from hha_ctrl.controllers import make_controller
-    from hha_ctrl.cosim import CosimConfig, run_cosimulation
+    from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
 
-    result = run_cosimulation(make_controller("fsmc-eso"), CosimConfig(fmu_path=hha_fmu_path))
+    result = run_cosimulation(hha_fmu_path, make_controller("fsmc-eso"), CosimConfig())
     assert result.completed
     return result.data
 
@@ -68,7 +68,7 @@ def test_ssd_validates_against_the_ssp_schema(ssp_path: Path) -> None:
 
 def test_our_ssp_master_equals_the_python_master(ssp_path: Path, python_master) -> None:
     """(b) == (c) at every communication point (same arithmetic: bit for bit)."""
-    from hha_ctrl.ssp_master import run_ssp
+    from hha_ctrl.experiments.ssp_master import run_ssp
 
     result = run_ssp(ssp_path)
     assert result.completed, result.message
@@ -92,7 +92,7 @@ class OneStepLate:
         self.computed: list[tuple[float, ...]] = []
 
     def reset(self, q, dq) -> None:
-        self.inner.observer_state, self.n, self.pending = None, 0, (0.0, 0.0, 0.0)
+        self.inner.observer.state, self.n, self.pending = None, 0, (0.0, 0.0, 0.0)
 
     def step(self, t, q, dq):
         from hha_ctrl.controllers import ControlSignals
@@ -102,13 +102,12 @@ class OneStepLate:
             assert measurement_problem(self.nominal, (0.0, 0.0, 0.0)) is not None
             new, lam = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
         else:
-            new = self.inner.step(t, q, dq)
-            lam = self.inner.signals.lam
+            signals = self.inner.step(t, q, dq)
+            new, lam = signals.thrust, signals.switching_gain
         self.computed.append((*new, *lam))
         out, self.pending, self.n = self.pending, new, self.n + 1
         nan3 = (np.nan,) * 3
-        self.signals = ControlSignals(nan3, nan3, nan3, nan3, nan3, nan3, nan3, lam, out)
-        return out
+        return ControlSignals(nan3, nan3, nan3, nan3, nan3, nan3, nan3, lam, out)
 
 
 def test_fmpy_simulate_ssp_is_the_python_master_one_step_late(
@@ -119,12 +118,12 @@ def test_fmpy_simulate_ssp_is_the_python_master_one_step_late(
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssd
 
-    from hha_ctrl.cosim import CosimConfig, run_cosimulation
+    from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
 
     parameters = read_ssd(str(ssp_path)).system.parameterBindings[0].parameterValues[0]
     a = simulate_ssp(str(ssp_path), stop_time=4.0, step_size=H, parameter_set=parameters)
     late = OneStepLate("fsmc-eso")
-    ref = run_cosimulation(late, CosimConfig(fmu_path=hha_fmu_path)).data
+    ref = run_cosimulation(hha_fmu_path, late, CosimConfig()).data  # type: ignore[arg-type]
     computed = np.array(late.computed)
     # fmpy's row k (time t_k) holds the connector values after step k: q(t_{k+1}) and the
     # thrust computed at t_k. Its time is accumulated (t += h), so it runs 4001 steps.
@@ -144,7 +143,7 @@ def test_demo_plant_converges_under_the_controller_fmu(
     tmp_path: Path, controller_fmu_path: Path, demo_plant_fmu_path: Path
 ) -> None:
     from fmu.ssp import build_ssp
-    from hha_ctrl.ssp_master import SspRun, run_ssp
+    from hha_ctrl.experiments.ssp_master import SspRun, run_ssp
 
     path = build_ssp(tmp_path / "demo.ssp", "demo", fmus=(controller_fmu_path, demo_plant_fmu_path))
     result = run_ssp(path, SspRun(t_end=3.0))
@@ -160,7 +159,7 @@ def test_demo_plant_converges_under_the_controller_fmu(
 def test_hha_simulate_ssp_writes_the_csv_of_hha_simulate(
     ssp_path: Path, tmp_path: Path, hha_fmu_path: Path, capsys
 ) -> None:
-    from hha_ctrl.cosim import read_csv
+    from hha_ctrl.experiments.results import read_csv
 
     out_ssp, out_py = tmp_path / "ssp.csv", tmp_path / "py.csv"
     args = ["--controller", "smc", "--t-end", "0.3"]

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hha_ctrl.sweep import (
+from hha_ctrl.experiments.sweep import (
     METRIC_COLUMNS,
     ClusterConfig,
     GridAxis,
@@ -92,7 +92,7 @@ def test_existing_scheduler_and_workers_that_join_later_get_the_fmu(
 ) -> None:
     from distributed import Client, LocalCluster
 
-    import hha_ctrl.sweep as sweep
+    import hha_ctrl.experiments.sweep.run as sweep
 
     spec = SweepSpec(controllers=("smc",), grid=(GridAxis("K", (25.0, 35.0)),), t_end=0.1)
     with LocalCluster(
@@ -212,7 +212,7 @@ def test_spec_file_and_command_line_forms(tmp_path: Path) -> None:
         ({"grid": {"K": [30.0]}, "colour": 1}, "unknown key"),
     ):
         with pytest.raises(ValueError, match=match):
-            from hha_ctrl.sweep import spec_from_mapping
+            from hha_ctrl.experiments.sweep import spec_from_mapping
 
             spec_from_mapping(bad)
 
@@ -226,16 +226,16 @@ def test_controller_parameters_reach_the_configuration() -> None:
     assert cfg.surface_gain == (25.0, 25.0, 25.0) and cfg.reaching_gain == (5.0, 7.0, 5.0)
     assert cfg.observer.gains[0] == (150.0, 7500.0, 125000.0)
     assert cfg.observer.gains[1] == controller_config("fsmc-eso", {}).observer.gains[1]
-    base = FuzzyScheduler(controller_config("fsmc-eso", {}).scheduler)
-    scaled = FuzzyScheduler(cfg.scheduler)
+    base = FuzzyScheduler(controller_config("fsmc-eso", {}).fuzzy)
+    scaled = FuzzyScheduler(cfg.fuzzy)
     for e, de in ((0.0, 0.0), (0.012, -0.3), (-0.025, 1.1), (0.05, 2.5)):
         lam, lam2 = base.evaluate((e,) * 3, (de,) * 3), scaled.evaluate((e,) * 3, (de,) * 3)
         np.testing.assert_allclose(lam2, 2.0 * np.asarray(lam), rtol=1e-12)
-    assert controller_config("smc", {"Lambda3": 9.0}).switching_gain == (16.0, 21.0, 9.0)
+    assert controller_config("smc", {"Lambda3": 9.0}).fixed_gain == (16.0, 21.0, 9.0)
 
 
 def test_cli_dry_run_run_and_report(hha_fmu_path: Path, tmp_path: Path, capsys) -> None:
-    from hha_ctrl.cli import main
+    from hha_cli import main
 
     out, plots = tmp_path / "c.csv", tmp_path / "plots"
     common = ["--controllers", "smc", "smc-eso", "--grid", "disturbance_gain=0,1",

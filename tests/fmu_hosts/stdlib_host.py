@@ -39,16 +39,8 @@ class CallbackFunctions(ctypes.Structure):
     )
 
 
-def main(argv: list[str]) -> int:
-    """Run the FMU as described in the module docstring; returns the exit code."""
-    fmu_dir = Path(argv[1]).resolve()
-    stop_time, step = float(argv[2]), float(argv[3])
-    tau = [float(x) for x in argv[4:7]]
-    root = ET.parse(fmu_dir / "modelDescription.xml").getroot()
-    identifier = root.find("CoSimulation").get("modelIdentifier")
-    vr = {sv.get("name"): int(sv.get("valueReference")) for sv in root.iter("ScalarVariable")}
-
-    lib = ctypes.CDLL(str(fmu_dir / "binaries" / "linux64" / f"{identifier}.so"))
+def _declare(lib: ctypes.CDLL) -> None:
+    """The prototypes of the FMI functions this host calls."""
     lib.fmi2Instantiate.restype = ctypes.c_void_p
     lib.fmi2Instantiate.argtypes = [
         ctypes.c_char_p,
@@ -59,8 +51,6 @@ def main(argv: list[str]) -> int:
         ctypes.c_int,
         ctypes.c_int,
     ]
-    real3 = ctypes.c_double * 3
-    vr3 = ctypes.c_uint * 3
     for name in ("fmi2SetupExperiment", "fmi2EnterInitializationMode",
                  "fmi2ExitInitializationMode", "fmi2SetReal", "fmi2GetReal", "fmi2DoStep",
                  "fmi2Terminate"):  # fmt: skip
@@ -85,6 +75,20 @@ def main(argv: list[str]) -> int:
                  "fmi2FreeInstance"):  # fmt: skip
         getattr(lib, name).argtypes = [ctypes.c_void_p]
 
+
+def main(argv: list[str]) -> int:
+    """Run the FMU as described in the module docstring; returns the exit code."""
+    fmu_dir = Path(argv[1]).resolve()
+    stop_time, step = float(argv[2]), float(argv[3])
+    tau = [float(x) for x in argv[4:7]]
+    root = ET.parse(fmu_dir / "modelDescription.xml").getroot()
+    identifier = root.find("CoSimulation").get("modelIdentifier")
+    vr = {sv.get("name"): int(sv.get("valueReference")) for sv in root.iter("ScalarVariable")}
+
+    lib = ctypes.CDLL(str(fmu_dir / "binaries" / "linux64" / f"{identifier}.so"))
+    _declare(lib)
+    real3 = ctypes.c_double * 3
+    vr3 = ctypes.c_uint * 3
     messages: list[str] = []
     libc = ctypes.CDLL(None)
     callbacks = CallbackFunctions()

@@ -39,11 +39,13 @@ from pathlib import Path
 
 import numpy as np
 
-from hha_ctrl.controllers import CONTROLLER_NAMES, make_controller
-from hha_ctrl.cosim import CosimConfig, simulate
+from hha_ctrl.config import CONTROLLER_NAMES
+from hha_ctrl.controllers import make_controller
+from hha_ctrl.experiments.cosim import CosimConfig, simulate
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams, gravity_vector, rk4_step
 
-FLOOR_SLAVE = Path(__file__).resolve().parent.parent / "fmu" / "floor_slave.py"
+#: The trivial slave of item 1, a test fixture shipped inside this package.
+FLOOR_SLAVE = "floor_slave.py"
 
 
 @dataclass(frozen=True)
@@ -230,10 +232,15 @@ class _Slave:
 
 
 def build_floor_fmu(dest_dir: Path) -> Path:
-    """Build the trivial pythonfmu FMU of item 1 into ``dest_dir``."""
+    """Build the trivial pythonfmu FMU of item 1 (``fixtures/floor_slave.py``, found
+    through the package with importlib.resources) into ``dest_dir``."""
+    from importlib.resources import as_file, files
+
     from pythonfmu.builder import FmuBuilder
 
-    return Path(FmuBuilder.build_FMU(FLOOR_SLAVE, dest=dest_dir))
+    source = files("hha_ctrl.experiments.fixtures") / FLOOR_SLAVE
+    with as_file(source) as script:
+        return Path(FmuBuilder.build_FMU(script, dest=dest_dir))
 
 
 def _fmu_steps(slave: _Slave, u_names: list[str], u: list[float], y_names: list[str],
@@ -266,13 +273,10 @@ def _holding_thrust() -> tuple[list[float], ArmParams]:
 MAX_HOLD_STEPS = 2000
 
 
-def bench_hha_fmu(cfg: BenchSettings) -> Timing:
-    """Item 2: the HHA FMU at its default substeps, holding the paper's q(0)."""
-    from fmu.build import ensure_fmu
-
+def bench_hha_fmu(path: Path, cfg: BenchSettings) -> Timing:
+    """Item 2: the HHA FMU at ``path`` at its default substeps, holding the paper's q(0)."""
     tau, _ = _holding_thrust()
     outputs = [f"{n}{i}" for n in ("q", "dq", "D") for i in (1, 2, 3)]
-    path = ensure_fmu()
     steps = min(cfg.steps, MAX_HOLD_STEPS)
 
     def batch() -> float:
@@ -306,25 +310,22 @@ def bench_controllers(cfg: BenchSettings) -> dict[str, Timing]:
         def batch(ctrl=ctrl) -> float:
             t0 = time.perf_counter()
             for k in range(cfg.steps):
-                ctrl.step(k * 1e-3, PAPER_INITIAL_POSITION, (0.0, 0.0, 0.0))
+                ctrl.step(k * 1e-3, PAPER_INITIAL_POSITION, (0.0, 0.0, 0.0))  # signals unused
             return (time.perf_counter() - t0) / cfg.steps * 1e6
 
         out[name] = _repeat(batch, cfg.repeats)
     return out
 
 
-def bench_loop(cfg: BenchSettings) -> tuple[dict[str, Timing], dict[str, float]]:
-    """Item 5: ``simulate`` through the FMU (lifecycle included)."""
-    from fmu.build import ensure_fmu
-
-    ensure_fmu()
+def bench_loop(path: Path, cfg: BenchSettings) -> tuple[dict[str, Timing], dict[str, float]]:
+    """Item 5: ``simulate`` through the FMU at ``path`` (lifecycle included)."""
     steps = round(cfg.loop_t_end / 1e-3)
     timings, rtf = {}, {}
     for name in CONTROLLER_NAMES:
 
         def batch(name: str = name) -> float:
             t0 = time.perf_counter()
-            result = simulate(name, CosimConfig(t_end=cfg.loop_t_end))
+            result = simulate(name, path, CosimConfig(t_end=cfg.loop_t_end))
             if not result.completed:
                 raise RuntimeError(f"benchmark run of {name} did not complete: {result.message}")
             return (time.perf_counter() - t0) / steps * 1e6
@@ -397,8 +398,8 @@ def bench_accuracy(cfg: BenchSettings) -> dict[str, float]:
         worst = 0.0
         for n in range(n_steps):
             t = n * h
-            step_a = rk4_step(t, q_a, v_a, ours.step(t, q_a, v_a), h, p)
-            step_b = reference_step(q_b, v_b, ref.step(t, q_b, v_b), h, p)
+            step_a = rk4_step(t, q_a, v_a, ours.step(t, q_a, v_a).thrust, h, p)
+            step_b = reference_step(q_b, v_b, ref.step(t, q_b, v_b).thrust, h, p)
             q_a, v_a, q_b, v_b = step_a.q, step_a.dq, step_b.q, step_b.dq
             worst = max(worst, *(abs(a - b) for a, b in zip(q_a, q_b, strict=True)))
         out[name] = worst
@@ -406,22 +407,24 @@ def bench_accuracy(cfg: BenchSettings) -> dict[str, float]:
 
 
 def run_benchmark(
-    cfg: BenchSettings | None = None, progress: Callable[[str], None] | None = None
+    fmu_path: Path,
+    cfg: BenchSettings | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> BenchReport:
-    """Run items 1-7 in order; ``progress(label)`` is called before each."""
+    """Run items 1-7 with the HHA FMU at ``fmu_path``; ``progress(label)`` before each."""
     cfg = cfg or BenchSettings()
     say = progress or (lambda _label: None)
     with tempfile.TemporaryDirectory() as work:
         say("1/7 trivial FMU floor")
         floor = bench_floor(cfg, Path(work))
     say("2/7 HHA FMU alone")
-    fmu_t = bench_hha_fmu(cfg)
+    fmu_t = bench_hha_fmu(fmu_path, cfg)
     say("3/7 plant in process")
     inproc = bench_inprocess(cfg)
     say("4/7 controller steps")
     ctrl = bench_controllers(cfg)
     say("5/7 full loops through the FMU")
-    loop, rtf = bench_loop(cfg)
+    loop, rtf = bench_loop(fmu_path, cfg)
     say("6/7 fuzzy scheduler vs scikit-fuzzy")
     fz, skf, fz_diff = bench_fuzzy(cfg)
     say("7/7 accuracy vs DOP853 reference")

@@ -13,11 +13,11 @@ controller first, then the plant**, as ``hha simulate`` does:
 2. set the plant's inputs (``tau``) from the controller's outputs, ``doStep(t, h)``.
 
 So the thrust over [t, t + h] depends on the state at t, with no delay; with the same
-FMUs and parameters the rows equal :func:`hha_ctrl.cosim.run_cosimulation`'s. The
+FMUs and parameters the rows equal :func:`hha_ctrl.experiments.cosim.run_cosimulation`'s. The
 controller component is the one whose FMU has the model identifier ``HHAController``;
 the others follow in SSD order. The step h is the controller's ``sample_period``.
 
-The result is a :class:`hha_ctrl.cosim.CosimResult` with the columns of ``hha
+The result is a :class:`hha_ctrl.experiments.cosim.CosimResult` with the columns of ``hha
 simulate`` (``qd`` is the controller's ``qref``, ``D`` the plant's ``D`` outputs or NaN
 if it has none). A refused step ends the run with ``completed=False`` and the FMU's
 log message; the FMUs are terminated, freed and their files removed in ``finally``.
@@ -28,15 +28,15 @@ from __future__ import annotations
 import contextlib
 import math
 import shutil
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from hha_ctrl.cosim import RESULT_DTYPE, CosimConfig, CosimResult
-from hha_ctrl.trajectory import Vector3
+from hha_ctrl.experiments.cosim import CosimConfig, CosimResult, StepObserver
+from hha_ctrl.experiments.results import RESULT_DTYPE
+from hha_plant import Vector3
 
 CONTROLLER_IDENTIFIER = "HHAController"
 _J = (1, 2, 3)
@@ -127,10 +127,10 @@ class SspRun:
 
 
 def run_ssp(
-    ssp_path: Path | str, run: SspRun | None = None, hook: Callable[[Any], Any] | None = None
+    ssp_path: Path | str, run: SspRun | None = None, hook: StepObserver | None = None
 ) -> CosimResult:
-    """Run the SSP at ``ssp_path`` (see the module docstring); ``hook(record)`` is called
-    after every step with an object carrying ``n`` (for a progress bar)."""
+    """Run the SSP at ``ssp_path`` (see the module docstring); ``hook(n, t)`` is called
+    after every step (the co-simulation master's observer, e.g. a progress bar)."""
     from fmpy import extract
     from fmpy.ssp.ssd import read_ssd
 
@@ -276,15 +276,8 @@ def _loop(order: list[_Component], cfg: CosimConfig, hook: Any) -> tuple[list, b
             if component is controller:
                 rows.append(_row(t, controller, plant, has_d))
         if hook is not None:
-            hook(_Progress(n))
+            hook(n, t)
     return rows, True, "completed"
-
-
-class _Progress:
-    """What the hook sees: the step index ``n``."""
-
-    def __init__(self, n: int) -> None:
-        self.n = n
 
 
 def _set_inputs(component: _Component, by_name: dict[str, _Component]) -> None:

@@ -8,7 +8,7 @@
   ESO's force-equivalent estimate ``-(M0 z3)_i`` for SMC-ESO and FSMC-ESO;
 * ``fig8_fuzzy_gains.png``: lambda_i of FSMC-ESO;
 * ``fig9_thrusts.png``: thrusts tau_i of M1..M3, three controllers;
-* ``metrics.md`` and ``metrics.csv`` (:mod:`hha_ctrl.metrics`).
+* ``metrics.md`` and ``metrics.csv`` (:mod:`hha_ctrl.experiments.metrics`).
 """
 
 from __future__ import annotations
@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hha_ctrl.controllers import CONTROLLER_NAMES
-from hha_ctrl.cosim import CosimConfig, CosimResult, StepHook, simulate
-from hha_ctrl.metrics import (
+from hha_ctrl.config import CONTROLLER_NAMES
+from hha_ctrl.experiments.cosim import CosimConfig, CosimResult, StepObserver, simulate
+from hha_ctrl.experiments.metrics import (
     JointMetrics,
     estimated_disturbance,
     joint_metrics,
@@ -46,15 +46,18 @@ class FigureSet:
 
 
 def run_paper_scenario(
+    fmu_path: Path,
     config: CosimConfig | None = None,
-    hook_factory: Callable[[str], StepHook | None] | None = None,
+    observer_factory: Callable[[str], StepObserver | None] | None = None,
 ) -> dict[str, CosimResult]:
-    """Co-simulate the three controllers on ``config`` (default: the paper's scenario)."""
+    """Co-simulate the three controllers with the FMU at ``fmu_path`` on ``config``
+    (default: the paper's scenario); ``observer_factory(name)`` may give a progress
+    observer per run."""
     cfg = config or CosimConfig()
     results = {}
     for name in CONTROLLER_NAMES:
-        hook = hook_factory(name) if hook_factory else None
-        results[name] = simulate(name, cfg, hook)
+        observer = observer_factory(name) if observer_factory else None
+        results[name] = simulate(name, fmu_path, cfg, observer)
     return results
 
 
@@ -81,25 +84,39 @@ def _save(plt, fig, axes, path: Path, ylabel: str) -> Path:
     return path
 
 
-def make_figures(
-    out_dir: Path | str,
-    results: dict[str, CosimResult] | None = None,
-    config: CosimConfig | None = None,
-) -> FigureSet:
-    """Write Figs. 6-9 and the metrics table into ``out_dir`` (runs the scenario if needed)."""
+def make_figures(out_dir: Path | str, results: dict[str, CosimResult]) -> FigureSet:
+    """Write Figs. 6-9 and the metrics table of ``results`` (by controller name, e.g.
+    from :func:`run_paper_scenario`) into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    runs = results or run_paper_scenario(config)
-    paths = []
+    paths = [
+        _fig6(results, out / "fig6_tracking_errors.png"),
+        _fig7(results, out / "fig7_disturbance_estimate.png"),
+        _fig8(results, out / "fig8_fuzzy_gains.png"),
+        _fig9(results, out / "fig9_thrusts.png"),
+    ]
+    rows: list[JointMetrics] = []
+    for name, r in results.items():
+        rows.extend(joint_metrics(r.data, name))
+    md = out / "metrics.md"
+    md.write_text(metrics_markdown(rows))
+    csv = out / "metrics.csv"
+    csv.write_text(metrics_csv(rows))
+    paths += [md, csv]
+    return FigureSet(tuple(paths), tuple(rows), results)
 
+
+def _fig6(runs: dict[str, CosimResult], path: Path) -> Path:
     plt, fig, axes = _figure("Fig. 6: position tracking errors e = qd - q")
     for name, r in runs.items():
         color, ls = STYLES.get(name, ("k", "-"))
         for i, ax in enumerate(axes, start=1):
             ax.plot(r.data["time"], r.data[f"e{i}"] * 1e3, ls, color=color, lw=0.8,
                     label=LABELS.get(name, name))  # fmt: skip
-    paths.append(_save(plt, fig, axes, out / "fig6_tracking_errors.png", "e{i} of S{i} (mm)"))
+    return _save(plt, fig, axes, path, "e{i} of S{i} (mm)")
 
+
+def _fig7(runs: dict[str, CosimResult], path: Path) -> Path:
     plt, fig, axes = _figure("Fig. 7: disturbance D (eq. 20) and ESO estimate -M0 z3")
     first = True
     for name in ("smc-eso", "fsmc-eso"):
@@ -115,8 +132,10 @@ def make_figures(
             ax.plot(r.data["time"], dhat[:, i - 1], "--", color=color, lw=0.8,
                     label=f"-(M0 z3){i}, {LABELS[name]}")  # fmt: skip
         first = False
-    paths.append(_save(plt, fig, axes, out / "fig7_disturbance_estimate.png", "D{i} (N)"))
+    return _save(plt, fig, axes, path, "D{i} (N)")
 
+
+def _fig8(runs: dict[str, CosimResult], path: Path) -> Path:
     plt, fig, axes = _figure("Fig. 8: fuzzy switching gains lambda_i of FSMC-ESO")
     for name in ("fsmc-eso", "smc-eso", "smc"):
         if name not in runs:
@@ -126,25 +145,17 @@ def make_figures(
         for i, ax in enumerate(axes, start=1):
             ax.plot(r.data["time"], r.data[f"lambda{i}"], color=color, lw=0.9,
                     label=LABELS[name] + (" (fixed)" if name != "fsmc-eso" else ""))  # fmt: skip
-    paths.append(_save(plt, fig, axes, out / "fig8_fuzzy_gains.png", "lambda{i} (m/s^2)"))
+    return _save(plt, fig, axes, path, "lambda{i} (m/s^2)")
 
+
+def _fig9(runs: dict[str, CosimResult], path: Path) -> Path:
     plt, fig, axes = _figure("Fig. 9: input thrusts of M1..M3")
     for name, r in runs.items():
         color, _ = STYLES.get(name, ("k", "-"))
         for i, ax in enumerate(axes, start=1):
             ax.plot(r.data["time"], r.data[f"tau{i}"], color=color, lw=0.5, alpha=0.8,
                     label=LABELS.get(name, name))  # fmt: skip
-    paths.append(_save(plt, fig, axes, out / "fig9_thrusts.png", "tau{i} of M{i} (N)"))
-
-    rows: list[JointMetrics] = []
-    for name, r in runs.items():
-        rows.extend(joint_metrics(r.data, name))
-    md = out / "metrics.md"
-    md.write_text(metrics_markdown(rows))
-    csv = out / "metrics.csv"
-    csv.write_text(metrics_csv(rows))
-    paths += [md, csv]
-    return FigureSet(tuple(paths), tuple(rows), runs)
+    return _save(plt, fig, axes, path, "tau{i} of M{i} (N)")
 
 
 def summary_lines(rows: tuple[JointMetrics, ...] | list[JointMetrics]) -> list[str]:

@@ -1,4 +1,4 @@
-"""Plots of a sweep's results table (:mod:`hha_ctrl.sweep`): one panel per controller.
+"""Plots of a sweep's results table (:mod:`hha_ctrl.experiments.sweep`): one panel per controller.
 
 * :func:`plot_metric_vs_parameter`: the worst joint's RMS error (or chattering index)
   of every completed case against one swept parameter; where the parameter takes few
@@ -9,7 +9,7 @@
   over two grid parameters; cells where a case diverged or failed are hatched and say
   how many.
 
-Metrics (definitions in :mod:`hha_ctrl.metrics`) need runs longer than 1 s (their window
+Metrics (definitions in :mod:`hha_ctrl.experiments.metrics`) need runs longer than 1 s (their window
 starts at 1 s). Figures are ``matplotlib.figure.Figure`` objects (no pyplot state);
 :func:`save_sweep_plots` writes the standard set.
 """
@@ -23,7 +23,9 @@ import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
-from hha_ctrl.sweep import PARAMETERS, ResultTable, worst_joint
+from hha_ctrl.experiments.sweep.report import worst_joint
+from hha_ctrl.experiments.sweep.spec import PARAMETERS
+from hha_ctrl.experiments.sweep.table import ResultTable
 
 
 @dataclass(frozen=True)
@@ -48,7 +50,7 @@ GRID_LIKE_MAX_VALUES = 12
 
 def controllers_in(table: ResultTable) -> tuple[str, ...]:
     """Controllers of the table, in CONTROLLER_NAMES order."""
-    from hha_ctrl.controllers import CONTROLLER_NAMES
+    from hha_ctrl.config import CONTROLLER_NAMES
 
     present = {str(r["controller"]) for r in table.rows}
     return tuple(c for c in CONTROLLER_NAMES if c in present) + tuple(
@@ -126,6 +128,34 @@ def plot_metric_vs_parameter(table: ResultTable, metric: str, parameter: str) ->
     return fig
 
 
+def _heatmap_cells(
+    table: ResultTable, metric: str, x_parameter: str, y_parameter: str,
+    xs: np.ndarray, ys: np.ndarray, controller: str, scale: float,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """(worst value per cell, failed cases per cell) of one controller, ys x xs."""
+    rows = table.select(controller=controller)
+    x, y = table.column(x_parameter, rows), table.column(y_parameter, rows)
+    value = worst_joint(table, metric, rows) * scale
+    status = table.column("status", rows)
+    grid = np.full((len(ys), len(xs)), np.nan)
+    failed = np.zeros((len(ys), len(xs)), dtype=int)
+    for i, yv in enumerate(ys):
+        for j, xv in enumerate(xs):
+            here = (x == xv) & (y == yv)
+            good = here & (status == "completed") & np.isfinite(value)
+            if good.any():
+                grid[i, j] = np.max(value[good])
+            failed[i, j] = int((here & (status != "completed")).sum())
+    return grid, failed
+
+
+def _draw_failed(ax: object, failed: np.ndarray) -> None:
+    for i, j in zip(*np.nonzero(failed), strict=True):
+        ax.add_patch(_hatch(j, i))  # type: ignore[attr-defined]
+        ax.text(j, i, f"{failed[i, j]} failed", ha="center", va="center", fontsize=7,  # type: ignore[attr-defined]
+                color="C3")  # fmt: skip
+
+
 def plot_heatmap(table: ResultTable, metric: str, x_parameter: str, y_parameter: str) -> Figure:
     """Worst case of ``metric`` over two parameters, one panel per controller."""
     style = _style(metric)
@@ -136,22 +166,10 @@ def plot_heatmap(table: ResultTable, metric: str, x_parameter: str, y_parameter:
     xs = np.unique(xs_all[np.isfinite(xs_all)])
     ys = np.unique(ys_all[np.isfinite(ys_all)])
     controllers = controllers_in(table)
-    cells = {}
-    for controller in controllers:
-        rows = table.select(controller=controller)
-        x, y = table.column(x_parameter, rows), table.column(y_parameter, rows)
-        value = worst_joint(table, metric, rows) * style.scale
-        status = table.column("status", rows)
-        grid = np.full((len(ys), len(xs)), np.nan)
-        failed = np.zeros((len(ys), len(xs)), dtype=int)
-        for i, yv in enumerate(ys):
-            for j, xv in enumerate(xs):
-                here = (x == xv) & (y == yv)
-                good = here & (status == "completed") & np.isfinite(value)
-                if good.any():
-                    grid[i, j] = np.max(value[good])
-                failed[i, j] = int((here & (status != "completed")).sum())
-        cells[controller] = (grid, failed)
+    cells = {
+        c: _heatmap_cells(table, metric, x_parameter, y_parameter, xs, ys, c, style.scale)
+        for c in controllers
+    }
     finite = np.concatenate([g[np.isfinite(g) & (g > 0)] for g, _ in cells.values()])
     norm = LogNorm(finite.min(), finite.max()) if len(finite) else None
     fig = Figure(figsize=(4.2 * len(controllers) + 1.0, 3.8), layout="constrained")
@@ -160,12 +178,7 @@ def plot_heatmap(table: ResultTable, metric: str, x_parameter: str, y_parameter:
     for ax, controller in zip(axes, controllers, strict=True):
         grid, failed = cells[controller]
         image = ax.imshow(grid, origin="lower", aspect="auto", norm=norm, cmap="viridis")
-        for i in range(len(ys)):
-            for j in range(len(xs)):
-                if failed[i, j]:
-                    ax.add_patch(_hatch(j, i))
-                    ax.text(j, i, f"{failed[i, j]} failed", ha="center", va="center", fontsize=7,
-                            color="C3")  # fmt: skip
+        _draw_failed(ax, failed)
         ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs], fontsize=7)
         ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys], fontsize=7)
         ax.set_xlabel(_parameter_label(x_parameter))

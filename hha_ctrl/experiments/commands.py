@@ -1,14 +1,20 @@
-"""``hha simulate``, ``hha analyze`` and ``hha figures`` (standard library at import time)."""
+"""``hha simulate``, ``hha analyze``, ``hha figures`` and ``hha bench``.
+
+Standard library only at import time (``hha --help`` stays fast); the handlers import
+what they need. The FMU is chosen here, once, with :func:`fmu.select.resolve_fmu` and
+passed down; controller settings become ``NAME=VALUE`` overrides
+(:func:`hha_ctrl.config.apply_overrides`).
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
 import sys
-import time
 from pathlib import Path
 
-CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")
+CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")  # hha_ctrl.config.CONTROLLER_NAMES
+_FMU_HELP = "'python' (the default: the pythonfmu build, build/HHA.fmu) or an FMU file"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -31,7 +37,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "then the plant FMU",
     )  # fmt: skip
     sim.add_argument("--out", type=Path, default=None, help="write the run as CSV here")
-    sim.add_argument("--fmu", type=Path, default=None, help="FMU file (default: build/HHA.fmu)")
+    sim.add_argument("--fmu", default=None, metavar="FMU", help=_FMU_HELP)
     sim.add_argument(
         "--eso-bandwidths", type=float, nargs=3, metavar=("W1", "W2", "W3"), default=None,
         help="ESO bandwidths w0 per joint, rad/s (default: the paper's 80 60 60)",
@@ -57,59 +63,34 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     fig.add_argument("--out", type=Path, default=Path("figures"), help="output directory")
     fig.add_argument("--t-end", type=float, default=4.0)
     fig.add_argument("--step", type=float, default=0.001)
-    fig.add_argument("--fmu", type=Path, default=None)
+    fig.add_argument("--fmu", default="python", metavar="FMU", help=_FMU_HELP)
     fig.set_defaults(func=_run_figures)
+
+    bench = subparsers.add_parser(
+        "bench",
+        help="time the FMU floor, the plant, controllers, full loops and the fuzzy scheduler; "
+        "check accuracy against a DOP853 reference",
+    )
+    bench.add_argument("--quick", action="store_true", help="short runs (CI: keeps it alive)")
+    bench.add_argument("--json", type=Path, default=None, help="also write the figures as JSON")
+    bench.add_argument("--fmu", default="python", metavar="FMU", help=_FMU_HELP)
+    bench.set_defaults(func=_run_bench)
+
+
+def _overrides(args: argparse.Namespace) -> dict[str, object]:
+    """The controller options as ``NAME=VALUE`` overrides (hha_ctrl.config.OVERRIDES)."""
+    overrides: dict[str, object] = {}
+    if args.eso_discretization != "euler":
+        overrides["eso_discretization"] = args.eso_discretization
+    if args.eso_bandwidths is not None:
+        overrides.update({f"eso_bandwidth{j}": w for j, w in enumerate(args.eso_bandwidths, 1)})
+    return overrides
 
 
 def _config(args: argparse.Namespace):
-    from hha_ctrl.controllers import default_config
-    from hha_ctrl.eso import EsoConfig
+    from hha_ctrl.config import apply_overrides, default_config
 
-    cfg = default_config(args.controller)
-    if getattr(cfg, "observer", None) is not None and (
-        args.eso_bandwidths is not None or args.eso_discretization != "euler"
-    ):
-        import dataclasses
-
-        bw = args.eso_bandwidths
-        observer = (
-            EsoConfig.from_bandwidths(tuple(bw), args.eso_discretization)
-            if bw is not None
-            else dataclasses.replace(cfg.observer, discretization=args.eso_discretization)
-        )
-        cfg = dataclasses.replace(cfg, observer=observer)
-    elif args.eso_bandwidths is not None:
-        raise ValueError(f"--eso-bandwidths: the {args.controller} controller has no observer")
-    return cfg
-
-
-class ProgressBar:
-    """A plain stderr progress bar that appears once a run has taken more than ``delay`` s."""
-
-    def __init__(self, label: str, total_steps: int, delay: float = 1.0) -> None:
-        self.label, self.total, self.delay = label, max(total_steps, 1), delay
-        self.start = time.monotonic()
-        self.shown = False
-        self.last = 0.0
-
-    def __call__(self, record: object) -> None:
-        n = record.n + 1  # type: ignore[attr-defined]
-        now = time.monotonic()
-        elapsed = now - self.start
-        if elapsed < self.delay or (now - self.last < 0.2 and n < self.total):
-            return None
-        self.shown, self.last = True, now
-        frac = min(n / self.total, 1.0)
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\r{self.label:9s} [{bar:<30s}] {100 * frac:5.1f}% {elapsed:5.1f} s")
-        sys.stderr.flush()
-        return None
-
-    def close(self) -> None:
-        """End the bar's line if it was shown."""
-        if self.shown:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
+    return apply_overrides(default_config(args.controller), _overrides(args))
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
@@ -118,20 +99,23 @@ def _run_simulate(args: argparse.Namespace) -> int:
     args.controller = args.controller or "fsmc-eso"
     args.t_end = 4.0 if args.t_end is None else args.t_end
     args.step = 0.001 if args.step is None else args.step
+    from fmu.select import resolve_fmu
     from hha_ctrl.controllers import SlidingModeController
-    from hha_ctrl.cosim import CosimConfig, run_cosimulation
-    from hha_ctrl.figures import summary_lines
-    from hha_ctrl.metrics import joint_metrics
+    from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
+    from hha_ctrl.experiments.figures import summary_lines
+    from hha_ctrl.experiments.metrics import joint_metrics
+    from hha_ctrl.experiments.progress import ProgressBar
 
     try:
-        cosim = CosimConfig(t_end=args.t_end, step=args.step, fmu_path=args.fmu)
+        cosim = CosimConfig(t_end=args.t_end, step=args.step)
         controller = SlidingModeController(_config(args), step=args.step)
+        fmu_path = resolve_fmu(args.fmu)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     bar = ProgressBar(args.controller, cosim.n_steps or 0)
     try:
-        result = run_cosimulation(controller, cosim, hook=bar)
+        result = run_cosimulation(fmu_path, controller, cosim, observer=bar)
     finally:
         bar.close()
     if args.out is not None:
@@ -144,9 +128,10 @@ def _run_simulate(args: argparse.Namespace) -> int:
 
 
 def _run_simulate_ssp(args: argparse.Namespace) -> int:
-    from hha_ctrl.figures import summary_lines
-    from hha_ctrl.metrics import joint_metrics
-    from hha_ctrl.ssp_master import SspRun, run_ssp
+    from hha_ctrl.experiments.figures import summary_lines
+    from hha_ctrl.experiments.metrics import joint_metrics
+    from hha_ctrl.experiments.progress import ProgressBar
+    from hha_ctrl.experiments.ssp_master import SspRun, run_ssp
 
     unsupported = [flag for flag, value in (("--fmu", args.fmu), ("--eso-bandwidths",
                    args.eso_bandwidths)) if value is not None]  # fmt: skip
@@ -204,11 +189,14 @@ def _run_analyze(args: argparse.Namespace) -> int:
 
 
 def _run_figures(args: argparse.Namespace) -> int:
-    from hha_ctrl.cosim import CosimConfig
-    from hha_ctrl.figures import make_figures, run_paper_scenario
+    from fmu.select import resolve_fmu
+    from hha_ctrl.experiments.cosim import CosimConfig
+    from hha_ctrl.experiments.figures import make_figures, run_paper_scenario
+    from hha_ctrl.experiments.progress import ProgressBar
 
     try:
-        cosim = CosimConfig(t_end=args.t_end, step=args.step, fmu_path=args.fmu)
+        cosim = CosimConfig(t_end=args.t_end, step=args.step)
+        fmu_path = resolve_fmu(args.fmu)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -221,7 +209,7 @@ def _run_figures(args: argparse.Namespace) -> int:
         return bars[-1]
 
     try:
-        runs = run_paper_scenario(cosim, factory)
+        runs = run_paper_scenario(fmu_path, cosim, factory)
     finally:
         if bars:
             bars[-1].close()
@@ -231,4 +219,25 @@ def _run_figures(args: argparse.Namespace) -> int:
     figs = make_figures(args.out, runs)
     for p in figs.paths:
         print(f"wrote {p}")
+    return 0
+
+
+def _run_bench(args: argparse.Namespace) -> int:
+    from fmu.select import resolve_fmu
+    from hha_ctrl.experiments.bench import BenchSettings, format_report, run_benchmark, write_json
+
+    try:
+        fmu_path = resolve_fmu(args.fmu)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    settings = BenchSettings.quick() if args.quick else BenchSettings()
+
+    def say(label: str) -> None:
+        print(f"[bench] {label}", file=sys.stderr, flush=True)
+
+    report = run_benchmark(fmu_path, settings, progress=say)
+    print(format_report(report))
+    if args.json is not None:
+        print(f"wrote {write_json(report, args.json)}")
     return 0

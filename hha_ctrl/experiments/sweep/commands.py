@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
-CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")
+CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")  # hha_ctrl.config.CONTROLLER_NAMES (not imported:
+# this module imports only the standard library at import time, so `hha --help` is fast)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -64,7 +66,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--workers", type=int, default=None,
         help="local worker processes (default: one per core; 0 = no Dask, in this process)",
     )  # fmt: skip
-    run.add_argument("--fmu", type=Path, default=None, help="FMU file (default: build/HHA.fmu)")
+    run.add_argument(
+        "--fmu", default="python", metavar="FMU",
+        help="'python' (default: the pythonfmu build, build/HHA.fmu) or an FMU file",
+    )  # fmt: skip
     run.add_argument("--plots", type=Path, default=None, help="write the plots to this directory")
     run.add_argument(
         "--dry-run", action="store_true", help="list the cases still to run and stop"
@@ -88,7 +93,12 @@ def _help(parser: argparse.ArgumentParser) -> int:
 def _spec(args: argparse.Namespace):
     import dataclasses
 
-    from hha_ctrl.sweep import SweepSpec, load_spec, parse_grid_option, parse_random_option
+    from hha_ctrl.experiments.sweep.spec import (
+        SweepSpec,
+        load_spec,
+        parse_grid_option,
+        parse_random_option,
+    )
 
     base = load_spec(args.spec) if args.spec is not None else SweepSpec()
     changes: dict[str, object] = {
@@ -104,48 +114,73 @@ def _spec(args: argparse.Namespace):
     return dataclasses.replace(base, **changes)
 
 
+def _dry_run(args: argparse.Namespace, spec: object) -> int:
+    from hha_ctrl.experiments.sweep.spec import expand_cases
+    from hha_ctrl.experiments.sweep.table import pending_cases, read_results
+
+    cases = expand_cases(spec)  # type: ignore[arg-type]
+    rows = read_results(args.out).rows if args.resume and args.out.exists() else ()
+    todo = pending_cases(cases, rows, args.retry_errors)
+    print(f"{len(cases)} cases, {len(cases) - len(todo)} already in {args.out}")
+    for c in todo:
+        values = " ".join(f"{k}={v:g}" for k, v in c.parameters)
+        print(f"{c.case_id} {c.controller:8s} {values}")
+    return 0
+
+
+class _SweepProgress:
+    """The command line's progress bar, counting diverged and failed cases."""
+
+    def __init__(self) -> None:
+        self.bar = None
+        self.counts = {"completed": 0, "diverged": 0, "error": 0}
+
+    def __call__(self, result: object, done: int, total: int) -> None:
+        from hha_ctrl.experiments.progress import ProgressBar
+
+        if self.bar is None:
+            self.bar = ProgressBar("sweep", total, delay=0.0)
+        self.counts[result.status] += 1  # type: ignore[attr-defined]
+        elapsed = max(time.monotonic() - self.bar.start, 1e-9)
+        note = (
+            f" {done}/{total} cases, {self.counts['diverged']} diverged, "
+            f"{self.counts['error']} errors, {done / elapsed:.2f} cases/s"
+        )
+        self.bar.update(done, note)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
 def _run(args: argparse.Namespace) -> int:
-    from hha_ctrl.sweep import (
-        ClusterConfig,
-        ProgressBar,
-        SweepRunConfig,
-        expand_cases,
-        format_summary,
-        read_results,
-        run_sweep,
-        summarize,
-    )
+    from fmu.select import resolve_fmu
+    from hha_ctrl.experiments.sweep.run import ClusterConfig, SweepRunConfig
 
     try:
-        spec = _spec(args)
-        run = SweepRunConfig(
-            out=args.out,
-            cluster=ClusterConfig(scheduler=args.scheduler, workers=args.workers),
-            fmu_path=args.fmu, resume=args.resume, retry_errors=args.retry_errors,
-        )  # fmt: skip
         if args.retry_errors and not args.resume:
             raise ValueError("--retry-errors needs --resume")
+        spec = _spec(args)
         if args.dry_run:
-            cases = expand_cases(spec)
-            done: set[str] = set()
-            if args.resume and args.out.exists():
-                done = {
-                    str(r["case_id"])
-                    for r in read_results(args.out).rows
-                    if r["status"] != "error" or not args.retry_errors
-                }
-            todo = [c for c in cases if c.case_id not in done]
-            print(f"{len(cases)} cases, {len(cases) - len(todo)} already in {args.out}")
-            for c in todo:
-                values = " ".join(f"{k}={v:g}" for k, v in c.parameters)
-                print(f"{c.case_id} {c.controller:8s} {values}")
-            return 0
+            return _dry_run(args, spec)
+        run = SweepRunConfig(
+            out=args.out, fmu_path=resolve_fmu(args.fmu),
+            cluster=ClusterConfig(scheduler=args.scheduler, workers=args.workers),
+            resume=args.resume, retry_errors=args.retry_errors,
+        )  # fmt: skip
     except (ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    bar = ProgressBar()
+    return _run_sweep(args, spec, run)
+
+
+def _run_sweep(args: argparse.Namespace, spec: object, run: object) -> int:
+    from hha_ctrl.experiments.sweep.report import format_summary, summarize
+    from hha_ctrl.experiments.sweep.run import run_sweep
+
+    bar = _SweepProgress()
     try:
-        outcome = run_sweep(spec, run, bar)
+        outcome = run_sweep(spec, run, bar)  # type: ignore[arg-type]
     except (ValueError, OSError) as exc:  # bad spec/table; scheduler unreachable (OSError)
         bar.close()
         print(f"error: {exc}", file=sys.stderr)
@@ -172,7 +207,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from hha_ctrl.sweep import format_summary, read_results, summarize
+    from hha_ctrl.experiments.sweep.report import format_summary, summarize
+    from hha_ctrl.experiments.sweep.table import read_results
 
     try:
         table = read_results(args.table)
@@ -186,14 +222,14 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _write_plots(table: object, directory: Path) -> None:
-    from hha_ctrl.sweep_plots import save_sweep_plots
+    from hha_ctrl.experiments.sweep.plots import save_sweep_plots
 
     for path in save_sweep_plots(table, directory):  # type: ignore[arg-type]
         print(f"wrote {path}")
 
 
 def _params(_args: argparse.Namespace) -> int:
-    from hha_ctrl.sweep import PARAMETERS
+    from hha_ctrl.experiments.sweep.spec import PARAMETERS
 
     for p in PARAMETERS.values():
         print(f"{p.name:16s} {p.unit:6s} {p.description} [{', '.join(p.controllers)}]")

@@ -1,0 +1,112 @@
+"""Robustness sweeps and Monte Carlo runs: many FMU co-simulations, in parallel on Dask.
+
+A sweep is a :class:`SweepSpec`: one or more controllers, grid axes (every combination
+of their values) and random axes (``samples`` draws from a seeded generator), over the
+parameters of :data:`PARAMETERS` (plant: payload, mass scale, disturbance gain, initial
+state; controller: K, Lambda, k, ESO bandwidth, fuzzy output scale). Cases are the
+product controllers x grid points x samples. Each case is one run of
+:func:`hha_ctrl.experiments.cosim.run_cosimulation` followed by
+:func:`hha_ctrl.experiments.metrics.joint_metrics`;
+its outcome is one row of the results table (CSV, :data:`FIXED_COLUMNS`, the parameter
+columns, then the per-joint metrics ``<metric>_<joint>``).
+
+Choices written down here (the issue is silent on them):
+
+* Case ids are a hash of what the run depends on (controller, effective parameter values
+  as ``repr`` floats, t_end, step), never of the case's position in the sweep. A
+  parameter that does not apply to a controller (Lambda for ``fsmc-eso``, the ESO
+  bandwidth for ``smc``, the fuzzy scale for the two others) is dropped from that
+  controller's cases, so cases that would only repeat each other collapse into one, and
+  its column is left empty. Resume matches ids, so a sweep can grow (more grid values,
+  more samples) and only the new cases run.
+* Random draws: sample ``i`` of parameter ``name`` comes from
+  ``numpy.random.default_rng([seed, i, crc32(name)])``, so a draw depends only on
+  (seed, sample, name): adding samples or parameters leaves earlier draws unchanged,
+  and all controllers see the same sampled plants (common random numbers).
+* Status of a case: ``completed`` (reached t_end), ``diverged`` (the run stopped early:
+  the plant left a stroke, went non-finite or the FMU refused a step; metrics are then
+  nan and ``t_reached`` says when) or ``error`` (an exception: e.g. a gain the controller
+  rejects for the step, or a lost worker), with the message in ``message``. No case is
+  dropped and none stops the sweep. Resume skips ``completed`` and ``diverged`` cases
+  (deterministic outcomes) and, with ``retry_errors``, reruns ``error`` ones.
+Modules: :mod:`~hha_ctrl.experiments.sweep.spec` (parameters, axes, spec, cases,
+parsing), :mod:`~hha_ctrl.experiments.sweep.table` (the results table and
+:func:`pending_cases`), :mod:`~hha_ctrl.experiments.sweep.run` (one case, Dask,
+:func:`run_sweep`), :mod:`~hha_ctrl.experiments.sweep.report` (summary),
+:mod:`~hha_ctrl.experiments.sweep.plots` and :mod:`~hha_ctrl.experiments.sweep.commands`.
+
+* Execution: :class:`distributed.LocalCluster` with one worker process per core and
+  ``threads_per_worker=1`` (a pythonfmu FMU runs Python code: threads would only share
+  one GIL), started for the run and closed after it; or an existing cluster by scheduler
+  address. The FMU is read once on the client and sent to every worker once, inside a
+  :class:`FmuPlugin` (a ``WorkerPlugin``; the scheduler also hands it to workers that
+  join later). The plugin writes the bytes to the worker's local directory under their
+  SHA-256 and each task only carries that hash. Building on the workers instead would
+  need pythonfmu there and could produce a different FMU; scattering the bytes as data
+  would not reach workers that join later without a transfer per worker on first use.
+  Workers need ``hha-cosim`` installed (the code, not the FMU, is theirs).
+* The table on disk is appended to and flushed after every case (an interrupted sweep
+  loses at most the running cases) and rewritten at the end, one row per case id (the
+  latest), spec order first, then rows of cases the spec no longer names.
+"""
+
+from hha_ctrl.experiments.sweep.report import (
+    ControllerSummary,
+    format_summary,
+    summarize,
+    worst_joint,
+)
+from hha_ctrl.experiments.sweep.run import (
+    ClusterConfig,
+    FmuPlugin,
+    ProgressCallback,
+    SweepOutcome,
+    SweepRunConfig,
+    fmu_digest,
+    run_case,
+    run_case_on_worker,
+    run_sweep,
+)
+from hha_ctrl.experiments.sweep.spec import (
+    DISTRIBUTIONS,
+    PARAMETERS,
+    GridAxis,
+    RandomAxis,
+    SweepCase,
+    SweepParameter,
+    SweepSpec,
+    case_id,
+    controller_config,
+    cosim_config,
+    expand_cases,
+    linspace,
+    load_spec,
+    parse_grid_option,
+    parse_random_option,
+    spec_from_mapping,
+)
+from hha_ctrl.experiments.sweep.table import (
+    FIXED_COLUMNS,
+    METRIC_COLUMNS,
+    METRIC_FIELDS,
+    STATUSES,
+    STRING_COLUMNS,
+    CaseResult,
+    ResultTable,
+    pending_cases,
+    read_results,
+    result_row,
+    table_columns,
+    write_results,
+)
+
+__all__ = [
+    "DISTRIBUTIONS", "FIXED_COLUMNS", "METRIC_COLUMNS", "METRIC_FIELDS", "PARAMETERS",
+    "STATUSES", "STRING_COLUMNS", "CaseResult", "ClusterConfig", "ControllerSummary",
+    "FmuPlugin", "GridAxis", "ProgressCallback", "RandomAxis", "ResultTable", "SweepCase",
+    "SweepOutcome", "SweepParameter", "SweepRunConfig", "SweepSpec", "case_id",
+    "controller_config", "cosim_config", "expand_cases", "fmu_digest", "format_summary",
+    "linspace", "load_spec", "parse_grid_option", "parse_random_option", "pending_cases",
+    "read_results", "result_row", "run_case", "run_case_on_worker", "run_sweep",
+    "spec_from_mapping", "summarize", "table_columns", "worst_joint", "write_results",
+]  # fmt: skip

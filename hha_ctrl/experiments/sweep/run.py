@@ -1,0 +1,323 @@
+"""Running a sweep: each case one co-simulation, on Dask or in this process.
+
+Execution: :class:`distributed.LocalCluster` with one worker process per core and
+``threads_per_worker=1`` (a pythonfmu FMU runs Python code: threads would only share
+one GIL), started for the run and closed after it; or an existing cluster by scheduler
+address. The FMU is read once on the client and sent to every worker once, inside a
+:class:`FmuPlugin` (a ``WorkerPlugin``; the scheduler also hands it to workers that
+join later). The plugin writes the bytes to the worker's local directory under their
+SHA-256 and each task only carries that hash. Building on the workers instead would
+need pythonfmu there and could produce a different FMU; scattering the bytes as data
+would not reach workers that join later without a transfer per worker on first use.
+Workers need ``hha-cosim`` installed (the code, not the FMU, is theirs). The caller
+gives the FMU file (``SweepRunConfig.fmu_path``); nothing here builds one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import hashlib
+import math
+import os
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from distributed.diagnostics.plugin import WorkerPlugin
+
+from hha_ctrl.experiments.sweep.spec import (
+    PARAMETERS,
+    SweepCase,
+    SweepSpec,
+    controller_config,
+    cosim_config,
+    expand_cases,
+)
+from hha_ctrl.experiments.sweep.table import (
+    CaseResult,
+    ResultTable,
+    _cell,
+    pending_cases,
+    read_results,
+    result_row,
+    table_columns,
+    write_results,
+)
+
+
+def run_case(case: SweepCase, fmu_path: Path) -> CaseResult:
+    """Co-simulate one case with the FMU at ``fmu_path`` and compute its metrics.
+
+    Never raises for a bad case: exceptions become ``status = "error"``.
+    """
+    start = time.perf_counter()
+    try:
+        from hha_ctrl.controllers import SlidingModeController
+        from hha_ctrl.experiments.cosim import run_cosimulation
+        from hha_ctrl.experiments.metrics import joint_metrics
+
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            config = cosim_config(case)
+            controller = SlidingModeController(
+                controller_config(case.controller, case.values), step=case.step
+            )
+            result = run_cosimulation(Path(fmu_path), controller, config)
+        notes = "; ".join(f"{w.category.__name__}: {w.message}" for w in caught)
+        message = result.message + (f" [{notes}]" if notes else "")
+        t_reached = float(result.data["time"][-1]) if len(result.data) else math.nan
+        if result.completed:
+            metrics = joint_metrics(result.data, case.controller)
+            return CaseResult(
+                case, "completed", message, t_reached, metrics, time.perf_counter() - start
+            )
+        return CaseResult(case, "diverged", message, t_reached, None, time.perf_counter() - start)
+    except Exception as exc:
+        return CaseResult(
+            case, "error", f"{type(exc).__name__}: {exc}", math.nan, None,
+            time.perf_counter() - start,
+        )  # fmt: skip
+
+
+# --------------------------------------------------------------------------- FMU on workers
+
+#: FMU files written by :class:`FmuPlugin` in this (worker) process: SHA-256 -> path.
+_WORKER_FMUS: dict[str, Path] = {}
+
+
+def fmu_digest(content: bytes) -> str:
+    """SHA-256 of an FMU's bytes, hex."""
+    return hashlib.sha256(content).hexdigest()
+
+
+class FmuPlugin(WorkerPlugin):
+    """Worker plugin that writes the FMU's bytes once into each worker's local directory.
+
+    Registered with ``Client.register_plugin``; it is sent to every worker once (and by
+    the scheduler to workers that join later). Tasks name the FMU by its SHA-256 only.
+    """
+
+    def __init__(self, content: bytes) -> None:
+        """content: the FMU file's bytes."""
+        self.content = content
+        self.digest = fmu_digest(content)
+        self.name = f"hha-fmu-{self.digest[:16]}"
+
+    def setup(self, worker: Any) -> None:
+        """Write ``<local_directory>/hha-fmu/<sha256>.fmu`` (atomically) if missing."""
+        directory = Path(worker.local_directory) / "hha-fmu"
+        directory.mkdir(parents=True, exist_ok=True)
+        path = directory / f"{self.digest}.fmu"
+        if not path.is_file() or fmu_digest(path.read_bytes()) != self.digest:
+            tmp = directory / f".{self.digest}.{os.getpid()}.tmp"
+            tmp.write_bytes(self.content)
+            os.replace(tmp, path)
+        _WORKER_FMUS[self.digest] = path
+
+    def teardown(self, worker: Any) -> None:
+        """Forget the path (the worker's local directory is removed with the worker)."""
+        _WORKER_FMUS.pop(self.digest, None)
+
+
+def run_case_on_worker(case: SweepCase, digest: str) -> CaseResult:
+    """:func:`run_case` with the FMU that :class:`FmuPlugin` placed on this worker."""
+    path = _WORKER_FMUS.get(digest)
+    if path is None:
+        return CaseResult(
+            case, "error", f"RuntimeError: FMU {digest[:16]} is not installed on this worker",
+            math.nan, None, 0.0,
+        )  # fmt: skip
+    return run_case(case, path)
+
+
+
+
+
+@dataclass(frozen=True)
+class ClusterConfig:
+    """Where the cases run."""
+
+    scheduler: str | None = None
+    """Address of an existing Dask scheduler (e.g. ``tcp://host:8786``); None = start a
+    LocalCluster for the run."""
+    workers: int | None = None
+    """Worker processes of the LocalCluster (one thread each); None = one per core;
+    0 = no Dask, cases one after another in this process. Ignored with ``scheduler``."""
+
+    def __post_init__(self) -> None:
+        w = self.workers
+        if w is not None and (isinstance(w, bool) or not isinstance(w, int) or w < 0):
+            raise ValueError(f"ClusterConfig.workers must be an integer >= 0, got {w!r}")
+        if self.scheduler is not None and not self.scheduler.strip():
+            raise ValueError("ClusterConfig.scheduler must be an address, got an empty string")
+
+
+@dataclass(frozen=True)
+class SweepRunConfig:
+    """How a sweep runs and where its table goes."""
+
+    out: Path
+    """Results table (CSV)."""
+    fmu_path: Path
+    """The FMU file (the command line finds it with ``fmu.select.resolve_fmu``)."""
+    cluster: ClusterConfig = field(default_factory=ClusterConfig)
+    """Local cluster or an existing scheduler."""
+    resume: bool = False
+    """Continue an existing table: skip its completed and diverged cases. Without it an
+    existing ``out`` is an error."""
+    retry_errors: bool = False
+    """With resume: run again the cases recorded with status ``error``."""
+
+
+@dataclass(frozen=True)
+class SweepOutcome:
+    """What :func:`run_sweep` did."""
+
+    table: ResultTable
+    """The final table (every recorded case)."""
+    path: Path
+    """Where it was written."""
+    cases: int
+    """Cases in the spec."""
+    ran: int
+    """Cases run now."""
+    skipped: int
+    """Cases found finished in the existing table."""
+    workers: int
+    """Worker processes used (0 = in this process)."""
+    startup_seconds: float
+    """Time to start (or connect to) the cluster and install the FMU, s."""
+    run_seconds: float
+    """Time from the first submission to the last result, s."""
+
+    @property
+    def cases_per_second(self) -> float:
+        """Throughput of this run (``ran / run_seconds``), 1/s."""
+        return self.ran / self.run_seconds if self.run_seconds > 0 else math.nan
+
+
+ProgressCallback = Callable[[CaseResult, int, int], None]
+"""Called after each case with (result, cases done, cases to do)."""
+
+
+
+def run_sweep(
+    spec: SweepSpec, run: SweepRunConfig, progress: ProgressCallback | None = None
+) -> SweepOutcome:
+    """Run every case of ``spec`` not yet in the table ``run.out`` and write the table.
+
+    Raises ValueError for an existing table with rows without ``resume``, a table computed with a
+    different FMU, or a missing FMU file. Cases never raise (see :func:`run_case`); a
+    KeyboardInterrupt stops the sweep with every finished case on disk.
+    """
+    out = Path(run.out)
+    fmu_path = Path(run.fmu_path)
+    if not fmu_path.is_file():
+        raise ValueError(f"SweepRunConfig.fmu_path: no FMU file at {fmu_path}")
+    content = fmu_path.read_bytes()
+    digest = fmu_digest(content)
+    cases = expand_cases(spec)
+    existing: tuple[dict[str, str | float], ...] = ()
+    old_columns: tuple[str, ...] = ()
+    if out.exists():
+        table = read_results(out)
+        if table.rows and not run.resume:
+            raise ValueError(f"{out} exists; pass resume (--resume) to continue it")
+        old_columns, existing = table.columns, table.rows
+        other = sorted({str(r.get("fmu_sha256")) for r in existing} - {digest})
+        if other:
+            raise ValueError(
+                f"{out} holds results of another FMU (sha256 {', '.join(o[:16] for o in other)}, "
+                f"now {digest[:16]}); write the new sweep to another table"
+            )
+    todo = pending_cases(cases, existing, run.retry_errors)
+    columns = table_columns(
+        {*spec.parameter_names, *(c for c in old_columns if c in PARAMETERS)}
+    )
+    results: dict[str, dict[str, str | float]] = {str(r["case_id"]): dict(r) for r in existing}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_results(out, columns, results.values())  # header (and any new column) up front
+    startup = time.perf_counter()
+    workers = 0
+    run_start = startup
+    with out.open("a", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f)
+
+        def record(result: CaseResult, n_done: int) -> None:
+            row = result_row(result, digest)
+            results[result.case.case_id] = row
+            writer.writerow([_cell(row.get(c)) for c in columns])
+            f.flush()
+            if progress is not None:
+                progress(result, n_done, len(todo))
+
+        if todo and run.cluster.workers == 0 and run.cluster.scheduler is None:
+            run_start = time.perf_counter()
+            for n, case in enumerate(todo, start=1):
+                record(run_case(case, fmu_path), n)
+        elif todo:
+            workers, run_start = _run_on_dask(todo, content, run.cluster, record)
+    run_seconds = time.perf_counter() - run_start
+    startup_seconds = run_start - startup
+    order = [c.case_id for c in cases]
+    ordered = [results[i] for i in order if i in results]
+    ordered += [r for i, r in results.items() if i not in set(order)]
+    write_results(out, columns, ordered)
+    return SweepOutcome(
+        table=ResultTable(columns, tuple(ordered)), path=out, cases=len(cases), ran=len(todo),
+        skipped=len(cases) - len(todo), workers=workers, startup_seconds=startup_seconds,
+        run_seconds=run_seconds,
+    )  # fmt: skip
+
+
+
+def _run_on_dask(
+    todo: Sequence[SweepCase],
+    content: bytes,
+    cluster_config: ClusterConfig,
+    record: Callable[[CaseResult, int], None],
+) -> tuple[int, float]:
+    """Run ``todo`` on Dask, calling ``record`` as results arrive; (workers, start time)."""
+    from distributed import Client, LocalCluster, as_completed
+
+    with contextlib.ExitStack() as stack:
+        if cluster_config.scheduler is not None:
+            client = stack.enter_context(Client(cluster_config.scheduler))
+        else:
+            n = cluster_config.workers or os.cpu_count() or 1
+            cluster = stack.enter_context(
+                LocalCluster(
+                    n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+                )
+            )
+            client = stack.enter_context(Client(cluster))
+        plugin = FmuPlugin(content)
+        client.register_plugin(plugin)
+        workers = len(client.scheduler_info(n_workers=-1)["workers"])
+        start = time.perf_counter()
+        futures = client.map(
+            run_case_on_worker, list(todo), digest=plugin.digest, pure=False,
+            key=[f"hha-case-{c.case_id}" for c in todo],
+        )  # fmt: skip
+        case_of = {fut.key: case for fut, case in zip(futures, todo, strict=True)}
+        n_done = 0
+        try:
+            for fut in as_completed(futures):
+                try:
+                    result = fut.result()
+                except Exception as exc:  # lost worker, unpicklable result, ...
+                    result = CaseResult(
+                        case_of[fut.key], "error", f"{type(exc).__name__}: {exc}",
+                        math.nan, None, math.nan,
+                    )  # fmt: skip
+                n_done += 1
+                record(result, n_done)
+                fut.release()
+        finally:
+            client.cancel(futures)
+    return workers, start
+
