@@ -70,20 +70,21 @@ def test_outputs_equal_the_in_process_controller(controller_instance, measured, 
 def test_fuzzy_reading_parameters_select_the_named_readings(
     controller_instance, measured, reading, shape
 ) -> None:
-    from hha_ctrl.controllers import FsmcEsoConfig, SlidingModeController
+    from hha_ctrl.config import ControllerConfig
+    from hha_ctrl.controllers import SlidingModeController
+    from hha_ctrl.eso import EsoConfig
     from hha_ctrl.fuzzy import FuzzySchedulerConfig, reading_names
 
     ctrl = controller_instance(f"reading_{reading}")
     ctrl.initialize(fuzzy_reading=reading_names().index(reading) + 1,
                     fuzzy_shape=("neighbour", "equal").index(shape) + 1)  # fmt: skip
     fmu_out = _feed(ctrl, measured, 0, 60)
-    law = SlidingModeController(
-        FsmcEsoConfig(scheduler=FuzzySchedulerConfig.from_reading(reading, shape)), H
-    )
+    scheduler = FuzzySchedulerConfig.from_reading(reading, shape)
+    law = SlidingModeController(ControllerConfig(switching=scheduler, observer=EsoConfig()), H)
     for n, row in enumerate(measured[:60]):
-        law.step(n * H, tuple(row[f"q{j}"] for j in (1, 2, 3)),
-                 tuple(row[f"dq{j}"] for j in (1, 2, 3)))  # fmt: skip
-        assert list(fmu_out[n][9:12]) == list(law.signals.lam), n
+        s = law.step(n * H, tuple(row[f"q{j}"] for j in (1, 2, 3)),
+                     tuple(row[f"dq{j}"] for j in (1, 2, 3)))  # fmt: skip
+        assert list(fmu_out[n][9:12]) == list(s.switching_gain), n
     assert np.max(np.abs(fmu_out[:, 9:12] - _feed_default(controller_instance, measured))) > 0.1
 
 
@@ -282,7 +283,7 @@ def test_c_master_runs_the_closed_loop_of_both_fmus(
     import sysconfig
     import zipfile
 
-    from hha_ctrl.cosim import CosimConfig, simulate
+    from hha_ctrl.experiments.cosim import CosimConfig, simulate
 
     gcc = shutil.which("gcc")
     assert gcc is not None, "the C-host test needs gcc on PATH"
@@ -304,7 +305,7 @@ def test_c_master_runs_the_closed_loop_of_both_fmus(
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr
     rows = np.array([[float(x) for x in line.split()[1:]] for line in run.stdout.splitlines()
                      if line.startswith("ROW ")])  # fmt: skip
-    ref = simulate("fsmc-eso", CosimConfig(t_end=0.5, fmu_path=hha_fmu_path)).data
+    ref = simulate("fsmc-eso", hha_fmu_path, CosimConfig(t_end=0.5)).data
     names = ["time", "q1", "q2", "q3", "tau1", "tau2", "tau3", "lambda1", "lambda2", "lambda3"]
     assert rows.shape == (501, 10)
     assert np.array_equal(rows, np.column_stack([ref[n] for n in names]))
