@@ -39,6 +39,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ssp.add_argument("--demo-plant", action="store_true",
                      help="use the demo plant MassDamper3 (FSMC-ESO with a matching "
                      "mass-damper-load nominal model) instead of the HHA arm")  # fmt: skip
+    ssp.add_argument("--fmu", default=None, metavar="FMU",
+                     help="plant FMU of the HHA loop: 'python' (the default, build/HHA.fmu) "
+                     "or an FMU file with the HHA plant's variables")  # fmt: skip
     ssp.add_argument("-o", "--output", type=Path, default=None, metavar="PATH",
                      help="SSP file to write, must end in .ssp (default: "
                      "build/HHA_closed_loop.ssp or build/MassDamper3_closed_loop.ssp)")  # fmt: skip
@@ -71,6 +74,8 @@ def _run_build_fmu(args: argparse.Namespace) -> int:
 def _run_build_ssp(args: argparse.Namespace) -> int:
     import time
 
+    from fmu.build import ensure_controller_fmu, ensure_demo_plant_fmu
+    from fmu.select import resolve_fmu
     from fmu.ssp import build_ssp, default_ssp_path
 
     plant = "demo" if args.demo_plant else "hha"
@@ -78,9 +83,17 @@ def _run_build_ssp(args: argparse.Namespace) -> int:
     if dest.suffix != ".ssp":
         print(f"hha build-ssp: -o/--output must end in .ssp, got {str(dest)!r}")
         return 2
+    if args.demo_plant and args.fmu is not None:
+        print("hha build-ssp: --fmu chooses the HHA plant; it cannot be combined with --demo-plant")
+        return 2
     print(f"building {dest} ...", flush=True)
     start = time.perf_counter()
-    path = build_ssp(dest, plant)
+    try:
+        plant_fmu = ensure_demo_plant_fmu() if args.demo_plant else resolve_fmu(args.fmu)
+        path = build_ssp(dest, plant, fmus=(ensure_controller_fmu(), plant_fmu))
+    except ValueError as exc:
+        print(f"hha build-ssp: {exc}")
+        return 2
     size_kb = path.stat().st_size / 1024
     print(f"wrote {path} ({size_kb:.0f} kB) in {time.perf_counter() - start:.1f} s")
     return 0

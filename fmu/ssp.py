@@ -197,6 +197,29 @@ def validate_ssd(xml: bytes) -> list[str]:
     return [f"line {e.line}: {e.message}" for e in schema.error_log]
 
 
+def _check_interface(fmu_file: Path, component: str, xml: bytes) -> None:
+    """Raise ValueError unless ``fmu_file`` has every connector and parameter the SSD
+    names for ``component``."""
+    from fmpy import read_model_description
+
+    try:
+        names = {v.name for v in read_model_description(str(fmu_file)).modelVariables}
+    except Exception as exc:  # not a zip, no or bad modelDescription.xml
+        raise ValueError(f"{fmu_file} is not a readable FMU: {exc}") from exc
+    root = ET.fromstring(xml)
+    wanted = {
+        c.get("name")
+        for comp in root.iter(_tag("ssd", "Component")) if comp.get("name") == component
+        for c in comp.iter(_tag("ssd", "Connector"))
+    }  # fmt: skip
+    wanted |= {p.get("name", "").split(".", 1)[1] for p in root.iter(_tag("ssv", "Parameter"))
+               if p.get("name", "").startswith(f"{component}.")}  # fmt: skip
+    missing = sorted(wanted - names)
+    if missing:
+        raise ValueError(f"{fmu_file} cannot be the {component} of this SSP: it has no "
+                         f"variable(s) {', '.join(missing)}")  # fmt: skip
+
+
 def build_ssp(
     dest: Path,
     plant: str = "hha",
@@ -220,6 +243,8 @@ def build_ssp(
     if fmus is None:
         plant_fmu = ensure_fmu() if plant == "hha" else ensure_demo_plant_fmu()
         fmus = (ensure_controller_fmu(), plant_fmu)
+    for fmu_file, component in zip(fmus, ("controller", "plant"), strict=True):
+        _check_interface(Path(fmu_file), component, xml)
     plant_name = "HHA.fmu" if plant == "hha" else "MassDamper3.fmu"
     entries = {
         SSD_NAME: xml,

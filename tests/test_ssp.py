@@ -187,6 +187,23 @@ def test_cli_errors_are_one_line(tmp_path: Path, capsys) -> None:
     assert "must end in .ssp" in capsys.readouterr().out
 
 
+def test_build_ssp_takes_the_plant_fmu_from_the_resolver(
+    tmp_path: Path, hha_fmu_path: Path, demo_plant_fmu_path: Path, capsys
+) -> None:
+    """``--fmu`` picks the HHA loop's plant like every other command (fmu.select); an FMU
+    without the HHA plant's variables is refused with a one-line message."""
+    out = tmp_path / "loop.ssp"
+    assert main(["build-ssp", "--fmu", str(hha_fmu_path), "-o", str(out)]) == 0
+    with zipfile.ZipFile(out) as zf:
+        assert zf.read("resources/HHA.fmu") == hha_fmu_path.read_bytes()
+    capsys.readouterr()
+    assert main(["build-ssp", "--fmu", str(demo_plant_fmu_path), "-o", str(out)]) == 2
+    assert "cannot be the plant of this SSP: it has no variable(s) disturbance_gain" in (
+        capsys.readouterr().out
+    )
+    assert main(["build-ssp", "--demo-plant", "--fmu", "python", "-o", str(out)]) == 2
+
+
 def test_build_ssp_is_reproducible_and_the_cli_writes_it(
     ssp_path: Path, tmp_path: Path, controller_fmu_path: Path, hha_fmu_path: Path, capsys
 ) -> None:
