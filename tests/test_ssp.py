@@ -216,3 +216,14 @@ def test_build_ssp_is_reproducible_and_the_cli_writes_it(
     assert f"wrote {out}" in capsys.readouterr().out
     with zipfile.ZipFile(out) as zf:
         assert "resources/MassDamper3.fmu" in zf.namelist()
+
+
+def test_a_refused_parameter_ends_the_ssp_run_with_the_fmu_message(ssp_path: Path) -> None:
+    from hha_ctrl.experiments.ssp_master import SspRun, run_ssp
+
+    result = run_ssp(ssp_path, SspRun(parameters={"controller.surface_gain1": -1.0}))
+    assert not result.completed and len(result.data) == 0
+    assert "controller refused the step at t = 0.000000 s" in result.message
+    assert "surface_gain1 = -1.0 1/s is not allowed" in result.message
+    with pytest.raises(ValueError, match="no variable 'gain'"):
+        run_ssp(ssp_path, SspRun(parameters={"controller.gain": 1.0}))

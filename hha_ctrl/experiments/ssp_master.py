@@ -49,12 +49,25 @@ class _Component:
     """One instantiated component FMU of the system."""
 
     name: str
+    """Element name in the SSD."""
     fmu: Any
+    """The ``fmpy.fmi2.FMU2Slave``."""
     variables: dict[str, Any]
+    """Model variables by name (fmpy's ``ScalarVariable``)."""
     unzipdir: str
+    """Where the FMU was extracted (removed at the end)."""
+    model_identifier: str
+    """The FMU's co-simulation model identifier."""
     inputs: list[tuple[str, str, str]] = field(default_factory=list)
     """(input name, source component, source output) per connected input."""
+    batches: list[tuple[str, list[int], list[int]]] = field(default_factory=list)
+    """(source component, its output references, this FMU's input references)."""
+    log: list[str] = field(default_factory=list)
+    """The FMU's log messages."""
+    callbacks: Any = None
+    """The FMI callbacks (kept alive as long as the instance)."""
     initialized: bool = False
+    """True between initialization and terminate."""
 
 
 def _typed(variable: Any, value: Any) -> Any:
@@ -189,10 +202,9 @@ def _instantiate(ssd: Any, ssp_dir: str, components: list[_Component]) -> None:
         fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, instanceName=element.name,
                         modelIdentifier=md.coSimulation.modelIdentifier)  # fmt: skip
         component = _Component(element.name, fmu, {v.name: v for v in md.modelVariables},
-                               unzipdir)  # fmt: skip
-        component.model_identifier = md.coSimulation.modelIdentifier  # type: ignore[attr-defined]
+                               unzipdir, md.coSimulation.modelIdentifier)  # fmt: skip
         components.append(component)
-        log = component.log = []  # type: ignore[attr-defined]
+        log = component.log
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(
             lambda _env, _name, _status, _category, message, log=log: log.append(
@@ -202,7 +214,7 @@ def _instantiate(ssd: Any, ssp_dir: str, components: list[_Component]) -> None:
             defaultCallbacks.allocateMemory,
             defaultCallbacks.freeMemory,
         )
-        component.callbacks = callbacks  # type: ignore[attr-defined]  # keep alive
+        component.callbacks = callbacks  # keep alive
         fmu.instantiate(callbacks=callbacks, loggingOn=True)  # else the FMUs drop messages
     by_name = {c.name: c for c in components}
     for connection in ssd.system.connections:
@@ -217,12 +229,12 @@ def _instantiate(ssd: Any, ssp_dir: str, components: list[_Component]) -> None:
             src, dst = batches.setdefault(source, ([], []))
             src.append(by_name[source].variables[output].valueReference)
             dst.append(c.variables[name].valueReference)
-        c.batches = [(s, a, b) for s, (a, b) in batches.items()]  # type: ignore[attr-defined]
+        c.batches = [(s, a, b) for s, (a, b) in batches.items()]
 
 
 def _controller_of(components: list[_Component]) -> _Component:
     for c in components:
-        if c.model_identifier == CONTROLLER_IDENTIFIER:  # type: ignore[attr-defined]
+        if c.model_identifier == CONTROLLER_IDENTIFIER:
             return c
     raise ValueError(f"the SSP has no component with the FMU {CONTROLLER_IDENTIFIER}")
 
@@ -243,7 +255,7 @@ def _initialize(components: list[_Component], values: dict[str, Any], t0: float)
             c.fmu.enterInitializationMode()
             c.fmu.exitInitializationMode()
         except FMICallException as exc:
-            detail = " ".join(m for m in c.log[-3:] if m) or str(exc)  # type: ignore[attr-defined]
+            detail = " ".join(m for m in c.log[-3:] if m) or str(exc)
             raise ValueError(f"{c.name} failed to initialize: {detail}") from exc
         c.initialized = True
 
@@ -270,7 +282,7 @@ def _loop(order: list[_Component], cfg: CosimConfig, hook: Any) -> tuple[list, b
             try:
                 component.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
             except FMICallException as exc:
-                detail = " ".join(m for m in component.log[-3:] if m) or str(exc)  # type: ignore[attr-defined]
+                detail = " ".join(m for m in component.log[-3:] if m) or str(exc)
                 return rows, False, f"stopped: {component.name} refused the step at " \
                                     f"t = {t:.6f} s ({detail})"  # fmt: skip
             if component is controller:
@@ -282,7 +294,7 @@ def _loop(order: list[_Component], cfg: CosimConfig, hook: Any) -> tuple[list, b
 
 def _set_inputs(component: _Component, by_name: dict[str, _Component]) -> None:
     """Copy the connected outputs to ``component``'s inputs (one get/set per source)."""
-    for source, src_vrs, dst_vrs in component.batches:  # type: ignore[attr-defined]
+    for source, src_vrs, dst_vrs in component.batches:
         component.fmu.setReal(dst_vrs, by_name[source].fmu.getReal(src_vrs))
 
 
