@@ -121,13 +121,14 @@ def test_fmpy_simulate_ssp_is_the_python_master_one_step_late(
     from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
 
     parameters = read_ssd(str(ssp_path)).system.parameterBindings[0].parameterValues[0]
-    a = simulate_ssp(str(ssp_path), stop_time=4.0, step_size=H, parameter_set=parameters)
+    # 2 s of the paper scenario (the delay's largest effect is in the first 0.3 s)
+    a = simulate_ssp(str(ssp_path), stop_time=2.0, step_size=H, parameter_set=parameters)
     late = OneStepLate("fsmc-eso")
-    ref = run_cosimulation(hha_fmu_path, late, CosimConfig()).data  # type: ignore[arg-type]
+    ref = run_cosimulation(hha_fmu_path, late, CosimConfig(t_end=2.0)).data  # type: ignore[arg-type]
     computed = np.array(late.computed)
     # fmpy's row k (time t_k) holds the connector values after step k: q(t_{k+1}) and the
-    # thrust computed at t_k. Its time is accumulated (t += h), so it runs 4001 steps.
-    n = 4000
+    # thrust computed at t_k. Its time is accumulated (t += h): it may run one step more.
+    n = 2000
     assert len(a) >= n and np.max(np.abs(a["time"][:n] - ref["time"][:n])) < 1e-12
     for j in (1, 2, 3):
         assert np.max(np.abs(a[f"plant.q{j}"][:n] - ref[f"q{j}"][1 : n + 1])) <= 1e-9
