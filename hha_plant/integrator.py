@@ -103,30 +103,55 @@ def _stick_ratio(x: State6, tau: Vector3, p: ArmParams, signs: Vector3, stuck: F
     return _accel_stuck(*x, *tau, p, *signs, stuck)[3 + j]
 
 
+#: Modes a tube at rest can take, in the order ``_resolve_rest`` tries them: held by
+#: friction (0), or sliding off forwards (+1) or backwards (-1).
+REST_MODES = (0.0, 1.0, -1.0)
+
+
+def _modes_consistent(
+    x: State6, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3, check: list[int]
+) -> bool:
+    """Whether the tubes in ``check`` (all at rest) are in a Filippov-consistent mode: a
+    held tube needs at most the Coulomb force (|s*| <= 1), a sliding one accelerates the
+    way its Coulomb sign says it moves (a_j s_j > 0)."""
+    acc = _accel_stuck(*x, *tau, p, *signs, stuck)
+    for j in check:
+        if stuck[j]:
+            if abs(acc[3 + j]) > 1.0:
+                return False
+        elif acc[j] * signs[j] <= 0.0:
+            return False
+    return True
+
+
 def _resolve_rest(
     x: State6, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3, at_rest: list[int]
 ) -> tuple[Vector3, Flags3]:
-    """Modes of tubes at rest (v = 0). eq. (20)'s sgn(0) is, in Filippov's sense, any value
-    in [-1, 1]: a tube at rest sticks while the friction needed to hold it, s* times the
-    Coulomb force, is within the Coulomb force (|s*| <= 1); otherwise it moves off in the
-    direction it is pushed, sign(s*). All tubes at rest start held; those that slip are
-    released, and the check repeats with the new modes until nothing changes."""
+    """Modes of the tubes at rest (v = 0), all decided together.
+
+    eq. (20)'s sgn(0) is, in Filippov's sense, any value in [-1, 1]. The tubes at rest
+    then solve a small complementarity problem: each either sticks (acceleration 0, the
+    friction it needs within the Coulomb force) or slides with the full Coulomb force
+    against the direction it accelerates. It is the optimality condition of a strictly
+    convex problem (min 1/2 a'Ma - f'a + sum_j c_j |a_j|), so exactly one combination of
+    modes is consistent. With three tubes at most there are 3^3 combinations: they are
+    tried in a fixed order (``REST_MODES`` per tube, the first tube slowest), so sticking,
+    the common case, costs one evaluation. Deciding tube by tube instead can release a
+    tube in a direction that the next release reverses, and friction then pushes it along
+    its motion for the whole step (first-order error). If rounding leaves no combination
+    consistent (a tube exactly at its breakaway limit), every tube at rest is held."""
+    n = len(at_rest)
+    for code in range(3**n):
+        s, k = list(signs), list(stuck)
+        for position, j in enumerate(at_rest):
+            mode = REST_MODES[(code // 3 ** (n - 1 - position)) % 3]
+            s[j], k[j] = mode, mode == 0.0
+        modes = ((s[0], s[1], s[2]), (k[0], k[1], k[2]))
+        if _modes_consistent(x, tau, p, *modes, at_rest):
+            return modes
     s, k = list(signs), list(stuck)
-    for j in at_rest:  # first hold every tube at rest, then release those that slip
-        k[j] = True
-        s[j] = 0.0
-    for _ in range(3):
-        released = False
-        for j in at_rest:
-            if not k[j]:
-                continue
-            ratio = _stick_ratio(x, tau, p, (s[0], s[1], s[2]), (k[0], k[1], k[2]), j)
-            if abs(ratio) > 1.0:
-                k[j] = False
-                s[j] = 1.0 if ratio > 0 else -1.0
-                released = True
-        if not released:
-            break
+    for j in at_rest:
+        s[j], k[j] = 0.0, True
     return (s[0], s[1], s[2]), (k[0], k[1], k[2])
 
 
@@ -162,7 +187,11 @@ def _first_event(
     stuck: Flags3,
 ) -> tuple[float, int, str] | None:  # fmt: skip
     """Earliest (time s, joint, "reversal" | "breakaway") in (0, span] of the step from x
-    that ends at ``end`` with these modes, or None."""
+    that ends at ``end`` with these modes, or None.
+
+    A tube that starts the interval at rest (just released) has v_j(0) = 0, which is no
+    bracket; its reversal is searched as a root of v_j(t) / t, which starts at a_j(0)
+    (of the tube's sign, see ``_resolve_rest``) and has the same roots for t > 0."""
 
     def state(t: float) -> State6:
         return _rk4_frozen(x, t, tau, p, signs, stuck)
@@ -173,7 +202,13 @@ def _first_event(
     events: list[tuple[float, int, str]] = []
     for j in range(3):
         if not stuck[j] and end[3 + j] * signs[j] < 0.0:
-            t_j = _event_time(x[3 + j], end[3 + j], span, lambda t, j=j: state(t)[3 + j])
+            if x[3 + j] == 0.0:
+                a0 = _accel_stuck(*x, *tau, p, *signs, stuck)[j]
+                t_j = _event_time(
+                    a0, end[3 + j] / span, span, lambda t, j=j: state(t)[3 + j] / t
+                )
+            else:
+                t_j = _event_time(x[3 + j], end[3 + j], span, lambda t, j=j: state(t)[3 + j])
             events.append((t_j, j, "reversal"))
         elif stuck[j]:
             margin_end = slip_margin(end, j)
@@ -183,6 +218,27 @@ def _first_event(
                 )
                 events.append((t_j, j, "breakaway"))
     return min(events) if events else None
+
+
+def _after_event(
+    x: State6, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3, joint: int,
+    kind: str,
+) -> tuple[State6, Vector3, Flags3]:  # fmt: skip
+    """State and modes just after an event of ``joint`` at state x. A reversing tube is
+    brought to rest; then every tube at rest (it, and the stuck ones, whose holding force
+    the new mode changes) is decided again by ``_resolve_rest``. A breaking-away tube
+    slides off the way the friction it needed points, and the stuck ones are decided
+    again with it sliding."""
+    s, k = list(signs), list(stuck)
+    if kind == "reversal":
+        x = (*x[: 3 + joint], 0.0, *x[4 + joint :])  # type: ignore[assignment]
+        s[joint], k[joint] = 0.0, True
+    else:
+        ratio = _stick_ratio(x, tau, p, signs, stuck, joint)
+        s[joint], k[joint] = (1.0 if ratio > 0 else -1.0), False
+    at_rest = [j for j in range(3) if k[j]]
+    signs, stuck = (s[0], s[1], s[2]), (k[0], k[1], k[2])
+    return (x, *_resolve_rest(x, tau, p, signs, stuck, at_rest))
 
 
 def _substep(x: State6, dt: float, tau: Vector3, p: ArmParams) -> State6:
@@ -197,33 +253,19 @@ def _substep(x: State6, dt: float, tau: Vector3, p: ArmParams) -> State6:
     signs = (_sign(x[3]), _sign(x[4]), _sign(x[5]))
     if not p.disturbance_gain:
         return _rk4_frozen(x, dt, tau, p, signs)
-    stuck = NOT_STUCK
     at_rest = [j for j in range(3) if signs[j] == 0.0]
+    signs, stuck = _resolve_rest(x, tau, p, signs, NOT_STUCK, at_rest)
     remaining = dt
     for _ in range(MAX_EVENTS_PER_SUBSTEP):
-        if at_rest:
-            signs, stuck = _resolve_rest(x, tau, p, signs, stuck, at_rest)
-            at_rest = []
         end = _rk4_frozen(x, remaining, tau, p, signs, stuck)
         event = _first_event(x, end, remaining, tau, p, signs, stuck)
         if event is None:
             return end
         t_event, joint, kind = event
         x = _rk4_frozen(x, t_event, tau, p, signs, stuck)
-        s, k = list(signs), list(stuck)
-        if kind == "reversal":
-            x = (*x[: 3 + joint], 0.0, *x[4 + joint :])  # type: ignore[assignment]
-            s[joint] = 0.0
-            at_rest = [joint]
-        else:
-            ratio = _stick_ratio(x, tau, p, signs, stuck, joint)
-            k[joint] = False
-            s[joint] = 1.0 if ratio > 0 else -1.0
-        signs, stuck = (s[0], s[1], s[2]), (k[0], k[1], k[2])
+        x, signs, stuck = _after_event(x, tau, p, signs, stuck, joint, kind)
         remaining -= t_event
         if remaining <= EVENT_TIME_TOLERANCE * dt:
-            if at_rest:
-                _, stuck = _resolve_rest(x, tau, p, signs, stuck, at_rest)
             return x
     return _rk4_frozen(x, remaining, tau, p, signs, stuck)
 

@@ -4,9 +4,9 @@
 held over the step, eq. (20)'s Coulomb term as stick-slip friction), but integrates each
 smooth piece with ``scipy.integrate.solve_ivp`` (DOP853, tight tolerances) and finds the
 reversals and breakaways with solve_ivp's own event location. The mode rules at an event
-(who sticks, who moves off) are the plant's own (``_resolve_rest``); everything else is
-independent of the fixed-step integrator, so the two can be compared. Needs scipy; not
-part of the FMU.
+(who sticks, who moves off) are the plant's own (``_resolve_rest``, ``_after_event``);
+everything else is independent of the fixed-step integrator, so the two can be compared.
+Needs scipy; not part of the FMU.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from hha_plant.integrator import (
     NOT_STUCK,
     Flags3,
     StepResult,
+    _after_event,
     _resolve_rest,
     _stick_ratio,
 )
@@ -45,11 +46,10 @@ def reference_step(
     signs: Vector3 = (_sign(x[3]), _sign(x[4]), _sign(x[5]))
     stuck: Flags3 = NOT_STUCK
     at_rest = [j for j in range(3) if signs[j] == 0.0] if p.disturbance_gain else []
+    if at_rest:
+        signs, stuck = _resolve_rest(tuple(x), thrust, p, signs, stuck, at_rest)  # type: ignore[arg-type]
     t = 0.0
     for _ in range(MAX_EVENTS_PER_STEP):
-        if at_rest:
-            signs, stuck = _resolve_rest(tuple(x), thrust, p, signs, stuck, at_rest)  # type: ignore[arg-type]
-            at_rest = []
         modes = (signs, stuck)
 
         def rhs(_t: float, y: np.ndarray, modes: tuple = modes) -> np.ndarray:
@@ -69,7 +69,9 @@ def reference_step(
         )
         t = hit[0]
         x = np.array(sol.y_events[hit[1]][0], dtype=float)
-        signs, stuck, at_rest = _after_event(x, kinds[hit[1]], thrust, p, signs, stuck)
+        kind, joint = kinds[hit[1]]
+        after, signs, stuck = _after_event(tuple(x), thrust, p, signs, stuck, joint, kind)  # type: ignore[arg-type]
+        x = np.array(after, dtype=float)
         if h - t <= 1e-12 * h:
             break
     else:
@@ -106,21 +108,3 @@ def _events(
             kinds.append(("reversal", j))
     return events, kinds
 
-
-def _after_event(
-    x: np.ndarray, event: tuple[str, int], thrust: Vector3, p: ArmParams, signs: Vector3,
-    stuck: Flags3,
-) -> tuple[Vector3, Flags3, list[int]]:  # fmt: skip
-    """Modes after ``event`` at state ``x`` (a reversal zeroes that velocity in place)."""
-    kind, joint = event
-    s, k = list(signs), list(stuck)
-    at_rest: list[int] = []
-    if kind == "reversal":
-        x[3 + joint] = 0.0
-        s[joint] = 0.0
-        at_rest = [joint]
-    else:
-        ratio = _stick_ratio(tuple(x), thrust, p, signs, stuck, joint)  # type: ignore[arg-type]
-        k[joint] = False
-        s[joint] = 1.0 if ratio > 0 else -1.0
-    return (s[0], s[1], s[2]), (k[0], k[1], k[2]), at_rest

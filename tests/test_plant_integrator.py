@@ -159,14 +159,16 @@ def test_static_balance_with_eq20_sticks_at_rest() -> None:
     assert traj[-1][2][0] > 0.0
 
 
-def _computed_torque_run(substeps: int, p: hp.ArmParams) -> np.ndarray:
-    """2 s of the paper's trajectory under tau = M (qd'' + 400 e + 40 e') + C q' + G with no
-    compensation of eq. (20): the tubes reverse, stick and break away many times."""
+def _computed_torque_run(substeps: int, p: hp.ArmParams, h: float = 1e-3,
+                         t_end: float = 2.0) -> np.ndarray:  # fmt: skip
+    """The paper's trajectory from q(0) at rest under tau = M (qd'' + 400 e + 40 e') + C q'
+    + G with no compensation of eq. (20): the tubes are released at t = 0, reverse, stick
+    and break away many times. Rows (q1, q2, q3, dq1, dq2, dq3) at t = n h."""
     w = math.pi
     q, dq = hp.PAPER_INITIAL_POSITION, (0.0, 0.0, 0.0)
     rows = [(*q, *dq)]
-    for n in range(2000):
-        t = n * 1e-3
+    for n in range(round(t_end / h)):
+        t = n * h
         qd = (
             0.25 - 0.05 * math.sin(w * t),
             0.15 + 0.05 * math.sin(w * t),
@@ -180,7 +182,7 @@ def _computed_torque_run(substeps: int, p: hp.ArmParams) -> np.ndarray:
         )
         acc = [ad[i] + 400 * (qd[i] - q[i]) + 40 * (vd[i] - dq[i]) for i in range(3)]
         tau = hp.inverse_dynamics(q, dq, acc, p)
-        res = hp.rk4_step(t, q, dq, tau, 1e-3, p, substeps)
+        res = hp.rk4_step(t, q, dq, tau, h, p, substeps)
         q, dq = res.q, res.dq
         rows.append((*q, *dq))
     return np.array(rows)
@@ -194,3 +196,47 @@ def test_stick_slip_keeps_fourth_order_accuracy() -> None:
     assert np.abs(coarse[:, :3] - fine[:, :3]).max() < 1e-10
     # the scenario does exercise the friction: velocities change sign many times
     assert (np.diff(np.sign(fine[:, 3:]), axis=0) != 0).sum() > 10
+
+
+@pytest.mark.parametrize("gain", [0.0, 0.1, 0.25, 0.5, 1.0, 1.5, 2.0])
+def test_stick_slip_convergence_order_at_every_gain(gain: float) -> None:
+    """Fourth order at every disturbance gain and on every joint. A 10 ms communication step
+    (so the errors stand well above round-off) split into 1, 4 and 16 RK4 substeps, each
+    against 64 substeps: a fourth-order method shrinks the error 4^4 = 256 times per
+    4-fold refinement; the largest error over 2 s on each joint must shrink at least
+    4^3.5 = 128 times per refinement (order >= 3.5). With the tubes released at rest one by
+    one (issue #13) it was first order at gains below 1: about 4 times."""
+    p = P.replace(disturbance_gain=gain)
+    h = 1e-2
+    fine = _computed_torque_run(64, p, h)
+    errors = np.array(
+        [np.abs(_computed_torque_run(n, p, h)[:, :3] - fine[:, :3]).max(axis=0) for n in (1, 4, 16)]
+    )
+    order = np.log(errors[:-1] / errors[1:]) / np.log(4.0)
+    assert (errors[-1] > 1e-15).all(), errors  # still above round-off at 16 substeps
+    assert (order >= 3.5).all(), f"orders {order.round(2).tolist()}, errors {errors.tolist()}"
+    if gain > 0:  # every tube reverses and sticks in this run
+        velocity = fine[:, 3:]
+        assert ((np.diff(np.sign(velocity), axis=0) != 0).sum(axis=0) >= 3).all()
+        assert ((velocity == 0.0).sum(axis=0) >= 2).all()
+
+
+def test_tube_released_at_rest_that_reverses_in_the_same_substep() -> None:
+    """A state the computed-torque run at 10 ms and gain 0.1 passes through: tubes 1 and 2
+    at rest are released (tube 1 forwards, tube 2 backwards) and tube 1 reverses 8.8 ms
+    into the 10 ms step (and sticks).
+    Its reversal has no bracket at the release (v = 0); located anyway, the step stays
+    fourth order: halving the substep shrinks the error 2^3..2^5 times (a reversal found
+    at the start instead left dq wrong by 7e-6 m/s with one substep)."""
+    q = (0.2006480371880262, 0.19918306644295924, 0.08895778646704243)
+    dq = (0.0, 0.0, -0.09581656224429258)
+    tau = (-34.51334517841559, -24.195457020860943, 3.0975000731070805)
+    p = P.replace(disturbance_gain=0.1)
+    ref = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=256)
+    errors = []
+    for n in (1, 2, 4):
+        r = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=n)
+        errors.append(np.abs(np.array([*r.q, *r.dq]) - np.array([*ref.q, *ref.dq])).max())
+    order = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert ((order > 3) & (order < 5)).all(), (errors, order)
+    assert ref.dq[0] == 0.0  # tube 1 reversed and then stuck
