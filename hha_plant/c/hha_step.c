@@ -1,0 +1,336 @@
+/* One communication step of the HHA plant: the C twin of hha_plant/integrator.py (and of
+ * the parts of hha_plant/dynamics.py it calls). Each function names the Python function
+ * it mirrors; the arithmetic is written in the same order so that results are the same
+ * doubles. Python raises on a math domain error (acos, sqrt) or a division by zero; here
+ * those set the FE_INVALID / FE_DIVBYZERO flags, which hha_step() reads after each
+ * substep. Build with -ffp-contract=off (no fused multiply-add), as fmu/native.py does. */
+#include <fenv.h>
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#include "hha_step.h"
+
+#define MAX_EVENTS_PER_SUBSTEP 8    /* integrator.MAX_EVENTS_PER_SUBSTEP */
+#define EVENT_TIME_TOLERANCE 1e-12  /* integrator.EVENT_TIME_TOLERANCE */
+
+/* dynamics.DISTURBANCE_COEFFICIENTS: (constant N, viscous N s/m, sin(q) N, Coulomb N). */
+static const double DIST[3][4] = {{10.0, 20.0, 20.0, 5.0}, {10.0, 20.0, 20.0, 5.0},
+                                  {8.0, 15.0, 15.0, 3.0}};
+static const double REST_MODES[3] = {0.0, 1.0, -1.0}; /* integrator.REST_MODES */
+
+typedef struct {
+    double s[3]; /* Coulomb signs in {-1, 0, 1} */
+    int k[3];    /* stuck flags */
+} modes;
+
+/* dynamics._sign */
+static double sign_of(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0); }
+
+/* dynamics.solve_symmetric3 */
+static void solve_symmetric3(const double *m, const double *b, double *x) {
+    const double c11 = m[3] * m[5] - m[4] * m[4], c12 = m[2] * m[4] - m[1] * m[5];
+    const double c13 = m[1] * m[4] - m[2] * m[3];
+    const double det = m[0] * c11 + m[1] * c12 + m[2] * c13;
+    const double c22 = m[0] * m[5] - m[2] * m[2], c23 = m[1] * m[2] - m[0] * m[4];
+    const double c33 = m[0] * m[3] - m[1] * m[1];
+    const double inv = 1.0 / det;
+    x[0] = (c11 * b[0] + c12 * b[1] + c13 * b[2]) * inv;
+    x[1] = (c12 * b[0] + c22 * b[1] + c23 * b[2]) * inv;
+    x[2] = (c13 * b[0] + c23 * b[1] + c33 * b[2]) * inv;
+}
+
+/* dynamics._solve3 (Cramer's rule, general 3x3) */
+static void solve3(double a[3][3], const double *b, double *x) {
+    const double c11 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
+    const double c12 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
+    const double c13 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
+    const double inv = 1.0 / (a[0][0] * c11 + a[0][1] * c12 + a[0][2] * c13);
+    x[0] = (b[0] * c11 + b[1] * (a[0][2] * a[2][1] - a[0][1] * a[2][2]) +
+            b[2] * (a[0][1] * a[1][2] - a[0][2] * a[1][1])) * inv;
+    x[1] = (b[0] * c12 + b[1] * (a[0][0] * a[2][2] - a[0][2] * a[2][0]) +
+            b[2] * (a[0][2] * a[1][0] - a[0][0] * a[1][2])) * inv;
+    x[2] = (b[0] * c13 + b[1] * (a[0][1] * a[2][0] - a[0][0] * a[2][1]) +
+            b[2] * (a[0][0] * a[1][1] - a[0][1] * a[1][0])) * inv;
+}
+
+/* dynamics._accel_signed: accelerations with the Coulomb signs s given. */
+static void accel_signed(const hha_plant *p, const double *x, const double *tau,
+                         const double *s, double *acc) {
+    double t[12], b[3];
+    hha_dynamics_terms(x[0], x[1], x[2], x[3], x[4], x[5], p->c, t);
+    const double k = p->gain;
+    if (k != 0.0)
+        for (int j = 0; j < 3; j++)
+            t[6 + j] += k * (DIST[j][0] + DIST[j][1] * x[3 + j] + DIST[j][2] * sin(x[j]) +
+                             DIST[j][3] * s[j]);
+    for (int j = 0; j < 3; j++) b[j] = tau[j] - t[6 + j] - t[9 + j];
+    solve_symmetric3(t, b, acc);
+}
+
+/* dynamics._accel_stuck: accelerations (out[0..2]) with the stuck tubes held at rest, and
+ * the ratio s* of friction needed to Coulomb force of each stuck tube (out[3..5]). */
+static void accel_stuck(const hha_plant *p, const double *x, const double *tau,
+                        const modes *m, double *out) {
+    double t[12], f[3], rhs[3], rows[3][3], acc[3];
+    hha_dynamics_terms(x[0], x[1], x[2], x[3], x[4], x[5], p->c, t);
+    const double k = p->gain;
+    const double full[3][3] = {{t[0], t[1], t[2]}, {t[1], t[3], t[4]}, {t[2], t[4], t[5]}};
+    for (int j = 0; j < 3; j++)
+        f[j] = tau[j] - t[6 + j] - t[9 + j] -
+               k * (DIST[j][0] + DIST[j][1] * x[3 + j] + DIST[j][2] * sin(x[j]));
+    for (int j = 0; j < 3; j++) {
+        rhs[j] = f[j];
+        for (int i = 0; i < 3; i++) rows[j][i] = m->k[j] ? (i == j ? 1.0 : 0.0) : full[j][i];
+        if (m->k[j]) rhs[j] = 0.0;
+        else rhs[j] -= k * DIST[j][3] * m->s[j];
+    }
+    solve3(rows, rhs, acc);
+    for (int j = 0; j < 3; j++) {
+        out[j] = acc[j];
+        out[3 + j] = 0.0;
+        if (!m->k[j]) continue;
+        double applied = 0.0;
+        for (int i = 0; i < 3; i++) applied += full[j][i] * acc[i];
+        const double needed = f[j] - applied, coulomb = k * DIST[j][3];
+        out[3 + j] = coulomb > 0 ? needed / coulomb : copysign(INFINITY, needed);
+    }
+}
+
+static int any_stuck(const modes *m) { return m->k[0] || m->k[1] || m->k[2]; }
+
+/* integrator._rk4_frozen: one RK4 step of length dt with the modes held. */
+static void rk4_frozen(const hha_plant *p, const double *x, double dt, const double *tau,
+                       const modes *m, double *out) {
+    double a[6], b[6], c[6], d[6], y[6];
+    const int stuck = any_stuck(m);
+#define ACCEL(state, acc) \
+    (stuck ? accel_stuck(p, state, tau, m, acc) : accel_signed(p, state, tau, m->s, acc))
+    const double half = 0.5 * dt;
+    ACCEL(x, a);
+    for (int j = 0; j < 3; j++) y[j] = x[j] + half * x[3 + j], y[3 + j] = x[3 + j] + half * a[j];
+    ACCEL(y, b);
+    for (int j = 0; j < 3; j++) b[3 + j] = y[3 + j]; /* w = v + dt/2 a */
+    for (int j = 0; j < 3; j++) y[j] = x[j] + half * b[3 + j], y[3 + j] = x[3 + j] + half * b[j];
+    ACCEL(y, c);
+    for (int j = 0; j < 3; j++) c[3 + j] = y[3 + j]; /* x = v + dt/2 b */
+    for (int j = 0; j < 3; j++) y[j] = x[j] + dt * c[3 + j], y[3 + j] = x[3 + j] + dt * c[j];
+    ACCEL(y, d);
+#undef ACCEL
+    const double sixth = dt / 6.0;
+    for (int j = 0; j < 3; j++) {
+        const double v = x[3 + j], w = b[3 + j], xx = c[3 + j], yy = y[3 + j];
+        out[j] = x[j] + sixth * (v + 2 * w + 2 * xx + yy);
+        out[3 + j] = x[3 + j] + sixth * (a[j] + 2 * b[j] + 2 * c[j] + d[j]);
+    }
+}
+
+/* integrator._stick_ratio */
+static double stick_ratio(const hha_plant *p, const double *x, const double *tau,
+                          const modes *m, int j) {
+    double out[6];
+    accel_stuck(p, x, tau, m, out);
+    return out[3 + j];
+}
+
+/* integrator._modes_consistent */
+static int modes_consistent(const hha_plant *p, const double *x, const double *tau,
+                            const modes *m, const int *check, int n) {
+    double acc[6];
+    accel_stuck(p, x, tau, m, acc);
+    for (int i = 0; i < n; i++) {
+        const int j = check[i];
+        if (m->k[j] ? fabs(acc[3 + j]) > 1.0 : acc[j] * m->s[j] <= 0.0) return 0;
+    }
+    return 1;
+}
+
+/* integrator._resolve_rest: the one consistent combination of modes of the tubes at
+ * rest, tried in REST_MODES order per tube (the first tube slowest); else all held. */
+static modes resolve_rest(const hha_plant *p, const double *x, const double *tau, modes m,
+                          const int *at_rest, int n) {
+    int count = 1;
+    for (int i = 0; i < n; i++) count *= 3;
+    for (int code = 0; code < count; code++) {
+        modes trial = m;
+        for (int pos = 0, div = count / 3; pos < n; pos++, div /= 3) {
+            const double mode = REST_MODES[(code / div) % 3];
+            trial.s[at_rest[pos]] = mode;
+            trial.k[at_rest[pos]] = mode == 0.0;
+        }
+        if (modes_consistent(p, x, tau, &trial, at_rest, n)) return trial;
+    }
+    for (int i = 0; i < n; i++) m.s[at_rest[i]] = 0.0, m.k[at_rest[i]] = 1;
+    return m;
+}
+
+/* What an event search evaluates (the lambdas of integrator._first_event). */
+typedef struct {
+    const hha_plant *p;
+    const double *x, *tau;
+    const modes *m;
+    int j;
+    int kind; /* 0: v_j(t), 1: v_j(t) / t, 2: slip margin |s*_j(t)| - 1 */
+} event_fn;
+
+static double slip_margin(const event_fn *e, const double *xt) {
+    return fabs(stick_ratio(e->p, xt, e->tau, e->m, e->j)) - 1.0;
+}
+
+static double event_value(const event_fn *e, double t) {
+    double xt[6];
+    rk4_frozen(e->p, e->x, t, e->tau, e->m, xt);
+    if (e->kind == 0) return xt[3 + e->j];
+    if (e->kind == 1) return xt[3 + e->j] / t;
+    return slip_margin(e, xt);
+}
+
+/* integrator._event_time: Illinois regula falsi for the root in (0, span]. */
+static double event_time(double f0, double f1, double span, const event_fn *e) {
+    double lo = 0.0, hi = span, f_lo = f0, f_hi = f1;
+    int side = 0;
+    for (int it = 0; it < 60; it++) {
+        if (hi - lo <= EVENT_TIME_TOLERANCE * span) break;
+        double mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo);
+        if (!(lo < mid && mid < hi)) mid = 0.5 * (lo + hi);
+        const double f_mid = event_value(e, mid);
+        if (f_mid == 0.0) return mid;
+        if ((f_mid > 0) == (f_lo > 0)) {
+            lo = mid, f_lo = f_mid;
+            if (side == -1) f_hi *= 0.5;
+            side = -1;
+        } else {
+            hi = mid, f_hi = f_mid;
+            if (side == 1) f_lo *= 0.5;
+            side = 1;
+        }
+    }
+    return hi;
+}
+
+/* integrator._first_event: earliest event time in (0, span], its joint and kind
+ * (0 reversal, 1 breakaway); returns 0 if there is none. */
+static int first_event(const hha_plant *p, const double *x, const double *end, double span,
+                       const double *tau, const modes *m, double *t_ev, int *joint,
+                       int *kind) {
+    int found = 0;
+    for (int j = 0; j < 3; j++) {
+        event_fn e = {p, x, tau, m, j, 0};
+        double t_j;
+        int k;
+        if (!m->k[j] && end[3 + j] * m->s[j] < 0.0) {
+            if (x[3 + j] == 0.0) {
+                double acc[6];
+                accel_stuck(p, x, tau, m, acc);
+                e.kind = 1;
+                t_j = event_time(acc[j], end[3 + j] / span, span, &e);
+            } else {
+                t_j = event_time(x[3 + j], end[3 + j], span, &e);
+            }
+            k = 0;
+        } else if (m->k[j]) {
+            e.kind = 2;
+            const double margin_end = slip_margin(&e, end);
+            if (!(margin_end > 0.0)) continue;
+            t_j = event_time(slip_margin(&e, x), margin_end, span, &e);
+            k = 1;
+        } else {
+            continue;
+        }
+        if (!found || t_j < *t_ev) *t_ev = t_j, *joint = j, *kind = k, found = 1;
+    }
+    return found;
+}
+
+/* integrator._after_event */
+static modes after_event(const hha_plant *p, double *x, const double *tau, modes m,
+                         int joint, int kind) {
+    if (kind == 0) {
+        x[3 + joint] = 0.0;
+        m.s[joint] = 0.0, m.k[joint] = 1;
+    } else {
+        const double ratio = stick_ratio(p, x, tau, &m, joint);
+        m.s[joint] = ratio > 0 ? 1.0 : -1.0, m.k[joint] = 0;
+    }
+    int at_rest[3], n = 0;
+    for (int j = 0; j < 3; j++)
+        if (m.k[j]) at_rest[n++] = j;
+    return resolve_rest(p, x, tau, m, at_rest, n);
+}
+
+/* integrator._substep: advance x by dt in place. */
+static void substep(const hha_plant *p, double *x, double dt, const double *tau) {
+    modes m = {{sign_of(x[3]), sign_of(x[4]), sign_of(x[5])}, {0, 0, 0}};
+    double end[6];
+    if (p->gain == 0.0) {
+        rk4_frozen(p, x, dt, tau, &m, end);
+        memcpy(x, end, sizeof end);
+        return;
+    }
+    int at_rest[3], n = 0;
+    for (int j = 0; j < 3; j++)
+        if (m.s[j] == 0.0) at_rest[n++] = j;
+    if (n) m = resolve_rest(p, x, tau, m, at_rest, n);
+    double remaining = dt;
+    for (int i = 0; i < MAX_EVENTS_PER_SUBSTEP; i++) {
+        double t_event, y[6];
+        int joint, kind;
+        rk4_frozen(p, x, remaining, tau, &m, end);
+        if (!first_event(p, x, end, remaining, tau, &m, &t_event, &joint, &kind)) {
+            memcpy(x, end, sizeof end);
+            return;
+        }
+        rk4_frozen(p, x, t_event, tau, &m, y);
+        memcpy(x, y, sizeof y);
+        m = after_event(p, x, tau, m, joint, kind);
+        remaining -= t_event;
+        if (remaining <= EVENT_TIME_TOLERANCE * dt) return;
+    }
+    rk4_frozen(p, x, remaining, tau, &m, end);
+    memcpy(x, end, sizeof end);
+}
+
+void hha_disturbance(double gain, const double x[6], double d[3]) {
+    for (int j = 0; j < 3; j++)
+        d[j] = gain * (DIST[j][0] + DIST[j][1] * x[3 + j] + DIST[j][2] * sin(x[j]) +
+                       DIST[j][3] * sign_of(x[3 + j]));
+}
+
+/* integrator._check_state: 0 if finite and inside the strokes, else a failure code. */
+static int check_state(const hha_plant *p, const double *x, int *joint) {
+    for (int j = 0; j < 3; j++)
+        if (!isfinite(x[j]) || !isfinite(x[3 + j])) return HHA_STEP_NOT_FINITE;
+    for (int j = 0; j < 3; j++)
+        if (!(p->lo[j] <= x[j] && x[j] <= p->hi[j])) return *joint = j, HHA_STEP_LEFT_STROKE;
+    return HHA_STEP_OK;
+}
+
+/* integrator.rk4_step */
+int hha_step(const hha_plant *p, double t, double h, int substeps, const double tau[3],
+             double x[6], double d[3], hha_failure *why) {
+    if (!(isfinite(h) && h > 0) || substeps < 1 || !isfinite(tau[0]) || !isfinite(tau[1]) ||
+        !isfinite(tau[2]))
+        return HHA_STEP_BAD_ARGUMENT;
+    fexcept_t saved;
+    fegetexceptflag(&saved, FE_INVALID | FE_DIVBYZERO);
+    double y[6], before[6];
+    memcpy(y, x, sizeof y);
+    const double dt = h / substeps;
+    int code = HHA_STEP_OK, joint = 0;
+    for (int k = 0; k < substeps && code == HHA_STEP_OK; k++) {
+        memcpy(before, y, sizeof y);
+        feclearexcept(FE_INVALID | FE_DIVBYZERO);
+        substep(p, y, dt, tau);
+        if (fetestexcept(FE_INVALID | FE_DIVBYZERO)) { /* Python: ValueError, ZeroDivision */
+            code = HHA_STEP_NOT_ASSEMBLED;
+            if (why) why->t = t + k * dt, memcpy(why->x, before, sizeof before);
+        } else if ((code = check_state(p, y, &joint)) != HHA_STEP_OK && why) {
+            why->t = t + (k + 1) * dt, why->joint = joint, memcpy(why->x, y, sizeof y);
+        }
+    }
+    fesetexceptflag(&saved, FE_INVALID | FE_DIVBYZERO);
+    if (code != HHA_STEP_OK) return code;
+    memcpy(x, y, sizeof y);
+    if (d) hha_disturbance(p->gain, x, d);
+    return HHA_STEP_OK;
+}

@@ -1,0 +1,44 @@
+/* One communication step of the HHA plant in C: the twin of hha_plant/integrator.py.
+ *
+ * hha_step() advances the state x = (q1, q2, q3 m, dq1, dq2, dq3 m/s) by h seconds under
+ * a thrust tau (N) held over the step, with `substeps` classical RK4 steps and eq. (20)'s
+ * Coulomb term as Filippov stick-slip friction, exactly as rk4_step() does: the same
+ * floating-point operations in the same order, so the two agree to the last bit on the
+ * same platform (tests/test_native_core.py holds them together). */
+#ifndef HHA_STEP_H
+#define HHA_STEP_H
+
+#include "hha_dynamics.h"
+
+/* The plant's parameters as the step uses them (ArmParams). */
+typedef struct {
+    double c[HHA_N_COEFF]; /* ArmParams.coefficients, in COEFF_NAMES order */
+    double gain;           /* ArmParams.disturbance_gain, 1 */
+    double lo[3], hi[3];   /* stroke ranges of q1..q3, m */
+} hha_plant;
+
+/* Why a step failed (codes returned by hha_step). */
+enum {
+    HHA_STEP_OK = 0,
+    HHA_STEP_BAD_ARGUMENT = 1, /* h not finite or <= 0, substeps < 1, tau not finite */
+    HHA_STEP_NOT_FINITE = 2,   /* PlantDivergenceError: the state became NaN or inf */
+    HHA_STEP_LEFT_STROKE = 3,  /* StrokeRangeError: a tube left its stroke */
+    HHA_STEP_NOT_ASSEMBLED = 4 /* StrokeRangeError: the linkage could not be assembled */
+};
+
+typedef struct {
+    int joint;   /* 0-based joint that left its stroke (HHA_STEP_LEFT_STROKE) */
+    double t;    /* time of the failing substep's end (start for NOT_ASSEMBLED), s */
+    double x[6]; /* the state then */
+} hha_failure;
+
+/* Advance x from time t (s) by h (s). On success x holds the new state, d (if not NULL)
+ * the eq. (20) force D at it (N) and HHA_STEP_OK is returned; on failure x and d are
+ * unchanged, *why (if not NULL) says where, and the code is returned. */
+int hha_step(const hha_plant *p, double t, double h, int substeps, const double tau[3],
+             double x[6], double d[3], hha_failure *why);
+
+/* eq. (20): gain * (a + b dq + c sin(q) + e sgn(dq)) per joint, N (disturbance()). */
+void hha_disturbance(double gain, const double x[6], double d[3]);
+
+#endif

@@ -1,0 +1,89 @@
+"""The compiled plant step (``hha_plant/c``) through ctypes: standard library only.
+
+``load_core(path)`` opens a shared library built from ``hha_plant/c/*.c`` (see
+``fmu.native.build_core_library``) and returns a ``NativeCore`` whose ``step`` advances
+the plant exactly as ``hha_plant.rk4_step`` does (same operations in the same order; the
+tests hold the two together). The pythonfmu FMU carries such a library in its resources
+and calls it once per communication step; without it the FMU runs ``rk4_step``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import platform
+import sys
+from pathlib import Path
+
+from hha_plant.params import ArmParams
+
+#: Return codes of ``hha_step`` (``hha_plant/c/hha_step.h``).
+STEP_OK, STEP_BAD_ARGUMENT, STEP_NOT_FINITE, STEP_LEFT_STROKE, STEP_NOT_ASSEMBLED = range(5)
+
+
+class PlantStruct(ctypes.Structure):
+    """``hha_plant`` of hha_step.h: coefficients, disturbance gain (1), strokes (m)."""
+
+    _fields_ = [
+        ("c", ctypes.c_double * 28),
+        ("gain", ctypes.c_double),
+        ("lo", ctypes.c_double * 3),
+        ("hi", ctypes.c_double * 3),
+    ]
+
+
+class FailureStruct(ctypes.Structure):
+    """``hha_failure`` of hha_step.h: joint (0-based), time (s), state (m, m/s)."""
+
+    _fields_ = [("joint", ctypes.c_int), ("t", ctypes.c_double), ("x", ctypes.c_double * 6)]
+
+
+def platform_tag() -> str:
+    """FMI 2.0 platform folder name of this host (``linux64``, ``win64``, ``darwin64``),
+    or ``sys.platform-machine`` for others."""
+    bits = "64" if sys.maxsize > 2**32 else "32"
+    names = {"linux": "linux", "win32": "win", "darwin": "darwin"}
+    name = names.get(sys.platform)
+    return f"{name}{bits}" if name else f"{sys.platform}-{platform.machine()}"
+
+
+def library_name() -> str:
+    """File name of the core library on this platform."""
+    suffix = {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
+    return f"hha_step{suffix}"
+
+
+def plant_struct(p: ArmParams) -> PlantStruct:
+    """The ``hha_plant`` struct of ``p`` (its coefficient tuple, gain and strokes)."""
+    s = PlantStruct()
+    if len(p.coefficients) != len(s.c):
+        raise ValueError(f"expected {len(s.c)} coefficients, got {len(p.coefficients)}")
+    s.c[:] = p.coefficients
+    s.gain = p.disturbance_gain
+    for j, (lo, hi) in enumerate(p.stroke_ranges):
+        s.lo[j], s.hi[j] = lo, hi
+    return s
+
+
+class NativeCore:
+    """The compiled ``hha_step`` of one loaded library.
+
+    ``step(plant, t, h, substeps, tau, x, d, why)`` takes ctypes pointers (``byref``) to a
+    ``PlantStruct``, 3 thrusts (N), the 6-state (m, m/s, updated in place on success), 3
+    disturbance outputs (N) and a ``FailureStruct``; it returns a ``STEP_*`` code.
+    """
+
+    def __init__(self, library: ctypes.CDLL, path: Path) -> None:
+        self.path = path
+        self.step = library.hha_step
+        self.step.restype = ctypes.c_int
+        self.step.argtypes = [
+            ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int,
+            ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+        ]  # fmt: skip
+
+
+def load_core(path: Path | str) -> NativeCore:
+    """Load the core library at ``path``; raises ``OSError`` if it cannot be loaded."""
+    path = Path(path)
+    library = ctypes.CDLL(str(path))
+    return NativeCore(library, path)
