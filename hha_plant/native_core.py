@@ -20,17 +20,6 @@ from hha_plant.params import ArmParams
 STEP_OK, STEP_BAD_ARGUMENT, STEP_NOT_FINITE, STEP_LEFT_STROKE, STEP_NOT_ASSEMBLED = range(5)
 
 
-class PlantStruct(ctypes.Structure):
-    """``hha_plant`` of hha_step.h: coefficients, disturbance gain (1), strokes (m)."""
-
-    _fields_ = [
-        ("c", ctypes.c_double * 28),
-        ("gain", ctypes.c_double),
-        ("lo", ctypes.c_double * 3),
-        ("hi", ctypes.c_double * 3),
-    ]
-
-
 class FailureStruct(ctypes.Structure):
     """``hha_failure`` of hha_step.h: joint (0-based), time (s), state (m, m/s)."""
 
@@ -52,34 +41,41 @@ def library_name() -> str:
     return f"hha_step{suffix}"
 
 
-def plant_struct(p: ArmParams) -> PlantStruct:
-    """The ``hha_plant`` struct of ``p`` (its coefficient tuple, gain and strokes)."""
-    s = PlantStruct()
-    if len(p.coefficients) != len(s.c):
-        raise ValueError(f"expected {len(s.c)} coefficients, got {len(p.coefficients)}")
-    s.c[:] = p.coefficients
-    s.gain = p.disturbance_gain
-    for j, (lo, hi) in enumerate(p.stroke_ranges):
-        s.lo[j], s.hi[j] = lo, hi
-    return s
-
-
 class NativeCore:
     """The compiled ``hha_step`` of one loaded library.
 
-    ``step(plant, t, h, substeps, tau, x, d, why)`` takes ctypes pointers (``byref``) to a
-    ``PlantStruct``, 3 thrusts (N), the 6-state (m, m/s, updated in place on success), 3
-    disturbance outputs (N) and a ``FailureStruct``; it returns a ``STEP_*`` code.
+    ``plant(p)`` gives the library's ``hha_plant`` for ``ArmParams`` ``p`` (opaque memory
+    filled by ``hha_plant_set`` from ``p.coefficients``, the gain and the strokes).
+    ``step(plant, t, h, substeps, tau, x, d, why)`` takes ctypes pointers (``byref``) to
+    that plant, 3 thrusts (N), the 6-state (m, m/s, updated in place on success), 3
+    disturbance outputs (N) and a ``FailureStruct``, and returns a ``STEP_*`` code.
     """
 
     def __init__(self, library: ctypes.CDLL, path: Path) -> None:
         self.path = path
+        self._library = library
+        self._size = library.hha_plant_size
+        self._size.restype = ctypes.c_size_t
+        self._size.argtypes = []
+        self._set = library.hha_plant_set
+        self._set.restype = None
+        vector = ctypes.POINTER(ctypes.c_double)
+        self._set.argtypes = [ctypes.c_void_p, vector, ctypes.c_double, vector, vector]
         self.step = library.hha_step
         self.step.restype = ctypes.c_int
         self.step.argtypes = [
             ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int,
             ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
         ]  # fmt: skip
+
+    def plant(self, p: ArmParams) -> ctypes.Array:
+        """The ``hha_plant`` of ``p`` as a ctypes buffer."""
+        buffer = ctypes.create_string_buffer(self._size())
+        coefficients = (ctypes.c_double * len(p.coefficients))(*p.coefficients)
+        lo = (ctypes.c_double * 3)(*(r[0] for r in p.stroke_ranges))
+        hi = (ctypes.c_double * 3)(*(r[1] for r in p.stroke_ranges))
+        self._set(buffer, coefficients, p.disturbance_gain, lo, hi)
+        return buffer
 
 
 def load_core(path: Path | str) -> NativeCore:

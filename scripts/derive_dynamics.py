@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import re
 import sys
 from pathlib import Path
 
@@ -276,24 +277,52 @@ class _CPrinter(sp.printing.c.C99CodePrinter):
 
 
 def _c_function(name: str, args: list[str], doc: str, preamble: list[str],
-                exprs: list[sp.Expr], coeffs: list[str]) -> list[str]:  # fmt: skip
-    """Emit one C function writing ``exprs`` to ``out[]``, CSE as in ``_function``."""
+                exprs: list[sp.Expr], coeffs: list[str],
+                constants: list[str]) -> list[str]:  # fmt: skip
+    """Emit one C function writing ``exprs`` to ``out[]``, CSE as in ``_function``.
+
+    Common subexpressions of the coefficients alone (``pow(l6, 2)``, ...) are the same
+    doubles on every call: they are computed once per parameter set by
+    ``hha_dynamics_constants`` (their C lines are appended to ``constants``) and read
+    from ``k[]`` here; that changes when they are evaluated, not what they are."""
     printer = _CPrinter()
     replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("x"), optimizations="basic")
-    used = set().union(
-        *(e.free_symbols for e in reduced), *(v.free_symbols for _, v in replacements)
+    known = {sp.Symbol(n, real=True) for n in coeffs}
+    fixed: dict[sp.Symbol, int] = {}
+    for sym, val in replacements:
+        if val.free_symbols <= known | set(fixed):
+            fixed[sym] = len(constants)
+            constants.append(f"{name}_{sym}")
+    body: list[str] = []
+    for sym, val in replacements:
+        if sym in fixed:
+            body.append(f"    const double {sym} = k[{fixed[sym]}];")
+        else:
+            body.append(f"    const double {sym} = {printer.doprint(val)};")
+    for i, e in enumerate(reduced):
+        body.append(f"    out[{i}] = {printer.doprint(e)};")
+    variable = [v for s_, v in replacements if s_ not in fixed] + list(reduced)
+    used_names = {str(u) for e in variable for u in e.free_symbols}
+    used_names |= {"l5", "lCG"} if preamble else set()
+    signature = ", ".join(
+        [*(f"double {a}" for a in args), "const double *c", "const double *k", "double *out"]
     )
-    used_names = {str(u) for u in used} | ({"l5", "lCG"} if preamble else set())
-    signature = ", ".join([*(f"double {a}" for a in args), "const double *c", "double *out"])
     lines = [f"/* {doc} */", f"void {name}({signature}) {{"]
     lines += [f"    const double {n} = c[{i}];" for i, n in enumerate(coeffs) if n in used_names]
+    if not fixed:
+        lines.append("    (void)k;")
     lines += [f"    {line}" for line in preamble]
-    for sym, val in replacements:
-        lines.append(f"    const double {sym} = {printer.doprint(val)};")
-    for i, e in enumerate(reduced):
-        lines.append(f"    out[{i}] = {printer.doprint(e)};")
+    lines += body
     lines.append("}")
-    return lines
+    constant_lines = []
+    for sym, val in replacements:
+        if sym in fixed:
+            text = printer.doprint(val)
+            for other in fixed:  # refer to earlier constants by their prefixed names
+                text = re.sub(rf"\b{other}\b", f"{name}_{other}", text)
+            constant_lines.append(f"    const double {name}_{sym} = {text};")
+            constant_lines.append(f"    k[{fixed[sym]}] = {name}_{sym};")
+    return lines, constant_lines
 
 
 def emit_c(exprs: dict[str, list[sp.Expr]]) -> tuple[str, str]:
@@ -310,10 +339,12 @@ def emit_c(exprs: dict[str, list[sp.Expr]]) -> tuple[str, str]:
         f"#define HHA_N_COEFF {len(coeffs)}",
         *(f"#define HHA_C_{n.upper()} {i}" for i, n in enumerate(coeffs)),
         "",
-        "void hha_upper_linkage(double sigma, const double *c, double *out);",
-        "void hha_wrist_linkage(double s, const double *c, double *out);",
+        "/* k = the coefficient-only subexpressions of c, computed once per parameter set. */",
+        "void hha_dynamics_constants(const double *c, double *k);",
+        "void hha_upper_linkage(double sigma, const double *c, const double *k, double *out);",
+        "void hha_wrist_linkage(double s, const double *c, const double *k, double *out);",
         "void hha_dynamics_terms(double q1, double q2, double q3, double dq1, double dq2,",
-        "                        double dq3, const double *c, double *out);",
+        "                        double dq3, const double *c, const double *k, double *out);",
         "",
         "#endif",
         "",
@@ -333,21 +364,39 @@ def emit_c(exprs: dict[str, list[sp.Expr]]) -> tuple[str, str]:
         "static double (*volatile hha_pow)(double, double) = pow;",
         "",
     ]
-    source += _c_function("hha_upper_linkage", ["sigma"], exprs["doc_upper"], [],
-                          exprs["upper"], coeffs)  # fmt: skip
-    source += [""]
-    source += _c_function("hha_wrist_linkage", ["s"], exprs["doc_wrist"], [],
-                          exprs["wrist"], coeffs)  # fmt: skip
-    source += [""]
+    constants: list[str] = []
+    functions: list[str] = []
+    constant_code: list[str] = []
     preamble = [
         "double up[4], wr[4];",
-        "hha_upper_linkage(q1 + q2, c, up);",
-        "hha_wrist_linkage(l5 - lCG - q3, c, wr);",
+        "hha_upper_linkage(q1 + q2, c, k, up);",
+        "hha_wrist_linkage(l5 - lCG - q3, c, k, wr);",
         "const double phi = up[0], phi1 = up[1], phi2 = up[2];",
         "const double th = wr[0], th1 = wr[1], th2 = wr[2];",
     ]
-    source += _c_function("hha_dynamics_terms", ["q1", "q2", "q3", "dq1", "dq2", "dq3"],
-                          exprs["doc_terms"], preamble, exprs["terms"], coeffs)  # fmt: skip
+    for name, args, key, pre in (
+        ("hha_upper_linkage", ["sigma"], "upper", []),
+        ("hha_wrist_linkage", ["s"], "wrist", []),
+        ("hha_dynamics_terms", ["q1", "q2", "q3", "dq1", "dq2", "dq3"], "terms", preamble),
+    ):
+        lines, code = _c_function(name, args, exprs[f"doc_{key}"], pre, exprs[key], coeffs,
+                                  constants)  # fmt: skip
+        functions += [*lines, ""]
+        constant_code += code
+    used = {n for n in coeffs if any(re.search(rf"\b{n}\b", line.split("=", 1)[1])
+                                     for line in constant_code)}  # fmt: skip
+    source += [
+        "/* The coefficient-only common subexpressions, k[0..HHA_N_CONST-1]. */",
+        "void hha_dynamics_constants(const double *c, double *k) {",
+        *(f"    const double {n} = c[{i}];" for i, n in enumerate(coeffs) if n in used),
+        *constant_code,
+        "}",
+        "",
+        *functions[:-1],
+    ]
+    header[header.index("") + 1:header.index("") + 1] = []
+    header.insert(header.index(f"#define HHA_N_COEFF {len(coeffs)}") + 1,
+                  f"#define HHA_N_CONST {len(constants)}")  # fmt: skip
     source.append("")
     return "\n".join(source), "\n".join(header)
 

@@ -11,20 +11,109 @@
 /* libm's pow, called as Python's ** calls it (never rewritten by the compiler). */
 static double (*volatile hha_pow)(double, double) = pow;
 
-/* Handspike angle phi (rad), dphi/dsigma, d2phi/dsigma2 and the acos argument. */
-void hha_upper_linkage(double sigma, const double *c, double *out) {
-    const double xQ = c[2];
+/* The coefficient-only common subexpressions, k[0..HHA_N_CONST-1]. */
+void hha_dynamics_constants(const double *c, double *k) {
+    const double g_sin = c[0];
     const double h = c[3];
     const double l2 = c[4];
+    const double l3 = c[5];
+    const double l5 = c[6];
+    const double l6 = c[7];
+    const double l10 = c[9];
+    const double l15 = c[11];
+    const double m_ab = c[18];
+    const double m_cb = c[19];
+    const double m_rb = c[20];
+    const double m_cd = c[21];
+    const double m_de = c[24];
+    const double m_ef = c[25];
+    const double m_di = c[26];
+    const double m_pay = c[27];
+    const double hha_upper_linkage_x2 = hha_pow(h, 2);
+    k[0] = hha_upper_linkage_x2;
+    const double hha_upper_linkage_x5 = hha_pow(l6, 2);
+    k[1] = hha_upper_linkage_x5;
+    const double hha_upper_linkage_x6 = -hha_pow(l2, 2) + hha_upper_linkage_x5;
+    k[2] = hha_upper_linkage_x6;
+    const double hha_upper_linkage_x7 = (1.0/2.0)/l6;
+    k[3] = hha_upper_linkage_x7;
+    const double hha_wrist_linkage_x0 = 1.0/l10;
+    k[4] = hha_wrist_linkage_x0;
+    const double hha_wrist_linkage_x2 = hha_pow(l10, 2);
+    k[5] = hha_wrist_linkage_x2;
+    const double hha_wrist_linkage_x8 = 1.0/hha_wrist_linkage_x2;
+    k[6] = hha_wrist_linkage_x8;
+    const double hha_dynamics_terms_x2 = 2*m_ab;
+    k[7] = hha_dynamics_terms_x2;
+    const double hha_dynamics_terms_x16 = 3*m_rb;
+    k[8] = hha_dynamics_terms_x16;
+    const double hha_dynamics_terms_x22 = 3*m_de;
+    k[9] = hha_dynamics_terms_x22;
+    const double hha_dynamics_terms_x30 = 3*m_di;
+    k[10] = hha_dynamics_terms_x30;
+    const double hha_dynamics_terms_x34 = 2*m_ef;
+    k[11] = hha_dynamics_terms_x34;
+    const double hha_dynamics_terms_x37 = 4*m_ab;
+    k[12] = hha_dynamics_terms_x37;
+    const double hha_dynamics_terms_x38 = 6*m_de;
+    k[13] = hha_dynamics_terms_x38;
+    const double hha_dynamics_terms_x39 = 6*m_di;
+    k[14] = hha_dynamics_terms_x39;
+    const double hha_dynamics_terms_x40 = 4*m_ef;
+    k[15] = hha_dynamics_terms_x40;
+    const double hha_dynamics_terms_x41 = hha_pow(l6, 2);
+    k[16] = hha_dynamics_terms_x41;
+    const double hha_dynamics_terms_x42 = hha_pow(l3, 2) - hha_dynamics_terms_x41;
+    k[17] = hha_dynamics_terms_x42;
+    const double hha_dynamics_terms_x55 = 12*m_pay;
+    k[18] = hha_dynamics_terms_x55;
+    const double hha_dynamics_terms_x56 = m_cb*hha_dynamics_terms_x41;
+    k[19] = hha_dynamics_terms_x56;
+    const double hha_dynamics_terms_x57 = hha_pow(l5, 2)*m_cd;
+    k[20] = hha_dynamics_terms_x57;
+    const double hha_dynamics_terms_x66 = hha_pow(l10, 2);
+    k[21] = hha_dynamics_terms_x66;
+    const double hha_dynamics_terms_x67 = m_de*hha_dynamics_terms_x66;
+    k[22] = hha_dynamics_terms_x67;
+    const double hha_dynamics_terms_x68 = hha_pow(l15, 2);
+    k[23] = hha_dynamics_terms_x68;
+    const double hha_dynamics_terms_x69 = m_di*hha_dynamics_terms_x68;
+    k[24] = hha_dynamics_terms_x69;
+    const double hha_dynamics_terms_x70 = hha_dynamics_terms_x67 + hha_dynamics_terms_x69;
+    k[25] = hha_dynamics_terms_x70;
+    const double hha_dynamics_terms_x74 = (1.0/2.0)*m_ef;
+    k[26] = hha_dynamics_terms_x74;
+    const double hha_dynamics_terms_x79 = l10*hha_dynamics_terms_x34;
+    k[27] = hha_dynamics_terms_x79;
+    const double hha_dynamics_terms_x82 = l10*hha_dynamics_terms_x22;
+    k[28] = hha_dynamics_terms_x82;
+    const double hha_dynamics_terms_x85 = l15*hha_dynamics_terms_x55;
+    k[29] = hha_dynamics_terms_x85;
+    const double hha_dynamics_terms_x88 = l15*hha_dynamics_terms_x30;
+    k[30] = hha_dynamics_terms_x88;
+    const double hha_dynamics_terms_x93 = (1.0/3.0)*m_ef;
+    k[31] = hha_dynamics_terms_x93;
+    const double hha_dynamics_terms_x95 = (1.0/6.0)*m_ef;
+    k[32] = hha_dynamics_terms_x95;
+    const double hha_dynamics_terms_x107 = 2*m_pay;
+    k[33] = hha_dynamics_terms_x107;
+    const double hha_dynamics_terms_x145 = (1.0/2.0)*g_sin*m_ab;
+    k[34] = hha_dynamics_terms_x145;
+}
+
+/* Handspike angle phi (rad), dphi/dsigma, d2phi/dsigma2 and the acos argument. */
+void hha_upper_linkage(double sigma, const double *c, const double *k, double *out) {
+    const double xQ = c[2];
+    const double h = c[3];
     const double l6 = c[7];
     const double x0 = sigma - xQ;
     const double x1 = -x0;
-    const double x2 = hha_pow(h, 2);
+    const double x2 = k[0];
     const double x3 = hha_pow(x0, 2);
     const double x4 = x2 + x3;
-    const double x5 = hha_pow(l6, 2);
-    const double x6 = -hha_pow(l2, 2) + x5;
-    const double x7 = (1.0/2.0)/l6;
+    const double x5 = k[1];
+    const double x6 = k[2];
+    const double x7 = k[3];
     const double x8 = x7/sqrt(x4);
     const double x9 = -x8*(x4 + x6);
     const double x10 = 1.0/x4;
@@ -44,18 +133,17 @@ void hha_upper_linkage(double sigma, const double *c, double *out) {
 }
 
 /* Crank angle theta (rad), dtheta/ds, d2theta/ds2 and cos(theta). */
-void hha_wrist_linkage(double s, const double *c, double *out) {
-    const double l10 = c[9];
+void hha_wrist_linkage(double s, const double *c, const double *k, double *out) {
     const double l11 = c[10];
-    const double x0 = 1.0/l10;
+    const double x0 = k[4];
     const double x1 = 1.0/s;
-    const double x2 = hha_pow(l10, 2);
+    const double x2 = k[5];
     const double x3 = hha_pow(s, 2);
     const double x4 = -hha_pow(l11, 2) + x2 + x3;
     const double x5 = (1.0/2.0)*x0*x1*x4;
     const double x6 = 1.0/x3;
     const double x7 = x4*x6;
-    const double x8 = 1.0/x2;
+    const double x8 = k[6];
     const double x9 = -1.0/4.0*hha_pow(x4, 2)*x6*x8 + 1;
     const double x10 = x0/sqrt(x9);
     out[0] = acos(x5);
@@ -65,7 +153,7 @@ void hha_wrist_linkage(double s, const double *c, double *out) {
 }
 
 /* M(q) entries (6, kg), C(q, dq) dq (3, N), G(q) (3, N). */
-void hha_dynamics_terms(double q1, double q2, double q3, double dq1, double dq2, double dq3, const double *c, double *out) {
+void hha_dynamics_terms(double q1, double q2, double q3, double dq1, double dq2, double dq3, const double *c, const double *k, double *out) {
     const double g_sin = c[0];
     const double g_cos = c[1];
     const double l3 = c[5];
@@ -91,13 +179,13 @@ void hha_dynamics_terms(double q1, double q2, double q3, double dq1, double dq2,
     const double m_di = c[26];
     const double m_pay = c[27];
     double up[4], wr[4];
-    hha_upper_linkage(q1 + q2, c, up);
-    hha_wrist_linkage(l5 - lCG - q3, c, wr);
+    hha_upper_linkage(q1 + q2, c, k, up);
+    hha_wrist_linkage(l5 - lCG - q3, c, k, wr);
     const double phi = up[0], phi1 = up[1], phi2 = up[2];
     const double th = wr[0], th1 = wr[1], th2 = wr[2];
     const double x0 = sin(phi);
     const double x1 = l6*x0;
-    const double x2 = 2*m_ab;
+    const double x2 = k[7];
     const double x3 = x1*x2;
     const double x4 = m_cb*x1;
     const double x5 = beta - phi;
@@ -111,13 +199,13 @@ void hha_dynamics_terms(double q1, double q2, double q3, double dq1, double dq2,
     const double x13 = x11*x6;
     const double x14 = m_s3*x13;
     const double x15 = l3*x6 - x1;
-    const double x16 = 3*m_rb;
+    const double x16 = k[8];
     const double x17 = th + x5;
     const double x18 = sin(x17);
     const double x19 = l10*x18;
     const double x20 = -2*x7;
     const double x21 = x19 + x20;
-    const double x22 = 3*m_de;
+    const double x22 = k[9];
     const double x23 = -x7;
     const double x24 = x19 + x23;
     const double x25 = m_ef*x24;
@@ -125,19 +213,19 @@ void hha_dynamics_terms(double q1, double q2, double q3, double dq1, double dq2,
     const double x27 = sin(x26);
     const double x28 = l15*x27;
     const double x29 = x20 + x28;
-    const double x30 = 3*m_di;
+    const double x30 = k[10];
     const double x31 = x23 + x28;
     const double x32 = m_pay*x31;
     const double x33 = q3*x6 - x19 + x7 + x9;
-    const double x34 = 2*m_ef;
+    const double x34 = k[11];
     const double x35 = 6*x10 + x12*x6 + 6*x14 + x15*x16 - x21*x22 - x25 - x29*x30 - x3 - 6*x32 + x33*x34 - 3*x4 + 3*x8;
     const double x36 = (1.0/6.0)*phi1;
-    const double x37 = 4*m_ab;
-    const double x38 = 6*m_de;
-    const double x39 = 6*m_di;
-    const double x40 = 4*m_ef;
-    const double x41 = hha_pow(l6, 2);
-    const double x42 = hha_pow(l3, 2) - x41;
+    const double x37 = k[12];
+    const double x38 = k[13];
+    const double x39 = k[14];
+    const double x40 = k[15];
+    const double x41 = k[16];
+    const double x42 = k[17];
     const double x43 = cos(x17);
     const double x44 = l10*x43;
     const double x45 = cos(x5);
@@ -150,9 +238,9 @@ void hha_dynamics_terms(double q1, double q2, double q3, double dq1, double dq2,
     const double x52 = l15*x51;
     const double x53 = x49 + x52;
     const double x54 = x47 + x52;
-    const double x55 = 12*m_pay;
-    const double x56 = m_cb*x41;
-    const double x57 = hha_pow(l5, 2)*m_cd;
+    const double x55 = k[18];
+    const double x56 = k[19];
+    const double x57 = k[20];
     const double x58 = lCG*x45 + q3*x45 - x44 + x46;
     const double x59 = cos(phi);
     const double x60 = l6*x59;
@@ -161,36 +249,36 @@ void hha_dynamics_terms(double q1, double q2, double q3, double dq1, double dq2,
     const double x63 = hha_pow(x11, 2);
     const double x64 = hha_pow(x0, 2) + hha_pow(x59, 2);
     const double x65 = m_s3*x62;
-    const double x66 = hha_pow(l10, 2);
-    const double x67 = m_de*x66;
-    const double x68 = hha_pow(l15, 2);
-    const double x69 = m_di*x68;
-    const double x70 = x67 + x69;
+    const double x66 = k[21];
+    const double x67 = k[22];
+    const double x68 = k[23];
+    const double x69 = k[24];
+    const double x70 = k[25];
     const double x71 = 12*i_g + 4*hha_pow(l30, 2)*m_s3 + 12*hha_pow(lCG, 2)*m_g*x62 + x16*(hha_pow(x15, 2) + hha_pow(x61, 2)) + x34*x62*x63 + x34*(hha_pow(x33, 2) + hha_pow(x58, 2)) + x37*x41*x64 + 3*x56*x64 + x56 + 3*x57*x62 + x57 + 12*x63*x65 + x70;
     const double x72 = -m_rb*x42 + x22*(hha_pow(x21, 2) + hha_pow(x50, 2)) + x30*(hha_pow(x29, 2) + hha_pow(x53, 2)) + x34*(hha_pow(x24, 2) + hha_pow(x48, 2)) + x55*(hha_pow(x31, 2) + hha_pow(x54, 2)) + x71;
     const double x73 = -6*m_rb*x15 + phi1*x72 + x1*x37 - 12*x10 - x13*x34 - 12*x14 + x21*x38 + 2*x25 + x29*x39 + 12*x32 - x33*x40 + 6*x4 - 6*x8;
-    const double x74 = (1.0/2.0)*m_ef;
+    const double x74 = k[26];
     const double x75 = x33*x45 - x58*x6;
     const double x76 = m_ef*x19;
     const double x77 = -x24;
     const double x78 = -x48;
-    const double x79 = l10*x34;
+    const double x79 = k[27];
     const double x80 = -x21;
     const double x81 = -x50;
-    const double x82 = l10*x22;
+    const double x82 = k[28];
     const double x83 = -x31;
     const double x84 = -x54;
-    const double x85 = l15*x55;
+    const double x85 = k[29];
     const double x86 = -x29;
     const double x87 = -x53;
-    const double x88 = l15*x30;
+    const double x88 = k[30];
     const double x89 = x18*x33 + x43*x58;
     const double x90 = (1.0/12.0)*th1;
     const double x91 = (1.0/12.0)*phi1;
     const double x92 = 2*l10*m_ef*x89 - x70 - x79*(x18*x24 + x43*x48) - x82*(x18*x21 + x43*x50) - x85*(x27*x31 + x51*x54) - x88*(x27*x29 + x51*x53);
-    const double x93 = (1.0/3.0)*m_ef;
+    const double x93 = k[31];
     const double x94 = -x18*x45 + x43*x6;
-    const double x95 = (1.0/6.0)*m_ef;
+    const double x95 = k[32];
     const double x96 = l10*x94*x95;
     const double x97 = hha_pow(x18, 2) + hha_pow(x43, 2);
     const double x98 = hha_pow(x27, 2) + hha_pow(x51, 2);
@@ -202,7 +290,7 @@ void hha_dynamics_terms(double q1, double q2, double q3, double dq1, double dq2,
     const double x104 = phi1*x101;
     const double x105 = x104*x11;
     const double x106 = 2*x103 - x105*x45;
-    const double x107 = 2*m_pay;
+    const double x107 = k[33];
     const double x108 = hha_pow(dq3, 2)*th2;
     const double x109 = dq3*th1;
     const double x110 = x104 + x109;
@@ -240,7 +328,7 @@ void hha_dynamics_terms(double q1, double q2, double q3, double dq1, double dq2,
     const double x142 = x104*x132 + x131;
     const double x143 = x104*x134 + x131;
     const double x144 = x106*x45 - x137*x6;
-    const double x145 = (1.0/2.0)*g_sin*m_ab;
+    const double x145 = k[34];
     const double x146 = 3*l6*(g_cos*x59 - g_sin*x0);
     const double x147 = g_cos*x45 + g_sin*x6;
     const double x148 = 6*x147;

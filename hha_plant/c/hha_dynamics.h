@@ -6,6 +6,7 @@
 #define HHA_DYNAMICS_H
 
 #define HHA_N_COEFF 28
+#define HHA_N_CONST 35
 #define HHA_C_G_SIN 0
 #define HHA_C_G_COS 1
 #define HHA_C_XQ 2
@@ -35,9 +36,11 @@
 #define HHA_C_M_DI 26
 #define HHA_C_M_PAY 27
 
-void hha_upper_linkage(double sigma, const double *c, double *out);
-void hha_wrist_linkage(double s, const double *c, double *out);
+/* k = the coefficient-only subexpressions of c, computed once per parameter set. */
+void hha_dynamics_constants(const double *c, double *k);
+void hha_upper_linkage(double sigma, const double *c, const double *k, double *out);
+void hha_wrist_linkage(double s, const double *c, const double *k, double *out);
 void hha_dynamics_terms(double q1, double q2, double q3, double dq1, double dq2,
-                        double dq3, const double *c, double *out);
+                        double dq3, const double *c, const double *k, double *out);
 
 #endif

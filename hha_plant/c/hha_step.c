@@ -58,7 +58,7 @@ static void solve3(double a[3][3], const double *b, double *x) {
 static void accel_signed(const hha_plant *p, const double *x, const double *tau,
                          const double *s, double *acc) {
     double t[12], b[3];
-    hha_dynamics_terms(x[0], x[1], x[2], x[3], x[4], x[5], p->c, t);
+    hha_dynamics_terms(x[0], x[1], x[2], x[3], x[4], x[5], p->c, p->k, t);
     const double k = p->gain;
     if (k != 0.0)
         for (int j = 0; j < 3; j++)
@@ -73,7 +73,7 @@ static void accel_signed(const hha_plant *p, const double *x, const double *tau,
 static void accel_stuck(const hha_plant *p, const double *x, const double *tau,
                         const modes *m, double *out) {
     double t[12], f[3], rhs[3], rows[3][3], acc[3];
-    hha_dynamics_terms(x[0], x[1], x[2], x[3], x[4], x[5], p->c, t);
+    hha_dynamics_terms(x[0], x[1], x[2], x[3], x[4], x[5], p->c, p->k, t);
     const double k = p->gain;
     const double full[3][3] = {{t[0], t[1], t[2]}, {t[1], t[3], t[4]}, {t[2], t[4], t[5]}};
     for (int j = 0; j < 3; j++)
@@ -289,6 +289,17 @@ static void substep(const hha_plant *p, double *x, double dt, const double *tau)
     rk4_frozen(p, x, remaining, tau, &m, end);
     memcpy(x, end, sizeof end);
 }
+
+void hha_plant_set(hha_plant *p, const double *c, double gain, const double *lo,
+                   const double *hi) {
+    memcpy(p->c, c, sizeof p->c);
+    p->gain = gain;
+    memcpy(p->lo, lo, sizeof p->lo);
+    memcpy(p->hi, hi, sizeof p->hi);
+    hha_dynamics_constants(p->c, p->k);
+}
+
+size_t hha_plant_size(void) { return sizeof(hha_plant); }
 
 void hha_disturbance(double gain, const double x[6], double d[3]) {
     for (int j = 0; j < 3; j++)

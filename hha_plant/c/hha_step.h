@@ -8,6 +8,8 @@
 #ifndef HHA_STEP_H
 #define HHA_STEP_H
 
+#include <stddef.h>
+
 #include "hha_dynamics.h"
 
 /* The plant's parameters as the step uses them (ArmParams). */
@@ -15,7 +17,15 @@ typedef struct {
     double c[HHA_N_COEFF]; /* ArmParams.coefficients, in COEFF_NAMES order */
     double gain;           /* ArmParams.disturbance_gain, 1 */
     double lo[3], hi[3];   /* stroke ranges of q1..q3, m */
+    double k[HHA_N_CONST]; /* hha_dynamics_constants(c), filled by hha_plant_set */
 } hha_plant;
+
+/* Fill *p from the coefficients c (HHA_N_COEFF), gain and strokes lo/hi (3 each, m). */
+void hha_plant_set(hha_plant *p, const double *c, double gain, const double *lo,
+                   const double *hi);
+
+/* sizeof(hha_plant), for callers that hold it as opaque memory (ctypes). */
+size_t hha_plant_size(void);
 
 /* Why a step failed (codes returned by hha_step). */
 enum {
