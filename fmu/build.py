@@ -3,7 +3,10 @@
 ``build_fmu(dest)`` always builds; ``ensure_fmu(path)`` builds only when the FMU is
 missing or older than its sources (``fmu/*.py``, ``fmu/README.md``, ``hha_plant/*.py``).
 
-Steps: stage the slave script (``fmu/hha_slave.py``) and the modules of the
+Steps: compile the plant's C step (``hha_plant/c``) for this platform into
+``resources/binaries/<platform>/`` (the slave calls it through ctypes; without a C
+compiler the FMU is built without it, runs the pure-Python plant, and a
+``CoreWarning`` says so), stage the slave script (``fmu/hha_slave.py``) and the modules of the
 ``hha_plant`` package that the slave's import of it reaches (``plant_runtime_modules``;
 CLI and plotting modules stay out) in a temporary directory, let pythonfmu's
 ``FmuBuilder`` package them (it adds its own Python sources and the FMI shared
@@ -22,6 +25,7 @@ import shutil
 import sys
 import tempfile
 import uuid
+import warnings
 import zipfile
 from collections.abc import Sequence
 from datetime import UTC, datetime
@@ -49,9 +53,14 @@ def default_fmu_path() -> Path:
     return project_root() / "build" / f"{MODEL_IDENTIFIER}.fmu"
 
 
+class CoreWarning(UserWarning):
+    """The FMU was built without the compiled plant step (it runs the Python plant)."""
+
+
 def source_files() -> list[Path]:
     """The files the FMU is built from; a newer one makes ``ensure_fmu`` rebuild."""
     files = sorted(_PACKAGE_DIR.glob("*.py")) + sorted(_PLANT_DIR.glob("*.py"))
+    files += sorted((_PLANT_DIR / "c").glob("*.[ch]")) + sorted((_PACKAGE_DIR / "native").glob("*"))
     readme = _PACKAGE_DIR / "README.md"
     return [*files, readme] if readme.is_file() else files
 
@@ -60,7 +69,7 @@ def plant_runtime_modules() -> list[Path]:
     """The ``hha_plant/*.py`` files reached from ``hha_plant/__init__.py`` by imports
     (anywhere in a module, also inside functions), sorted: what the FMU must carry."""
     reached: set[str] = set()
-    todo = ["__init__"]
+    todo = ["__init__", "native_core"]  # the slave imports both
     while todo:
         name = todo.pop()
         if name in reached:
@@ -101,16 +110,39 @@ def ensure_fmu(path: Path | None = None) -> Path:
     return build_fmu(path)
 
 
-def build_fmu(dest: Path) -> Path:
+def _stage_core(stage: Path, with_core: bool) -> Path | None:
+    """Compile the plant step into ``stage/binaries/<platform>/``; the folder, or None
+    (with a ``CoreWarning``) when there is no compiler or it is not wanted."""
+    from fmu.compiler import CompilerNotFoundError, build_core_library
+    from hha_plant.native_core import library_name, platform_tag
+
+    if not with_core:
+        return None
+    folder = stage / "binaries"
+    try:
+        build_core_library(folder / platform_tag() / library_name())
+    except CompilerNotFoundError as exc:
+        warnings.warn(CoreWarning(f"{exc}; building {MODEL_IDENTIFIER}.fmu with the "
+                                  "pure-Python plant only"), stacklevel=3)  # fmt: skip
+        return None
+    return folder
+
+
+def build_fmu(dest: Path, with_core: bool = True) -> Path:
     """Build the plant FMU to ``dest`` (a ``.fmu`` file path; parent directories are
-    created). Returns ``dest``. Raises ``ValueError`` if ``dest`` does not end in ``.fmu``.
+    created). ``with_core``: carry the compiled plant step for this platform (if a C
+    compiler is found; otherwise a ``CoreWarning``). Returns ``dest``. Raises
+    ``ValueError`` if ``dest`` does not end in ``.fmu``.
     """
     from fmu.hha_slave import VARIABLES
 
-    return build_python_fmu(
-        _SLAVE_SCRIPT, VARIABLES, {"hha_plant": plant_runtime_modules()}, Path(dest),
-        canHandleVariableCommunicationStepSize=True,
-    )  # fmt: skip
+    with tempfile.TemporaryDirectory(prefix="hha_core_build_") as tmp:
+        core = _stage_core(Path(tmp), with_core)
+        return build_python_fmu(
+            _SLAVE_SCRIPT, VARIABLES, {"hha_plant": plant_runtime_modules()}, Path(dest),
+            canHandleVariableCommunicationStepSize=True,
+            resource_folders=[core] if core else [],
+        )  # fmt: skip
 
 
 def build_python_fmu(
@@ -119,11 +151,13 @@ def build_python_fmu(
     packages: dict[str, list[Path]],
     dest: Path,
     canHandleVariableCommunicationStepSize: bool,
+    resource_folders: Sequence[Path] = (),
 ) -> Path:
     """Package the pythonfmu slave ``script`` with the project ``packages`` (name -> the
     module files to bundle under ``resources/<name>/``) as an FMI 2.0 co-simulation FMU
     at ``dest``; ``variables`` is the slave's variable table (completes the
-    modelDescription.xml). Reproducible: sorted entries, fixed timestamps, content GUID.
+    modelDescription.xml); each of ``resource_folders`` is copied whole into
+    ``resources/``. Reproducible: sorted entries, fixed timestamps, content GUID.
     """
     from pythonfmu import FmuBuilder
 
@@ -143,6 +177,7 @@ def build_python_fmu(
             for source in sources:
                 shutil.copy2(source, folder / source.name)
             project_files.append(folder)
+        project_files += list(resource_folders)
         documentation = Path(tmp) / "documentation"
         documentation.mkdir()
         if (_PACKAGE_DIR / "README.md").is_file():

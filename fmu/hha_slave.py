@@ -17,17 +17,24 @@ message naming the variable and its value. See ``fmu/README.md``.
 
 from __future__ import annotations
 
+import ctypes
 import json
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from pythonfmu import DefaultExperiment, Fmi2Slave, Integer, Real
+from pythonfmu import DefaultExperiment, Fmi2Slave, Integer, Real, String
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 
-from hha_plant import PAPER_INITIAL_POSITION, ArmParams, disturbance, rk4_step
+from hha_plant import PAPER_INITIAL_POSITION, ArmParams, disturbance, native_core, rk4_step
 from hha_plant.validators import ParameterError, outside_stroke
+
+#: Environment variable that picks the plant core at fmi2Instantiate: ``python`` forces
+#: the pure-Python ``rk4_step``; anything else (or unset) uses the compiled step if the
+#: FMU carries one for this platform and it loads.
+CORE_ENVIRONMENT_VARIABLE = "HHA_FMU_CORE"
 
 #: FMU state format written by ``_get_fmu_state``; bumped on incompatible change.
 STATE_FORMAT = "hha-fmu-state/1"
@@ -46,9 +53,11 @@ class FmuVariable:
     name: str
     """FMI variable name."""
     kind: str
-    """``input``, ``output``, ``fixed`` (fixed parameter) or ``tunable`` (tunable parameter)."""
+    """``input``, ``output``, ``fixed`` (fixed parameter), ``tunable`` (tunable parameter)
+    or ``calculated`` (read-only String, a calculatedParameter)."""
     unit: str | None
-    """FMI unit name (defined in ``UnitDefinitions``); None for Integer variables."""
+    """FMI unit name (defined in ``UnitDefinitions``); None for Integer and String
+    variables."""
     description: str
     """Description written to the modelDescription, including the unit."""
     start: float | int | None = None
@@ -63,7 +72,14 @@ class FmuVariable:
     @property
     def is_integer(self) -> bool:
         """True for the one Integer variable (``substeps``)."""
-        return self.unit is None
+        return self.unit is None and self.kind != "calculated"
+
+    @property
+    def type_name(self) -> str:
+        """FMI type element: ``Real``, ``Integer`` or ``String``."""
+        if self.kind == "calculated":
+            return "String"
+        return "Integer" if self.is_integer else "Real"
 
 
 def _stroke(joint: int) -> tuple[float, float]:
@@ -144,6 +160,11 @@ def _plant_variables() -> list[FmuVariable]:
         "Number of classical RK4 steps per communication step, 1 (integer >= 1)",
         start=DEFAULT_SUBSTEPS, min=1,
     ))  # fmt: skip
+    out.append(FmuVariable(
+        "plant_core", "calculated", None,
+        "Which implementation of the plant step runs: 'c' (the compiled step generated "
+        "from the same derivation as hha_plant) or 'python' (hha_plant.rk4_step); read-only",
+    ))  # fmt: skip
     return out
 
 
@@ -159,13 +180,25 @@ _DQ0 = (_VR["dq1_0"], _VR["dq2_0"], _VR["dq3_0"])
 _PLANT_FIELDS = ("payload_mass", "mass_scale", "disturbance_gain")
 _SUBSTEPS = _VR["substeps"]
 _N_REAL = _SUBSTEPS  # every variable before substeps is Real
+_PLANT_CORE = _VR["plant_core"]
+
+#: FMI attributes (causality, variability, initial) of each variable kind; the one table
+#: both the pythonfmu registration and the native FMU's modelDescription use.
+FMI_ATTRIBUTES: dict[str, tuple[str, str, str | None]] = {
+    "input": ("input", "continuous", None),
+    "output": ("output", "continuous", "calculated"),
+    "fixed": ("parameter", "fixed", "exact"),
+    "tunable": ("parameter", "tunable", "exact"),
+    "calculated": ("calculatedParameter", "fixed", "calculated"),
+}
 
 _CAUSALITY = {
-    "input": (Fmi2Causality.input, Fmi2Variability.continuous, None),
-    "output": (Fmi2Causality.output, Fmi2Variability.continuous, Fmi2Initial.calculated),
-    "fixed": (Fmi2Causality.parameter, Fmi2Variability.fixed, Fmi2Initial.exact),
-    "tunable": (Fmi2Causality.parameter, Fmi2Variability.tunable, Fmi2Initial.exact),
-}
+    kind: (
+        Fmi2Causality[causality], Fmi2Variability[variability],
+        None if initial is None else Fmi2Initial[initial],
+    )
+    for kind, (causality, variability, initial) in FMI_ATTRIBUTES.items()
+}  # fmt: skip
 
 # Life-cycle modes of an instance (FMI 2.0 co-simulation state machine, simplified).
 _INSTANTIATED = "instantiated"
@@ -204,18 +237,60 @@ class HHA(Fmi2Slave):
         self._plant: ArmParams | None = _DEFAULT_PARAMS
         self._plant_error: str | None = None
         self._init_error: str | None = None
+        self._core: native_core.NativeCore | None = None
+        self._core_name = "python"
+        self._select_core()
         self._apply_initial_state()
         for vr, var in enumerate(VARIABLES):
             causality, variability, initial = _CAUSALITY[var.kind]
-            cls = Integer if var.is_integer else Real
+            cls = {"Integer": Integer, "Real": Real, "String": String}[var.type_name]
+            setter = None if var.kind == "calculated" else self._setter(vr)
             self.register_variable(cls(
                 var.name, causality=causality, variability=variability, initial=initial,
-                description=var.description, getter=self._getter(vr), setter=self._setter(vr),
+                description=var.description, getter=self._getter(vr), setter=setter,
             ))  # fmt: skip
+
+    def _select_core(self) -> None:
+        """Use the compiled step from ``resources/binaries/<platform>/`` when it loads
+        (values then live in a ctypes array the step reads and writes in place), else the
+        pure-Python plant; log which one runs (a warning when the C core was expected)."""
+        library = None
+        if self.resources:
+            library = os.path.join(
+                self.resources, "binaries", native_core.platform_tag(), native_core.library_name()
+            )
+        choice = os.environ.get(CORE_ENVIRONMENT_VARIABLE, "").strip().lower()
+        if choice == "python":
+            self.log(f"plant core: python ({CORE_ENVIRONMENT_VARIABLE}=python)")
+            return
+        if library is None or not os.path.isfile(library):
+            self.log(
+                "plant core: python (this FMU carries no compiled step for platform "
+                f"{native_core.platform_tag()})", Fmi2Status.warning,
+            )  # fmt: skip
+            return
+        try:
+            self._core = native_core.load_core(library)
+        except OSError as exc:
+            self.log(f"plant core: python (the compiled step did not load: {exc})",
+                     Fmi2Status.warning)  # fmt: skip
+            return
+        reals = (ctypes.c_double * _N_REAL)(*self._reals)
+        self._reals = reals  # type: ignore[assignment]
+        self._tau_ptr = ctypes.byref(reals, 8 * _TAU[0])
+        self._x_ptr = ctypes.byref(reals, 8 * _Q[0])
+        self._d_ptr = ctypes.byref(reals, 8 * _D[0])
+        self._why = native_core.FailureStruct()
+        self._why_ptr = ctypes.byref(self._why)
+        self._core_name = "c"
+        self._plant = None  # built with its C twin before the first step
+        self.log(f"plant core: c ({library})")
 
     # ----------------------------------------------------------------- plumbing helpers
 
-    def _getter(self, vr: int) -> Callable[[], float | int]:
+    def _getter(self, vr: int) -> Callable[[], float | int | str]:
+        if vr == _PLANT_CORE:
+            return lambda: self._core_name
         if vr == _SUBSTEPS:
             return lambda: self._substeps
         return lambda: self._reals[vr]
@@ -277,6 +352,9 @@ class HHA(Fmi2Slave):
             try:
                 self._plant = _DEFAULT_PARAMS.replace(**changes)
                 self._plant_error = None
+                if self._core is not None:
+                    self._plant_c = self._core.plant(self._plant)
+                    self._plant_ptr = ctypes.byref(self._plant_c)
             except ParameterError as exc:
                 name = exc.field if exc.field in _PLANT_FIELDS else "parameters"
                 value = self._reals[_VR[name]] if name in _VR else changes
@@ -372,6 +450,14 @@ class HHA(Fmi2Slave):
                 f"the last step, {self._time!r} s; stepping from the given time",
                 Fmi2Status.warning,
             )
+        if self._core is not None:
+            code = self._core.step(self._plant_ptr, t, h, self._substeps, self._tau_ptr,
+                                   self._x_ptr, self._d_ptr, self._why_ptr)  # fmt: skip
+            if code == native_core.STEP_OK:
+                self._time = t + h
+                self._steps += 1
+                return None
+            return self._core_failure(code, t, tau, h, p)
         q = (r[_Q[0]], r[_Q[1]], r[_Q[2]])
         dq = (r[_DQ[0]], r[_DQ[1]], r[_DQ[2]])
         try:
@@ -384,6 +470,21 @@ class HHA(Fmi2Slave):
         self._time = t + h
         self._steps += 1
         return None
+
+    def _core_failure(self, code: int, t: float, tau: tuple, h: float, p: ArmParams) -> str:
+        """The message for a step the compiled core refused: the Python plant's own
+        message for the same step (it refuses it too: the two cores compute the same
+        doubles), or the core's code if it does not."""
+        r = self._reals
+        q = (r[_Q[0]], r[_Q[1]], r[_Q[2]])
+        dq = (r[_DQ[0]], r[_DQ[1]], r[_DQ[2]])
+        try:
+            rk4_step(t, q, dq, tau, h, p, self._substeps)
+        except (ValueError, ArithmeticError) as exc:
+            return str(exc)
+        why = self._why
+        return (f"the compiled plant step failed (code {code}, joint {why.joint + 1}, at "
+                f"t = {why.t:.6f} s) where the Python plant did not")  # fmt: skip
 
     # ------------------------------------------------------- variable access (no raising)
 
@@ -440,15 +541,24 @@ class HHA(Fmi2Slave):
             self._error(f"fmi2SetBoolean: valueReference {vr!r} is not a Boolean variable")
 
     def get_string(self, vrs: list[int]) -> list[str]:
-        """fmi2GetString: the model has no String variables."""
+        """fmi2GetString; only ``plant_core`` is a String."""
+        out = []
         for vr in vrs:
-            self._error(f"fmi2GetString: valueReference {vr!r} is not a String variable")
-        return [""] * len(vrs)
+            if vr == _PLANT_CORE:
+                out.append(self._core_name)
+            else:
+                self._error(f"fmi2GetString: valueReference {vr!r} is not a String variable")
+                out.append("")
+        return out
 
     def set_string(self, vrs: list[int], values: list[str]) -> None:
-        """fmi2SetString: the model has no String variables."""
+        """fmi2SetString; ``plant_core`` is read-only, there is nothing to set."""
         for vr in vrs:
-            self._error(f"fmi2SetString: valueReference {vr!r} is not a String variable")
+            if vr == _PLANT_CORE:
+                self._error("fmi2SetString: plant_core is a calculated parameter and cannot "
+                            "be set; ignored")  # fmt: skip
+            else:
+                self._error(f"fmi2SetString: valueReference {vr!r} is not a String variable")
 
     # ------------------------------------------------------------------------ FMU state
 
@@ -474,7 +584,7 @@ class HHA(Fmi2Slave):
         self._mode = state["mode"]
         self._time = float(state["time"])
         self._steps = int(state["steps"])
-        self._reals = [float(x) for x in state["reals"]]
+        self._reals[:] = [float(x) for x in state["reals"]]  # in place: the C core points here
         self._substeps = int(state["substeps"])
         self._init_error = state["init_error"]
         self._plant = None

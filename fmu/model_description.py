@@ -81,9 +81,9 @@ def complete_model_description(
 
 
 def _complete_type_element(sv: ET.Element, var: AnyVariable) -> None:
-    # The plant's table has Real and Integer variables; fmu.table_slave.Variable names
-    # its FMI type (Real, Integer, Boolean) in ``type_name``.
-    type_name = getattr(var, "type_name", "Integer" if var.is_integer else "Real")
+    # Both tables name the FMI type of a variable (Real, Integer, Boolean, String) in
+    # ``type_name``.
+    type_name = var.type_name
     type_element = sv.find(type_name)
     if type_element is None:
         raise ValueError(f"{var.name}: pythonfmu wrote no <{type_name}> element")
@@ -128,6 +128,8 @@ def _model_structure(variables: Sequence[AnyVariable], index: dict[str, int]) ->
     outputs = ET.SubElement(element, "Outputs")
     initial = ET.SubElement(element, "InitialUnknowns")
     for var in variables:
+        if var.kind == "calculated":  # a calculatedParameter: an initial unknown too
+            ET.SubElement(initial, "Unknown", index=str(index[var.name]), dependencies="")
         if var.kind != "output":
             continue
         ET.SubElement(outputs, "Unknown", index=str(index[var.name]), dependencies="")

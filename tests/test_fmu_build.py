@@ -26,6 +26,7 @@ EXPECTED = {
     "mass_scale": ("parameter", "tunable", "1"),
     "disturbance_gain": ("parameter", "tunable", "1"),
     "substeps": ("parameter", "fixed", None),
+    "plant_core": ("calculatedParameter", "fixed", None),
 }
 
 
@@ -82,7 +83,8 @@ def test_model_structure(model_description) -> None:
     assert initial["q2"] == ["q2_0"]
     assert initial["dq3"] == ["dq3_0"]
     assert initial["D1"] == ["disturbance_gain", "dq1_0", "q1_0"]
-    assert set(initial) == set(outputs)
+    assert initial["plant_core"] == []
+    assert set(initial) == set(outputs) | {"plant_core"}
 
 
 def test_header_default_experiment_and_capabilities(model_description) -> None:

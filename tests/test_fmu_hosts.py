@@ -86,7 +86,8 @@ def test_c_host_matches_fmpy(c_host: Path, hha_fmu_dir: Path, tmp_path: Path, fm
     result = _results(run.stdout)
     assert result.pop("time") == STOP
     assert result == fmpy_result  # bit-identical: same Python code on the same numbers
-    assert "LOG" not in run.stdout
+    logs = [line for line in run.stdout.splitlines() if line.startswith("LOG")]
+    assert len(logs) == 1 and "plant core: c (" in logs[0]  # the only message: which core
 
 
 def test_c_host_survives_bad_inputs(c_host: Path, hha_fmu_dir: Path, tmp_path: Path,
@@ -98,7 +99,8 @@ def test_c_host_survives_bad_inputs(c_host: Path, hha_fmu_dir: Path, tmp_path: P
                           "leaves_stroke"}  # fmt: skip
     for line in cases.values():
         assert "status=2 lastSuccessfulTime=0 unchanged=1" in line, line
-    logs = [line for line in run.stdout.splitlines() if line.startswith("LOG")]
+    logs = [line for line in run.stdout.splitlines()
+            if line.startswith("LOG") and "plant core:" not in line]  # fmt: skip
     assert len(logs) == 5 and all(line.startswith("LOG status=2 ") for line in logs)
     assert "tau1 = nan N" in logs[0] and "tau1 = inf N" in logs[1]
     assert "communicationStepSize = 0.0 s" in logs[2]
@@ -128,6 +130,7 @@ def test_stdlib_host_runs_the_fmu_without_numpy(hha_fmu_dir: Path, tmp_path: Pat
     assert report["numpy_importable"] is False  # the environment has no numpy at all
     assert report["numpy_imported"] is False
     assert Path(report["plant_module"]).is_relative_to(hha_fmu_dir / "resources")
-    assert report["worst_status"] == 0 and report["messages"] == []
+    assert report["worst_status"] == 0
+    assert len(report["messages"]) == 1 and report["messages"][0].startswith("plant core: c (")
     assert math.isclose(report["time"], STOP)
     assert report["outputs"] == fmpy_result
