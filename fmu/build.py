@@ -60,7 +60,7 @@ class CoreWarning(UserWarning):
 def source_files() -> list[Path]:
     """The files the FMU is built from; a newer one makes ``ensure_fmu`` rebuild."""
     files = sorted(_PACKAGE_DIR.glob("*.py")) + sorted(_PLANT_DIR.glob("*.py"))
-    files += sorted((_PLANT_DIR / "c").glob("*.[ch]")) + sorted((_PACKAGE_DIR / "native").glob("*"))
+    files += sorted((_PLANT_DIR / "c").glob("*.[ch]")) + sorted((_PACKAGE_DIR / "c").glob("*.[ch]"))
     readme = _PACKAGE_DIR / "README.md"
     return [*files, readme] if readme.is_file() else files
 

@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import os
 import zipfile
 from pathlib import Path
 
 import pytest
+
+#: The plant FMUs the shared FMU tests run on: the pythonfmu FMU on its compiled core
+#: (the default), the same FMU forced onto its pure-Python core, and the native FMU.
+FMU_KINDS = ("pythonfmu-c", "pythonfmu-python", "native")
 
 
 @pytest.fixture(scope="session")
@@ -25,6 +30,23 @@ def hha_fmu_dir(hha_fmu_path: Path, tmp_path_factory: pytest.TempPathFactory) ->
     return directory
 
 
+@pytest.fixture(scope="session")
+def native_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The native FMU (HHA_native), built once per test session."""
+    from fmu.native import build_native_fmu
+
+    return build_native_fmu(tmp_path_factory.mktemp("native_fmu") / "HHA_native.fmu")
+
+
+@pytest.fixture(scope="session")
+def native_fmu_dir(native_fmu_path: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The session's native FMU extracted into a temporary directory (read-only use)."""
+    directory = tmp_path_factory.mktemp("native_fmu_extracted")
+    with zipfile.ZipFile(native_fmu_path) as zf:
+        zf.extractall(directory)
+    return directory
+
+
 class HHAInstance:
     """One instance of the HHA FMU through fmpy's low-level ``FMU2Slave``, FMI log captured.
 
@@ -32,7 +54,7 @@ class HHAInstance:
     ``loggingOn=True``; pythonfmu forwards messages only then).
     """
 
-    def __init__(self, unzip_dir: Path, instance_name: str) -> None:
+    def __init__(self, unzip_dir: Path, instance_name: str, kind: str = "pythonfmu-c") -> None:
         from fmpy import read_model_description
         from fmpy.fmi2 import (
             FMU2Slave,
@@ -41,6 +63,7 @@ class HHAInstance:
             fmi2CallbackLoggerTYPE,
         )
 
+        self.kind = kind
         md = read_model_description(str(unzip_dir))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         self.integers = {v.name for v in md.modelVariables if v.type == "Integer"}
@@ -60,8 +83,20 @@ class HHAInstance:
             modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName=instance_name,
         )
-        self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        saved = os.environ.get("HHA_FMU_CORE")
+        os.environ["HHA_FMU_CORE"] = "python" if kind == "pythonfmu-python" else ""
+        try:
+            self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        finally:
+            if saved is None:
+                del os.environ["HHA_FMU_CORE"]
+            else:
+                os.environ["HHA_FMU_CORE"] = saved
         self._freed = False
+        self.core = None  # plant FMUs: which plant step runs, "c" or "python"
+        if "plant_core" in self.vr:
+            self.core = self.slave.getString([self.vr["plant_core"]])[0].decode()
+            self.log[:] = [e for e in self.log if not e[1].startswith("plant core: ")]
 
     def set(self, **values: float) -> None:
         """Set variables by name (Real, Integer or Boolean by the variable's type)."""
@@ -101,11 +136,11 @@ class HHAInstance:
             self.slave.freeInstance()
 
 
-def _instances(unzip_dir: Path):
+def _instances(unzip_dir: Path, kind: str = "pythonfmu-c"):
     made: list[HHAInstance] = []
 
     def make(instance_name: str = "hha") -> HHAInstance:
-        instance = HHAInstance(unzip_dir, instance_name)
+        instance = HHAInstance(unzip_dir, instance_name, kind)
         made.append(instance)
         return instance
 
@@ -149,10 +184,22 @@ def demo_plant_instance(demo_plant_fmu_path: Path, tmp_path_factory: pytest.Temp
     yield from _instances(_extracted(demo_plant_fmu_path, tmp_path_factory))
 
 
-@pytest.fixture
-def hha_instance(hha_fmu_dir: Path):
-    """Factory ``make(instance_name="hha") -> HHAInstance``; all are freed at teardown."""
-    yield from _instances(hha_fmu_dir)
+def _fmu_dir(request: pytest.FixtureRequest) -> Path:
+    name = "native_fmu_dir" if request.param == "native" else "hha_fmu_dir"
+    return request.getfixturevalue(name)
+
+
+@pytest.fixture(params=FMU_KINDS)
+def hha_instance(request: pytest.FixtureRequest):
+    """Factory ``make(instance_name="hha") -> HHAInstance`` on each FMU of ``FMU_KINDS``
+    (the test runs once per kind); all are freed at teardown."""
+    yield from _instances(_fmu_dir(request), request.param)
+
+
+@pytest.fixture(scope="module", params=FMU_KINDS)
+def any_module_instance(request: pytest.FixtureRequest):
+    """Like ``hha_instance``, but the instances live for the whole test module."""
+    yield from _instances(_fmu_dir(request), request.param)
 
 
 @pytest.fixture(scope="module")

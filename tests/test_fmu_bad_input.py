@@ -163,22 +163,32 @@ def test_unknown_value_references_do_not_crash(hha_instance) -> None:
 
 
 def test_corrupt_serialized_state_is_rejected_and_logged(hha_instance) -> None:
+    """The native FMU refuses the bytes at fmi2DeSerializeFMUstate (fmi2Error); pythonfmu
+    can only refuse the state they give at fmi2SetFMUstate. Either way: logged, unchanged."""
+    from fmpy.fmi1 import FMICallException
+
     instance = hha_instance()
     instance.initialize()
     balanced_run(instance, 3)
     before = instance.get(*OUTPUTS)
-    state = instance.slave.deSerializeFMUstate(b"not a state")
-    instance.slave.setFMUstate(state)
+    try:
+        state = instance.slave.deSerializeFMUstate(b"not a state")
+    except FMICallException as exc:
+        assert instance.kind == "native" and exc.status == ERROR
+    else:
+        instance.slave.setFMUstate(state)
     assert instance.log[-1][0] == ERROR
     assert "cannot decode the serialized state" in instance.log[-1][1]
     assert instance.get(*OUTPUTS) == before
     balanced_run(instance, 3, t0_step=3)
 
 
-def test_step_before_initialization_is_discarded(hha_instance) -> None:
+def test_step_before_initialization_is_refused(hha_instance) -> None:
+    """pythonfmu can only discard the call; the native FMU checks the life cycle on entry
+    and refuses it with fmi2Error (as FMI 2.0 has it for a call in a wrong state)."""
     instance = hha_instance()
     instance.slave.setupExperiment(startTime=0.0)
-    assert instance.step(0.0, H) == DISCARD
+    assert instance.step(0.0, H) == (ERROR if instance.kind == "native" else DISCARD)
     assert "not allowed in mode 'instantiated'" in last_message(instance)
 
 
@@ -187,9 +197,9 @@ any_float = st.floats(allow_nan=True, allow_infinity=True)
 
 
 @pytest.fixture(scope="module")
-def stepped(hha_module_instance):
+def stepped(any_module_instance):
     """An instance stepped to t = 0.05 s, its saved FMU state, q (m) and dq (m/s) there."""
-    instance = hha_module_instance("property")
+    instance = any_module_instance("property")
     instance.initialize()
     balanced_run(instance, 50)
     state = instance.slave.getFMUstate()
