@@ -1,5 +1,12 @@
 """``hha build-fmu`` and ``hha build-ssp``: the FMUs (plant, controller, demo plant) and
-the closed loop as an SSP archive."""
+the closed loop as an SSP archive.
+
+``hha build-fmu`` writes the pythonfmu plant FMU ``build/HHA.fmu`` (model identifier
+``HHA``, with the compiled plant step in its resources when a C compiler is found);
+``hha build-fmu --native`` writes the native plant FMU ``build/HHA_native.fmu`` (model
+identifier ``HHA_native``, no Python needed to run it). Different identifiers and file
+names, so both can sit side by side and be loaded in one process.
+"""
 
 from __future__ import annotations
 
@@ -11,13 +18,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the FMU subcommands to the ``hha`` parser."""
     parser = subparsers.add_parser(
         "build-fmu",
-        help="build an FMU (FMI 2.0 co-simulation): the plant HHA (default), the "
-        "controller HHAController or the demo plant MassDamper3",
-        description="Build HHA.fmu from fmu/hha_slave.py and hha_plant with pythonfmu "
-        "(always rebuilds; commands that need the FMU build it only when it is stale). "
+        help="build an FMU (FMI 2.0 co-simulation): the plant HHA (default), the native "
+        "plant HHA_native, the controller HHAController or the demo plant MassDamper3",
+        description="Build HHA.fmu from fmu/hha_slave.py and hha_plant with pythonfmu, with "
+        "the compiled plant step in its resources if a C compiler is found (always "
+        "rebuilds; commands that need the FMU build it only when it is stale). --native "
+        "builds HHA_native.fmu: the plant and the FMI functions in C, no Python needed. "
         "--controller builds the controller FMU, --demo-plant the mass-damper demo plant.",
     )
     which = parser.add_mutually_exclusive_group()
+    which.add_argument("--native", action="store_true",
+                       help="build the native plant FMU HHA_native.fmu (needs gcc)")  # fmt: skip
     which.add_argument("--controller", action="store_true",
                        help="build HHAController.fmu (SMC, SMC-ESO, FSMC-ESO)")  # fmt: skip
     which.add_argument("--demo-plant", action="store_true",
@@ -50,10 +61,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _run_build_fmu(args: argparse.Namespace) -> int:
     import time
+    import warnings
 
-    from fmu import build
+    from fmu import build, native
+    from fmu.compiler import CompileError, CompilerNotFoundError
 
-    if args.controller:
+    if args.native:
+        default, builder = native.default_native_fmu_path(), native.build_native_fmu
+    elif args.controller:
         default, builder = build.default_controller_fmu_path(), build.build_controller_fmu
     elif args.demo_plant:
         default, builder = build.default_demo_plant_fmu_path(), build.build_demo_plant_fmu
@@ -65,9 +80,20 @@ def _run_build_fmu(args: argparse.Namespace) -> int:
         return 2
     print(f"building {dest} ...", flush=True)
     start = time.perf_counter()
-    path = builder(dest)
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", build.CoreWarning)
+            path = builder(dest)
+    except (CompilerNotFoundError, CompileError) as exc:
+        print(f"hha build-fmu: {exc}")
+        return 1
+    for warning in caught:
+        print(f"warning: {warning.message}")
     size_kb = path.stat().st_size / 1024
-    print(f"wrote {path} ({size_kb:.0f} kB) in {time.perf_counter() - start:.1f} s")
+    core = ""
+    if builder is build.build_fmu:
+        core = " (pure-Python plant)" if caught else " (with the compiled plant step)"
+    print(f"wrote {path}{core} ({size_kb:.0f} kB) in {time.perf_counter() - start:.1f} s")
     return 0
 
 
