@@ -2,6 +2,9 @@
 # Create or refresh the project's virtual environment in .venv.
 #   scripts/setup.sh           runtime dependencies (enough for the dashboard and the CLI)
 #   scripts/setup.sh --test    plus the test extra and Debian's chromium for the browser tests
+# Both install Debian's gcc if no C compiler is there: it compiles the plant's C step (the
+# native FMU, and the compiled core inside the pythonfmu FMU; without it that FMU runs
+# the pure-Python plant and the native FMU cannot be built).
 # Idempotent: it reinstalls only when pyproject.toml changed since the last run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -31,10 +34,21 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$digest" ]; then
     echo "$digest" > "$stamp"
 fi
 
+debian_packages=()
+if ! command -v gcc >/dev/null && ! command -v cc >/dev/null; then
+    debian_packages+=(gcc libc6-dev)
+fi
 if [ "$want_test" = 1 ] && [ ! -x /usr/bin/chromium ]; then
-    echo "[setup] installing Debian's chromium for the browser tests"
-    sudo_cmd=""
-    [ "$(id -u)" != 0 ] && sudo_cmd="sudo"
-    $sudo_cmd apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq chromium >/dev/null
+    debian_packages+=(chromium)
+fi
+if [ "${#debian_packages[@]}" -gt 0 ]; then
+    if command -v apt-get >/dev/null; then
+        echo "[setup] installing Debian's ${debian_packages[*]}"
+        sudo_cmd=""
+        [ "$(id -u)" != 0 ] && sudo_cmd="sudo"
+        $sudo_cmd apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq "${debian_packages[@]}" >/dev/null
+    else
+        echo "[setup] warning: not Debian; install ${debian_packages[*]} yourself" >&2
+    fi
 fi

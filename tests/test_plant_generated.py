@@ -1,20 +1,44 @@
-"""The committed generated dynamics are exactly what the derivation script produces."""
+"""The committed generated dynamics (Python and C) are exactly what the derivation script
+produces."""
 
 from __future__ import annotations
 
 import importlib.util
+import shutil
+import subprocess
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def test_regenerating_dynamics_gives_committed_file() -> None:
+def test_regenerating_dynamics_gives_committed_files() -> None:
     spec = importlib.util.spec_from_file_location(
         "derive_dynamics", ROOT / "scripts" / "derive_dynamics.py"
     )
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    generated = module.derive()
-    committed = (ROOT / "hha_plant" / "_generated_dynamics.py").read_text()
-    assert generated == committed, "run: python scripts/derive_dynamics.py"
+    files = module.generated_files()
+    assert {p.relative_to(ROOT).as_posix() for p in files} == {
+        "hha_plant/_generated_dynamics.py", "hha_plant/c/hha_dynamics.c",
+        "hha_plant/c/hha_dynamics.h",
+    }  # fmt: skip
+    for path, generated in files.items():
+        assert generated == path.read_text(), f"{path.name}: run python scripts/derive_dynamics.py"
+
+
+def test_c_sources_compile_warning_free(tmp_path: Path) -> None:
+    """C99 under -Wall -Wextra -Werror (and -pedantic), the plant step and the FMI plumbing."""
+    from fmu.native import fmi_headers_dir
+
+    gcc = shutil.which("gcc")
+    assert gcc is not None, "needs gcc"
+    sources = [ROOT / "hha_plant/c/hha_dynamics.c", ROOT / "hha_plant/c/hha_step.c",
+               ROOT / "fmu/c/hha_fmi2.c"]  # fmt: skip
+    for source in sources:
+        subprocess.run(
+            [gcc, "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-c",
+             f"-I{ROOT / 'hha_plant/c'}", f"-I{ROOT / 'fmu/c'}", f"-I{fmi_headers_dir()}",
+             "-o", str(tmp_path / (source.stem + ".o")), str(source)],
+            check=True, capture_output=True, text=True,
+        )  # fmt: skip
