@@ -80,7 +80,8 @@ def test_fmu_carries_its_c_sources(native_fmu_path: Path) -> None:
 def test_build_is_reproducible(native_fmu_path: Path, tmp_path: Path) -> None:
     from fmu.native import build_native_fmu
 
-    assert build_native_fmu(tmp_path / "HHA_native.fmu").read_bytes() == native_fmu_path.read_bytes()
+    again = build_native_fmu(tmp_path / "HHA_native.fmu")
+    assert again.read_bytes() == native_fmu_path.read_bytes()
 
 
 def _fmpy_run(fmu: Path, n_steps: int = 1000, h: float = 1e-3) -> np.ndarray:
