@@ -28,8 +28,13 @@ from typing import Any
 from pythonfmu import DefaultExperiment, Fmi2Slave, Integer, Real, String
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 
-from hha_plant import PAPER_INITIAL_POSITION, ArmParams, disturbance, native_core, rk4_step
+from hha_plant import PAPER_INITIAL_POSITION, ArmParams, disturbance, rk4_step
 from hha_plant.validators import ParameterError, outside_stroke
+
+try:
+    from hha_plant import native_core
+except ImportError:  # another FMU's copy of hha_plant, without it, was imported first
+    native_core = None  # type: ignore[assignment]
 
 #: Environment variable that picks the plant core at fmi2Instantiate: ``python`` forces
 #: the pure-Python ``rk4_step``; anything else (or unset) uses the compiled step if the
@@ -237,7 +242,7 @@ class HHA(Fmi2Slave):
         self._plant: ArmParams | None = _DEFAULT_PARAMS
         self._plant_error: str | None = None
         self._init_error: str | None = None
-        self._core: native_core.NativeCore | None = None
+        self._core: Any = None  # a native_core.NativeCore when the C core runs
         self._core_name = "python"
         self._select_core()
         self._apply_initial_state()
@@ -254,10 +259,16 @@ class HHA(Fmi2Slave):
         """Use the compiled step from ``resources/binaries/<platform>/`` when it loads
         (values then live in a ctypes array the step reads and writes in place), else the
         pure-Python plant; log which one runs (a warning when the C core was expected)."""
+        core = native_core
+        if core is None and self.resources:
+            core = _load_module(os.path.join(self.resources, "hha_plant", "native_core.py"))
+        if core is None:
+            self.log("plant core: python (hha_plant.native_core is missing)", Fmi2Status.warning)
+            return
         library = None
         if self.resources:
             library = os.path.join(
-                self.resources, "binaries", native_core.platform_tag(), native_core.library_name()
+                self.resources, "binaries", core.platform_tag(), core.library_name()
             )
         choice = os.environ.get(CORE_ENVIRONMENT_VARIABLE, "").strip().lower()
         if choice == "python":
@@ -266,11 +277,11 @@ class HHA(Fmi2Slave):
         if library is None or not os.path.isfile(library):
             self.log(
                 "plant core: python (this FMU carries no compiled step for platform "
-                f"{native_core.platform_tag()})", Fmi2Status.warning,
+                f"{core.platform_tag()})", Fmi2Status.warning,
             )  # fmt: skip
             return
         try:
-            self._core = native_core.load_core(library)
+            self._core = core.load_core(library)
         except OSError as exc:
             self.log(f"plant core: python (the compiled step did not load: {exc})",
                      Fmi2Status.warning)  # fmt: skip
@@ -280,7 +291,7 @@ class HHA(Fmi2Slave):
         self._tau_ptr = ctypes.byref(reals, 8 * _TAU[0])
         self._x_ptr = ctypes.byref(reals, 8 * _Q[0])
         self._d_ptr = ctypes.byref(reals, 8 * _D[0])
-        self._why = native_core.FailureStruct()
+        self._why = core.FailureStruct()
         self._why_ptr = ctypes.byref(self._why)
         self._core_name = "c"
         self._plant = None  # built with its C twin before the first step
@@ -453,7 +464,7 @@ class HHA(Fmi2Slave):
         if self._core is not None:
             code = self._core.step(self._plant_ptr, t, h, self._substeps, self._tau_ptr,
                                    self._x_ptr, self._d_ptr, self._why_ptr)  # fmt: skip
-            if code == native_core.STEP_OK:
+            if code == 0:  # native_core.STEP_OK
                 self._time = t + h
                 self._steps += 1
                 return None
@@ -604,6 +615,19 @@ class HHA(Fmi2Slave):
         except (UnicodeDecodeError, ValueError) as exc:
             return {"format": None, "problem": f"cannot decode the serialized state: {exc}"}
         return state if isinstance(state, dict) else {"format": None}
+
+
+def _load_module(path: str) -> Any:
+    """The module in the file ``path`` (imported on its own), or None if it cannot be."""
+    import importlib.util
+
+    try:
+        spec = importlib.util.spec_from_file_location("hha_fmu_native_core", path)
+        module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+        spec.loader.exec_module(module)  # type: ignore[union-attr]
+    except (OSError, ImportError, AttributeError):
+        return None
+    return module
 
 
 def _state_problem(state: object) -> str | None:

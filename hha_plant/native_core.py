@@ -13,8 +13,10 @@ import ctypes
 import platform
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from hha_plant.params import ArmParams
+if TYPE_CHECKING:  # no import at run time: the FMU may load this file on its own
+    from hha_plant.params import ArmParams
 
 #: Return codes of ``hha_step`` (``hha_plant/c/hha_step.h``).
 STEP_OK, STEP_BAD_ARGUMENT, STEP_NOT_FINITE, STEP_LEFT_STROKE, STEP_NOT_ASSEMBLED = range(5)
@@ -68,7 +70,7 @@ class NativeCore:
             ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
         ]  # fmt: skip
 
-    def plant(self, p: ArmParams) -> ctypes.Array:
+    def plant(self, p: "ArmParams") -> ctypes.Array:  # noqa: UP037
         """The ``hha_plant`` of ``p`` as a ctypes buffer."""
         buffer = ctypes.create_string_buffer(self._size())
         coefficients = (ctypes.c_double * len(p.coefficients))(*p.coefficients)
