@@ -53,8 +53,8 @@ def test_rows_follow_the_step_grid_and_match_the_controller(sim: SimulationThrea
     assert rows["time"] == pytest.approx(n * H, abs=1e-12)  # t0 + n h, not accumulated
     assert np.allclose(rows["e1"], rows["qd1"] - rows["q1"])
     assert np.all(rows["lambda1"] == 3.0) and np.all(rows["lambda2"] == 7.0)  # SMC-ESO Lambda
-    status = sim.store.status()
-    assert status.controller == "smc-eso" and status.time > 0.5
+    wait_until(lambda: sim.store.status().time > 0.5)  # the status is published less often
+    assert sim.store.status().controller == "smc-eso"
 
 
 def test_a_gain_change_reaches_the_running_controller(sim: SimulationThread) -> None:
