@@ -461,14 +461,19 @@ class HHA(Fmi2Slave):
                 f"the last step, {self._time!r} s; stepping from the given time",
                 Fmi2Status.warning,
             )
+        problem = self._advance(t, h, tau, p)
+        if problem is None:
+            self._time = t + h
+            self._steps += 1
+        return problem
+
+    def _advance(self, t: float, h: float, tau: tuple, p: ArmParams) -> str | None:
+        """Step the plant state in ``_reals`` with the core in use; None or the problem."""
         if self._core is not None:
             code = self._core.step(self._plant_ptr, t, h, self._substeps, self._tau_ptr,
                                    self._x_ptr, self._d_ptr, self._why_ptr)  # fmt: skip
-            if code == 0:  # native_core.STEP_OK
-                self._time = t + h
-                self._steps += 1
-                return None
-            return self._core_failure(code, t, tau, h, p)
+            return None if code == 0 else self._core_failure(code, t, tau, h, p)  # 0: STEP_OK
+        r = self._reals
         q = (r[_Q[0]], r[_Q[1]], r[_Q[2]])
         dq = (r[_DQ[0]], r[_DQ[1]], r[_DQ[2]])
         try:
@@ -478,8 +483,6 @@ class HHA(Fmi2Slave):
         r[_Q[0]], r[_Q[1]], r[_Q[2]] = result.q
         r[_DQ[0]], r[_DQ[1]], r[_DQ[2]] = result.dq
         r[_D[0]], r[_D[1]], r[_D[2]] = disturbance(result.q, result.dq, p.disturbance_gain)
-        self._time = t + h
-        self._steps += 1
         return None
 
     def _core_failure(self, code: int, t: float, tau: tuple, h: float, p: ArmParams) -> str:

@@ -227,9 +227,19 @@ def test_any_finite_step_matches_the_in_process_integrator(stepped, tau, h) -> N
     assert instance.get("q1", "q2", "q3", "dq1", "dq2", "dq3") == [*expected.q, *expected.dq]
 
 
+def _with_a_non_finite_entry(values: tuple, joint: int, bad: float) -> tuple:
+    return tuple(bad if j == joint else v for j, v in enumerate(values))
+
+
+#: Three thrusts of which at least one is NaN or infinite (built, not filtered).
+non_finite_thrust = st.builds(
+    _with_a_non_finite_entry, st.tuples(any_float, any_float, any_float),
+    st.integers(0, 2), st.sampled_from([math.nan, math.inf, -math.inf]),
+)  # fmt: skip
+
+
 @settings(max_examples=40, deadline=None)
-@given(tau=st.tuples(any_float, any_float, any_float).filter(
-    lambda t: not all(math.isfinite(x) for x in t)))  # fmt: skip
+@given(tau=non_finite_thrust)
 def test_any_non_finite_thrust_leaves_the_state_unchanged(stepped, tau) -> None:
     instance, state, _, _ = stepped
     instance.slave.setFMUstate(state)

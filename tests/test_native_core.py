@@ -105,14 +105,14 @@ def paper_runs(hha_fmu_path: Path) -> dict[str, dict[str, np.ndarray]]:
     import os
 
     from hha_ctrl.controllers import CONTROLLER_NAMES, make_controller
-    from hha_ctrl.cosim import CosimConfig, run_cosimulation
+    from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
 
     runs: dict[str, dict[str, np.ndarray]] = {"c": {}, "python": {}}
     for core_name in runs:
         os.environ["HHA_FMU_CORE"] = core_name
         try:
             for name in CONTROLLER_NAMES:
-                result = run_cosimulation(make_controller(name), CosimConfig(fmu_path=hha_fmu_path))
+                result = run_cosimulation(hha_fmu_path, make_controller(name), CosimConfig())
                 runs[core_name][name] = result.data
         finally:
             del os.environ["HHA_FMU_CORE"]

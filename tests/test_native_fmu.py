@@ -175,7 +175,7 @@ def test_without_a_compiler(tmp_path: Path, monkeypatch, capsys) -> None:
     from fmu.build import CoreWarning, build_fmu
     from fmu.compiler import CompilerNotFoundError
     from fmu.native import build_native_fmu
-    from hha_ctrl.cli import main
+    from hha_cli import main
 
     monkeypatch.setenv("PATH", str(tmp_path))  # no gcc, cc or clang there
     monkeypatch.delenv("CC", raising=False)

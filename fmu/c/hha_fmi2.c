@@ -214,13 +214,16 @@ static int check_initial_state(instance *inst, char *why) {
     static const double lo[3] = {HHA_P_Q1_LO, HHA_P_Q2_LO, HHA_P_Q3_LO};
     static const double hi[3] = {HHA_P_Q1_HI, HHA_P_Q2_HI, HHA_P_Q3_HI};
     char a[32], b[32], v[32];
-    for (int j = 0; j < 3; j++) {
-        const double q0 = inst->s.r[HHA_VR_Q1_0 + j], dq0 = inst->s.r[HHA_VR_DQ1_0 + j];
+    for (int j = 0; j < 3; j++) { /* every initial position first, as outside_stroke */
+        const double q0 = inst->s.r[HHA_VR_Q1_0 + j];
         if (!(lo[j] <= q0 && q0 <= hi[j])) {
             py_repr(q0, v), py_repr(lo[j], a), py_repr(hi[j], b);
             return snprintf(why, MESSAGE_SIZE, "q%d_0 = %s m is outside the stroke range "
                             "[%s, %s] m", j + 1, v, a, b), 1;
         }
+    }
+    for (int j = 0; j < 3; j++) {
+        const double dq0 = inst->s.r[HHA_VR_DQ1_0 + j];
         if (!isfinite(dq0))
             return py_repr(dq0, v),
                    snprintf(why, MESSAGE_SIZE, "dq%d_0 = %s m/s is not a finite number", j + 1, v), 1;
