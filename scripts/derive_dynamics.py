@@ -40,7 +40,10 @@ import sys
 from pathlib import Path
 
 import sympy as sp
-import sympy.printing.c
+from sympy.printing.c import C99CodePrinter
+from sympy.printing.precedence import PRECEDENCE
+from sympy.printing.printer import Printer
+from sympy.printing.pycode import PythonCodePrinter
 
 OUTPUT = Path(__file__).resolve().parent.parent / "hha_plant" / "_generated_dynamics.py"
 C_DIR = OUTPUT.parent / "c"
@@ -255,20 +258,46 @@ def derive() -> str:
     )
 
 
+def _integer_power(printer: Printer, expr: sp.Pow, one: str) -> str | None:
+    """``x**n`` for n = +-2..4 as a product, ``(x*x)`` or ``(1/(x*x))``, the same text in
+    Python and C (libm's ``pow`` costs 3/4 of the C step, and a C compiler would rewrite
+    ``pow(x, 2)`` into ``x*x`` anyway, which rounds differently from ``pow``); None for
+    other exponents."""
+    n = expr.exp
+    if not (n.is_Integer and 2 <= abs(int(n)) <= 4):
+        return None
+    base = printer.parenthesize(expr.base, PRECEDENCE["Pow"])
+    product = "*".join([base] * abs(int(n)))
+    return f"({product})" if n > 0 else f"({one}/({product}))"
+
+
+class _PyPrinter(PythonCodePrinter):
+    """sympy's Python printer with integer powers as products (``_integer_power``)."""
+
+    def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:  # noqa: N802
+        return _integer_power(self, expr, "1") or super()._print_Pow(expr, rational)
+
+
+_PY_PRINTER = _PyPrinter({"fully_qualified_modules": False})
+
+
 def _code(expr: sp.Expr) -> str:
-    return sp.pycode(expr, fully_qualified_modules=False)
+    return _PY_PRINTER.doprint(expr)
 
 
-class _CPrinter(sp.printing.c.C99CodePrinter):
-    """sympy's C99 printer, rounding like the Python printer's code: ``x**(-1/2)`` as
-    ``1.0/sqrt(x)`` (``pow(x, -0.5)`` rounds differently), ``pow`` called through
-    ``hha_pow`` (a volatile pointer to libm's pow, which Python's ``**`` calls too; C
-    compilers otherwise turn ``pow(x, 2)`` into ``x*x``, which can differ in the last
-    bit), and pi as a literal (M_PI is not C99)."""
+class _CPrinter(C99CodePrinter):
+    """sympy's C99 printer, rounding like the Python printer's code: integer powers as
+    the same products (``_integer_power``), ``x**(-1/2)`` as ``1.0/sqrt(x)``
+    (``pow(x, -0.5)`` rounds differently), any other ``pow`` called through ``hha_pow``
+    (a volatile pointer to libm's pow, which Python's ``**`` calls too, so the compiler
+    cannot rewrite it), and pi as a literal (M_PI is not C99)."""
 
     def _print_Pow(self, expr: sp.Pow) -> str:  # noqa: N802 (sympy printer hook)
         if expr.exp == sp.Rational(-1, 2):
             return f"1.0/sqrt({self._print(expr.base)})"
+        product = _integer_power(self, expr, "1.0")
+        if product is not None:
+            return product
         text = super()._print_Pow(expr)
         return "hha_pow(" + text[4:] if text.startswith("pow(") else text
 
