@@ -241,8 +241,9 @@ class _Fmu:
     def _callbacks(self) -> Any:
         from fmpy.fmi2 import defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
-        def logger(_env, _name, _status, _category, message) -> None:
-            self.log.append(message.decode("utf-8", "replace") if message else "")
+        def logger(_env, _name, status, _category, message) -> None:
+            if status > 0:  # warnings and errors explain a refusal; OK-status news does not
+                self.log.append(message.decode("utf-8", "replace") if message else "")
 
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(logger)
