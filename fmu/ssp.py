@@ -75,18 +75,23 @@ def _table(plant: str) -> tuple[tuple[Variable, ...] | tuple[Any, ...], ...]:
     return CONTROLLER, (HHA if plant == "hha" else DEMO)
 
 
-def ssd_xml(plant: str = "hha", overrides: dict[str, Any] | None = None) -> bytes:
+def ssd_xml(
+    plant: str = "hha",
+    overrides: dict[str, Any] | None = None,
+    plant_identifier: str | None = None,
+) -> bytes:
     """The SystemStructure.ssd of the loop with ``plant`` (``hha`` or ``demo``).
 
     Parameter values: every parameter's start value (the paper's) except Booleans left
     at their start value (fmpy 0.3.32's ``simulate_ssp`` reads any Boolean value as
     true), updated with ``overrides`` (``component.variable`` -> value) and, for the
-    demo plant, :func:`demo_parameters`.
+    demo plant, :func:`demo_parameters`. The plant's FMU is ``resources/<its model
+    identifier>.fmu`` (``plant_identifier``; default HHA or MassDamper3).
     """
     if plant not in PLANTS:
         raise ValueError(f"plant must be one of {PLANTS}, got {plant!r}")
     controller_vars, plant_vars = _table(plant)
-    plant_fmu = "HHA.fmu" if plant == "hha" else "MassDamper3.fmu"
+    plant_fmu = f"{plant_identifier or ('HHA' if plant == 'hha' else 'MassDamper3')}.fmu"
     values = _parameter_values({"controller": controller_vars, "plant": plant_vars})
     values.update(demo_parameters() if plant == "demo" else {})
     values.update(overrides or {})
@@ -197,15 +202,17 @@ def validate_ssd(xml: bytes) -> list[str]:
     return [f"line {e.line}: {e.message}" for e in schema.error_log]
 
 
-def _check_interface(fmu_file: Path, component: str, xml: bytes) -> None:
-    """Raise ValueError unless ``fmu_file`` has every connector and parameter the SSD
-    names for ``component``."""
+def _check_interface(fmu_file: Path, component: str, xml: bytes) -> str:
+    """The co-simulation model identifier of ``fmu_file``; raises ValueError unless it
+    has every connector and parameter the SSD names for ``component``."""
     from fmpy import read_model_description
 
     try:
-        names = {v.name for v in read_model_description(str(fmu_file)).modelVariables}
-    except Exception as exc:  # not a zip, no or bad modelDescription.xml
-        raise ValueError(f"{fmu_file} is not a readable FMU: {exc}") from exc
+        md = read_model_description(str(fmu_file))
+        names = {v.name for v in md.modelVariables}
+        identifier = md.coSimulation.modelIdentifier
+    except Exception as exc:  # not a zip, no or bad modelDescription.xml, no co-simulation
+        raise ValueError(f"{fmu_file} is not a readable co-simulation FMU: {exc}") from exc
     root = ET.fromstring(xml)
     wanted = {
         c.get("name")
@@ -218,6 +225,7 @@ def _check_interface(fmu_file: Path, component: str, xml: bytes) -> None:
     if missing:
         raise ValueError(f"{fmu_file} cannot be the {component} of this SSP: it has no "
                          f"variable(s) {', '.join(missing)}")  # fmt: skip
+    return identifier
 
 
 def build_ssp(
@@ -243,13 +251,16 @@ def build_ssp(
     if fmus is None:
         plant_fmu = ensure_fmu() if plant == "hha" else ensure_demo_plant_fmu()
         fmus = (ensure_controller_fmu(), plant_fmu)
-    for fmu_file, component in zip(fmus, ("controller", "plant"), strict=True):
-        _check_interface(Path(fmu_file), component, xml)
-    plant_name = "HHA.fmu" if plant == "hha" else "MassDamper3.fmu"
+    controller_id = _check_interface(Path(fmus[0]), "controller", xml)
+    if controller_id != "HHAController":
+        raise ValueError(f"{fmus[0]} is not the controller FMU (model identifier "
+                         f"{controller_id!r}, expected 'HHAController')")  # fmt: skip
+    plant_id = _check_interface(Path(fmus[1]), "plant", xml)
+    xml = ssd_xml(plant, overrides, plant_id)
     entries = {
         SSD_NAME: xml,
         "resources/HHAController.fmu": Path(fmus[0]).read_bytes(),
-        f"resources/{plant_name}": Path(fmus[1]).read_bytes(),
+        f"resources/{plant_id}.fmu": Path(fmus[1]).read_bytes(),
     }
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")

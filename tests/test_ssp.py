@@ -228,3 +228,26 @@ def test_a_refused_parameter_ends_the_ssp_run_with_the_fmu_message(ssp_path: Pat
     assert "surface_gain1 = -1.0 1/s is not allowed" in result.message
     with pytest.raises(ValueError, match="no variable 'gain'"):
         run_ssp(ssp_path, SspRun(parameters={"controller.gain": 1.0}))
+
+
+def test_the_native_plant_fmu_drops_into_the_ssp(
+    tmp_path: Path, controller_fmu_path: Path, native_fmu_path: Path
+) -> None:
+    """The loop with the C plant FMU (hha build-fmu --native; no Python in it): bundled
+    under its own model identifier, run by our SSP master like the Python master runs it."""
+    from fmpy import read_model_description
+
+    from fmu.ssp import SSD_NAME, build_ssp
+    from hha_ctrl.controllers import make_controller
+    from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
+    from hha_ctrl.experiments.ssp_master import SspRun, run_ssp
+
+    identifier = read_model_description(str(native_fmu_path)).coSimulation.modelIdentifier
+    path = build_ssp(tmp_path / "native.ssp", "hha", fmus=(controller_fmu_path, native_fmu_path))
+    with zipfile.ZipFile(path) as zf:
+        assert f'source="resources/{identifier}.fmu"'.encode() in zf.read(SSD_NAME)
+        assert zf.read(f"resources/{identifier}.fmu") == native_fmu_path.read_bytes()
+    ours = run_ssp(path, SspRun(t_end=0.5)).data
+    ref = run_cosimulation(native_fmu_path, make_controller("fsmc-eso"), CosimConfig(t_end=0.5))
+    for name in ("q1", "q2", "q3", "tau1", "tau2", "tau3", "lambda1", "lambda2", "lambda3"):
+        assert np.max(np.abs(ours[name] - ref.data[name])) <= 1e-12, name
