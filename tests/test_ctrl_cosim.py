@@ -2,7 +2,16 @@
 
 The paper's claims are asserted as measured properties of the paper's 4 s scenario
 (default gains and scenario, eq. (20) disturbance, nominal model = plant). Where our
-measurement contradicts a claim the test is an xfail(strict=True) naming the numbers.
+measurement contradicts a claim the test is an xfail(strict=True) naming the numbers, and a
+plain test asserts those numbers, so that a change either way is noticed.
+
+Tolerances: a run is deterministic (its run-to-run spread is zero), so the measured values
+are asserted within bands that a real change of the plant, the controllers or the metrics
+breaks: 3 % relative on magnitudes (peak and RMS errors, thrusts, energies, chattering,
+estimate errors), 5 % on the overshoots (small differences of two close numbers) and 5 ms on
+settling times (5 steps; measured 0.10..0.21 s). The bands leave room for changes of the
+numerics that do not change the model (event location in the integrator, the
+defuzzification's quadrature), which move these numbers by well under 1 %.
 """
 
 from __future__ import annotations
@@ -40,6 +49,63 @@ def metrics(paper_runs):
     return {name: joint_metrics(r.data, name) for name, r in paper_runs.items()}
 
 
+# Measured on the paper's scenario (4 s, h = 1 ms), printed by ``hha simulate --controller
+# NAME``; per joint: (peak |e| for t >= 0.2 s m, RMS e over 1..4 s m, overshoot m, settling
+# to 1 mm s, peak |tau| N, int tau^2 dt N^2 s, TV(tau)/s over 1..4 s N/s, RMS(-M0 z3 - D) N).
+MEASURED = {
+    "smc": (
+        (3.634e-4, 1.893e-4, 1.684e-4, 0.143, 682.6, 5.169e5, 5.343e5, math.nan),
+        (3.680e-4, 1.890e-4, 1.623e-4, 0.112, 741.1, 6.625e5, 6.327e5, math.nan),
+        (3.728e-4, 2.136e-4, 2.419e-5, 0.136, 215.4, 3.795e4, 1.468e5, math.nan),
+    ),
+    "smc-eso": (
+        (1.321e-3, 1.750e-4, 8.180e-4, 0.208, 224.6, 4.625e4, 1.855e5, 2.500),
+        (1.395e-4, 3.942e-5, 1.290e-4, 0.134, 238.7, 6.227e4, 2.241e5, 5.398),
+        (1.260e-3, 2.640e-5, 6.492e-5, 0.206, 68.23, 4.055e3, 4.991e4, 1.370),
+    ),
+    "fsmc-eso": (
+        (3.358e-4, 1.087e-4, 2.687e-4, 0.118, 919.0, 6.395e5, 5.279e5, 2.962),
+        (2.817e-4, 9.311e-5, 2.721e-4, 0.103, 994.3, 7.761e5, 5.998e5, 5.479),
+        (2.747e-4, 1.058e-4, 2.747e-4, 0.110, 281.9, 4.875e4, 1.772e5, 1.508),
+    ),
+}
+REL = 0.03  # magnitudes
+REL_OVERSHOOT = 0.05
+SETTLING_ABS = 5e-3  # s
+
+
+@pytest.mark.parametrize("name", ["smc", "smc-eso", "fsmc-eso"])
+def test_measured_metrics_of_the_paper_scenario(metrics, name):
+    for m, expected in zip(metrics[name], MEASURED[name], strict=True):
+        peak, rms, overshoot, settling, thrust, energy, chattering, estimate = expected
+        where = (name, m.joint)
+        assert m.peak_error == pytest.approx(peak, rel=REL), where
+        assert m.rms_error == pytest.approx(rms, rel=REL), where
+        assert m.overshoot == pytest.approx(overshoot, rel=REL_OVERSHOOT), where
+        assert m.settling_time == pytest.approx(settling, abs=SETTLING_ABS), where
+        assert m.peak_thrust == pytest.approx(thrust, rel=REL), where
+        assert m.control_energy == pytest.approx(energy, rel=REL), where
+        assert m.chattering == pytest.approx(chattering, rel=REL), where
+        if math.isnan(estimate):
+            assert math.isnan(m.estimate_rms_error), where
+        else:
+            assert m.estimate_rms_error == pytest.approx(estimate, rel=REL), where
+
+
+def test_measured_fuzzy_gains(paper_runs):
+    """Fig. 8: the fuzzy gains start high and settle lower. Measured: lambda(0) = 47.0,
+    37.0, 40.0 m/s^2 (e(0) = +30, -20, +20 mm: far from the surface) and a mean over
+    1..4 s of 21.3 m/s^2 on every joint (the M set, near the surface)."""
+    data = paper_runs["fsmc-eso"].data
+    t = data["time"]
+    late = (t >= 1.0) & (t <= 4.0)
+    for i, start in zip((1, 2, 3), (47.00, 37.00, 40.00), strict=True):
+        lam = data[f"lambda{i}"]
+        assert lam[0] == pytest.approx(start, rel=REL)
+        assert float(np.mean(lam[late])) == pytest.approx(21.33, rel=REL)
+        assert float(lam[late].min()) > 20.0 and float(lam[late].max()) < 23.0
+
+
 def test_result_array_and_csv(paper_runs, tmp_path):
     r = paper_runs["fsmc-eso"]
     assert r.completed and r.message == "completed"
@@ -75,6 +141,8 @@ def test_claim_all_three_converge(metrics):
         for m in rows:
             assert m.settling_time < 0.5, m
             assert m.rms_error < 0.5e-3, m
+            assert 0.09 < m.settling_time < 0.22, m
+            assert m.rms_error < 0.25e-3, m
 
 
 def test_claim_eso_estimate_tracks_true_disturbance(paper_runs):
@@ -91,12 +159,24 @@ def test_claim_eso_estimate_tracks_true_disturbance(paper_runs):
             err = dhat[window, i - 1] - data[f"D{i}"][window]
             assert math.sqrt(np.mean(err**2)) < 6.0, (name, i)
             assert np.median(np.abs(err)) < 1.5, (name, i)
+            rms, median = ESO_ESTIMATE_ERRORS[name][i - 1]
+            assert math.sqrt(np.mean(err**2)) == pytest.approx(rms, rel=REL), (name, i)
+            assert np.median(np.abs(err)) == pytest.approx(median, rel=REL_OVERSHOOT), (name, i)
+
+
+#: Measured (RMS, median) of |-M0 z3 - D| over 1..4 s per joint, N.
+ESO_ESTIMATE_ERRORS = {
+    "smc-eso": ((2.500, 0.3749), (5.398, 1.092), (1.370, 0.3298)),
+    "fsmc-eso": ((2.962, 0.4780), (5.479, 1.127), (1.508, 0.4043)),
+}
 
 
 def test_claim_smc_eso_chatters_less_than_smc(metrics):
     # measured TV(tau)/s over 1..4 s: smc 5.35e5 6.33e5 1.47e5, smc-eso 1.86e5 2.24e5 5.0e4 N/s
-    for smc, eso in zip(metrics["smc"], metrics["smc-eso"], strict=True):
+    for smc, eso, ratio in zip(metrics["smc"], metrics["smc-eso"], (0.347, 0.354, 0.340),
+                               strict=True):  # fmt: skip
         assert eso.chattering < 0.5 * smc.chattering
+        assert eso.chattering / smc.chattering == pytest.approx(ratio, rel=REL)
 
 
 @pytest.mark.xfail(
@@ -119,6 +199,27 @@ def test_claim_fsmc_eso_chatters_less_than_smc(metrics):
 def test_claim_fsmc_eso_has_the_smallest_overshoot(metrics):
     for smc, eso, fsmc in zip(metrics["smc"], metrics["smc-eso"], metrics["fsmc-eso"], strict=True):
         assert fsmc.overshoot < min(smc.overshoot, eso.overshoot)
+
+
+def test_measured_fsmc_eso_chattering_against_smc(metrics):
+    """The numbers behind the xfail above: FSMC-ESO's TV(tau)/s over SMC's is 0.988, 0.948
+    and 1.207 (joint 3 chatters more)."""
+    for smc, fsmc, ratio in zip(metrics["smc"], metrics["fsmc-eso"], (0.988, 0.948, 1.207),
+                                strict=True):  # fmt: skip
+        assert fsmc.chattering / smc.chattering == pytest.approx(ratio, rel=REL)
+
+
+def test_measured_overshoots_behind_the_xfail(metrics):
+    """The numbers behind the overshoot xfail (mm): smc 0.168/0.162/0.024, smc-eso
+    0.818/0.129/0.065, fsmc-eso 0.269/0.272/0.275; FSMC-ESO's is the largest on joints 2 and
+    3 and in the middle on joint 1."""
+    smc, eso, fsmc = (tuple(m.overshoot for m in metrics[n]) for n in
+                      ("smc", "smc-eso", "fsmc-eso"))  # fmt: skip
+    for got, expected in ((smc, (0.1684, 0.1623, 0.02419)), (eso, (0.8180, 0.1290, 0.06492)),
+                          (fsmc, (0.2687, 0.2721, 0.2747))):  # fmt: skip
+        np.testing.assert_allclose(np.array(got) * 1e3, expected, rtol=REL_OVERSHOOT)
+    assert smc[0] < fsmc[0] < eso[0]
+    assert fsmc[1] > max(smc[1], eso[1]) and fsmc[2] > max(smc[2], eso[2])
 
 
 def test_divergence_stops_with_message_and_data(fmu_path):
