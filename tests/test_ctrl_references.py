@@ -250,3 +250,66 @@ def test_metrics_without_observer_have_no_estimate_error() -> None:
     rows = joint_metrics(data, "smc")
     assert all(math.isnan(r.estimate_rms_error) for r in rows)
     assert rows[0].settling_time == pytest.approx(0.5)  # the rest is unchanged
+
+
+def test_metrics_table_and_csv_of_hand_series() -> None:
+    from hha_ctrl.metrics import metrics_csv, metrics_markdown
+
+    rows = list(joint_metrics(_series(), "hand"))
+    assert metrics_markdown(rows).splitlines() == [
+        "| controller | joint | peak abs(e), t >= 0.2 s (mm) | RMS e 1-4 s (mm) | overshoot (mm)"
+        " | settling to 1 mm (s) | peak abs(tau) (N) | int tau^2 dt (N^2 s) | TV(tau)/s 1-4 s"
+        " (N/s) | RMS(-M0 z3 - D) 1-4 s (N) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+        "| hand | 1 | 2.500 | 0.6000 | 2.000 | 0.500 | 50.0 | 285.1 | 60 | 1.00 |",
+        "| hand | 2 | 5.000 | 1.2000 | 4.000 | - | 100.0 | 1140 | 120 | 2.00 |",
+        "| hand | 3 | 0.000 | 0.0000 | - | 0.000 | 7.0 | 196 | 0 | 0.25 |",
+    ]
+    lines = metrics_csv(rows).splitlines()
+    assert lines[0] == (
+        "controller,joint,peak_error,rms_error,overshoot,settling_time,peak_thrust,"
+        "control_energy,chattering,estimate_rms_error"
+    )
+    expected = [
+        (1, 2.5e-3, 6e-4, 2e-3, 0.5, 50.0, 285.1, 60.0, 1.0),
+        (2, 5e-3, 1.2e-3, 4e-3, math.nan, 100.0, 1140.4, 120.0, 2.0),
+        (3, 0.0, 0.0, math.nan, 0.0, 7.0, 196.0, 0.0, 0.25),
+    ]
+    assert len(lines) == 4 and metrics_csv(rows).endswith("\n")
+    for line, values in zip(lines[1:], expected, strict=True):
+        cells = line.split(",")
+        assert cells[0] == "hand"
+        np.testing.assert_allclose([float(c) for c in cells[1:]], values, rtol=1e-12)
+    assert metrics_csv([]) == "\n"
+    assert rows[0].as_dict()["settling_time"] == pytest.approx(0.5)
+
+
+def test_estimated_disturbance_uses_the_given_nominal_model() -> None:
+    from hha_ctrl.metrics import estimated_disturbance
+
+    data = _series()
+    data["z31"][3] = np.nan  # a row without an estimate stays nan
+    heavy = ArmParams(payload_mass=1.0)
+    est = estimated_disturbance(data, heavy)
+    expected = -np.array(mass_matrix(Q_POSE, heavy)) @ np.array(Z3_CONST)
+    np.testing.assert_allclose(est[0], expected, rtol=1e-12)
+    assert np.isnan(est[3]).all() and np.isfinite(est[4]).all()
+    assert not np.allclose(expected, -np.array(mass_matrix(Q_POSE, P)) @ np.array(Z3_CONST))
+    rows = joint_metrics(data, "hand", heavy)
+    assert rows[0].estimate_rms_error != pytest.approx(EST_ERR[0], rel=1e-3)
+
+
+def test_metric_windows_clip_to_short_runs() -> None:
+    """A run shorter than 1 s has no RMS / chattering / estimate window (nan), and a run of
+    one row is refused."""
+    data = _series()[:8]  # 0 .. 0.7 s
+    j1 = joint_metrics(data, "short")[0]
+    assert math.isnan(j1.rms_error) and math.isnan(j1.chattering)
+    assert math.isnan(j1.estimate_rms_error)
+    assert j1.peak_error == pytest.approx(2.5e-3) and j1.peak_thrust == 50.0
+    with pytest.raises(ValueError, match=r"^metrics need a run of at least two rows$"):
+        joint_metrics(_series()[:1], "one")
+    # the windows include their end points (t = 1 s and t = 4 s)
+    data = _series()
+    data["e1"][10] = 0.05  # at exactly 1.0 s: inside the RMS window
+    assert joint_metrics(data, "x")[0].rms_error > 6e-3
