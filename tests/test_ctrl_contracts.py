@@ -100,6 +100,18 @@ def test_observer_gains_enter_the_sampled_loop_check() -> None:
                   1.5e-3)  # fmt: skip
 
 
+def test_loop_check_uses_the_configured_discretization() -> None:
+    """At w0 = 1000 rad/s and h = 1 ms the sampled loop is stable with the euler observer
+    (spectral radius 0.995) and unstable with the zoh one (1.035): the check must use the
+    configured one."""
+    euler = SmcEsoConfig(observer=EsoConfig.from_bandwidths((1000.0, 60.0, 60.0), "euler"))
+    validate_step(euler, H)
+    zoh = SmcEsoConfig(observer=EsoConfig.from_bandwidths((1000.0, 60.0, 60.0), "zoh"))
+    with pytest.raises(ValueError, match=r"joint 1's linearized sampled closed loop is unstable "
+                       r"\(spectral radius 1\.03\d\d >= 1"):  # fmt: skip
+        validate_step(zoh, H)
+
+
 def test_controller_refuses_unknown_config_and_mismatched_name() -> None:
     with _raises(ValueError, "unknown controller configuration 'smc'"):
         SlidingModeController("smc")  # type: ignore[arg-type]
@@ -121,6 +133,20 @@ def test_make_controller_passes_step_trajectory_and_nominal_model() -> None:
     # the nominal model is the one the thrust is computed with
     q, dq = (0.25, 0.15, 0.09), (0.0, 0.0, 0.0)
     assert c.step(0.0, q, dq) != make_controller("smc", trajectory=traj).step(0.0, q, dq)
+
+
+def test_controller_defaults_and_its_own_scheduler() -> None:
+    assert SlidingModeController(SmcConfig()).step_size == 1e-3
+    from hha_ctrl.fuzzy import FuzzySchedulerConfig, default_output
+
+    # output peaks moved up by 5: at e = e' = 0 only (ZO, ZO) -> M fires, lambda = the
+    # centroid of M's triangle (19, 25, 35) = 79/3
+    peaks = (7.0, 13.0, 19.0, 25.0, 35.0, 45.0, 55.0)
+    sched = FuzzySchedulerConfig(output=default_output(peaks, (0.0, 60.0, 601)))
+    c = make_controller("fsmc-eso", config=FsmcEsoConfig(scheduler=sched))
+    qd, vd, _ = paper_trajectory().evaluate(0.0)
+    c.step(0.0, qd, vd)
+    assert c.signals.lam == pytest.approx((79 / 3,) * 3, abs=1e-9)
 
 
 def test_validate_step_forwards_the_observer_warning_to_the_caller() -> None:

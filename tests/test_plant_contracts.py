@@ -87,21 +87,24 @@ def test_singular_stroke_messages() -> None:
 
 def test_coefficients_by_hand() -> None:
     """Every coefficient of the generated code from the fields, written out here."""
-    p = hp.ArmParams(mass_scale=1.5, payload_mass=0.2)
+    # densities and masses away from 1 so that a product cannot pass for a quotient
+    p = hp.ArmParams(mass_scale=1.5, payload_mass=0.2, rho2=1.7, rho3=2.2, rho4=1.2,
+                     rho_wrist=1.3, m9=0.6, motor3_mass=1.1, motor3_inertia=0.003)  # fmt: skip
     from hha_plant import _generated_dynamics as gen
 
     c = dict(zip(gen.COEFF_NAMES, p.coefficients, strict=True))
     i = math.radians(20.0)
+    k = 1.5
     expected = {
         "g_sin": 9.8 * math.sin(i), "g_cos": 9.8 * math.cos(i),
         "xQ": math.sqrt(0.5**2 - 0.06**2), "h": 0.06, "l2": 0.15, "l3": 0.09, "l5": 0.30,
         "l6": 0.103, "lCG": 0.02, "l10": 0.065, "l11": 0.19, "l15": 0.28, "l30": 0.19,
         "beta": math.acos(0.09 / 0.103), "hand_offset": -math.pi / 2,
-        "m_s1": 1.5 * 1.0 * 0.18, "m_s2": 1.5 * 1.0 * 0.18, "m_s3": 1.5 * 0.5,
-        "m_ab": 1.5 * 1.5 * 0.15, "m_cb": 1.5 * 1.5 * 0.103,
-        "m_rb": 1.5 * 1.5 * math.sqrt(0.103**2 - 0.09**2), "m_cd": 1.5 * 2.0 * 0.30,
-        "m_g": 1.5 * 1.0, "i_g": 1.5 * 0.002, "m_de": 1.5 * 0.065, "m_ef": 1.5 * 0.19,
-        "m_di": 1.5 * 0.28, "m_pay": 0.2,
+        "m_s1": k * 1.2 * 0.18, "m_s2": k * 1.2 * 0.18, "m_s3": k * 0.6,
+        "m_ab": k * 1.7 * 0.15, "m_cb": k * 1.7 * 0.103,
+        "m_rb": k * 1.7 * math.sqrt(0.103**2 - 0.09**2), "m_cd": k * 2.2 * 0.30,
+        "m_g": k * 1.1, "i_g": k * 0.003, "m_de": k * 1.3 * 0.065, "m_ef": k * 1.3 * 0.19,
+        "m_di": k * 1.3 * 0.28, "m_pay": 0.2,
     }  # fmt: skip
     assert set(c) == set(expected)
     for name, value in expected.items():
@@ -190,3 +193,37 @@ def test_inverse_dynamics_terms_one_by_one() -> None:
     )
     with pytest.raises(ValueError, match=r"q1 = 0\.4 m is outside"):
         hp.inverse_dynamics((0.4, 0.16, 0.1), dq, ddq, p)
+
+
+def _wrist_margin_q3() -> float:
+    """q3 (m) at which the slider-crank's cos(theta) reaches the 0.95 margin, by hand:
+    s = |DF| = l5 - |CG| - q3 solves s^2 - 2 (0.95) l10 s + l10^2 - l11^2 = 0."""
+    l10, l11, c = 0.065, 0.19, 0.95
+    s = c * l10 + math.sqrt((c * l10) ** 2 - (l10**2 - l11**2))
+    return 0.30 - 0.02 - s
+
+
+def test_wrist_check_covers_the_whole_stroke_and_no_more() -> None:
+    """The stroke is sampled on 201 points from one end to the other: a stroke ending just
+    inside the margin is accepted, one ending just past it refused (the grid spacing is
+    about 0.55 mm here; the ends are placed 0.14 mm from the margin)."""
+    q3_star = _wrist_margin_q3()
+    assert q3_star == pytest.approx(0.0293, abs=1e-4)
+    hp.ArmParams(q3_range=(q3_star + 1.4e-4, 0.14))
+    with pytest.raises(ValueError) as info:
+        hp.ArmParams(q3_range=(q3_star - 1.4e-4, 0.14))
+    text = str(info.value)
+    assert f"at q3 = {q3_star - 1.4e-4:.4f} m" in text, text
+    s = 0.28 - (q3_star - 1.4e-4)
+    cos_theta = (s**2 + 0.065**2 - 0.19**2) / (2 * s * 0.065)
+    assert f"(cos(theta) = {cos_theta:.3f}, allowed |.| <= 0.95)" in text, text
+
+
+def test_upper_loop_message_gives_the_hand_computed_argument() -> None:
+    with pytest.raises(ValueError) as info:
+        P.replace(q1_range=(0.10, 0.315), q2_range=(0.05, 0.215))
+    # first sample of the stroke, sigma = q1 + q2 = 0.15 m
+    x_q, h = math.sqrt(0.5**2 - 0.06**2), 0.06
+    r = math.hypot(x_q - 0.15, h)
+    arg = (0.15**2 - r**2 - 0.103**2) / (2 * r * 0.103)
+    assert f"(loop-closure argument {arg:.3f}, allowed" in str(info.value)
