@@ -22,10 +22,12 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from hha_ctrl.controllers import FsmcEsoConfig, SmcEsoConfig, make_controller
-from hha_ctrl.cosim import RESULT_DTYPE
+from hha_ctrl.config import ControllerConfig, FixedGain
+from hha_ctrl.controllers import make_controller
 from hha_ctrl.eso import EsoConfig
-from hha_ctrl.metrics import joint_metrics
+from hha_ctrl.experiments.metrics import joint_metrics
+from hha_ctrl.experiments.results import RESULT_DTYPE
+from hha_ctrl.fuzzy import FuzzySchedulerConfig
 from hha_plant import ArmParams, coriolis_matrix, gravity_vector, mass_matrix
 
 H = 1e-3
@@ -96,14 +98,15 @@ def test_fsmc_eso_step_by_hand() -> None:
 
     c = make_controller("fsmc-eso")
     c.reset(q, dq)
-    c.observer_state = tuple((q[i], dq[i], Z3[i]) for i in range(3))
-    tau = c.step(0.0, q, dq)
+    c.observer.state = tuple((q[i], dq[i], Z3[i]) for i in range(3))
+    sig = c.step(0.0, q, dq)
+    tau = sig.thrust
 
-    sig = c.signals
-    np.testing.assert_allclose(sig.lam, lam, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(sig.e, E, atol=1e-15)
-    np.testing.assert_allclose(sig.de, DE, atol=1e-14)
-    np.testing.assert_allclose(sig.s, s, atol=1e-13)
+    np.testing.assert_allclose(sig.switching_gain, lam, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(sig.error, E, atol=1e-15)
+    np.testing.assert_allclose(sig.error_rate, DE, atol=1e-14)
+    np.testing.assert_allclose(sig.surface, s, atol=1e-13)
+    assert sig.disturbance_estimate == Z3
     # eq. (8)-(10) and (13)-(14): tau = M0 (qd'' + K e' + Lambda sgn(S) + k S - z3) + C0 q' + G0
     a = [AD0[i] + K * DE[i] + lam[i] * math.copysign(1, s[i]) + k * s[i] - Z3[i] for i in range(3)]
     m, cm, g = (np.array(f) for f in (mass_matrix(q, P), coriolis_matrix(q, dq, P),
@@ -154,20 +157,20 @@ def test_each_joint_observer_uses_its_own_gains_and_the_configured_discretizatio
     computed here per joint; v = M0^-1 (tau - C0 q' - G0) is the nominal acceleration of
     the thrust the step sent (eq. 12)."""
     observer = EsoConfig.from_bandwidths(BANDWIDTHS, method)
-    cfg = (SmcEsoConfig if name == "smc-eso" else FsmcEsoConfig)(observer=observer)
-    c = make_controller(name, config=cfg)
+    switching = FixedGain((3.0, 7.0, 4.0)) if name == "smc-eso" else FuzzySchedulerConfig()
+    c = make_controller(name, config=ControllerConfig(switching=switching, observer=observer))
     q, dq = (0.23, 0.16, 0.11), (0.02, -0.03, 0.01)
     z0 = ((0.2305, 0.018, 0.9), (0.1597, -0.031, -1.3), (0.1102, 0.012, 0.4))
     c.reset(q, dq)
-    c.observer_state = z0
-    tau = np.array(c.step(0.25, q, dq))
+    c.observer.state = z0
+    tau = np.array(c.step(0.25, q, dq).thrust)
     m, cm, g = (np.array(f) for f in (mass_matrix(q, P), coriolis_matrix(q, dq, P),
                                       gravity_vector(q, P)))  # fmt: skip
     v = np.linalg.solve(m, tau - cm @ np.array(dq) - g)
     for j, w in enumerate(BANDWIDTHS):
         ad, bd = _discrete(w, method)
         expected = ad @ np.array(z0[j]) + bd @ np.array([q[j], v[j]])
-        np.testing.assert_allclose(c.observer_state[j], expected, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(c.observer.state[j], expected, rtol=1e-9, atol=1e-12)
 
 
 def test_euler_and_zoh_observers_differ_measurably() -> None:
@@ -253,7 +256,7 @@ def test_metrics_without_observer_have_no_estimate_error() -> None:
 
 
 def test_metrics_table_and_csv_of_hand_series() -> None:
-    from hha_ctrl.metrics import metrics_csv, metrics_markdown
+    from hha_ctrl.experiments.metrics import metrics_csv, metrics_markdown
 
     rows = list(joint_metrics(_series(), "hand"))
     assert metrics_markdown(rows).splitlines() == [
@@ -285,7 +288,7 @@ def test_metrics_table_and_csv_of_hand_series() -> None:
 
 
 def test_estimated_disturbance_uses_the_given_nominal_model() -> None:
-    from hha_ctrl.metrics import estimated_disturbance
+    from hha_ctrl.experiments.metrics import estimated_disturbance
 
     data = _series()
     data["z31"][3] = np.nan  # a row without an estimate stays nan
