@@ -12,14 +12,8 @@ import warnings
 import numpy as np
 import pytest
 
-from hha_ctrl.controllers import (
-    FsmcEsoConfig,
-    SlidingModeController,
-    SmcConfig,
-    SmcEsoConfig,
-    make_controller,
-    validate_step,
-)
+from hha_ctrl.config import ControllerConfig, FixedGain
+from hha_ctrl.controllers import SlidingModeController, make_controller, validate_step
 from hha_ctrl.eso import (
     EsoConfig,
     UnstableObserverWarning,
@@ -28,10 +22,30 @@ from hha_ctrl.eso import (
     is_hurwitz,
     validate_observer,
 )
+from hha_ctrl.fuzzy import FuzzySchedulerConfig
 from hha_ctrl.sliding import reaching_law, switching_function
 from hha_ctrl.trajectory import CallableTrajectory, SinusoidalTrajectory, paper_trajectory
 
 H = 1e-3
+
+
+def SmcConfig(**kw: object) -> ControllerConfig:  # noqa: N802 (reads like the config type)
+    """The paper's SMC with changes."""
+    return ControllerConfig(**kw)  # type: ignore[arg-type]
+
+
+def SmcEsoConfig(**kw: object) -> ControllerConfig:  # noqa: N802
+    """The paper's SMC-ESO with changes."""
+    kw.setdefault("switching", FixedGain((3.0, 7.0, 4.0)))
+    kw.setdefault("observer", EsoConfig())
+    return ControllerConfig(**kw)  # type: ignore[arg-type]
+
+
+def FsmcEsoConfig(**kw: object) -> ControllerConfig:  # noqa: N802
+    """The paper's FSMC-ESO with changes."""
+    kw.setdefault("switching", FuzzySchedulerConfig())
+    kw.setdefault("observer", EsoConfig())
+    return ControllerConfig(**kw)  # type: ignore[arg-type]
 
 
 def _raises(exc: type[Exception], message: str):
@@ -43,35 +57,35 @@ def _raises(exc: type[Exception], message: str):
 
 
 def test_gain_refusals_name_the_config_field_joint_and_unit() -> None:
-    with _raises(ValueError, "SmcConfig.surface_gain[2] (joint 3) must be a finite number > 0 "
-                 "1/s, got 0.0"):  # fmt: skip
+    with _raises(ValueError, "ControllerConfig.surface_gain[2] (joint 3) must be a finite "
+                 "number > 0 1/s, got 0.0"):  # fmt: skip
         SmcConfig(surface_gain=(30.0, 30.0, 0.0))
-    with _raises(ValueError, "SmcEsoConfig.switching_gain[0] (joint 1) must be a finite number "
+    with _raises(ValueError, "FixedGain.switching_gain[0] (joint 1) must be a finite number "
                  "> 0 m/s^2, got -3.0"):  # fmt: skip
-        SmcEsoConfig(switching_gain=(-3.0, 7.0, 4.0))
-    with _raises(ValueError, "FsmcEsoConfig.reaching_gain[1] (joint 2) must be a finite number "
-                 "> 0 1/s, got inf"):  # fmt: skip
+        FixedGain((-3.0, 7.0, 4.0))
+    with _raises(ValueError, "ControllerConfig.reaching_gain[1] (joint 2) must be a finite "
+                 "number > 0 1/s, got inf"):  # fmt: skip
         FsmcEsoConfig(reaching_gain=(5.0, math.inf, 5.0))
-    with _raises(ValueError, "SmcConfig.reaching_gain must have 3 entries (one per joint), "
-                 "got (5.0, 5.0)"):  # fmt: skip
+    with _raises(ValueError, "ControllerConfig.reaching_gain must have 3 entries (one per "
+                 "joint), got (5.0, 5.0)"):  # fmt: skip
         SmcConfig(reaching_gain=(5.0, 5.0))
     # small positive gains are legal (the check is > 0, not > 1)
-    SmcConfig(surface_gain=(0.5, 0.5, 0.5), switching_gain=(0.5, 0.5, 0.5))
+    SmcConfig(surface_gain=(0.5, 0.5, 0.5), switching=FixedGain((0.5, 0.5, 0.5)))
 
 
 @pytest.mark.parametrize("bad", [-0.1, math.nan, math.inf])
 def test_boundary_layer_refusal(bad: float) -> None:
-    with _raises(ValueError, f"SmcEsoConfig.boundary_layer must be a finite number >= 0 m/s, "
-                 f"got {bad!r}"):  # fmt: skip
+    with _raises(ValueError, f"ControllerConfig.boundary_layer must be a finite number >= 0 "
+                 f"m/s, got {bad!r}"):  # fmt: skip
         SmcEsoConfig(boundary_layer=bad)
     SmcEsoConfig(boundary_layer=0.0)
 
 
 @pytest.mark.parametrize("bad", [0.0, -1e-3, math.nan, math.inf])
 def test_step_refusal(bad: float) -> None:
-    with _raises(ValueError, f"controller step must be a finite number > 0 s, got {bad!r}"):
+    with _raises(ValueError, f"controller.step must be a finite number > 0 s, got {bad!r}"):
         validate_step(SmcConfig(), bad)
-    with _raises(ValueError, f"controller step must be a finite number > 0 s, got {bad!r}"):
+    with _raises(ValueError, f"controller.step must be a finite number > 0 s, got {bad!r}"):
         discretize(bandwidth_gains(80.0), bad)
 
 
@@ -113,9 +127,9 @@ def test_loop_check_uses_the_configured_discretization() -> None:
 
 
 def test_controller_refuses_unknown_config_and_mismatched_name() -> None:
-    with _raises(ValueError, "unknown controller configuration 'smc'"):
+    with _raises(ValueError, "a controller needs a ControllerConfig, got 'smc'"):
         SlidingModeController("smc")  # type: ignore[arg-type]
-    with _raises(ValueError, "config of type SmcConfig is not a 'smc-eso' configuration"):
+    with _raises(ValueError, "the configuration is a 'smc' one, not a 'smc-eso' one"):
         make_controller("smc-eso", config=SmcConfig())
 
 
@@ -126,13 +140,14 @@ def test_make_controller_passes_step_trajectory_and_nominal_model() -> None:
     nominal = ArmParams(payload_mass=0.3)
     c = make_controller("smc", step=2e-3, trajectory=traj, nominal=nominal)
     assert c.step_size == 2e-3 and c.trajectory is traj and c.nominal is nominal
-    assert c.signals is None and c.observer_state is None
+    assert c.observer is None
     d = make_controller("smc")
     assert d.step_size == 1e-3 and d.nominal == ArmParams()
     assert d.trajectory.evaluate(0.3) == paper_trajectory().evaluate(0.3)
     # the nominal model is the one the thrust is computed with
     q, dq = (0.25, 0.15, 0.09), (0.0, 0.0, 0.0)
-    assert c.step(0.0, q, dq) != make_controller("smc", trajectory=traj).step(0.0, q, dq)
+    assert (c.step(0.0, q, dq).thrust
+            != make_controller("smc", trajectory=traj).step(0.0, q, dq).thrust)  # fmt: skip
 
 
 def test_controller_defaults_and_its_own_scheduler() -> None:
@@ -143,10 +158,9 @@ def test_controller_defaults_and_its_own_scheduler() -> None:
     # centroid of M's triangle (19, 25, 35) = 79/3
     peaks = (7.0, 13.0, 19.0, 25.0, 35.0, 45.0, 55.0)
     sched = FuzzySchedulerConfig(output=default_output(peaks, (0.0, 60.0, 601)))
-    c = make_controller("fsmc-eso", config=FsmcEsoConfig(scheduler=sched))
+    c = make_controller("fsmc-eso", config=FsmcEsoConfig(switching=sched))
     qd, vd, _ = paper_trajectory().evaluate(0.0)
-    c.step(0.0, qd, vd)
-    assert c.signals.lam == pytest.approx((79 / 3,) * 3, abs=1e-9)
+    assert c.step(0.0, qd, vd).switching_gain == pytest.approx((79 / 3,) * 3, abs=1e-9)
 
 
 def test_validate_step_forwards_the_observer_warning_to_the_caller() -> None:
@@ -167,7 +181,7 @@ def test_eso_config_refusals() -> None:
         EsoConfig(gains=EsoConfig().gains[:2])  # type: ignore[arg-type]
     with _raises(ValueError, "EsoConfig.gains[1] must be (beta1, beta2, beta3), got (1.0, 2.0)"):
         EsoConfig(gains=((1.0, 2.0, 3.0), (1.0, 2.0), (1.0, 2.0, 3.0)))  # type: ignore[arg-type]
-    with _raises(ValueError, "EsoConfig.gains: beta3 of joint 1 must be a finite number > 0 "
+    with _raises(ValueError, "EsoConfig.gains.beta3 of joint 1 must be a finite number > 0 "
                  "(1/s^3), got -1.0"):  # fmt: skip
         EsoConfig(gains=((1.0, 2.0, -1.0), (1.0, 2.0, 1.0), (1.0, 2.0, 1.0)))
     with _raises(ValueError, "EsoConfig.discretization must be one of ('zoh', 'euler'), got "
@@ -177,7 +191,7 @@ def test_eso_config_refusals() -> None:
         EsoConfig.from_bandwidths((80.0, 60.0))  # type: ignore[arg-type]
     with _raises(ValueError, "discretization must be one of ('zoh', 'euler'), got 'tustin'"):
         discretize(bandwidth_gains(80.0), H, "tustin")  # type: ignore[arg-type]
-    with _raises(ValueError, "ESO bandwidth w0 must be a finite number > 0 rad/s, got -2.0"):
+    with _raises(ValueError, "ESO.bandwidth w0 must be a finite number > 0 rad/s, got -2.0"):
         bandwidth_gains(-2.0)
     assert bandwidth_gains(0.5) == (1.5, 0.75, 0.125)  # below 1 rad/s is legal
 
@@ -248,32 +262,33 @@ def test_step_logs_what_it_used() -> None:
     c = make_controller("smc-eso")
     q, dq = (0.23, 0.16, 0.11), (0.01, -0.02, 0.03)
     z = ((0.231, 0.011, 0.5), (0.159, -0.021, -0.6), (0.111, 0.031, 0.7))
+    assert c.observer.state is None
     c.reset(q, dq)
-    assert c.observer_state == ((0.23, 0.01, 0.0), (0.16, -0.02, 0.0), (0.11, 0.03, 0.0))
-    c.observer_state = z
-    tau = c.step(0.3, q, dq)
-    sig = c.signals
+    assert c.observer.state == ((0.23, 0.01, 0.0), (0.16, -0.02, 0.0), (0.11, 0.03, 0.0))
+    c.observer.state = z
+    sig = c.step(0.3, q, dq)
     qd, _, _ = paper_trajectory().evaluate(0.3)
-    assert sig.qd == qd
-    assert sig.z1 == (0.231, 0.159, 0.111)
-    assert sig.z2 == (0.011, -0.021, 0.031)
-    assert sig.z3 == (0.5, -0.6, 0.7)
-    assert sig.lam == (3.0, 7.0, 4.0)
-    assert sig.tau == tau
-    # reset forgets the last step's signals
-    c.reset(q, dq)
-    assert c.signals is None
+    assert sig.desired == qd
+    assert sig.position_estimate == (0.231, 0.159, 0.111)
+    assert sig.velocity_estimate == (0.011, -0.021, 0.031)
+    assert sig.disturbance_estimate == (0.5, -0.6, 0.7)
+    assert sig.switching_gain == (3.0, 7.0, 4.0)
+    smc = make_controller("smc").step(0.3, q, dq)
+    assert all(math.isnan(x) for x in (*smc.position_estimate, *smc.velocity_estimate,
+                                       *smc.disturbance_estimate))  # fmt: skip
+    assert smc.switching_gain == (16.0, 21.0, 18.0)
 
 
 def test_first_step_without_reset_starts_the_observer_at_the_measurement() -> None:
     q, dq = (0.23, 0.16, 0.11), (0.01, -0.02, 0.03)
     a = make_controller("fsmc-eso")
-    tau_a = a.step(0.1, q, dq)
+    sig_a = a.step(0.1, q, dq)
     b = make_controller("fsmc-eso")
     b.reset(q, dq)
-    assert tau_a == b.step(0.1, q, dq)
-    assert a.observer_state == b.observer_state
-    assert a.signals.z1 == q and a.signals.z2 == dq and a.signals.z3 == (0.0, 0.0, 0.0)
+    assert sig_a.thrust == b.step(0.1, q, dq).thrust
+    assert a.observer.state == b.observer.state
+    assert sig_a.position_estimate == q and sig_a.velocity_estimate == dq
+    assert sig_a.disturbance_estimate == (0.0, 0.0, 0.0)
 
 
 def test_boundary_layer_reaches_every_joint() -> None:
@@ -281,15 +296,14 @@ def test_boundary_layer_reaches_every_joint() -> None:
     from hha_plant import ArmParams, mass_matrix
 
     q, dq, t = (0.2495, 0.1505, 0.1195), (-0.157, 0.157, 0.0), 0.0
-    sharp = make_controller("smc")
-    soft = make_controller("smc", config=SmcConfig(boundary_layer=1.0))
-    tau_sharp = np.array(sharp.step(t, q, dq))
-    tau_soft = np.array(soft.step(t, q, dq))
-    s = np.array(sharp.signals.s)
+    sharp = make_controller("smc").step(t, q, dq)
+    soft = make_controller("smc", config=SmcConfig(boundary_layer=1.0)).step(t, q, dq)
+    s = np.array(sharp.surface)
     assert np.all(np.abs(s) < 1.0) and np.all(s != 0)
     lam = np.array([16.0, 21.0, 18.0])
     m = np.array(mass_matrix(q, ArmParams()))
-    np.testing.assert_allclose(tau_sharp - tau_soft, m @ (lam * (np.sign(s) - s)), rtol=1e-9)
+    np.testing.assert_allclose(np.subtract(sharp.thrust, soft.thrust),
+                               m @ (lam * (np.sign(s) - s)), rtol=1e-9)  # fmt: skip
 
 
 def test_each_joints_observer_state_feeds_its_own_joint() -> None:
@@ -301,19 +315,19 @@ def test_each_joints_observer_state_feeds_its_own_joint() -> None:
     base_state = ((0.23, 0.0, 0.1), (0.16, 0.0, 0.2), (0.11, 0.0, 0.3))
     c = make_controller("smc-eso")
     c.reset(q, dq)
-    c.observer_state = base_state
-    tau0 = np.array(c.step(0.0, q, dq))
-    z_next0 = c.observer_state
+    c.observer.state = base_state
+    tau0 = np.array(c.step(0.0, q, dq).thrust)
+    z_next0 = c.observer.state
     for j in range(3):
         state = [list(x) for x in base_state]
         state[j][2] += 1.0
         c.reset(q, dq)
-        c.observer_state = tuple(tuple(x) for x in state)
-        tau = np.array(c.step(0.0, q, dq))
+        c.observer.state = tuple(tuple(x) for x in state)
+        tau = np.array(c.step(0.0, q, dq).thrust)
         np.testing.assert_allclose(tau - tau0, -m[:, j], rtol=1e-9, atol=1e-12)
         for i in range(3):  # the other joints' observers do not see it
             if i != j:
-                np.testing.assert_allclose(c.observer_state[i], z_next0[i], rtol=1e-12)
+                np.testing.assert_allclose(c.observer.state[i], z_next0[i], rtol=1e-12)
 
 
 # --- sliding functions -----------------------------------------------------------------
@@ -344,11 +358,20 @@ def test_reaching_law_with_a_boundary_layer() -> None:
 @pytest.mark.parametrize("field", ["offset", "amplitude", "phase"])
 def test_sinusoidal_trajectory_refusals(field: str) -> None:
     good = {"offset": (0.25, 0.15, 0.09), "amplitude": (0.05, 0.05, 0.03), "phase": (0, 0, 0)}
-    for bad in [(0.1, 0.2), (0.1, math.nan, 0.2), (0.1, 0.2, math.inf)]:
+    unit = "rad" if field == "phase" else "m"
+    cases = [
+        ((0.1, 0.2), f"SinusoidalTrajectory.{field} must have 3 entries (one per joint), got "
+         "(0.1, 0.2)"),
+        ((0.1, math.nan, 0.2), f"SinusoidalTrajectory.{field}[1] (joint 2) must be a finite "
+         f"number {unit}, got nan"),
+        ((0.1, 0.2, math.inf), f"SinusoidalTrajectory.{field}[2] (joint 3) must be a finite "
+         f"number {unit}, got inf"),
+    ]  # fmt: skip
+    for bad, message in cases:
         args = dict(good, **{field: bad})
-        with _raises(ValueError, f"SinusoidalTrajectory.{field} must be 3 finite numbers, got "
-                     f"{bad!r}"):  # fmt: skip
+        with _raises(ValueError, message):
             SinusoidalTrajectory(args["offset"], args["amplitude"], 1.0, args["phase"])
+    SinusoidalTrajectory(**dict(good, **{field: (-0.1, 0.0, 0.1)}), angular_frequency=1.0)
 
 
 @pytest.mark.parametrize("bad", [-1.0, math.nan, math.inf])
