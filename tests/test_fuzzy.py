@@ -7,9 +7,10 @@ import dataclasses
 import itertools
 import math
 import random
+import sys
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hha_ctrl.fuzzy import (
@@ -195,12 +196,18 @@ _inputs = (st.sampled_from(PRESETS), st.floats(-0.04, 0.04), st.floats(-2.2, 2.2
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")  # scikit-fuzzy's own np.maximum call
 @settings(max_examples=120, deadline=None)
 @given(*_inputs)
+@example(("split-m50", "neighbour"), 0.0, 1.2)  # small centroid on a wide universe
 def test_discretized_mode_matches_scikit_fuzzy_on_its_universe(preset, e, de):
-    """Same samples (601 or 801 points), same arithmetic: to 1e-12 relative (measured <= 2e-13;
-    not bit for bit: scikit-fuzzy sums the polyline in another order)."""
+    """Same samples (601 or 801 points), same arithmetic up to the order of the sums:
+    scikit-fuzzy sums the polyline in another order, so the two differ by the round-off of
+    a sum of n terms of size up to the universe's end, n eps hi (1.1e-11 m/s^2 for 601
+    points on [0, 80]), on top of 1e-12 relative. Measured: <= 2e-13 relative, and 1.5e-12
+    m/s^2 absolute at the example (lambda = 0.8 on split-m50)."""
     cfg = FuzzySchedulerConfig.from_reading(*preset, defuzzification="discretized")
     ours = FuzzyScheduler(cfg).evaluate((e,), (de,))[0]
-    assert ours == pytest.approx(_skfuzzy(*preset, "own", e, de), rel=1e-12)
+    _, hi, n = cfg.output.universe
+    round_off = n * sys.float_info.epsilon * hi
+    assert ours == pytest.approx(_skfuzzy(*preset, "own", e, de), rel=1e-12, abs=round_off)
 
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
