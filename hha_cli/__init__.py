@@ -17,6 +17,7 @@ from collections.abc import Sequence
 
 import dashboard.commands
 import fmu.commands
+import hha_ctrl.experiments.claims_commands
 import hha_ctrl.experiments.commands
 import hha_ctrl.experiments.sweep.commands
 import hha_plant.commands
@@ -25,6 +26,7 @@ import hha_plant.commands
 COMMAND_MODULES = (
     hha_plant.commands,
     hha_ctrl.experiments.commands,
+    hha_ctrl.experiments.claims_commands,
     fmu.commands,
     hha_ctrl.experiments.sweep.commands,
     dashboard.commands,

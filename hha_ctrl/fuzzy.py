@@ -144,7 +144,9 @@ class InputVariable:
         gap = uncovered_point(self.sets, lo, hi)
         if gap is not None:
             raise ValueError(
-                f"InputVariable: no set covers x = {gap:.6g} of the universe {self.universe}"
+                f"InputVariable: no set covers x = {gap:.6g} of the universe {self.universe}; "
+                f"allowed: sets whose (left, right) spans together reach over all of "
+                f"[{lo:g}, {hi:g}]"
             )
 
     def memberships(self, x: float) -> list[tuple[int, float]]:
@@ -216,7 +218,9 @@ class OutputVariable:
         gap = uncovered_point(self.sets, lo, hi, ends=False)
         if gap is not None:
             raise ValueError(
-                f"OutputVariable: no set covers lambda = {gap:.6g} of the universe [{lo}, {hi}]"
+                f"OutputVariable: no set covers lambda = {gap:.6g} of the universe [{lo}, {hi}]; "
+                f"allowed: sets whose (left, right) spans together reach over all of "
+                f"({lo:g}, {hi:g})"
             )
 
     @property
@@ -347,8 +351,13 @@ def reading_output(reading: str = "tens", shape: str = "neighbour") -> OutputVar
     return OutputVariable(universe=r.universe, sets=sets)
 
 
-#: Chosen output peaks VVS..VVB, m/s^2: the ``tens`` reading.
-DEFAULT_OUTPUT_PEAKS: tuple[float, ...] = READINGS["tens"].peaks
+#: The default preset (reading and shape) of Fig. 5(c); chosen by the claims scorecard
+#: (``hha claims``, :data:`hha_ctrl.experiments.claims.DEFAULT_RULE`).
+DEFAULT_READING = "tens"
+DEFAULT_SHAPE = "neighbour"
+
+#: Chosen output peaks VVS..VVB, m/s^2: the default reading's.
+DEFAULT_OUTPUT_PEAKS: tuple[float, ...] = READINGS[DEFAULT_READING].peaks
 
 
 def default_output(
@@ -368,8 +377,11 @@ class FuzzySchedulerConfig:
     """Antecedent e_i = qd_i - q_i, m."""
     rate: InputVariable = field(default_factory=paper_rate_input)
     """Antecedent e_i' = qd_i' - q_i', m/s."""
-    output: OutputVariable = field(default_factory=default_output)
-    """Consequent lambda_i, m/s^2."""
+    output: OutputVariable = field(
+        default_factory=lambda: reading_output(DEFAULT_READING, DEFAULT_SHAPE)
+    )
+    """Consequent lambda_i, m/s^2; default: the :data:`DEFAULT_READING` and
+    :data:`DEFAULT_SHAPE` preset."""
     rules: tuple[tuple[str, ...], ...] = PAPER_RULE_TABLE
     """FAM: ``rules[rate set][error set]`` = output label (rows e_i', columns e_i)."""
     defuzzification: str = "exact"
@@ -404,7 +416,8 @@ class FuzzySchedulerConfig:
 
     @classmethod
     def from_reading(
-        cls, reading: str = "tens", shape: str = "neighbour", defuzzification: str = "exact"
+        cls, reading: str = DEFAULT_READING, shape: str = DEFAULT_SHAPE,
+        defuzzification: str = "exact",
     ) -> FuzzySchedulerConfig:
         """The paper's inputs and rules with a named reading of Fig. 5(c)
         (:func:`reading_names`) and set shape (:data:`SHAPES`)."""

@@ -143,6 +143,37 @@ def joint_metrics(
     return tuple(out)
 
 
+CHATTERING_WINDOW = 0.01
+"""s: the centred moving average that :func:`chattering_amplitude` subtracts. The
+trajectory's thrust (period 2 s) is nearly linear over 10 ms, so the average keeps it and
+removes the switching, which reverses every few steps."""
+
+
+def chattering_amplitude(data: np.ndarray, window: float = CHATTERING_WINDOW) -> np.ndarray:
+    """RMS of tau minus its centred moving average over ``window`` s, over 1 s..end, per
+    joint, N (3 values).
+
+    The chattering index (total variation per second) counts every reversal, so it grows
+    like 1/h when sgn(S) reverses every step; this amplitude does not depend on how often
+    the thrust reverses, only on how far: for a step-rate square wave of height a it is a/2.
+    """
+    t = data["time"]
+    h = float(t[1] - t[0])
+    half = max(round(window / (2 * h)), 1)
+    kernel = np.full(2 * half + 1, 1.0 / (2 * half + 1))
+    out = np.full(3, np.nan)
+    for i in (1, 2, 3):
+        tau = data[f"tau{i}"]
+        if len(tau) <= 2 * half:
+            continue
+        smooth = np.convolve(tau, kernel, mode="valid")
+        centre = tau[half : len(tau) - half]
+        keep = t[half : len(t) - half] >= WINDOW[0] - 1e-12
+        if keep.any():
+            out[i - 1] = float(np.sqrt(np.mean((centre - smooth)[keep] ** 2)))
+    return out
+
+
 #: Table columns: (field, header with unit, scale, format).
 TABLE_COLUMNS: tuple[tuple[str, str, float, str], ...] = (
     ("peak_error", "peak abs(e), t >= 0.2 s (mm)", 1e3, "{:.3f}"),
