@@ -30,7 +30,14 @@ from fmu.table_slave import TableSlave, Variable
 from hha_ctrl.config import ControllerConfig, FixedGain, default_config
 from hha_ctrl.controllers import SlidingModeController
 from hha_ctrl.eso import EsoConfig
-from hha_ctrl.fuzzy import DEFUZZIFICATIONS, SHAPES, FuzzySchedulerConfig, reading_names
+from hha_ctrl.fuzzy import (
+    DEFAULT_READING,
+    DEFAULT_SHAPE,
+    DEFUZZIFICATIONS,
+    SHAPES,
+    FuzzySchedulerConfig,
+    reading_names,
+)
 from hha_ctrl.nominal import MassDamperLoad, NominalModel, measurement_problem
 from hha_ctrl.trajectory import TrajectoryPoint, paper_trajectory
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams
@@ -40,9 +47,11 @@ KINDS: tuple[str, ...] = ("smc", "smc-eso", "fsmc-eso")
 #: ``eso_discretization`` values: 1 = forward Euler, 2 = zero-order hold.
 DISCRETIZATIONS: tuple[str, ...] = ("euler", "zoh")
 #: ``fuzzy_reading`` values: the named readings of Fig. 5(c) in ``hha_ctrl.fuzzy.READINGS``
-#: order (1 = tens, the default, 2 = literal, 3 = split-m2, 4 = split-m50).
+#: order (1 = tens, 2 = literal, 3 = split-m2, 4 = split-m50); the start value is
+#: ``hha_ctrl.fuzzy.DEFAULT_READING``'s (3).
 FUZZY_READINGS: tuple[str, ...] = reading_names()
-#: ``fuzzy_shape`` values: 1 = neighbour, 2 = equal (``hha_ctrl.fuzzy.SHAPES``).
+#: ``fuzzy_shape`` values: 1 = neighbour, 2 = equal (``hha_ctrl.fuzzy.SHAPES``); the start
+#: value is ``hha_ctrl.fuzzy.DEFAULT_SHAPE``'s (2).
 FUZZY_SHAPES: tuple[str, ...] = SHAPES
 #: ``fuzzy_defuzzification`` values: 1 = exact, 2 = discretized.
 FUZZY_DEFUZZIFICATIONS: tuple[str, ...] = DEFUZZIFICATIONS
@@ -130,9 +139,10 @@ def _parameters() -> list[Variable]:
         _integer("eso_discretization", "ESO discretization at sample_period", 1, DISCRETIZATIONS),
         Variable("boundary_layer", "fixed", "Real", "m/s", "Boundary layer phi, m/s: 0 = "
                  "sgn(S) (paper), > 0 = sat(S/phi)", start=0.0, min=0.0),
-        _integer("fuzzy_reading", "Reading of the fuzzy output sets of Fig. 5(c) (kind 3)", 1,
-                 FUZZY_READINGS),
-        _integer("fuzzy_shape", "Shape of the fuzzy output sets (kind 3)", 1, FUZZY_SHAPES),
+        _integer("fuzzy_reading", "Reading of the fuzzy output sets of Fig. 5(c) (kind 3)",
+                 FUZZY_READINGS.index(DEFAULT_READING) + 1, FUZZY_READINGS),
+        _integer("fuzzy_shape", "Shape of the fuzzy output sets (kind 3)",
+                 FUZZY_SHAPES.index(DEFAULT_SHAPE) + 1, FUZZY_SHAPES),
         _integer("fuzzy_defuzzification", "Centroid of the fuzzy scheduler (kind 3)", 1,
                  FUZZY_DEFUZZIFICATIONS),
         _integer("nominal_model", "Nominal model M0, C0, G0 the controller believes", 1,

@@ -32,10 +32,11 @@ Defaults: the input sets of Fig. 5(a), (b) and the FAM of Table 1 as decoded in 
 project's reading notes. The output sets of Fig. 5(c) are a *reading* (its numbers are
 scrambled in the paper's text, "3 | 0.2 0.8 1.4 2 | 4 | 50 | 5 | 60 70 80"): the named
 readings and set shapes are in :data:`READINGS` and :data:`SHAPES`
-(:meth:`FuzzySchedulerConfig.from_reading`); the default is ``tens`` with feet at the
-neighbouring peaks: VVS..VVB at 2, 8, 14, 20, 30, 40, 50 m/s^2 on [0, 60]. Every output
-set lies on lambda > 0, so lambda > 0 always (the Lyapunov argument of Section 3.3 needs
-it).
+(:meth:`FuzzySchedulerConfig.from_reading`); the default (:data:`DEFAULT_READING`,
+:data:`DEFAULT_SHAPE`) is the preset that holds the most of the paper's claims on the
+claims scorecard (``hha claims``): ``split-m2`` with ``equal`` sets, VVS..VVB at 0.2, 0.8,
+1.4, 2, 50, 60, 70 m/s^2 on [0, 80], each of half-width 48 m/s^2. Every output set lies on
+lambda > 0, so lambda > 0 always (the Lyapunov argument of Section 3.3 needs it).
 
 The exact mode's hot path (uniform input partitions and a partitioned output, which all
 the ``neighbour`` readings are) is pure Python on floats: at most 2 x 2 rules fire per
@@ -351,18 +352,20 @@ def reading_output(reading: str = "tens", shape: str = "neighbour") -> OutputVar
     return OutputVariable(universe=r.universe, sets=sets)
 
 
-#: The default preset (reading and shape) of Fig. 5(c); chosen by the claims scorecard
-#: (``hha claims``, :data:`hha_ctrl.experiments.claims.DEFAULT_RULE`).
-DEFAULT_READING = "tens"
-DEFAULT_SHAPE = "neighbour"
+#: The default preset (reading and shape) of Fig. 5(c): the one that holds the most of the
+#: paper's claims on the committed claims scorecard (``hha claims``; the rule, with its
+#: tie-break, is :data:`hha_ctrl.experiments.claims.DEFAULT_RULE`; a test checks that these
+#: two names are the scorecard's choice). Until that scorecard it was ``tens``/``neighbour``.
+DEFAULT_READING = "split-m2"
+DEFAULT_SHAPE = "equal"
 
-#: Chosen output peaks VVS..VVB, m/s^2: the default reading's.
+#: Output peaks VVS..VVB of the default reading, m/s^2.
 DEFAULT_OUTPUT_PEAKS: tuple[float, ...] = READINGS[DEFAULT_READING].peaks
 
 
 def default_output(
     peaks: Sequence[float] = DEFAULT_OUTPUT_PEAKS,
-    universe: tuple[float, float, int] = (0.0, 60.0, 601),
+    universe: tuple[float, float, int] = READINGS[DEFAULT_READING].universe,
 ) -> OutputVariable:
     """Output sets with feet at the neighbouring peaks; VVS's left foot and VVB's right foot
     at the universe's ends (symmetric end sets when the ends are one step away)."""

@@ -63,10 +63,10 @@ MEASURED = {
         (1.395e-4, 3.942e-5, 1.290e-4, 0.134, 238.7, 6.227e4, 2.241e5, 5.398),
         (1.260e-3, 2.640e-5, 6.492e-5, 0.206, 68.23, 4.055e3, 4.991e4, 1.370),
     ),
-    "fsmc-eso": (
-        (3.358e-4, 1.087e-4, 2.687e-4, 0.118, 919.0, 6.395e5, 5.279e5, 2.962),
-        (2.817e-4, 9.311e-5, 2.721e-4, 0.103, 994.3, 7.761e5, 5.998e5, 5.479),
-        (2.747e-4, 1.058e-4, 2.747e-4, 0.110, 281.9, 4.875e4, 1.772e5, 1.508),
+    "fsmc-eso": (  # the default fuzzy preset split-m2/equal (hha claims' choice)
+        (2.379e-4, 9.361e-5, 2.151e-4, 0.115, 1318.0, 3.794e5, 3.958e5, 2.949),
+        (2.337e-4, 8.180e-5, 2.072e-4, 0.099, 1437.0, 4.553e5, 4.341e5, 5.562),
+        (2.239e-4, 9.279e-5, 2.239e-4, 0.105, 407.6, 2.755e4, 1.226e5, 1.493),
     ),
 }
 REL = 0.03  # magnitudes
@@ -93,17 +93,19 @@ def test_measured_metrics_of_the_paper_scenario(metrics, name):
 
 
 def test_measured_fuzzy_gains(paper_runs):
-    """Fig. 8: the fuzzy gains start high and settle lower. Measured: lambda(0) = 47.0,
-    37.0, 40.0 m/s^2 (e(0) = +30, -20, +20 mm: far from the surface) and a mean over
-    1..4 s of 21.3 m/s^2 on every joint (the M set, near the surface)."""
+    """Fig. 8 with the default preset split-m2/equal: lambda(0) = 55.7, 50.8, 54.0 m/s^2
+    (e(0) = +30, -20, +20 mm: far from the surface; the maximum of the first 0.2 s) and a
+    mean over 1..4 s of 17.1 m/s^2 on every joint (near the centroid of the M set, 16.7),
+    within 16.7..18.1."""
     data = paper_runs["fsmc-eso"].data
     t = data["time"]
     late = (t >= 1.0) & (t <= 4.0)
-    for i, start in zip((1, 2, 3), (47.00, 37.00, 40.00), strict=True):
+    for i, start in zip((1, 2, 3), (55.71, 50.76, 53.99), strict=True):
         lam = data[f"lambda{i}"]
         assert lam[0] == pytest.approx(start, rel=REL)
-        assert float(np.mean(lam[late])) == pytest.approx(21.33, rel=REL)
-        assert float(lam[late].min()) > 20.0 and float(lam[late].max()) < 23.0
+        assert float(lam[t <= 0.2].max()) == pytest.approx(start, rel=REL)
+        assert float(np.mean(lam[late])) == pytest.approx(17.12, rel=REL)
+        assert float(lam[late].min()) > 16.5 and float(lam[late].max()) < 18.5
 
 
 def test_result_array_and_csv(paper_runs, tmp_path):
@@ -167,59 +169,110 @@ def test_claim_eso_estimate_tracks_true_disturbance(paper_runs):
 #: Measured (RMS, median) of |-M0 z3 - D| over 1..4 s per joint, N.
 ESO_ESTIMATE_ERRORS = {
     "smc-eso": ((2.500, 0.3749), (5.398, 1.092), (1.370, 0.3298)),
-    "fsmc-eso": ((2.962, 0.4780), (5.479, 1.127), (1.508, 0.4043)),
+    "fsmc-eso": ((2.949, 0.4414), (5.562, 1.124), (1.493, 0.3818)),
 }
 
 
 def test_claim_smc_eso_chatters_less_than_smc(metrics):
-    # measured TV(tau)/s over 1..4 s: smc 5.35e5 6.33e5 1.47e5, smc-eso 1.86e5 2.24e5 5.0e4 N/s
+    # measured TV(tau)/s over 1..4 s: smc 5.34e5 6.33e5 1.47e5, smc-eso 1.85e5 2.24e5 4.99e4 N/s
     for smc, eso, ratio in zip(metrics["smc"], metrics["smc-eso"], (0.347, 0.354, 0.340),
                                strict=True):  # fmt: skip
         assert eso.chattering < 0.5 * smc.chattering
         assert eso.chattering / smc.chattering == pytest.approx(ratio, rel=REL)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: FSMC-ESO chatters about as much as SMC, more on joint 3 (TV(tau)/s over "
-    "1-4 s: 5.28e5, 6.00e5, 1.77e5 N/s vs SMC 5.34e5, 6.33e5, 1.47e5): its fuzzy gain settles "
-    "at the M set, about 20 m/s^2 (our reading of Fig. 5c), above SMC-ESO's 3/7/4 and about "
-    "SMC's 16/21/18",
-)
 def test_claim_fsmc_eso_chatters_less_than_smc(metrics):
-    for smc, fsmc in zip(metrics["smc"], metrics["fsmc-eso"], strict=True):
+    """Holds under the default preset split-m2/equal (it did not under tens/neighbour, the
+    default before the claims scorecard: ratios 0.988, 0.948, 1.207). Measured FSMC-ESO's
+    TV(tau)/s over SMC's: 0.741, 0.686, 0.835."""
+    for smc, fsmc, ratio in zip(metrics["smc"], metrics["fsmc-eso"], (0.7408, 0.6861, 0.8351),
+                                strict=True):  # fmt: skip
         assert fsmc.chattering < smc.chattering
+        assert fsmc.chattering / smc.chattering == pytest.approx(ratio, rel=REL)
 
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured overshoot (mm) smc 0.168/0.162/0.024, smc-eso 0.818/0.129/0.065, "
-    "fsmc-eso 0.269/0.272/0.275: FSMC-ESO's is not the smallest on any joint",
+    reason="claim 'FSMC-ESO chatters least' (Fig. 9) fails under the default preset "
+    "split-m2/equal: TV(tau)/s over 1-4 s fsmc-eso 3.96e5, 4.34e5, 1.23e5 N/s vs smc-eso "
+    "1.85e5, 2.24e5, 4.99e4 (its gain settles at about 17 m/s^2, above SMC-ESO's 3/7/4)",
+)
+def test_claim_fsmc_eso_chatters_least(metrics):
+    for smc, eso, fsmc in zip(metrics["smc"], metrics["smc-eso"], metrics["fsmc-eso"], strict=True):
+        assert fsmc.chattering < min(smc.chattering, eso.chattering)
+
+
+def test_measured_fsmc_eso_chattering_against_smc_eso(metrics):
+    """The numbers behind the xfail above: FSMC-ESO's TV(tau)/s over SMC-ESO's is 2.14, 1.94
+    and 2.46."""
+    for eso, fsmc, ratio in zip(metrics["smc-eso"], metrics["fsmc-eso"], (2.135, 1.938, 2.458),
+                                strict=True):  # fmt: skip
+        assert fsmc.chattering / eso.chattering == pytest.approx(ratio, rel=REL)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="claim 'FSMC-ESO has the smallest overshoot' (Fig. 6) fails under the default "
+    "preset split-m2/equal: overshoot (mm) smc 0.168/0.162/0.024, smc-eso 0.818/0.129/0.065, "
+    "fsmc-eso 0.215/0.207/0.224: not the smallest on any joint",
 )
 def test_claim_fsmc_eso_has_the_smallest_overshoot(metrics):
     for smc, eso, fsmc in zip(metrics["smc"], metrics["smc-eso"], metrics["fsmc-eso"], strict=True):
         assert fsmc.overshoot < min(smc.overshoot, eso.overshoot)
 
 
-def test_measured_fsmc_eso_chattering_against_smc(metrics):
-    """The numbers behind the xfail above: FSMC-ESO's TV(tau)/s over SMC's is 0.988, 0.948
-    and 1.207 (joint 3 chatters more)."""
-    for smc, fsmc, ratio in zip(metrics["smc"], metrics["fsmc-eso"], (0.988, 0.948, 1.207),
-                                strict=True):  # fmt: skip
-        assert fsmc.chattering / smc.chattering == pytest.approx(ratio, rel=REL)
-
-
 def test_measured_overshoots_behind_the_xfail(metrics):
     """The numbers behind the overshoot xfail (mm): smc 0.168/0.162/0.024, smc-eso
-    0.818/0.129/0.065, fsmc-eso 0.269/0.272/0.275; FSMC-ESO's is the largest on joints 2 and
+    0.818/0.129/0.065, fsmc-eso 0.215/0.207/0.224; FSMC-ESO's is the largest on joints 2 and
     3 and in the middle on joint 1."""
     smc, eso, fsmc = (tuple(m.overshoot for m in metrics[n]) for n in
                       ("smc", "smc-eso", "fsmc-eso"))  # fmt: skip
-    for got, expected in ((smc, (0.1684, 0.1623, 0.02419)), (eso, (0.8180, 0.1290, 0.06492)),
-                          (fsmc, (0.2687, 0.2721, 0.2747))):  # fmt: skip
+    for got, expected in ((smc, (0.1684, 0.1623, 0.02419)), (eso, (0.8176, 0.1290, 0.06498)),
+                          (fsmc, (0.2151, 0.2072, 0.2239))):  # fmt: skip
         np.testing.assert_allclose(np.array(got) * 1e3, expected, rtol=REL_OVERSHOOT)
     assert smc[0] < fsmc[0] < eso[0]
     assert fsmc[1] > max(smc[1], eso[1]) and fsmc[2] > max(smc[2], eso[2])
+
+
+def test_claim_fuzzy_gain_starts_near_the_top_of_fig_8_and_settles_lower(paper_runs):
+    """Holds under the default preset split-m2/equal (not under tens/neighbour: its start
+    47.0/37.0/40.0 m/s^2). Fig. 8's axis is 0..60 m/s^2 with ticks every 20: the start (max
+    over the first 0.2 s) must lie in the top tick interval (40, 60], the mean over 1..4 s
+    below it (the scorecard's rule, ``hha_ctrl.experiments.claims``). Measured: start
+    55.7/50.8/54.0, settles at 17.1/17.1/17.1 m/s^2 (test_measured_fuzzy_gains)."""
+    from hha_ctrl.experiments.claims import FIG8_AXIS, START_WINDOW
+
+    _, top, tick = FIG8_AXIS
+    data = paper_runs["fsmc-eso"].data
+    t = data["time"]
+    for i in (1, 2, 3):
+        lam = data[f"lambda{i}"]
+        assert top - tick < lam[t <= START_WINDOW].max() <= top, i
+        assert lam[(t >= 1.0) & (t <= 4.0)].mean() <= top - tick, i
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="claim 'peak thrusts about 1000 / 800 / 200 N' (Fig. 9) fails under the default "
+    "preset split-m2/equal: the largest thrust of the three controllers is 1216 / 1354 / 407 N "
+    "(FSMC-ESO's on every joint), above Fig. 9's axis tops 1000 / 800 / 200 N",
+)
+def test_claim_peak_thrusts_fit_fig_9s_axes(paper_runs):
+    from hha_ctrl.experiments.claims import FIG9_AXES
+
+    for i, (top, tick) in enumerate(FIG9_AXES, start=1):
+        peak = max(float(r.data[f"tau{i}"].max()) for r in paper_runs.values())
+        assert top - tick < peak <= top, (i, peak)
+
+
+def test_measured_largest_thrusts_behind_the_xfail(paper_runs):
+    """The numbers behind the thrust xfail: the largest thrust per joint, N: smc
+    600.9/682.4/212.4, smc-eso 151.1/194.9/68.2, fsmc-eso 1216.1/1354.4/407.4."""
+    expected = {"smc": (600.9, 682.4, 212.4), "smc-eso": (151.1, 194.9, 68.2),
+                "fsmc-eso": (1216.1, 1354.4, 407.4)}  # fmt: skip
+    for name, peaks in expected.items():
+        got = [float(paper_runs[name].data[f"tau{i}"].max()) for i in (1, 2, 3)]
+        np.testing.assert_allclose(got, peaks, rtol=REL)
 
 
 def test_divergence_stops_with_message_and_data(fmu_path):

@@ -14,6 +14,8 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hha_ctrl.fuzzy import (
+    DEFAULT_READING,
+    DEFAULT_SHAPE,
     SHAPES,
     FuzzyScheduler,
     FuzzySchedulerConfig,
@@ -77,12 +79,12 @@ def test_input_sets_match_the_typed_fig_5ab():
 
 
 @pytest.mark.parametrize("mode", MODES)
-def test_hand_computed_point_default_reading(mode):
+def test_hand_computed_point_tens_reading(mode):
     # e = 0.004 m: ZO (peak 0) and PS (peak 0.01): mu_ZO = (0.01 - 0.004)/0.01 = 0.6,
     #   mu_PS = 0.4.  e' = -0.78 m/s: NM (-1.2) and NS (-0.6): mu_NS = (-0.78 + 1.2)/0.6 = 0.7,
     #   mu_NM = 0.3.  Table 1 (row e', column e): (NM, ZO) -> VS, (NM, PS) -> S,
     #   (NS, ZO) -> S, (NS, PS) -> M. Firing (min): VS 0.3; S max(0.3, 0.6) = 0.6; M 0.4.
-    sched = FuzzyScheduler(FuzzySchedulerConfig(defuzzification=mode))
+    sched = FuzzyScheduler(FuzzySchedulerConfig.from_reading("tens", "neighbour", mode))
     cuts = sched.activations(0.004, -0.78)
     assert cuts == pytest.approx([0.0, 0.3, 0.6, 0.4, 0.0, 0.0, 0.0], abs=1e-12)
     # tens/neighbour: VS (2, 8, 14), S (8, 14, 20), M (14, 20, 30). The aggregate:
@@ -107,7 +109,7 @@ def test_hand_computed_point_default_reading(mode):
 
 @pytest.mark.parametrize("mode", MODES)
 def test_known_points(mode):
-    sched = FuzzyScheduler(FuzzySchedulerConfig(defuzzification=mode))
+    sched = FuzzyScheduler(FuzzySchedulerConfig.from_reading("tens", "neighbour", mode))
     # e = 0, e' = 0: only rule (ZO, ZO) -> M fires fully: centroid of M (14, 20, 30)
     assert sched.evaluate((0.0,) * 3, (0.0,) * 3)[0] == pytest.approx((14 + 20 + 30) / 3)
     # far and slow: (PB, ZO) -> VVB (40, 50, 60); near and fast: (ZO, PB) -> VVS (0, 2, 8)
@@ -119,7 +121,7 @@ def test_known_points(mode):
 @settings(max_examples=100, deadline=None)
 @given(st.floats(-0.05, 0.05), st.floats(-3, 3))
 def test_symmetric_positive_and_saturates(mode, e, de):
-    sched = FuzzyScheduler(FuzzySchedulerConfig(defuzzification=mode))
+    sched = FuzzyScheduler(FuzzySchedulerConfig.from_reading("tens", "neighbour", mode))
     lam = sched.evaluate((e, -e, e), (de, de, -de))
     assert lam[0] == pytest.approx(lam[1], abs=1e-9)
     assert lam[0] == pytest.approx(lam[2], abs=1e-9)
@@ -150,8 +152,22 @@ def test_reading_sets_as_derived():
 @pytest.mark.parametrize("mode", MODES)
 def test_split_m2_medium_set_centroid_is_about_18(mode):
     # e = e' = 0 fires only M = (1.4, 2, 50): its centroid (1.4 + 2 + 50)/3 = 17.8
-    sched = FuzzyScheduler(FuzzySchedulerConfig.from_reading("split-m2", defuzzification=mode))
+    sched = FuzzyScheduler(FuzzySchedulerConfig.from_reading("split-m2", "neighbour", mode))
     assert sched.evaluate((0.0,), (0.0,))[0] == pytest.approx(17.8, rel=1e-9)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_default_preset_is_split_m2_equal_and_its_centroid_at_the_surface(mode):
+    """The default preset (chosen by the claims scorecard) is split-m2 with equal sets.
+    At e = e' = 0 only (ZO, ZO) -> M fires: M = (2 - 48, 2, 2 + 48) cut at lambda = 0, so
+    48 area = int_0^2 (x + 46) dx + int_2^50 (50 - x) dx = 94 + 1152 and
+    48 moment = int_0^2 x (x + 46) dx + int_2^50 x (50 - x) dx = 8/3 + 92 + 20736."""
+    assert (DEFAULT_READING, DEFAULT_SHAPE) == ("split-m2", "equal")
+    cfg = FuzzySchedulerConfig(defuzzification=mode)
+    assert cfg.output == reading_output("split-m2", "equal")
+    assert cfg.output.sets[3] == pytest.approx((-46.0, 2.0, 50.0))
+    lam = FuzzyScheduler(cfg).evaluate((0.0,), (0.0,))[0]
+    assert lam == pytest.approx((8 / 3 + 92 + 20736) / (94 + 1152), rel=1e-9)  # 16.718
 
 
 def test_bad_readings_and_sets_give_one_line_errors():
@@ -255,7 +271,7 @@ def test_partition_moments_equal_the_layer_cake_for_any_cuts(reading, cuts):
 def test_discretization_error_is_second_order():
     """Why the fine universe is fine: halving the sample spacing divides the sampled
     centroid's worst error (split-m2, narrow sets) by about 4."""
-    cfg = FuzzySchedulerConfig.from_reading("split-m2")
+    cfg = FuzzySchedulerConfig.from_reading("split-m2", "neighbour")
     exact = FuzzyScheduler(cfg)
     rng = random.Random(7)
     points = [(rng.uniform(-0.03, 0.03), rng.uniform(-1.8, 1.8)) for _ in range(40)]

@@ -221,9 +221,10 @@ def plot_sampling(study: dict[str, Any], path: Path) -> Path:
                 ax.set_title(f"joint {j + 1}")
             if k == 2:
                 ax.set_xlabel("communication = controller step h (ms)")
-    axes[0, 2].legend(fontsize=6, loc="best")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=7)
     fig.suptitle("Sampling study: chattering and settling against the step (paper scenario)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
