@@ -452,11 +452,19 @@ def reading_entry(summaries: list[dict[str, Any]], preset: str, settings: StudyS
     }  # fmt: skip
 
 
-def _sampling(summaries: list[dict[str, Any]], settings: StudySettings) -> list[dict[str, Any]]:
-    keys = ("controller", "preset", "step", "completed", "chattering", "chattering_amplitude",
-            "settling_time", "rms_error")  # fmt: skip
-    rows = [s for s in summaries if s["boundary_layer"] == 0.0]
-    return [{k: s.get(k) for k in keys} for s in rows]
+def _sampling(summaries: list[dict[str, Any]], settings: StudySettings) -> dict[str, Any]:
+    """Every run without a boundary layer (all its numbers), and the claims scored at each
+    step for each preset (does a verdict depend on the step?)."""
+    runs = [s for s in summaries if s["boundary_layer"] == 0.0]
+    verdicts = []
+    for h in settings.steps:
+        for p in settings.presets or preset_names():
+            scored = score_claims({"smc": _find(runs, "smc", None, h),
+                                   "smc-eso": _find(runs, "smc-eso", None, h),
+                                   "fsmc-eso": _find(runs, "fsmc-eso", p, h)})  # fmt: skip
+            holds = {k: c["holds"] for k, c in scored.items()}
+            verdicts.append({"step": h, "preset": p, "holds": holds, "held": sum(holds.values())})
+    return {"steps": list(settings.steps), "runs": runs, "verdicts": verdicts}
 
 
 def study_json(summaries: list[dict[str, Any]], settings: StudySettings, fmu: str
@@ -471,7 +479,7 @@ def study_json(summaries: list[dict[str, Any]], settings: StudySettings, fmu: st
         "scenario": {"t_end": 4.0, "step": settings.steps[0], "fmu": fmu},
         "thresholds": thresholds(),
         "readings": readings,
-        "sampling": {"steps": list(settings.steps), "runs": _sampling(summaries, settings)},
+        "sampling": _sampling(summaries, settings),
     }
 
 

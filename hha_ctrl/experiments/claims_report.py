@@ -111,6 +111,26 @@ def sampling_markdown(study: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def verdicts_markdown(study: dict[str, Any]) -> str:
+    """Claims held per preset at each step of the sampling study, and the claims whose
+    verdict differs from the one at the scorecard's step."""
+    steps = study["sampling"]["steps"]
+    by = {(v["preset"], v["step"]): v for v in study["sampling"]["verdicts"]}
+    head = ["preset", *(f"held at h = {h * 1e3:g} ms" for h in steps), "verdicts that change"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in study["readings"]:
+        first = by[(r["preset"], steps[0])]["holds"]
+        changed = sorted(
+            f"{k} at {h * 1e3:g} ms"
+            for h in steps[1:]
+            for k, v in by[(r["preset"], h)]["holds"].items()
+            if v != first[k]
+        )
+        cells = [r["preset"], *(str(by[(r["preset"], h)]["held"]) for h in steps)]
+        lines.append("| " + " | ".join([*cells, ", ".join(changed) or "none"]) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def readme_block(study: dict[str, Any]) -> str:
     """Both tables with the default and its rule, between the markers."""
     return "\n".join([
@@ -122,6 +142,9 @@ def readme_block(study: dict[str, Any]) -> str:
         " ms):",
         "",
         sampling_markdown(study),
+        "Claims held (of 7) at each step:",
+        "",
+        verdicts_markdown(study),
         END,
     ])  # fmt: skip
 
