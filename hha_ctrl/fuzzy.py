@@ -359,6 +359,20 @@ def reading_output(reading: str = "tens", shape: str = "neighbour") -> OutputVar
 DEFAULT_READING = "split-m2"
 DEFAULT_SHAPE = "equal"
 
+def parse_preset(name: str) -> tuple[str, str]:
+    """``READING`` or ``READING/SHAPE`` -> (reading, shape); a bare reading takes
+    :data:`DEFAULT_SHAPE`. Anything else is a one-line :class:`ValueError` naming the
+    allowed values."""
+    reading, _, shape = name.partition("/")
+    shape = shape or DEFAULT_SHAPE
+    if reading not in READINGS or shape not in SHAPES:
+        raise ValueError(
+            f"unknown fuzzy preset {name!r}; allowed: READING or READING/SHAPE with READING one "
+            f"of {', '.join(READINGS)} and SHAPE one of {', '.join(SHAPES)}"
+        )
+    return reading, shape
+
+
 #: Output peaks VVS..VVB of the default reading, m/s^2.
 DEFAULT_OUTPUT_PEAKS: tuple[float, ...] = READINGS[DEFAULT_READING].peaks
 

@@ -123,12 +123,12 @@ def _entries(held: dict[str, int]) -> list[dict]:
     return [{"preset": p, "held": n} for p, n in held.items()]
 
 
-def test_default_rule_most_claims_then_current_default_then_table_order():
-    current = f"{DEFAULT_READING}/{DEFAULT_SHAPE}"
-    others = [p for p in claims.preset_names() if p != current]
-    assert choose_default(_entries({current: 3, others[2]: 4, others[0]: 2})) == others[2]
-    assert choose_default(_entries({others[3]: 4, current: 4, others[0]: 4})) == current
-    assert choose_default(_entries({others[3]: 5, current: 4, others[1]: 5})) == others[1]
+def test_default_rule_most_claims_then_table_order():
+    order = claims.preset_names()
+    assert order[0] == "tens/neighbour"  # the default before the scorecard comes first
+    assert choose_default(_entries({order[0]: 3, order[5]: 4, order[2]: 2})) == order[5]
+    assert choose_default(_entries({order[6]: 4, order[0]: 4, order[3]: 4})) == order[0]
+    assert choose_default(_entries({order[6]: 5, order[0]: 4, order[3]: 5})) == order[3]
 
 
 def test_reading_selection_and_one_line_errors():
@@ -277,3 +277,25 @@ def test_sampling_figure_from_the_committed_json(committed, tmp_path):
     assert path.stat().st_size > 10_000
     rows = sampling_markdown(committed).splitlines()[2:]
     assert len(rows) == len(committed["sampling"]["runs"])
+
+
+def test_figures_take_a_reading(capsys, tmp_path):
+    """``hha figures --reading``: FSMC-ESO's first gain is the preset's lambda(e(0), e'(0))."""
+    from fmu.select import resolve_fmu
+    from hha_ctrl.experiments.cosim import CosimConfig
+    from hha_ctrl.experiments.figures import run_paper_scenario
+    from hha_ctrl.fuzzy import FuzzyScheduler, FuzzySchedulerConfig, parse_preset
+
+    assert main(["figures", "--reading", "tens/round", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: unknown fuzzy preset 'tens/round'; allowed:") and (
+        err.count("\n") == 1)  # fmt: skip
+    assert parse_preset("literal") == ("literal", DEFAULT_SHAPE)
+    cfg = CosimConfig(t_end=0.002)
+    e0, de0 = (0.03, -0.02, 0.02), (-0.05 * math.pi, 0.05 * math.pi, 0.0)  # qd(0) - q(0), qd'(0)
+    for preset in ("tens/neighbour", None):
+        fuzzy = None if preset is None else FuzzySchedulerConfig.from_reading(*parse_preset(preset))
+        runs = run_paper_scenario(resolve_fmu(None), cfg, fuzzy=fuzzy)
+        lam0 = [float(runs["fsmc-eso"].data[f"lambda{i}"][0]) for i in (1, 2, 3)]
+        expected = FuzzyScheduler(fuzzy or FuzzySchedulerConfig()).evaluate(e0, de0)
+        assert lam0 == pytest.approx(expected, rel=1e-9), preset

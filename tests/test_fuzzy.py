@@ -206,11 +206,13 @@ def test_exact_mode_needs_ordered_sets():
 
 # --- against scikit-fuzzy -----------------------------------------------------------------
 
-_inputs = (st.sampled_from(PRESETS), st.floats(-0.04, 0.04), st.floats(-2.2, 2.2))
+# Every preset is a parameter (not a drawn value), so each one is checked on every run.
+_inputs = (st.floats(-0.04, 0.04), st.floats(-2.2, 2.2))
 
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")  # scikit-fuzzy's own np.maximum call
-@settings(max_examples=120, deadline=None)
+@pytest.mark.parametrize("preset", PRESETS, ids="/".join)
+@settings(max_examples=15, deadline=None)
 @given(*_inputs)
 @example(("split-m50", "neighbour"), 0.0, 1.2)  # small centroid on a wide universe
 def test_discretized_mode_matches_scikit_fuzzy_on_its_universe(preset, e, de):
@@ -227,7 +229,8 @@ def test_discretized_mode_matches_scikit_fuzzy_on_its_universe(preset, e, de):
 
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
-@settings(max_examples=60, deadline=None)
+@pytest.mark.parametrize("preset", PRESETS, ids="/".join)
+@settings(max_examples=8, deadline=None)
 @given(*_inputs)
 def test_exact_mode_matches_scikit_fuzzy_on_the_fine_universe(preset, e, de):
     """Fine universe (:func:`fine_points`): the sampled centroid's error is below 1e-6

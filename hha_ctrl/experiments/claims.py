@@ -36,13 +36,7 @@ from hha_ctrl.experiments.metrics import (
     estimated_disturbance,
     joint_metrics,
 )
-from hha_ctrl.fuzzy import (
-    DEFAULT_READING,
-    DEFAULT_SHAPE,
-    READINGS,
-    SHAPES,
-    FuzzySchedulerConfig,
-)
+from hha_ctrl.fuzzy import READINGS, SHAPES, FuzzySchedulerConfig
 
 # --- thresholds (read off the paper; the same for every reading) ---------------------------
 
@@ -97,10 +91,10 @@ CLAIMS: dict[str, str] = {
 """Claim key -> the claim, in the order of the scorecard's columns."""
 
 DEFAULT_RULE = (
-    "the preset that holds the most of the seven claims, each counting once; a tie keeps the "
-    f"project's current default ({DEFAULT_READING}/{DEFAULT_SHAPE}) if it is among the tied "
-    "(no change without evidence), otherwise the first tied preset in the order of the "
-    "readings table (readings, then shapes)"
+    "the preset that holds the most of the seven claims, each counting once; a tie goes to the "
+    "first tied preset in the order of the readings table (readings, then shapes), which "
+    "starts with tens/neighbour, the default before this scorecard: without evidence the "
+    "default does not move"
 )
 """How :func:`choose_default` picks the default preset."""
 
@@ -321,12 +315,8 @@ def score_claims(runs: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
 def choose_default(readings: Sequence[dict[str, Any]]) -> str:
     """The default preset by :data:`DEFAULT_RULE` from scored readings (JSON entries)."""
     best = max(r["held"] for r in readings)
-    tied = [r["preset"] for r in readings if r["held"] == best]
-    previous = f"{DEFAULT_READING}/{DEFAULT_SHAPE}"
-    if previous in tied:
-        return previous
     order = preset_names()
-    return min(tied, key=order.index)
+    return min((r["preset"] for r in readings if r["held"] == best), key=order.index)
 
 
 # --- the study -----------------------------------------------------------------------------

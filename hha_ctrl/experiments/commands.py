@@ -64,6 +64,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     fig.add_argument("--t-end", type=float, default=4.0)
     fig.add_argument("--step", type=float, default=0.001)
     fig.add_argument("--fmu", default="python", metavar="FMU", help=_FMU_HELP)
+    fig.add_argument(
+        "--reading", default=None, metavar="READING[/SHAPE]",
+        help="FSMC-ESO's fuzzy preset of Fig. 5(c) (default: hha_ctrl.fuzzy's default, "
+        "split-m2/equal; hha claims scores them all)",
+    )  # fmt: skip
     fig.set_defaults(func=_run_figures)
 
     bench = subparsers.add_parser(
@@ -193,9 +198,12 @@ def _run_figures(args: argparse.Namespace) -> int:
     from hha_ctrl.experiments.cosim import CosimConfig
     from hha_ctrl.experiments.figures import make_figures, run_paper_scenario
     from hha_ctrl.experiments.progress import ProgressBar
+    from hha_ctrl.fuzzy import FuzzySchedulerConfig, parse_preset
 
     try:
         cosim = CosimConfig(t_end=args.t_end, step=args.step)
+        fuzzy = None if args.reading is None else FuzzySchedulerConfig.from_reading(
+            *parse_preset(args.reading))  # fmt: skip
         fmu_path = resolve_fmu(args.fmu)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -209,7 +217,7 @@ def _run_figures(args: argparse.Namespace) -> int:
         return bars[-1]
 
     try:
-        runs = run_paper_scenario(fmu_path, cosim, factory)
+        runs = run_paper_scenario(fmu_path, cosim, factory, fuzzy)
     finally:
         if bars:
             bars[-1].close()

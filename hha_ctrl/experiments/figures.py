@@ -13,14 +13,22 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from hha_ctrl.config import CONTROLLER_NAMES
-from hha_ctrl.experiments.cosim import CosimConfig, CosimResult, StepObserver, simulate
+from hha_ctrl.config import CONTROLLER_NAMES, default_config
+from hha_ctrl.controllers import SlidingModeController
+from hha_ctrl.experiments.cosim import (
+    CosimConfig,
+    CosimResult,
+    StepObserver,
+    run_cosimulation,
+    simulate,
+)
 from hha_ctrl.experiments.metrics import (
     JointMetrics,
     estimated_disturbance,
@@ -28,6 +36,7 @@ from hha_ctrl.experiments.metrics import (
     metrics_csv,
     metrics_markdown,
 )
+from hha_ctrl.fuzzy import FuzzySchedulerConfig
 
 LABELS = {"smc": "SMC", "smc-eso": "SMC-ESO", "fsmc-eso": "FSMC-ESO"}
 STYLES = {"smc": ("tab:red", "-"), "smc-eso": ("tab:blue", "-"), "fsmc-eso": ("tab:green", "-")}
@@ -49,15 +58,22 @@ def run_paper_scenario(
     fmu_path: Path,
     config: CosimConfig | None = None,
     observer_factory: Callable[[str], StepObserver | None] | None = None,
+    fuzzy: FuzzySchedulerConfig | None = None,
 ) -> dict[str, CosimResult]:
     """Co-simulate the three controllers with the FMU at ``fmu_path`` on ``config``
     (default: the paper's scenario); ``observer_factory(name)`` may give a progress
-    observer per run."""
+    observer per run; ``fuzzy`` replaces FSMC-ESO's scheduler (default: the default
+    preset of Fig. 5(c))."""
     cfg = config or CosimConfig()
     results = {}
     for name in CONTROLLER_NAMES:
         observer = observer_factory(name) if observer_factory else None
-        results[name] = simulate(name, fmu_path, cfg, observer)
+        if name == "fsmc-eso" and fuzzy is not None:
+            law = dataclasses.replace(default_config(name), switching=fuzzy)
+            controller = SlidingModeController(law, step=cfg.step)
+            results[name] = run_cosimulation(fmu_path, controller, cfg, observer)
+        else:
+            results[name] = simulate(name, fmu_path, cfg, observer)
     return results
 
 
