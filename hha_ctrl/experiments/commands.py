@@ -57,6 +57,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ana.add_argument("--out", type=Path, default=None, help="directory for Bode/pole PNGs")
     ana.set_defaults(func=_run_analyze)
 
+    _register_figures(subparsers)
+
+    bench = subparsers.add_parser(
+        "bench",
+        help="time the FMU floor, the plant, controllers, full loops and the fuzzy scheduler; "
+        "check accuracy against a DOP853 reference",
+    )
+    bench.add_argument("--quick", action="store_true", help="short runs (CI: keeps it alive)")
+    bench.add_argument("--json", type=Path, default=None, help="also write the figures as JSON")
+    bench.add_argument("--fmu", default="python", metavar="FMU", help=_FMU_HELP)
+    bench.set_defaults(func=_run_bench)
+
+
+def _register_figures(subparsers: argparse._SubParsersAction) -> None:
     fig = subparsers.add_parser(
         "figures", help="the paper's Figs. 6-9 and the metrics table from FMU co-simulations"
     )
@@ -70,16 +84,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "split-m2/equal; hha claims scores them all)",
     )  # fmt: skip
     fig.set_defaults(func=_run_figures)
-
-    bench = subparsers.add_parser(
-        "bench",
-        help="time the FMU floor, the plant, controllers, full loops and the fuzzy scheduler; "
-        "check accuracy against a DOP853 reference",
-    )
-    bench.add_argument("--quick", action="store_true", help="short runs (CI: keeps it alive)")
-    bench.add_argument("--json", type=Path, default=None, help="also write the figures as JSON")
-    bench.add_argument("--fmu", default="python", metavar="FMU", help=_FMU_HELP)
-    bench.set_defaults(func=_run_bench)
 
 
 def _overrides(args: argparse.Namespace) -> dict[str, object]:
