@@ -214,7 +214,7 @@ _inputs = (st.floats(-0.04, 0.04), st.floats(-2.2, 2.2))
 @pytest.mark.parametrize("preset", PRESETS, ids="/".join)
 @settings(max_examples=15, deadline=None)
 @given(*_inputs)
-@example(("split-m50", "neighbour"), 0.0, 1.2)  # small centroid on a wide universe
+@example(e=0.0, de=1.2)  # split-m50/neighbour: a small centroid on a wide universe
 def test_discretized_mode_matches_scikit_fuzzy_on_its_universe(preset, e, de):
     """Same samples (601 or 801 points), same arithmetic up to the order of the sums:
     scikit-fuzzy sums the polyline in another order, so the two differ by the round-off of
