@@ -36,8 +36,9 @@ PI = math.pi
 
 # --- the fuzzy scheduler's data, typed here ------------------------------------------
 
-# Output sets (left foot, peak, right foot), m/s^2: peaks 2 8 14 20 30 40 50, each foot at
-# the neighbouring peak, VVS's left at 0 and VVB's right at 60 (the universe's ends).
+# Output sets (left foot, peak, right foot), m/s^2, of the tens/neighbour preset (the step
+# below runs it explicitly; the default preset is another): peaks 2 8 14 20 30 40 50, each
+# foot at the neighbouring peak, VVS's left at 0 and VVB's right at 60 (the universe's ends).
 OUT = {
     "VVS": (0, 2, 8), "VS": (2, 8, 14), "S": (8, 14, 20), "M": (14, 20, 30),
     "B": (20, 30, 40), "VB": (30, 40, 50), "VVB": (40, 50, 60),
@@ -96,7 +97,8 @@ def test_fsmc_eso_step_by_hand() -> None:
     s = [DE[i] + K * E[i] for i in range(3)]
     assert [math.copysign(1, x) for x in s] == [1, 1, -1]
 
-    c = make_controller("fsmc-eso")
+    tens = FuzzySchedulerConfig.from_reading("tens", "neighbour")
+    c = make_controller("fsmc-eso", config=ControllerConfig(switching=tens, observer=EsoConfig()))
     c.reset(q, dq)
     c.observer.state = tuple((q[i], dq[i], Z3[i]) for i in range(3))
     sig = c.step(0.0, q, dq)
