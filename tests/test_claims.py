@@ -152,6 +152,8 @@ def test_reading_selection_and_one_line_errors():
         (["--boundary-layer", "-0.1"], "error: --boundary-layer must be >= 0 m/s"),
         (["--jobs", "0"], "error: --jobs must be an integer >= 1"),
         (["--from-json", "missing.json"], "error: cannot read the scorecard JSON missing.json"),
+        (["--from-json", "x.json", "--reading", "tens"], "error: --from-json does not run, so "
+         "--reading would be ignored"),
     ],
 )
 def test_bad_command_line_input_is_one_line(capsys, argv, message):

@@ -116,8 +116,19 @@ def _write(args: argparse.Namespace, study: dict[str, Any], series: dict[str, An
             print(f"wrote {plot_sampling(study, args.figures / 'claims_sampling.png')}")
 
 
+def _run_options(args: argparse.Namespace) -> list[str]:
+    """The run options given with --from-json (which does not run)."""
+    given = [("--reading", args.reading != "all"), ("--step", args.step != [0.001]),
+             ("--boundary-layer", args.boundary_layer is not None), ("--jobs", args.jobs != 2),
+             ("--fmu", args.fmu != "python")]  # fmt: skip
+    return [name for name, on in given if on]
+
+
 def _run_claims(args: argparse.Namespace) -> int:
     try:
+        if args.from_json is not None and _run_options(args):
+            raise ValueError(f"--from-json does not run, so {', '.join(_run_options(args))} "
+                             "would be ignored: drop them or drop --from-json")  # fmt: skip
         if args.from_json is not None:
             study, series = _load(args.from_json), {}
         else:
