@@ -6,6 +6,9 @@ import argparse
 import sys
 import time
 
+from fmu.select import fmu_argument
+from hha_plant.cli_args import nonempty, port, positive_float
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``dashboard`` subcommand to the ``hha`` parser."""
@@ -13,14 +16,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "dashboard",
         help="live 3D view, traces and gain tuning of the co-simulated arm in the browser",
     )
-    dash.add_argument("--host", default="127.0.0.1", help="interface to listen on")
-    dash.add_argument("--port", type=int, default=8080, help="TCP port (default 8080)")
+    dash.add_argument("--host", type=nonempty, default="127.0.0.1", help="interface to listen on")
+    dash.add_argument("--port", type=port, default=8080, help="TCP port (default 8080)")
     dash.add_argument(
-        "--fmu", default="python", metavar="FMU",
+        "--fmu", type=fmu_argument, default="python", metavar="FMU",
         help="'python' (default: the pythonfmu build, build/HHA.fmu) or an FMU file",
     )  # fmt: skip
     dash.add_argument(
-        "--duration", type=float, default=None,
+        "--duration", type=positive_float, default=None,
         help="stop after this many wall-clock seconds (default: until Ctrl-C)",
     )  # fmt: skip
     dash.set_defaults(func=_run_dashboard)

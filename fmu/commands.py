@@ -11,7 +11,9 @@ names, so both can sit side by side and be loaded in one process.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
+
+from fmu.select import fmu_argument
+from hha_plant.cli_args import output_file
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -34,7 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     which.add_argument("--demo-plant", action="store_true",
                        help="build MassDamper3.fmu (3 mass-damper joints with a load)")  # fmt: skip
     parser.add_argument(
-        "-o", "--output", type=Path, default=None, metavar="PATH",
+        "-o", "--output", type=output_file, default=None, metavar="PATH",
         help="FMU file to write, must end in .fmu (default: build/<model identifier>.fmu "
         "in the project)",
     )  # fmt: skip
@@ -50,10 +52,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ssp.add_argument("--demo-plant", action="store_true",
                      help="use the demo plant MassDamper3 (FSMC-ESO with a matching "
                      "mass-damper-load nominal model) instead of the HHA arm")  # fmt: skip
-    ssp.add_argument("--fmu", default=None, metavar="FMU",
+    ssp.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU",
                      help="plant FMU of the HHA loop: 'python' (the default, build/HHA.fmu) "
                      "or an FMU file with the HHA plant's variables")  # fmt: skip
-    ssp.add_argument("-o", "--output", type=Path, default=None, metavar="PATH",
+    ssp.add_argument("-o", "--output", type=output_file, default=None, metavar="PATH",
                      help="SSP file to write, must end in .ssp (default: "
                      "build/HHA_closed_loop.ssp or build/MassDamper3_closed_loop.ssp)")  # fmt: skip
     ssp.set_defaults(func=_run_build_ssp)
@@ -78,6 +80,7 @@ def _run_build_fmu(args: argparse.Namespace) -> int:
     if dest.suffix != ".fmu":
         print(f"hha build-fmu: -o/--output must end in .fmu, got {str(dest)!r}")
         return 2
+    dest.parent.mkdir(parents=True, exist_ok=True)
     print(f"building {dest} ...", flush=True)
     start = time.perf_counter()
     try:
@@ -112,6 +115,7 @@ def _run_build_ssp(args: argparse.Namespace) -> int:
     if args.demo_plant and args.fmu is not None:
         print("hha build-ssp: --fmu chooses the HHA plant; it cannot be combined with --demo-plant")
         return 2
+    dest.parent.mkdir(parents=True, exist_ok=True)
     print(f"building {dest} ...", flush=True)
     start = time.perf_counter()
     try:

@@ -31,3 +31,18 @@ def resolve_fmu(choice: str | Path | None = None) -> Path:
             "fmu", f"no FMU file at {path} (give a .fmu file or one of {FMU_CHOICES})"
         )
     return path
+
+
+def fmu_argument(text: str) -> str:
+    """``argparse`` type of ``--fmu``: a name of :data:`FMU_CHOICES` or an existing file
+    (refused while parsing, with a one-line reason)."""
+    import argparse
+
+    if text in FMU_CHOICES:
+        return text
+    path = Path(text)
+    if not text.strip() or not path.is_file():
+        raise argparse.ArgumentTypeError(
+            f"no FMU file at {text!r} (give a .fmu file or one of {', '.join(FMU_CHOICES)})"
+        )
+    return text

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 import dashboard.commands
 import fmu.commands
@@ -33,9 +34,25 @@ COMMAND_MODULES = (
 )
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one line (``PROG: error: ...``), status 2.
+
+    Subcommand parsers are of the same class (``add_subparsers`` uses the parent's).
+    """
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``PROG: error: MESSAGE`` (one line; ``--help`` shows the usage) and exit 2."""
+        self.exit(2, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
+
+
+def one_line(message: object) -> str:
+    """``message`` as text on one line (line breaks become ``; ``)."""
+    return "; ".join(part.strip() for part in str(message).splitlines() if part.strip())
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the top-level parser with every registered subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="hha",
         description="Co-simulation of the 3-DOF serial-parallel hybrid humanoid arm (HHA).",
     )
@@ -46,7 +63,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``hha`` console script; returns the process exit code."""
+    """Entry point of the ``hha`` console script; returns the process exit code.
+
+    Bad input never ends in a traceback: the parser refuses malformed values (status 2,
+    one line); a ``ValueError`` (``ParameterError`` included) or ``OSError`` that a
+    command raises for its input is printed as ``hha COMMAND: error: ...`` on one line,
+    status 2.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if not hasattr(args, "func"):
@@ -57,3 +80,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except (ValueError, OSError) as exc:
+        print(f"hha {args.command}: error: {one_line(exc)}", file=sys.stderr)
+        return 2

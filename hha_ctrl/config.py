@@ -29,7 +29,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 from hha_ctrl.eso import DISCRETIZATIONS, EsoConfig
-from hha_ctrl.fuzzy import FuzzySchedulerConfig, OutputVariable
+from hha_ctrl.fuzzy import FuzzySchedulerConfig, OutputVariable, reading_names, reading_output
 from hha_plant import Vector3
 from hha_plant.validators import ParameterError, finite_number, one_of, vector3
 
@@ -199,6 +199,14 @@ def _set_fuzzy_scale(c: ControllerConfig, value: object) -> ControllerConfig:
     return dataclasses.replace(c, switching=dataclasses.replace(scheduler, output=scaled))
 
 
+def _set_reading(c: ControllerConfig, value: object) -> ControllerConfig:
+    one_of("overrides", "reading", value, reading_names())
+    scheduler = c.fuzzy
+    assert scheduler is not None
+    output = reading_output(str(value))
+    return dataclasses.replace(c, switching=dataclasses.replace(scheduler, output=output))
+
+
 def _set_boundary_layer(c: ControllerConfig, value: object) -> ControllerConfig:
     return dataclasses.replace(c, boundary_layer=value)  # type: ignore[arg-type]
 
@@ -206,6 +214,7 @@ def _set_boundary_layer(c: ControllerConfig, value: object) -> ControllerConfig:
 #: Setters of the overrides that are not per-joint vectors.
 _SCALARS: dict[str, Callable[[ControllerConfig, object], ControllerConfig]] = {
     "eso_discretization": _set_discretization,
+    "reading": _set_reading,
     "fuzzy_scale": _set_fuzzy_scale,
     "boundary_layer": _set_boundary_layer,
 }
@@ -238,6 +247,10 @@ OVERRIDES: dict[str, Override] = {
             "eso_discretization", "", "ESO discretization (euler or zoh)", _ESO, numeric=False
         ),
         *_joint_overrides("eso_bandwidth", "rad/s", "ESO bandwidth w0 (Gao's form)", _ESO),
+        Override(
+            "reading", "", "named reading of Fig. 5(c)'s output sets (hha_ctrl.fuzzy.READINGS)",
+            ("fsmc-eso",), numeric=False,
+        ),
         Override(
             "fuzzy_scale", "1", "factor on the fuzzy scheduler's output sets and universe",
             ("fsmc-eso",),
@@ -290,7 +303,9 @@ def apply_overrides(config: ControllerConfig, overrides: Mapping[str, object]) -
 
     A per-joint group (``K``/``K1..K3``, ``Lambda``, ``k``, ``eso_bandwidth``) is applied
     at once, the common value before the joint values; ``eso_discretization`` before the
-    bandwidths. The result is validated like any :class:`ControllerConfig`. Raises
+    bandwidths; ``reading`` (a name of :func:`hha_ctrl.fuzzy.reading_names`, the
+    ``neighbour`` shape) before ``fuzzy_scale``, which scales the reading's sets. The
+    result is validated like any :class:`ControllerConfig`. Raises
     :class:`ParameterError` (``field`` = the name) for an unknown name, a name that does
     not apply to ``config.name`` (e.g. ``Lambda`` for ``fsmc-eso``), or a refused value.
     """
@@ -303,7 +318,7 @@ def apply_overrides(config: ControllerConfig, overrides: Mapping[str, object]) -
         names = [n for n in values if OVERRIDES[n].group == group]
         if names:
             steps.append((names[0], lambda c, g=group: _apply_group(c, g, values)))
-    for name in ("fuzzy_scale", "boundary_layer"):
+    for name in ("reading", "fuzzy_scale", "boundary_layer"):
         if name in values:
             steps.append((name, lambda c, n=name: _SCALARS[n](c, values[n])))
     for name, step in steps:

@@ -5,15 +5,17 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from hha_plant.cli_args import output_file, stroke_position
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the plant's subcommands to the ``hha`` parser."""
     parser = subparsers.add_parser(
         "geometry", help="draw the arm's geometry (named points) at given slip-tube positions"
     )
-    parser.add_argument("--out", type=Path, default=Path("hha_plant/geometry.png"))
+    parser.add_argument("--out", type=output_file, default=Path("hha_plant/geometry.png"))
     parser.add_argument(
-        "--q", type=float, nargs=3, metavar=("Q1", "Q2", "Q3"), default=None,
+        "--q", type=stroke_position, nargs=3, metavar=("Q1", "Q2", "Q3"), default=None,
         help="slip-tube positions, m (default: the paper's desired pose at t = 0)",
     )  # fmt: skip
     parser.set_defaults(func=_run_geometry)

@@ -13,12 +13,26 @@ import math
 import sys
 from pathlib import Path
 
+from fmu.select import fmu_argument
+from hha_plant.cli_args import (
+    input_file,
+    nonempty,
+    output_dir,
+    output_file,
+    positive_float,
+)
+
 CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")  # hha_ctrl.config.CONTROLLER_NAMES
 _FMU_HELP = "'python' (the default: the pythonfmu build, build/HHA.fmu) or an FMU file"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the controller subcommands to the ``hha`` parser."""
+    _register_simulate(subparsers)
+    _register_others(subparsers)
+
+
+def _register_simulate(subparsers: argparse._SubParsersAction) -> None:
     sim = subparsers.add_parser(
         "simulate", help="co-simulate a controller with the HHA FMU and print metrics"
     )
@@ -26,35 +40,54 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--controller", choices=CONTROLLERS, default=None,
         help="controller (default fsmc-eso; with --ssp: the SSP's kind)",
     )  # fmt: skip
-    sim.add_argument("--t-end", type=float, default=None,
+    sim.add_argument("--t-end", type=positive_float, default=None,
                      help="end time, s (default 4; with --ssp: the SSP's stop time)")  # fmt: skip
-    sim.add_argument("--step", type=float, default=None,
+    sim.add_argument("--step", type=positive_float, default=None,
                      help="communication step, s (default 0.001; with --ssp: the "
                      "controller's sample_period)")  # fmt: skip
     sim.add_argument(
-        "--ssp", type=Path, default=None, metavar="PATH",
+        "--ssp", type=input_file, default=None, metavar="PATH",
         help="run this SSP (hha build-ssp) instead: Gauss-Seidel, controller FMU first, "
         "then the plant FMU",
     )  # fmt: skip
-    sim.add_argument("--out", type=Path, default=None, help="write the run as CSV here")
-    sim.add_argument("--fmu", default=None, metavar="FMU", help=_FMU_HELP)
+    sim.add_argument("--out", type=output_file, default=None, help="write the run as CSV here")
+    sim.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=_FMU_HELP)
     sim.add_argument(
-        "--eso-bandwidths", type=float, nargs=3, metavar=("W1", "W2", "W3"), default=None,
-        help="ESO bandwidths w0 per joint, rad/s (default: the paper's 80 60 60)",
+        "--eso-bandwidths", type=positive_float, nargs=3, metavar=("W1", "W2", "W3"),
+        default=None, help="ESO bandwidths w0 per joint, rad/s (default: the paper's 80 60 60)",
     )  # fmt: skip
     sim.add_argument("--eso-discretization", choices=("euler", "zoh"), default="euler")
+    sim.add_argument(
+        "--settings", type=input_file, default=None, metavar="FILE",
+        help="a settings file (TOML; keys: controller, reading, t_end, step and the names of "
+        "`hha sweep params`), e.g. saved by the dashboard",
+    )  # fmt: skip
+    sim.add_argument(
+        "--set", action="append", default=[], metavar="NAME=VALUE", dest="set_values",
+        type=nonempty,
+        help="one setting (the settings file's names; repeatable; after --settings and the "
+        "other options)",
+    )  # fmt: skip
+    sim.add_argument(
+        "--reading", type=nonempty, default=None, metavar="NAME",
+        help="fuzzy reading of Fig. 5(c) for fsmc-eso (tens, literal, split-m2, split-m50)",
+    )  # fmt: skip
     sim.set_defaults(func=_run_simulate)
+
+
+def _register_others(subparsers: argparse._SubParsersAction) -> None:
 
     ana = subparsers.add_parser(
         "analyze", help="linear analysis of the ESO and the sampled loop (python-control)"
     )
     ana.add_argument("--controller", choices=CONTROLLERS, default="fsmc-eso")
-    ana.add_argument("--step", type=float, default=0.001, help="controller step, s")
+    ana.add_argument("--step", type=positive_float, default=0.001, help="controller step, s")
     ana.add_argument(
-        "--eso-bandwidths", type=float, nargs=3, metavar=("W1", "W2", "W3"), default=None
+        "--eso-bandwidths", type=positive_float, nargs=3, metavar=("W1", "W2", "W3"),
+        default=None,
     )
     ana.add_argument("--eso-discretization", choices=("euler", "zoh"), default="euler")
-    ana.add_argument("--out", type=Path, default=None, help="directory for Bode/pole PNGs")
+    ana.add_argument("--out", type=output_dir, default=None, help="directory for Bode/pole PNGs")
     ana.set_defaults(func=_run_analyze)
 
     _register_figures(subparsers)
@@ -65,8 +98,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "check accuracy against a DOP853 reference",
     )
     bench.add_argument("--quick", action="store_true", help="short runs (CI: keeps it alive)")
-    bench.add_argument("--json", type=Path, default=None, help="also write the figures as JSON")
-    bench.add_argument("--fmu", default="python", metavar="FMU", help=_FMU_HELP)
+    bench.add_argument(
+        "--json", type=output_file, default=None, help="also write the figures as JSON"
+    )
+    bench.add_argument("--fmu", type=fmu_argument, default="python", metavar="FMU", help=_FMU_HELP)
     bench.set_defaults(func=_run_bench)
 
 
@@ -74,12 +109,12 @@ def _register_figures(subparsers: argparse._SubParsersAction) -> None:
     fig = subparsers.add_parser(
         "figures", help="the paper's Figs. 6-9 and the metrics table from FMU co-simulations"
     )
-    fig.add_argument("--out", type=Path, default=Path("figures"), help="output directory")
-    fig.add_argument("--t-end", type=float, default=4.0)
-    fig.add_argument("--step", type=float, default=0.001)
-    fig.add_argument("--fmu", default="python", metavar="FMU", help=_FMU_HELP)
+    fig.add_argument("--out", type=output_dir, default=Path("figures"), help="output directory")
+    fig.add_argument("--t-end", type=positive_float, default=4.0)
+    fig.add_argument("--step", type=positive_float, default=0.001)
+    fig.add_argument("--fmu", type=fmu_argument, default="python", metavar="FMU", help=_FMU_HELP)
     fig.add_argument(
-        "--reading", default=None, metavar="READING[/SHAPE]",
+        "--reading", type=nonempty, default=None, metavar="READING[/SHAPE]",
         help="FSMC-ESO's fuzzy preset of Fig. 5(c) (default: hha_ctrl.fuzzy's default, "
         "split-m2/equal; hha claims scores them all)",
     )  # fmt: skip
@@ -102,22 +137,42 @@ def _config(args: argparse.Namespace):
     return apply_overrides(default_config(args.controller), _overrides(args))
 
 
+def _simulate_settings(args: argparse.Namespace):
+    """The run's settings: the file, then the options, then the ``--set`` pairs."""
+    from hha_ctrl.experiments.settings import load_settings, merged_settings, parse_set_option
+
+    base = load_settings(args.settings) if args.settings is not None else None
+    pairs: list[tuple[str, object]] = [
+        (key, value)
+        for key, value in (("controller", args.controller), ("t_end", args.t_end),
+                           ("step", args.step), ("reading", args.reading))
+        if value is not None
+    ]  # fmt: skip
+    if args.eso_bandwidths is not None:
+        pairs += [(f"eso_bandwidth{j}", w) for j, w in enumerate(args.eso_bandwidths, 1)]
+    pairs += [parse_set_option(text) for text in args.set_values]
+    return merged_settings(base, pairs)
+
+
 def _run_simulate(args: argparse.Namespace) -> int:
     if args.ssp is not None:
         return _run_simulate_ssp(args)
-    args.controller = args.controller or "fsmc-eso"
-    args.t_end = 4.0 if args.t_end is None else args.t_end
-    args.step = 0.001 if args.step is None else args.step
     from fmu.select import resolve_fmu
+    from hha_ctrl.config import apply_overrides
     from hha_ctrl.controllers import SlidingModeController
-    from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
+    from hha_ctrl.experiments.cosim import run_cosimulation
     from hha_ctrl.experiments.figures import summary_lines
     from hha_ctrl.experiments.metrics import joint_metrics
     from hha_ctrl.experiments.progress import ProgressBar
 
     try:
-        cosim = CosimConfig(t_end=args.t_end, step=args.step)
-        controller = SlidingModeController(_config(args), step=args.step)
+        settings = _simulate_settings(args)
+        args.controller, args.step = settings.controller, settings.step
+        cosim = settings.cosim_config()
+        config = settings.controller_config()
+        if args.eso_discretization != "euler":
+            config = apply_overrides(config, {"eso_discretization": args.eso_discretization})
+        controller = SlidingModeController(config, step=args.step)
         fmu_path = resolve_fmu(args.fmu)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -143,7 +198,10 @@ def _run_simulate_ssp(args: argparse.Namespace) -> int:
     from hha_ctrl.experiments.ssp_master import SspRun, run_ssp
 
     unsupported = [flag for flag, value in (("--fmu", args.fmu), ("--eso-bandwidths",
-                   args.eso_bandwidths)) if value is not None]  # fmt: skip
+                   args.eso_bandwidths), ("--settings", args.settings), ("--reading",
+                   args.reading)) if value is not None]  # fmt: skip
+    if args.set_values:
+        unsupported.append("--set")
     if args.eso_discretization != "euler":
         unsupported.append("--eso-discretization")
     if unsupported:

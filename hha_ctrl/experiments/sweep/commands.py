@@ -10,6 +10,16 @@ import sys
 import time
 from pathlib import Path
 
+from fmu.select import fmu_argument
+from hha_plant.cli_args import (
+    input_file,
+    nonempty,
+    nonnegative_int,
+    output_dir,
+    output_file,
+    positive_float,
+)
+
 CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")  # hha_ctrl.config.CONTROLLER_NAMES (not imported:
 # this module imports only the standard library at import time, so `hha --help` is fast)
 
@@ -31,25 +41,42 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "or NAME=START:STOP:NUM. Random: NAME=uniform:LOW:HIGH, NAME=loguniform:LOW:HIGH or "
         "NAME=normal:MEAN:STD. Parameter names: `hha sweep params`.",
     )  # fmt: skip
-    run.add_argument("--spec", type=Path, default=None, help="TOML or JSON spec file")
+    run.add_argument("--spec", type=input_file, default=None, help="TOML or JSON spec file")
+    run.add_argument(
+        "--settings", type=input_file, default=None, metavar="FILE",
+        help="a settings file (as for `hha simulate --settings`): the base case that the grid "
+        "and random axes vary; its controller, reading, t_end and step unless given otherwise",
+    )  # fmt: skip
+    run.add_argument(
+        "--reading", type=nonempty, default=None, metavar="NAME",
+        help="fuzzy reading of Fig. 5(c) for the fsmc-eso cases (tens, literal, split-m2, "
+        "split-m50)",
+    )  # fmt: skip
     run.add_argument(
         "--controllers", nargs="+", choices=CONTROLLERS, default=None,
         help="controllers to sweep (default: the spec's, else all three)",
     )  # fmt: skip
     run.add_argument(
-        "--grid", action="append", default=[], metavar="NAME=VALUES",
+        "--grid", action="append", default=[], metavar="NAME=VALUES", type=nonempty,
         help="a grid axis (repeatable)",
     )  # fmt: skip
     run.add_argument(
-        "--random", action="append", default=[], metavar="NAME=DIST:A:B",
+        "--random", action="append", default=[], metavar="NAME=DIST:A:B", type=nonempty,
         help="a random axis (repeatable; needs --samples)",
     )  # fmt: skip
-    run.add_argument("--samples", type=int, default=None, help="number of random samples")
-    run.add_argument("--seed", type=int, default=None, help="seed of the random draws (0)")
-    run.add_argument("--t-end", type=float, default=None, help="end time per case, s (4)")
-    run.add_argument("--step", type=float, default=None, help="communication step, s (0.001)")
     run.add_argument(
-        "--out", type=Path, default=Path("sweep.csv"), help="results table (default sweep.csv)"
+        "--samples", type=nonnegative_int, default=None, help="number of random samples"
+    )
+    run.add_argument(
+        "--seed", type=nonnegative_int, default=None, help="seed of the random draws (0)"
+    )
+    run.add_argument("--t-end", type=positive_float, default=None, help="end time per case, s (4)")
+    run.add_argument(
+        "--step", type=positive_float, default=None, help="communication step, s (0.001)"
+    )
+    run.add_argument(
+        "--out", type=output_file, default=Path("sweep.csv"),
+        help="results table (default sweep.csv)",
     )
     run.add_argument(
         "--resume", action="store_true",
@@ -59,26 +86,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--retry-errors", action="store_true", help="with --resume: rerun cases that errored"
     )
     run.add_argument(
-        "--scheduler", default=None, metavar="ADDRESS",
+        "--scheduler", type=nonempty, default=None, metavar="ADDRESS",
         help="an existing Dask scheduler (e.g. tcp://host:8786) instead of a local cluster",
     )  # fmt: skip
     run.add_argument(
-        "--workers", type=int, default=None,
+        "--workers", type=nonnegative_int, default=None,
         help="local worker processes (default: one per core; 0 = no Dask, in this process)",
     )  # fmt: skip
     run.add_argument(
-        "--fmu", default="python", metavar="FMU",
+        "--fmu", type=fmu_argument, default="python", metavar="FMU",
         help="'python' (default: the pythonfmu build, build/HHA.fmu) or an FMU file",
     )  # fmt: skip
-    run.add_argument("--plots", type=Path, default=None, help="write the plots to this directory")
+    run.add_argument(
+        "--plots", type=output_dir, default=None, help="write the plots to this directory"
+    )
     run.add_argument(
         "--dry-run", action="store_true", help="list the cases still to run and stop"
     )
     run.set_defaults(func=_run)
 
     report = commands.add_parser("report", help="summary (and plots) of a results table")
-    report.add_argument("table", type=Path, help="results table written by `hha sweep run`")
-    report.add_argument("--plots", type=Path, default=None, help="write the plots here")
+    report.add_argument("table", type=input_file, help="results table written by `hha sweep run`")
+    report.add_argument("--plots", type=output_dir, default=None, help="write the plots here")
     report.set_defaults(func=_report)
 
     params = commands.add_parser("params", help="list the parameters a sweep can vary")
@@ -105,13 +134,30 @@ def _spec(args: argparse.Namespace):
         "grid": base.grid + tuple(parse_grid_option(g) for g in args.grid),
         "random": base.random + tuple(parse_random_option(r) for r in args.random),
     }
+    if args.settings is not None:
+        changes.update(_settings_changes(args.settings))
     if args.controllers is not None:
         changes["controllers"] = tuple(args.controllers)
-    for key in ("samples", "seed", "t_end", "step"):
+    for key in ("samples", "seed", "t_end", "step", "reading"):
         value = getattr(args, key)
         if value is not None:
             changes[key] = value
     return dataclasses.replace(base, **changes)
+
+
+def _settings_changes(path: Path) -> dict[str, object]:
+    """The spec fields a settings file sets: its values as the base case, its controller,
+    reading, t_end and step."""
+    from hha_ctrl.experiments.settings import load_settings
+
+    settings = load_settings(path)
+    changes: dict[str, object] = {
+        "base": settings.values, "controllers": (settings.controller,),
+        "t_end": settings.t_end, "step": settings.step,
+    }  # fmt: skip
+    if settings.reading:
+        changes["reading"] = settings.reading
+    return changes
 
 
 def _dry_run(args: argparse.Namespace, spec: object) -> int:
@@ -230,7 +276,16 @@ def _write_plots(table: object, directory: Path) -> None:
 
 def _params(_args: argparse.Namespace) -> int:
     from hha_ctrl.experiments.sweep.spec import PARAMETERS
+    from hha_ctrl.fuzzy import reading_names
 
+    print(f"{'name':16s} {'unit':6s} {'range':16s} description [controllers]")
     for p in PARAMETERS.values():
-        print(f"{p.name:16s} {p.unit:6s} {p.description} [{', '.join(p.controllers)}]")
+        print(
+            f"{p.name:16s} {p.unit:6s} {p.range_text:16s} {p.description} "
+            f"[{', '.join(p.controllers)}]"
+        )
+    print(
+        "settings files also take: controller (smc, smc-eso, fsmc-eso), reading "
+        f"({', '.join(reading_names())}; fsmc-eso), t_end (s, > 0), step (s, > 0)"
+    )
     return 0

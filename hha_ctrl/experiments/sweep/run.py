@@ -64,7 +64,7 @@ def run_case(case: SweepCase, fmu_path: Path) -> CaseResult:
             warnings.simplefilter("always")
             config = cosim_config(case)
             controller = SlidingModeController(
-                controller_config(case.controller, case.values), step=case.step
+                controller_config(case.controller, case.values, case.reading), step=case.step
             )
             result = run_cosimulation(Path(fmu_path), controller, config)
         notes = "; ".join(f"{w.category.__name__}: {w.message}" for w in caught)

@@ -30,11 +30,14 @@ from hha_ctrl.config import (
     default_config,
 )
 from hha_ctrl.experiments.cosim import CosimConfig, PlantSettings
+from hha_ctrl.fuzzy import reading_names
+from hha_plant import ArmParams
+from hha_plant.validators import ParameterError, is_number
 
 
 @dataclass(frozen=True)
 class SweepParameter:
-    """One parameter a sweep can vary."""
+    """One parameter a sweep can vary (and a key of a settings file)."""
 
     name: str
     """Name in specs, on the command line and as the results column."""
@@ -44,16 +47,61 @@ class SweepParameter:
     """What it sets."""
     controllers: tuple[str, ...] = CONTROLLER_NAMES
     """Controllers it applies to (for the others it is dropped, column left empty)."""
+    low: float = -math.inf
+    """Smallest value accepted, in ``unit`` (``-inf``: no bound)."""
+    high: float = math.inf
+    """Largest value accepted, in ``unit`` (``inf``: no bound)."""
+    low_open: bool = False
+    """True if ``low`` itself is refused (``> low``), False if accepted (``>= low``)."""
 
+    @property
+    def range_text(self) -> str:
+        """The accepted range, e.g. ``> 0``, ``>= 0`` or ``[0.06, 0.28]``, or ``any``."""
+        if math.isfinite(self.low) and math.isfinite(self.high):
+            return f"[{self.low:g}, {self.high:g}]"
+        if math.isfinite(self.low):
+            return f"{'>' if self.low_open else '>='} {self.low:g}"
+        return "any"
+
+    def check(self, value: object, owner: str = "settings") -> float:
+        """``value`` as a float if it is a finite number in range; ParameterError naming
+        the parameter, its range and unit otherwise."""
+        ok = is_number(value) and math.isfinite(value)  # type: ignore[arg-type]
+        if ok:
+            v = float(value)  # type: ignore[arg-type]
+            ok = (v > self.low if self.low_open else v >= self.low) and v <= self.high
+        if not ok:
+            unit = f" {self.unit}" if self.unit and self.unit != "1" else ""
+            bound = f"in {self.range_text}" if math.isfinite(self.high) else self.range_text
+            raise ParameterError(
+                self.name,
+                f"{owner}: {self.name} must be a finite number {bound}{unit}, "
+                f"got {value!r}",
+            )
+        return float(value)  # type: ignore[arg-type]
+
+
+_STROKES = ArmParams().stroke_ranges
 
 #: The plant's parameters (set on the FMU / the initial state) by name.
 PLANT_PARAMETERS: tuple[SweepParameter, ...] = (
-    SweepParameter("payload_mass", "kg", "payload at the hand (plant, >= 0)"),
-    SweepParameter("mass_scale", "1", "scale on the structural masses (plant, > 0)"),
-    SweepParameter("disturbance_gain", "1", "gain on the eq. (20) disturbance (plant, >= 0)"),
-    *(SweepParameter(f"q{j}_0", "m", f"initial position of joint {j}") for j in (1, 2, 3)),
+    SweepParameter("payload_mass", "kg", "payload at the hand (plant)", low=0.0),
+    SweepParameter(
+        "mass_scale", "1", "scale on the structural masses (plant)", low=0.0, low_open=True
+    ),
+    SweepParameter("disturbance_gain", "1", "gain on the eq. (20) disturbance (plant)", low=0.0),
+    *(
+        SweepParameter(
+            f"q{j}_0", "m", f"initial position of joint {j} (its stroke)",
+            low=_STROKES[j - 1][0], high=_STROKES[j - 1][1],
+        )
+        for j in (1, 2, 3)
+    ),
     *(SweepParameter(f"dq{j}_0", "m/s", f"initial velocity of joint {j}") for j in (1, 2, 3)),
 )
+
+#: Lower bound of the numeric controller overrides: > 0, except phi >= 0.
+_OVERRIDE_LOW_OPEN: dict[str, bool] = {"boundary_layer": False}
 
 #: Every parameter a sweep may vary, by name: the plant's, then the controller overrides.
 PARAMETERS: dict[str, SweepParameter] = {
@@ -61,7 +109,10 @@ PARAMETERS: dict[str, SweepParameter] = {
     for p in (
         *PLANT_PARAMETERS,
         *(
-            SweepParameter(o.name, o.unit, o.description, o.controllers)
+            SweepParameter(
+                o.name, o.unit, o.description, o.controllers, low=0.0,
+                low_open=_OVERRIDE_LOW_OPEN.get(o.name, True),
+            )
             for o in OVERRIDES.values()
             if o.numeric
         ),
@@ -100,7 +151,7 @@ class GridAxis:
         _check_parameter_name("GridAxis.name", self.name)
         if not self.values:
             raise ValueError(f"GridAxis {self.name}: needs at least one value")
-        values = tuple(_finite(f"GridAxis {self.name} value", v) for v in self.values)
+        values = tuple(PARAMETERS[self.name].check(v, f"GridAxis {self.name}") for v in self.values)
         if len(set(values)) != len(values):
             raise ValueError(f"GridAxis {self.name}: repeated values in {values}")
         object.__setattr__(self, "values", values)
@@ -167,10 +218,24 @@ class SweepSpec:
     """End time of each co-simulation, s (metrics windows: see hha_ctrl.experiments.metrics)."""
     step: float = 1e-3
     """Communication = controller step, s."""
+    base: tuple[tuple[str, float], ...] = ()
+    """(name, value) of the base case (a settings file): every case starts from these
+    values and the axes vary them; an axis on the same name wins."""
+    reading: str = ""
+    """The fuzzy reading of Fig. 5(c) for the ``fsmc-eso`` cases (a name of
+    :func:`hha_ctrl.fuzzy.reading_names`); empty = the default (``tens``)."""
 
     def __post_init__(self) -> None:
         self._check_controllers()
         self._check_axes()
+        for name, value in self.base:
+            _check_parameter_name("SweepSpec.base", name)
+            PARAMETERS[name].check(value, "SweepSpec.base")
+        if self.reading and self.reading not in reading_names():
+            raise ParameterError(
+                "reading",
+                f"SweepSpec.reading must be one of {reading_names()}, got {self.reading!r}",
+            )
         for name, value in (("samples", self.samples), ("seed", self.seed)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise ValueError(f"SweepSpec.{name} must be an integer >= 0, got {value!r}")
@@ -208,7 +273,7 @@ class SweepSpec:
     @property
     def parameter_names(self) -> tuple[str, ...]:
         """Swept parameters, in :data:`PARAMETERS` order."""
-        names = {a.name for a in (*self.grid, *self.random)}
+        names = {a.name for a in (*self.grid, *self.random)} | {n for n, _ in self.base}
         return tuple(n for n in PARAMETERS if n in names)
 
 
@@ -226,6 +291,8 @@ class SweepCase:
     """End time, s."""
     step: float
     """Communication step, s."""
+    reading: str = ""
+    """The fuzzy reading (``fsmc-eso`` only; empty = the default)."""
 
     @property
     def values(self) -> dict[str, float]:
@@ -234,18 +301,20 @@ class SweepCase:
 
 
 def case_id(
-    controller: str, parameters: Mapping[str, float], t_end: float, step: float
+    controller: str, parameters: Mapping[str, float], t_end: float, step: float,
+    reading: str = "",
 ) -> str:
-    """The stable id of a case: ``c`` + 16 hex digits of a SHA-256 of its definition."""
-    canonical = json.dumps(
-        {
-            "controller": controller,
-            "parameters": {k: repr(float(v)) for k, v in sorted(parameters.items())},
-            "t_end": repr(float(t_end)),
-            "step": repr(float(step)),
-        },
-        sort_keys=True,
-    )
+    """The stable id of a case: ``c`` + 16 hex digits of a SHA-256 of its definition
+    (the reading only when one is named, so ids of earlier tables stay valid)."""
+    definition: dict[str, object] = {
+        "controller": controller,
+        "parameters": {k: repr(float(v)) for k, v in sorted(parameters.items())},
+        "t_end": repr(float(t_end)),
+        "step": repr(float(step)),
+    }
+    if reading:
+        definition["reading"] = reading
+    canonical = json.dumps(definition, sort_keys=True)
     return "c" + hashlib.sha256(canonical.encode()).hexdigest()[:16]
 
 
@@ -256,24 +325,27 @@ def expand_cases(spec: SweepSpec) -> tuple[SweepCase, ...]:
         {a.name: a.draw(spec.seed, i) for a in spec.random} for i in range(spec.samples)
     ] or [{}]
     cases: dict[str, SweepCase] = {}
+    base = dict(spec.base)
     for controller in spec.controllers:
+        reading = spec.reading if controller == "fsmc-eso" else ""
         for point in grid_points:
             for drawn in samples:
-                values = {a.name: v for a, v in zip(spec.grid, point, strict=True)} | drawn
+                values = base | {a.name: v for a, v in zip(spec.grid, point, strict=True)} | drawn
                 applying = {
                     k: v for k, v in values.items() if controller in PARAMETERS[k].controllers
                 }
-                cid = case_id(controller, applying, spec.t_end, spec.step)
+                cid = case_id(controller, applying, spec.t_end, spec.step, reading)
                 if cid not in cases:
                     cases[cid] = SweepCase(
-                        cid, controller, tuple(sorted(applying.items())), spec.t_end, spec.step
-                    )
+                        cid, controller, tuple(sorted(applying.items())), spec.t_end, spec.step,
+                        reading,
+                    )  # fmt: skip
     return tuple(cases.values())
 
 
 # --------------------------------------------------------------------------- spec parsing
 
-_SPEC_KEYS = ("controllers", "grid", "random", "samples", "seed", "t_end", "step")
+_SPEC_KEYS = ("controllers", "grid", "random", "samples", "seed", "t_end", "step", "reading")
 
 
 def parse_grid_option(text: str) -> GridAxis:
@@ -334,7 +406,7 @@ def spec_from_mapping(data: Mapping[str, Any], source: str = "spec") -> SweepSpe
     if "controllers" in data:
         c = data["controllers"]
         kwargs["controllers"] = (c,) if isinstance(c, str) else tuple(c)
-    for key in ("samples", "seed", "t_end", "step"):
+    for key in ("samples", "seed", "t_end", "step", "reading"):
         if key in data:
             kwargs[key] = data[key]
     kwargs["grid"] = tuple(_grid_axis(name, v, source) for name, v in data.get("grid", {}).items())
@@ -384,16 +456,24 @@ def load_spec(path: Path | str) -> SweepSpec:
 
 
 
-def controller_config(controller: str, values: Mapping[str, float]) -> ControllerConfig:
+def controller_config(
+    controller: str, values: Mapping[str, float], reading: str = ""
+) -> ControllerConfig:
     """The paper's configuration of ``controller`` with the sweep's ``values`` applied
-    (parameters that do not apply to it, and the plant's, are ignored)."""
-    overrides = {k: v for k, v in values.items() if applies(k, controller)}
+    (parameters that do not apply to it, and the plant's, are ignored), and the fuzzy
+    ``reading`` when one is named (``fsmc-eso`` only)."""
+    overrides: dict[str, object] = {k: v for k, v in values.items() if applies(k, controller)}
+    if reading:
+        overrides["reading"] = reading
     return apply_overrides(default_config(controller), overrides)
 
 
-def cosim_config(case: SweepCase) -> CosimConfig:
-    """The :class:`hha_ctrl.experiments.cosim.CosimConfig` of ``case``."""
-    v = case.values
+def scenario_config(
+    values: Mapping[str, float], t_end: float, step: float, record: bool = True
+) -> CosimConfig:
+    """The :class:`hha_ctrl.experiments.cosim.CosimConfig` of the plant parameters and
+    initial state in ``values`` (others ignored; missing ones keep their defaults)."""
+    v = values
     defaults = CosimConfig()
     q0 = tuple(v.get(f"q{j}_0", defaults.initial_position[j - 1]) for j in (1, 2, 3))
     dq0 = tuple(v.get(f"dq{j}_0", defaults.initial_velocity[j - 1]) for j in (1, 2, 3))
@@ -401,6 +481,11 @@ def cosim_config(case: SweepCase) -> CosimConfig:
         **{k: v[k] for k in ("payload_mass", "mass_scale", "disturbance_gain") if k in v}
     )
     return CosimConfig(
-        t_end=case.t_end, step=case.step, initial_position=q0, initial_velocity=dq0,  # type: ignore[arg-type]
-        plant=plant, record=True,
+        t_end=t_end, step=step, initial_position=q0, initial_velocity=dq0,  # type: ignore[arg-type]
+        plant=plant, record=record,
     )  # fmt: skip
+
+
+def cosim_config(case: SweepCase) -> CosimConfig:
+    """The :class:`hha_ctrl.experiments.cosim.CosimConfig` of ``case``."""
+    return scenario_config(case.values, case.t_end, case.step)

@@ -41,7 +41,7 @@ class CaseResult:
 
 #: Columns before the parameters.
 FIXED_COLUMNS: tuple[str, ...] = (
-    "case_id", "controller", "status", "message", "t_end", "step", "t_reached",
+    "case_id", "controller", "reading", "status", "message", "t_end", "step", "t_reached",
     "elapsed_s", "fmu_sha256",
 )  # fmt: skip
 #: Per-joint metric fields (columns ``<field>_<joint>``), see hha_ctrl.experiments.metrics.
@@ -51,7 +51,7 @@ METRIC_FIELDS: tuple[str, ...] = (
 )  # fmt: skip
 METRIC_COLUMNS: tuple[str, ...] = tuple(f"{m}_{j}" for m in METRIC_FIELDS for j in (1, 2, 3))
 STRING_COLUMNS: frozenset[str] = frozenset(
-    ("case_id", "controller", "status", "message", "fmu_sha256")
+    ("case_id", "controller", "reading", "status", "message", "fmu_sha256")
 )
 STATUSES: tuple[str, ...] = ("completed", "diverged", "error")
 
@@ -66,7 +66,8 @@ def result_row(result: CaseResult, fmu_sha256: str) -> dict[str, str | float]:
     """One table row (column -> value; parameters that do not apply are absent)."""
     c = result.case
     row: dict[str, str | float] = {
-        "case_id": c.case_id, "controller": c.controller, "status": result.status,
+        "case_id": c.case_id, "controller": c.controller, "reading": c.reading,
+        "status": result.status,
         "message": result.message, "t_end": c.t_end, "step": c.step,
         "t_reached": result.t_reached, "elapsed_s": result.elapsed, "fmu_sha256": fmu_sha256,
     }  # fmt: skip

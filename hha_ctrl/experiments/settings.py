@@ -1,0 +1,236 @@
+"""One settings file (TOML) for ``hha simulate``, ``hha sweep run`` and the dashboard.
+
+Its keys are the sweep parameter names (:data:`hha_ctrl.experiments.sweep.spec.PARAMETERS`,
+listed with unit and range by ``hha sweep params``) plus ``controller``, ``reading``,
+``t_end`` and ``step``. It is a thin layer over the one override helper: the controller
+comes from :func:`hha_ctrl.experiments.sweep.spec.controller_config` (that is,
+:func:`hha_ctrl.config.apply_overrides` on the paper's configuration), the plant and the
+initial state from :func:`hha_ctrl.experiments.sweep.spec.scenario_config`, exactly as a
+sweep case. Every error is a :class:`hha_plant.validators.ParameterError` whose
+``field`` is the key and whose one-line message names the allowed values or range.
+
+Example::
+
+    controller = "fsmc-eso"
+    reading = "tens"
+    t_end = 4.0
+    step = 0.001
+    payload_mass = 0.5
+    K1 = 25.0
+    boundary_layer = 0.01
+"""
+
+from __future__ import annotations
+
+import math
+import shlex
+import tomllib
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from hha_ctrl.config import CONTROLLER_NAMES, ControllerConfig
+from hha_ctrl.experiments.cosim import CosimConfig
+from hha_ctrl.experiments.sweep.spec import PARAMETERS, controller_config, scenario_config
+from hha_ctrl.fuzzy import reading_names
+from hha_plant.validators import ParameterError, is_number
+
+#: Keys that are not sweep parameters.
+RUN_KEYS: tuple[str, ...] = ("controller", "reading", "t_end", "step")
+#: Every key a settings file may hold, in the order files are written.
+SETTINGS_KEYS: tuple[str, ...] = (*RUN_KEYS, *PARAMETERS)
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """One run: controller, fuzzy reading, duration, step and parameter values."""
+
+    controller: str = "fsmc-eso"
+    """Controller name (``smc``, ``smc-eso``, ``fsmc-eso``)."""
+    reading: str = ""
+    """Fuzzy reading of Fig. 5(c) (``fsmc-eso`` only); empty = the default (``tens``)."""
+    t_end: float = 4.0
+    """End time, s (> 0, a multiple of ``step``)."""
+    step: float = 1e-3
+    """Communication = controller step, s (> 0)."""
+    values: tuple[tuple[str, float], ...] = ()
+    """(name, value) of the parameters set, in :data:`PARAMETERS` order; others keep the
+    paper's values."""
+
+    def __post_init__(self) -> None:
+        if self.controller not in CONTROLLER_NAMES:
+            raise ParameterError(
+                "controller",
+                f"settings: controller must be one of {', '.join(CONTROLLER_NAMES)}, "
+                f"got {self.controller!r}",
+            )
+        if self.reading and self.reading not in reading_names():
+            raise ParameterError(
+                "reading",
+                f"settings: reading must be one of {', '.join(reading_names())}, "
+                f"got {self.reading!r}",
+            )
+        if self.reading and self.controller != "fsmc-eso":
+            raise ParameterError(
+                "reading", f"settings: reading applies to fsmc-eso only, not {self.controller}"
+            )
+        for key in ("t_end", "step"):
+            v = getattr(self, key)
+            if not (is_number(v) and math.isfinite(v) and v > 0):
+                raise ParameterError(
+                    key, f"settings: {key} must be a finite number > 0 s, got {v!r}"
+                )
+        for name, value in self.values:
+            if name not in PARAMETERS:
+                raise ParameterError(name, _unknown(name))
+            PARAMETERS[name].check(value)
+        self.cosim_config()  # t_end a multiple of step
+        self.controller_config()  # names that do not apply, refused gains
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        """Parameter name -> value."""
+        return dict(self.values)
+
+    def controller_config(self) -> ControllerConfig:
+        """The controller's configuration (the paper's with the values applied)."""
+        values = self.parameters
+        for name in values:
+            if self.controller not in PARAMETERS[name].controllers:
+                raise ParameterError(
+                    name,
+                    f"settings: {name} does not apply to the {self.controller} controller "
+                    f"(only to {', '.join(PARAMETERS[name].controllers)})",
+                )
+        return controller_config(self.controller, values, self.reading)
+
+    def cosim_config(self, t_end: float | None = None, record: bool = True) -> CosimConfig:
+        """The co-simulation's scenario (``t_end`` overrides the settings' end time)."""
+        return scenario_config(
+            self.parameters, self.t_end if t_end is None else t_end, self.step, record
+        )
+
+    def mapping(self) -> dict[str, object]:
+        """The settings as ``{key: value}`` (the reading only when one is named)."""
+        out: dict[str, object] = {"controller": self.controller}
+        if self.reading:
+            out["reading"] = self.reading
+        out.update(t_end=float(self.t_end), step=float(self.step))
+        out.update(self.values)
+        return out
+
+    def to_toml(self) -> str:
+        """The settings file's text (floats as ``repr``: they read back exactly)."""
+        lines = []
+        for key, value in self.mapping().items():
+            text = f'"{value}"' if isinstance(value, str) else repr(float(value))  # type: ignore[arg-type]
+            lines.append(f"{key} = {text}")
+        return "\n".join(lines) + "\n"
+
+    def command_line(self, settings_file: str | None = None) -> str:
+        """The equivalent ``hha simulate ...`` (with ``--set`` for every value, or the file)."""
+        words = ["hha", "simulate"]
+        if settings_file is not None:
+            return shlex.join([*words, "--settings", settings_file])
+        for key, value in self.mapping().items():
+            text = value if isinstance(value, str) else repr(float(value))  # type: ignore[arg-type]
+            words += ["--set", f"{key}={text}"]
+        return shlex.join(words)
+
+    def replace(self, changes: Mapping[str, object]) -> RunSettings:
+        """These settings with ``changes`` (settings keys) applied, validated."""
+        return settings_from_mapping({**self.mapping(), **changes})
+
+
+def _unknown(key: str) -> str:
+    return (
+        f"settings: unknown key {key!r}; allowed: {', '.join(RUN_KEYS)} and the parameters "
+        "of `hha sweep params`"
+    )
+
+
+def _text(key: str, value: object) -> str:
+    if not isinstance(value, str):
+        raise ParameterError(key, f"settings: {key} must be a text value, got {value!r}")
+    return value
+
+
+def settings_from_mapping(data: Mapping[str, object], source: str = "settings") -> RunSettings:
+    """:class:`RunSettings` from ``{key: value}`` (a parsed TOML file or ``--set`` pairs).
+
+    Unknown keys, wrong types and out-of-range values raise ParameterError naming the key.
+    """
+    kwargs: dict[str, object] = {}
+    values: dict[str, float] = {}
+    for key, value in data.items():
+        if key in ("controller", "reading"):
+            kwargs[key] = _text(key, value)
+        elif key in ("t_end", "step"):
+            kwargs[key] = value
+        elif key in PARAMETERS:
+            values[key] = PARAMETERS[key].check(value)
+        else:
+            raise ParameterError(key, _unknown(key))
+    kwargs["values"] = tuple((n, values[n]) for n in PARAMETERS if n in values)
+    try:
+        return RunSettings(**kwargs)  # type: ignore[arg-type]
+    except ParameterError as exc:
+        if source == "settings":
+            raise
+        raise ParameterError(exc.field, f"{source}: {exc}") from exc
+
+
+def load_settings(path: Path | str) -> RunSettings:
+    """Read a settings file (TOML). OSError/ParameterError name the file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(
+            "settings", f"cannot read settings file {path}: {exc.strerror}"
+        ) from exc
+    except UnicodeDecodeError as exc:
+        raise ParameterError("settings", f"settings file {path} is not UTF-8 text") from exc
+    return parse_settings(text, str(path))
+
+
+def parse_settings(text: str, source: str = "settings") -> RunSettings:
+    """Parse a settings file's text (TOML)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError("settings", f"{source}: not a valid TOML file ({exc})") from exc
+    return settings_from_mapping(data, source)
+
+
+def parse_set_option(text: str) -> tuple[str, object]:
+    """``NAME=VALUE`` of ``--set`` -> (name, value): text for ``controller``/``reading``,
+    a float for the others."""
+    name, sep, raw = text.partition("=")
+    name = name.strip()
+    if not sep or not name:
+        raise ParameterError("set", f"--set {text!r}: expected NAME=VALUE")
+    if name in ("controller", "reading"):
+        return name, raw.strip()
+    if name not in SETTINGS_KEYS:
+        raise ParameterError(name, _unknown(name))
+    try:
+        return name, float(raw)
+    except ValueError:
+        raise ParameterError(name, f"--set {name}: expected a number, got {raw!r}") from None
+
+
+def merged_settings(
+    base: RunSettings | None, pairs: Iterable[tuple[str, object]]
+) -> RunSettings:
+    """``base`` (default: the paper's FSMC-ESO run) with the ``--set`` pairs applied."""
+    data = base.mapping() if base is not None else {}
+    data.update(dict(pairs))
+    return settings_from_mapping(data)
+
+
+def write_settings(settings: RunSettings, path: Path | str) -> Path:
+    """Write ``settings`` to ``path`` (TOML); returns the path."""
+    path = Path(path)
+    path.write_text(settings.to_toml(), encoding="utf-8")
+    return path

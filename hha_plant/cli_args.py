@@ -1,0 +1,123 @@
+"""Argument types of the ``hha`` command line: bad input is refused while parsing.
+
+Each is an ``argparse`` ``type=`` callable that returns the converted value or raises
+``argparse.ArgumentTypeError`` with a one-line reason; the command line prints it as
+``hha SUBCOMMAND: error: argument --NAME: REASON`` and exits with status 2, before any
+work starts. Output paths are checked up front too (the nearest existing folder must be
+a writable folder), so a long run never ends in an unwritable file; missing folders on
+the way are created when the file is written. Standard library only: ``hha --help``
+stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from pathlib import Path
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0."""
+    value = _number(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+    return value
+
+
+def stroke_position(text: str) -> float:
+    """A finite number >= 0 (a slip-tube position, m; its stroke is checked later)."""
+    value = _number(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0 m, got {text!r}")
+    return value
+
+
+def nonnegative_int(text: str) -> int:
+    """An integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return value
+
+
+def port(text: str) -> int:
+    """A TCP port, an integer in [0, 65535] (0 = any free port)."""
+    value = nonnegative_int(text)
+    if value > 65535:
+        raise argparse.ArgumentTypeError(f"must be in [0, 65535], got {text!r}")
+    return value
+
+
+def nonempty(text: str) -> str:
+    """Any text but the empty one."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must not be empty")
+    return text
+
+
+def input_file(text: str) -> Path:
+    """An existing file."""
+    path = Path(nonempty(text))
+    if not path.is_file():
+        what = "is a folder, not a file" if path.is_dir() else "does not exist"
+        raise argparse.ArgumentTypeError(f"{text!r} {what}")
+    return path
+
+
+def _check_writable_ancestor(path: Path, text: str) -> None:
+    ancestor = path.absolute().parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir() or not os.access(ancestor, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(
+            f"cannot write {text!r}: {ancestor} is not a writable folder"
+        )
+
+
+def output_file(text: str) -> Path:
+    """A file path that can be written (an existing file is replaced)."""
+    path = Path(nonempty(text))
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder, not a file")
+    _check_writable_ancestor(path, text)
+    return path
+
+
+def output_dir(text: str) -> Path:
+    """A folder that exists and is writable, or can be created."""
+    path = Path(nonempty(text))
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a file, not a folder")
+    if path.is_dir():
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise argparse.ArgumentTypeError(f"cannot write into {text!r}")
+        return path
+    _check_writable_ancestor(path, text)
+    return path
+
+
+def fmu_choice(names: tuple[str, ...]):
+    """A type for ``--fmu``: one of ``names`` or an existing FMU file."""
+
+    def convert(text: str) -> str:
+        if text in names:
+            return text
+        input_file(text)
+        return text
+
+    convert.__name__ = "fmu"
+    return convert

@@ -1,0 +1,134 @@
+"""Every option of every ``hha`` subcommand, fed bad input: one line, status 2, no traceback.
+
+The options come from the real parsers (:func:`hha_cli.build_parser`), so a new option
+is covered as soon as it exists; an option whose value is not checked by one of the
+argument types of :mod:`hha_plant.cli_args` (or ``--fmu``'s, or a choice list) fails
+here. Runs in process (fast): every bad value must be refused before any work starts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from fmu.select import fmu_argument
+from hha_cli import build_parser, main
+from hha_plant import cli_args
+
+NUMBER_TYPES = (
+    cli_args.positive_float, cli_args.stroke_position, cli_args.nonnegative_int, cli_args.port,
+)  # fmt: skip
+INPUT_TYPES = (cli_args.input_file, fmu_argument)
+OUTPUT_TYPES = (cli_args.output_file, cli_args.output_dir)
+
+
+def _leaf_parsers(
+    parser: argparse.ArgumentParser, words: tuple[str, ...] = ()
+) -> Iterator[tuple[tuple[str, ...], argparse.ArgumentParser]]:
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs and words:
+        yield words, parser
+    for action in subs:
+        for name, sub in action.choices.items():
+            yield from _leaf_parsers(sub, (*words, name))
+
+
+def _bad_values(action: argparse.Action, tmp: Path) -> list[str]:
+    unwritable = str(tmp / "a-file" / "x.out")  # under a regular file: refused even for root
+    if action.choices is not None:
+        return ["no-such-choice", ""]
+    if action.type in NUMBER_TYPES:
+        return ["abc", "nan", "inf", "-1", ""]
+    if action.type in INPUT_TYPES:
+        return ["", str(tmp / "missing.toml"), unwritable]
+    if action.type in OUTPUT_TYPES:
+        return ["", unwritable]
+    if action.type is cli_args.nonempty:
+        return ["", "   "]
+    raise AssertionError(f"option {action.option_strings or action.dest} has an unchecked type")
+
+
+def _cases(tmp: Path) -> Iterator[tuple[list[str], str]]:
+    for words, parser in _leaf_parsers(build_parser()):
+        positionals = [a for a in parser._actions if not a.option_strings]
+        for action in parser._actions:
+            if action.nargs == 0 or isinstance(action, argparse._HelpAction):
+                continue
+            if not action.option_strings and action.dest == "help":
+                continue
+            n = action.nargs if isinstance(action.nargs, int) else 1
+            for bad in _bad_values(action, tmp):
+                value = [bad] + ["0.2"] * (n - 1)
+                argv = list(words)
+                if action.option_strings:
+                    argv += [action.option_strings[-1], *value]
+                    argv += [str(tmp / "table.csv") for _ in positionals]
+                else:
+                    argv += value
+                yield argv, f"{' '.join(words)} {action.option_strings or action.dest}={bad!r}"
+
+
+class _RanTooLong(BaseException):
+    """A bad value got through: the command started its work (not an Exception, so no
+    handler of the command line turns it into an error message)."""
+
+
+def _alarm(_signum: int, _frame: object) -> None:
+    raise _RanTooLong
+
+
+def _run(argv: list[str], capsys, limit: int = 20) -> tuple[int, str]:
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.alarm(limit)
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code  # type: ignore[assignment]
+    except _RanTooLong:
+        code = -1
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    return int(code), capsys.readouterr().err
+
+
+def test_every_option_refuses_bad_input_on_one_line(tmp_path: Path, capsys) -> None:
+    (tmp_path / "a-file").write_text("x", encoding="utf-8")
+    (tmp_path / "table.csv").write_text("case_id,status\n", encoding="utf-8")
+    cases = list(_cases(tmp_path))
+    assert len(cases) > 100  # every subcommand's options
+    problems = []
+    for argv, label in cases:
+        code, err = _run(argv, capsys)
+        lines = [line for line in err.splitlines() if line.strip()]
+        if code != 2 or len(lines) != 1 or "Traceback" in err:
+            problems.append(f"{label}: status {code}, stderr {err!r}")
+    assert not problems, "\n".join(problems)
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["geometry", "--q", "0.5", "0.1", "0.1"], "stroke range"),
+        (["simulate", "--reading", "tenths"], "tens, literal"),
+        (["simulate", "--set", "Lambda=3"], "does not apply"),
+        (["simulate", "--set", "K=abc"], "number"),
+        (["sweep", "run", "--grid", "K=abc", "--dry-run"], "--grid"),
+        (["sweep", "run", "--grid", "K=-1,2", "--dry-run"], "> 0"),
+        (["sweep", "run", "--reading", "tenths", "--dry-run"], "reading"),
+    ],
+)
+def test_input_refused_by_the_command_is_one_line(argv: list[str], words: str, capsys) -> None:
+    code, err = _run(argv, capsys)
+    assert code == 2 and words in err and err.strip().count("\n") == 0, err
+    assert "Traceback" not in err
+
+
+def test_missing_output_folders_are_created(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "missing" / "dir" / "geometry.png"
+    assert main(["geometry", "--out", str(out)]) == 0
+    assert out.is_file()
