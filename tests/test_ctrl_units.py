@@ -131,8 +131,8 @@ def test_reaching_law_drives_s_towards_zero(e, de, K, lam, k):
     s = sliding_surface(e, de, K)
     assert s == pytest.approx(de + K * e)
     sdot = reaching_law(s, lam, k)
-    if s != 0:
-        assert sdot * s < 0  # V = S^2/2 decreases: V' = S S' < 0
+    if s != 0:  # V = S^2/2 decreases: V' = S S' < 0 (signs compared: S S' may underflow)
+        assert (sdot < 0) if s > 0 else (sdot > 0)
     assert switching_function(0.0) == 0.0
 
 
