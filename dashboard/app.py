@@ -33,10 +33,19 @@ import viser
 from dashboard.observer_report import analysis_markdown
 from dashboard.plots import PlotConfig, TracePanel, window_metrics
 from dashboard.scene import ArmScene, WristTrails
-from dashboard.settings import DashboardSettings, RunState, SettingsStore
+from dashboard.settings import (
+    DashboardSettings,
+    RunState,
+    SettingsStore,
+    from_run_settings,
+    run_settings,
+    settings_file_text,
+)
 from dashboard.sim_thread import SimulationConfig, SimulationThread
 from hha_ctrl.config import CONTROLLER_NAMES
 from hha_ctrl.experiments.results import write_csv
+from hha_ctrl.experiments.settings import parse_settings
+from hha_ctrl.fuzzy import reading_names
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams
 
 #: Speed choices of the dropdown: label -> simulated s per wall-clock s.
@@ -53,7 +62,11 @@ SLIDER_RANGES: dict[str, tuple[float, float, float]] = {
     "observer_bandwidth": (10.0, 2500.0, 10.0),
     "disturbance_gain": (0.0, 5.0, 0.1),
     "payload_mass": (0.0, 10.0, 0.1),
+    "boundary_layer": (0.0, 0.2, 0.001),
 }
+
+#: File name of the settings download.
+SETTINGS_FILE = "hha_settings.toml"
 
 
 @dataclass(frozen=True)
@@ -80,13 +93,16 @@ class DashboardConfig:
     """Length of the hand's actual / desired trails, simulated s."""
     initial: DashboardSettings = field(default_factory=DashboardSettings)
     """Settings at start (the library's defaults)."""
+    worker_grace: float = 1.0
+    """On stop, s the analysis worker may take to finish before it is terminated."""
 
     def __post_init__(self) -> None:
         if not (isinstance(self.port, int) and 0 <= self.port <= 65535):
             raise ValueError(
                 f"DashboardConfig.port must be an integer in [0, 65535], got {self.port!r}"
             )
-        for name in ("frame_rate", "plot_rate", "readout_rate", "analysis_delay", "trail_length"):
+        for name in ("frame_rate", "plot_rate", "readout_rate", "analysis_delay", "trail_length",
+                     "worker_grace"):  # fmt: skip
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ValueError(f"DashboardConfig.{name} must be a finite number > 0, got {v!r}")
@@ -100,6 +116,21 @@ def run_csv(rows: np.ndarray, controller: str, step: float) -> bytes:
         return write_csv(rows, Path(tmp) / "run.csv").read_bytes()
 
 
+def _stop_pool(pool: concurrent.futures.ProcessPoolExecutor, grace: float) -> None:
+    """Shut the worker pool down; a worker still busy after ``grace`` s (e.g. still
+    importing python-control when a SIGTERM arrives) is terminated, so none outlives us."""
+    workers = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    deadline = time.monotonic() + grace
+    for worker in workers:
+        worker.join(max(0.0, deadline - time.monotonic()))
+    for worker in workers:
+        if worker.is_alive():
+            worker.terminate()
+            worker.join(1.0)
+    pool.shutdown(wait=True)
+
+
 class Dashboard:
     """The viser server with its GUI, the simulation thread and the drawing threads."""
 
@@ -111,6 +142,8 @@ class Dashboard:
         self.params = ArmParams()
         self.server = viser.ViserServer(host=cfg.host, port=cfg.port, label="HHA co-simulation")
         self._stop = threading.Event()
+        self._lambda_lock = threading.RLock()
+        self._showing_live_lambda = False
         self._analysis_pool: concurrent.futures.ProcessPoolExecutor | None = None
         self._build_scene()
         self._build_gui()
@@ -149,7 +182,7 @@ class Dashboard:
             if t.is_alive():
                 t.join(5.0)
         if self._analysis_pool is not None:
-            self._analysis_pool.shutdown(wait=True, cancel_futures=True)
+            _stop_pool(self._analysis_pool, self.config.worker_grace)
         self.server.stop()
 
     def __enter__(self) -> Dashboard:
@@ -218,6 +251,7 @@ class Dashboard:
             lam = settings.switching_gain or settings.eso_switching_gain
             self._add_joint_sliders("switching_gain", "Lambda{} (m/s^2)", lam)
             self._add_joint_sliders("reaching_gain", "k{} (1/s)", settings.reaching_gain)
+            self._add_law_controls(settings)
             self.paper_button = gui.add_button("Paper gains")
             self.paper_button.on_click(lambda _: self._paper_gains())
         with gui.add_folder("ESO"):
@@ -226,24 +260,47 @@ class Dashboard:
             )
             self.analysis_md = gui.add_markdown("analysis pending")
         with gui.add_folder("Plant"):
-            for name, label in (
-                ("disturbance_gain", "disturbance gain (1)"), ("payload_mass", "payload (kg)"),
-            ):  # fmt: skip
-                lo, hi, st = SLIDER_RANGES[name]
-                slider = gui.add_slider(label, lo, hi, st, float(getattr(settings, name)))
-                slider.on_update(lambda ev, n=name: self._write(**{n: float(ev.target.value)}))
-                self.sliders[name] = [slider]
+            self._add_scalar_slider("disturbance_gain", "disturbance gain (1)", settings)
+            self._add_scalar_slider("payload_mass", "payload (kg)", settings)
         with gui.add_folder("Readouts (last 3 s)"):
             self.metrics_md = gui.add_markdown("waiting for data")
         self.export_button = gui.add_button("Export run to CSV")
         self.export_button.on_click(self._on_export)
+        self._build_settings_file_gui()
         self._sync_switching_sliders(settings)
+        self._sync_command(settings)
 
         self.plot_panel = gui.add_panel()
         with self.plot_panel.add_tab("Traces"):
             self.plots = TracePanel(self.server, self.config.plots, self.config.simulation.step)
         self.plot_panel.dock_right()
         self.plot_panel.set_width(430)
+
+    def _add_law_controls(self, settings: DashboardSettings) -> None:
+        self._add_scalar_slider("boundary_layer", "boundary layer phi (m/s)", settings)
+        self.reading = self.server.gui.add_dropdown(
+            "Fuzzy reading", reading_names(), initial_value=settings.reading,
+            hint="Fig. 5(c)'s output sets (FSMC-ESO): see hha_ctrl/README.md",
+        )  # fmt: skip
+        self.reading.on_update(lambda _: self._write(reading=self.reading.value))
+
+    def _build_settings_file_gui(self) -> None:
+        gui = self.server.gui
+        with gui.add_folder("Settings file"):
+            self.save_button = gui.add_button("Save settings")
+            self.save_button.on_click(self._on_save_settings)
+            self.load_button = gui.add_upload_button(
+                "Load settings", mime_type=".toml",
+                hint="a settings file (TOML); the run restarts from it",
+            )  # fmt: skip
+            self.load_button.on_upload(self._on_load_settings)
+            self.command_md = gui.add_markdown("")
+
+    def _add_scalar_slider(self, name: str, label: str, settings: DashboardSettings) -> None:
+        lo, hi, st = SLIDER_RANGES[name]
+        slider = self.server.gui.add_slider(label, lo, hi, st, float(getattr(settings, name)))
+        slider.on_update(lambda ev, n=name: self._write(**{n: float(ev.target.value)}))
+        self.sliders[name] = [slider]
 
     def _add_joint_sliders(self, name: str, label: str, values: tuple[float, ...]) -> None:
         lo, hi, st = SLIDER_RANGES[name]
@@ -262,6 +319,8 @@ class Dashboard:
             self.refused_md.content = f"**Not accepted:** {exc}"
 
     def _write_joint(self, name: str, joint: int, value: float) -> None:
+        if name == "switching_gain" and self._showing_live_lambda:
+            return  # the display of the live fuzzy lambda, not a user's change
         if name == "switching_gain":
             _, s = self.store.snapshot()
             if s.controller == "fsmc-eso":
@@ -273,19 +332,40 @@ class Dashboard:
             self.refused_md.content = f"**Not accepted:** {exc}"
 
     def _on_controller(self, _event: object) -> None:
-        settings = self.store.update(controller=self.controller.value)
-        self._sync_switching_sliders(settings)
+        with self._lambda_lock:
+            settings = self.store.update(controller=self.controller.value)
+            self._sync_switching_sliders(settings)
 
     def _sync_switching_sliders(self, settings: DashboardSettings) -> None:
         lam = settings.switching_gain
         for j, slider in enumerate(self.sliders["switching_gain"]):
             slider.disabled = lam is None
             slider.hint = (
-                "FSMC-ESO: lambda from the fuzzy scheduler (see the trace)" if lam is None
+                "FSMC-ESO: the live fuzzy lambda (read-only)" if lam is None
                 else f"fixed switching gain of the {settings.controller}"
             )  # fmt: skip
             if lam is not None:
                 slider.value = float(lam[j])
+        self.reading.disabled = settings.controller != "fsmc-eso"
+
+    def show_live_lambda(self) -> tuple[float, ...] | None:
+        """While FSMC-ESO runs: the Lambda controls show its latest fuzzy lambda per joint
+        (read-only), m/s^2; returns the values shown, or None (fixed gains shown)."""
+        with self._lambda_lock:
+            _, settings = self.store.snapshot()
+            row = self.sim.history.latest()
+            if settings.controller != "fsmc-eso" or row is None:
+                return None
+            if self.store.status().controller != "fsmc-eso":
+                return None
+            values = tuple(float(row[f"lambda{j}"]) for j in (1, 2, 3))
+            self._showing_live_lambda = True
+            try:
+                for slider, value in zip(self.sliders["switching_gain"], values, strict=True):
+                    slider.value = round(value, 3)
+            finally:
+                self._showing_live_lambda = False
+            return values
 
     def _paper_gains(self) -> None:
         base = DashboardSettings()
@@ -322,6 +402,61 @@ class Dashboard:
         event.client.send_file_download(
             f"hha_{status.controller or 'run'}.csv", data, save_immediately=True
         )
+
+    def settings_text(self) -> str:
+        """The current settings as a settings file (TOML, ``hha simulate --settings``)."""
+        _, settings = self.store.snapshot()
+        return settings_file_text(settings, self.config.simulation.step)
+
+    def _on_save_settings(self, event: viser.GuiEvent) -> None:
+        if event.client is None:
+            return
+        event.client.send_file_download(
+            SETTINGS_FILE, self.settings_text().encode(), save_immediately=True
+        )
+
+    def _on_load_settings(self, _event: object) -> None:
+        upload = self.load_button.value
+        try:
+            self.load_settings(upload.content.decode("utf-8"), upload.name)
+        except (ValueError, UnicodeDecodeError) as exc:
+            self.refused_md.content = f"**Not loaded:** {exc}"
+
+    def load_settings(self, text: str, source: str = "settings") -> DashboardSettings:
+        """Apply a settings file's text and restart the run from it (ParameterError if
+        the file is refused; nothing changes then)."""
+        run = parse_settings(text, source)
+        if run.step != self.config.simulation.step:
+            raise ValueError(
+                f"{source}: step = {run.step:g} s, but this dashboard runs at "
+                f"{self.config.simulation.step:g} s (hha dashboard has a fixed step)"
+            )
+        settings = self.store.update(**from_run_settings(run))
+        self._sync_controls(settings)
+        self.store.request_reset()
+        self.refused_md.content = ""
+        return settings
+
+    def _sync_controls(self, settings: DashboardSettings) -> None:
+        """Every control shows ``settings`` (after a load)."""
+        self.controller.value = settings.controller
+        self.reading.value = settings.reading
+        for name in ("surface_gain", "reaching_gain", "observer_bandwidth"):
+            for j, slider in enumerate(self.sliders[name]):
+                slider.value = float(getattr(settings, name)[j])
+        for name in ("boundary_layer", "disturbance_gain", "payload_mass"):
+            self.sliders[name][0].value = float(getattr(settings, name))
+        self._sync_switching_sliders(settings)
+
+    def _sync_command(self, settings: DashboardSettings) -> None:
+        try:
+            run = run_settings(settings, step=self.config.simulation.step)
+        except ValueError as exc:
+            text = f"(no equivalent command: {exc})"
+        else:
+            text = f"Same run from the command line:\n\n```\n{run.command_line()}\n```"
+        if self.command_md.content != text:
+            self.command_md.content = text
 
     # -- drawing -------------------------------------------------------------------------
     def _publish_loop(self) -> None:
@@ -365,6 +500,9 @@ class Dashboard:
             self._stop.wait(max(0.0, frame_dt - (time.monotonic() - start)))
 
     def _update_readouts(self) -> None:
+        _, settings = self.store.snapshot()
+        self._sync_command(settings)
+        self.show_live_lambda()
         status = self.store.status()
         rtf = status.real_time_factor
         rtf_text = f"{rtf:.2f}" if math.isfinite(rtf) else "-"

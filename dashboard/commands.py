@@ -7,7 +7,7 @@ import sys
 import time
 
 from fmu.select import fmu_argument
-from hha_plant.cli_args import nonempty, port, positive_float
+from hha_plant.cli_args import input_file, nonempty, port, positive_float
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -25,6 +25,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     dash.add_argument(
         "--duration", type=positive_float, default=None,
         help="stop after this many wall-clock seconds (default: until Ctrl-C)",
+    )  # fmt: skip
+    dash.add_argument(
+        "--settings", type=input_file, default=None, metavar="FILE",
+        help="start from this settings file (TOML, as `hha simulate --settings`; its step "
+        "becomes the dashboard's)",
     )  # fmt: skip
     dash.set_defaults(func=_run_dashboard)
 
@@ -45,11 +50,16 @@ def _run_dashboard(args: argparse.Namespace) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     from dashboard.app import Dashboard, DashboardConfig
+    from dashboard.settings import DashboardSettings, from_run_settings
     from dashboard.sim_thread import SimulationConfig
+    from hha_ctrl.experiments.settings import RunSettings, load_settings
 
+    run = load_settings(args.settings) if args.settings is not None else RunSettings()
+    initial = DashboardSettings(**from_run_settings(run)) if args.settings else DashboardSettings()
     config = DashboardConfig(
-        host=args.host, port=args.port, simulation=SimulationConfig(fmu_path=fmu_path)
-    )
+        host=args.host, port=args.port, initial=initial,
+        simulation=SimulationConfig(fmu_path=fmu_path, step=run.step),
+    )  # fmt: skip
     dashboard = Dashboard(config).start()
     print(f"HHA dashboard running at {dashboard.url} (Ctrl-C to stop)", flush=True)
     try:

@@ -2,9 +2,13 @@
 
 Data preparation is pure (:func:`trace_arrays`, :func:`window_metrics` take a history
 slice, a structured array of ``hha_ctrl.experiments.results.RESULT_DTYPE``);
-:class:`TracePanel` only pushes the arrays into uPlot handles. The traces sample the
-1 kHz history every ``sample_every`` steps: the plots show the trend, the metrics use
-every step.
+:class:`TracePanel` only pushes the arrays into uPlot handles. The high-rate traces
+(tau, lambda, S, and e) are decimated by min/max per plot column (:func:`minmax_decimate`):
+each column of ``columns`` across the window draws its lowest and highest value, so the
+1 kHz bang-bang chattering shows as the band it is at any zoom (plain sampling every
+n-th step aliases it into a slow wave). The disturbance chart, smooth and costly (a mass
+matrix per point for the ESO estimate), samples every ``sample_every`` steps. The
+metrics use every step.
 """
 
 from __future__ import annotations
@@ -32,6 +36,8 @@ class PlotConfig:
     """One plotted point per this many communication steps (integer >= 1)."""
     height: int = 165
     """Height of each chart, CSS px."""
+    columns: int = 400
+    """Min/max columns across the window (about the chart's width in px; integer >= 1)."""
 
     def __post_init__(self) -> None:
         w = self.window
@@ -41,6 +47,8 @@ class PlotConfig:
             raise ValueError(
                 f"PlotConfig.sample_every must be an integer >= 1, got {self.sample_every!r}"
             )
+        if not (isinstance(self.columns, int) and self.columns >= 1):
+            raise ValueError(f"PlotConfig.columns must be an integer >= 1, got {self.columns!r}")
 
 
 @dataclass(frozen=True)
@@ -55,16 +63,20 @@ class TraceSpec:
     """Legend label of each series."""
     scale: float = 1.0
     """Factor from the SI column to the plotted unit."""
+    envelope: bool = True
+    """Decimate by min/max per column (False: sample every ``sample_every`` steps)."""
 
 
 TRACES: tuple[TraceSpec, ...] = (
     TraceSpec("e", "tracking error e = qd - q (mm)", ("e1", "e2", "e3"), 1e3),
     TraceSpec("tau", "thrust tau (N)", ("tau1", "tau2", "tau3")),
     TraceSpec("lambda", "switching gain lambda (m/s^2)", ("lambda1", "lambda2", "lambda3")),
+    TraceSpec("S", "sliding surface S (m/s)", ("S1", "S2", "S3")),
     TraceSpec(
         "D",
         "disturbance D (N): plant (solid), ESO -M0 z3 (dashed; 0 if no ESO)",
         ("D1", "D2", "D3", "est1", "est2", "est3"),
+        envelope=False,
     ),
 )
 
@@ -79,6 +91,32 @@ def sampled(rows: np.ndarray, every: int, step: float) -> np.ndarray:
     if len(rows) == 0:
         return rows
     return rows[step_index(rows, step) % every == 0]
+
+
+def minmax_decimate(
+    index: np.ndarray, time: np.ndarray, series: list[np.ndarray], width: int
+) -> tuple[np.ndarray, ...]:
+    """(time, series...) with two points per column of ``width`` steps: each column's
+    lowest then highest value, at its first and last time.
+
+    ``index`` are the rows' step numbers (columns are ``index // width``, fixed as the
+    window moves, so the picture does not flicker); ``width`` >= 1. Every value's column
+    keeps its extremes: a band (chattering) stays a band, a spike stays visible.
+    """
+    if len(index) == 0:
+        return (time, *series)
+    column = index // max(int(width), 1)
+    starts = np.flatnonzero(np.r_[True, column[1:] != column[:-1]])
+    ends = np.r_[starts[1:], len(index)] - 1
+    t = np.empty(2 * len(starts))
+    t[0::2], t[1::2] = time[starts], time[ends]
+    out = [t]
+    for values in series:
+        v = np.empty(2 * len(starts))
+        v[0::2] = np.minimum.reduceat(values, starts)
+        v[1::2] = np.maximum.reduceat(values, starts)
+        out.append(v)
+    return tuple(out)
 
 
 def trace_arrays(
@@ -102,6 +140,16 @@ def trace_arrays(
         return (t, *(np.asarray(s, dtype=np.float64) for s in series)), finite
     series = [np.asarray(rows[label], dtype=np.float64) * spec.scale for label in spec.labels]
     return (t, *series), True
+
+
+def envelope_data(
+    rows: np.ndarray, spec: TraceSpec, config: PlotConfig, step: float
+) -> tuple[np.ndarray, ...]:
+    """(time, series...) of chart ``spec``: :func:`minmax_decimate` of the window's rows
+    into ``config.columns`` columns of ``ceil(window / step / columns)`` steps each."""
+    width = max(1, math.ceil(config.window / step / config.columns))
+    data, _ = trace_arrays(rows, spec)
+    return minmax_decimate(step_index(rows, step), data[0], list(data[1:]), width)
 
 
 def window_metrics(rows: np.ndarray, controller: str) -> tuple[JointMetrics, ...] | None:
@@ -168,11 +216,17 @@ class TracePanel:
         """Redraw every chart from the rows of the rolling window (oldest first)."""
         if len(rows) < 2:
             return
-        rows = sampled(rows, self.config.sample_every, self.step)
-        estimate = self._estimate(rows)
         for spec in TRACES:
-            data, _ = trace_arrays(rows, spec, estimate)
-            self.handles[spec.key].data = data
+            self.handles[spec.key].data = self.chart_data(rows, spec)
+
+    def chart_data(self, rows: np.ndarray, spec: TraceSpec) -> tuple[np.ndarray, ...]:
+        """What chart ``spec`` draws for the window ``rows``: the min/max envelope per
+        column, or every ``sample_every``-th step (the disturbance chart)."""
+        if not spec.envelope:
+            few = sampled(rows, self.config.sample_every, self.step)
+            data, _ = trace_arrays(few, spec, self._estimate(few))
+            return data
+        return envelope_data(rows, spec, self.config, self.step)
 
     def _estimate(self, rows: np.ndarray) -> np.ndarray:
         """-M0 z3 per row (N), computed once per sampled step and cached for the window."""

@@ -21,9 +21,12 @@ import time
 from dataclasses import dataclass, field
 from enum import Enum
 
-from hha_ctrl.config import CONTROLLER_NAMES, ControllerConfig, apply_overrides, default_config
+from hha_ctrl.config import CONTROLLER_NAMES, ControllerConfig, default_config
 from hha_ctrl.eso import EsoConfig
 from hha_ctrl.experiments.cosim import PlantSettings
+from hha_ctrl.experiments.settings import RunSettings, settings_from_mapping
+from hha_ctrl.experiments.sweep.spec import PARAMETERS
+from hha_ctrl.fuzzy import reading_names
 from hha_plant import ArmParams, Vector3
 from hha_plant.validators import ParameterError, finite_number, one_of, vector3
 
@@ -69,9 +72,28 @@ class DashboardSettings:
     """Payload at the hand, kg (>= 0); the controller's nominal model does not know it."""
     speed: float = 1.0
     """Pacing, simulated s per wall-clock s, in SPEED_RANGE; inf = as fast as it goes."""
+    reading: str = "tens"
+    """Fuzzy reading of Fig. 5(c) used by FSMC-ESO (``hha_ctrl.fuzzy.reading_names``)."""
+    boundary_layer: float = 0.0
+    """phi, m/s (>= 0): 0 = sgn(S) as in the paper, > 0 = sat(S / phi); all controllers."""
+    extra: tuple[tuple[str, float], ...] = ()
+    """Settings-file parameters without a control here (mass scale, initial state, fuzzy
+    scale, ...): (name, value), kept and applied (the initial state from the next reset)."""
+    t_end: float = 4.0
+    """End time written into a saved settings file, s (> 0); the live run has none."""
 
     def __post_init__(self) -> None:
         one_of("DashboardSettings", "controller", self.controller, CONTROLLER_NAMES)
+        one_of("DashboardSettings", "reading", self.reading, reading_names())
+        finite_number("DashboardSettings", "boundary_layer", self.boundary_layer, at_least=0.0)
+        finite_number("DashboardSettings", "t_end", self.t_end, above=0.0, unit="s")
+        for name, value in self.extra:
+            if name not in PARAMETERS or name in _CONTROLLED:
+                raise ParameterError(
+                    "extra", f"DashboardSettings.extra: {name!r} is not a settings parameter "
+                    "without a dashboard control"
+                )
+            PARAMETERS[name].check(value, "DashboardSettings.extra")
         _check_vector("surface_gain", self.surface_gain, "1/s")
         _check_vector("smc_switching_gain", self.smc_switching_gain, "m/s^2")
         _check_vector("eso_switching_gain", self.eso_switching_gain, "m/s^2")
@@ -101,32 +123,79 @@ class DashboardSettings:
         return (
             self.controller, self.surface_gain, self.switching_gain, self.reaching_gain,
             self.observer_bandwidth if self.controller != "smc" else None,
+            self.reading if self.controller == "fsmc-eso" else None, self.boundary_layer,
+            self.extra,
         )  # fmt: skip
+
+
+#: Settings-file parameters that have a control of their own in the dashboard.
+_CONTROLLED: frozenset[str] = frozenset(
+    (*(f"{g}{j}" for g in ("K", "k", "Lambda", "eso_bandwidth") for j in ("", 1, 2, 3)),
+     "boundary_layer", "payload_mass", "disturbance_gain")
+)  # fmt: skip
+
+
+def run_settings(
+    settings: DashboardSettings, name: str | None = None, step: float = 1e-3
+) -> RunSettings:
+    """The settings file's form (:class:`hha_ctrl.experiments.settings.RunSettings`) of
+    controller ``name`` (default: the chosen one): the one path from the dashboard's
+    settings to a controller and a scenario, the same as ``hha simulate --settings``."""
+    name = name or settings.controller
+    t_end = max(1, round(settings.t_end / step)) * step  # a whole number of steps
+    data: dict[str, object] = {"controller": name, "t_end": t_end, "step": step}
+    if name == "fsmc-eso":
+        data["reading"] = settings.reading
+    fixed = {"smc": settings.smc_switching_gain, "smc-eso": settings.eso_switching_gain}
+    for j in range(3):
+        data[f"K{j + 1}"] = settings.surface_gain[j]
+        data[f"k{j + 1}"] = settings.reaching_gain[j]
+        if name in fixed:
+            data[f"Lambda{j + 1}"] = fixed[name][j]
+        if name != "smc":
+            data[f"eso_bandwidth{j + 1}"] = settings.observer_bandwidth[j]
+    data["boundary_layer"] = settings.boundary_layer
+    data["payload_mass"] = settings.payload_mass
+    data["disturbance_gain"] = settings.disturbance_gain
+    data.update((k, v) for k, v in settings.extra if name in PARAMETERS[k].controllers)
+    return settings_from_mapping(data)
+
+
+def settings_file_text(settings: DashboardSettings, step: float = 1e-3) -> str:
+    """``settings`` as a settings file (TOML) for ``hha simulate --settings``."""
+    return run_settings(settings, step=step).to_toml()
+
+
+def from_run_settings(run: RunSettings) -> dict[str, object]:
+    """The :class:`DashboardSettings` fields a loaded settings file sets (for
+    ``SettingsStore.update``); the fixed Lambda of the other controller is kept."""
+    config = run.controller_config()
+    values = run.parameters
+    changes: dict[str, object] = {
+        "controller": run.controller, "reading": run.reading or "tens", "t_end": run.t_end,
+        "surface_gain": config.surface_gain, "reaching_gain": config.reaching_gain,
+        "boundary_layer": config.boundary_layer,
+        "payload_mass": values.get("payload_mass", _ARM.payload_mass),
+        "disturbance_gain": values.get("disturbance_gain", _ARM.disturbance_gain),
+        "extra": tuple((k, v) for k, v in run.values if k not in _CONTROLLED),
+    }  # fmt: skip
+    if config.observer is not None:
+        changes["observer_bandwidth"] = config.observer.bandwidths
+    if config.fixed_gain is not None:
+        key = "smc_switching_gain" if run.controller == "smc" else "eso_switching_gain"
+        changes[key] = config.fixed_gain
+    return changes
 
 
 def controller_config(settings: DashboardSettings, name: str | None = None) -> ControllerConfig:
     """The ``hha_ctrl`` configuration of controller ``name`` (default: the chosen one):
-    the paper's, with the settings applied as overrides."""
-    name = name or settings.controller
-    overrides: dict[str, object] = {}
-    for j in range(3):
-        overrides[f"K{j + 1}"] = settings.surface_gain[j]
-        overrides[f"k{j + 1}"] = settings.reaching_gain[j]
-        if name == "smc":
-            overrides[f"Lambda{j + 1}"] = settings.smc_switching_gain[j]
-        elif name == "smc-eso":
-            overrides[f"Lambda{j + 1}"] = settings.eso_switching_gain[j]
-        if name != "smc":
-            overrides[f"eso_bandwidth{j + 1}"] = settings.observer_bandwidth[j]
-    return apply_overrides(default_config(name), overrides)
+    the paper's, with the settings applied as overrides (:func:`run_settings`)."""
+    return run_settings(settings, name).controller_config()
 
 
 def plant_settings(settings: DashboardSettings) -> PlantSettings:
     """The FMU's tunable parameters for ``settings``."""
-    return PlantSettings(
-        payload_mass=float(settings.payload_mass),
-        disturbance_gain=float(settings.disturbance_gain),
-    )
+    return run_settings(settings).cosim_config(t_end=math.inf).plant
 
 
 class RunState(Enum):

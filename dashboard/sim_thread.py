@@ -44,9 +44,10 @@ from dashboard.settings import (
     SettingsStore,
     controller_config,
     plant_settings,
+    run_settings,
 )
 from hha_ctrl.controllers import SlidingModeController, make_controller
-from hha_ctrl.experiments.cosim import CosimConfig, CoSimulation, PlantSettings
+from hha_ctrl.experiments.cosim import CoSimulation, PlantSettings
 from hha_ctrl.experiments.results import COLUMNS, RESULT_DTYPE
 
 
@@ -263,7 +264,7 @@ class SimulationThread(threading.Thread):
             controller=controller.name, controller_config=controller.config, plant=plant,
             applied_version=version, applied_time=0.0, real_time_factor=math.nan,
         )  # fmt: skip
-        cfg = CosimConfig(t_end=math.inf, step=self.config.step, plant=plant, record=False)
+        cfg = run_settings(settings, step=self.config.step).cosim_config(math.inf, record=False)
         with CoSimulation(self.config.fmu_path, controller, cfg) as sim:
             while sim.step():
                 self.history.append(sim.last_row)  # type: ignore[arg-type]
@@ -371,8 +372,8 @@ class SimulationThread(threading.Thread):
 
 _CONTROL_FIELDS = (
     "controller", "surface_gain", "smc_switching_gain", "eso_switching_gain", "reaching_gain",
-    "observer_bandwidth",
+    "observer_bandwidth", "reading", "boundary_layer", "extra",
 )  # fmt: skip
-_OTHER_FIELDS = ("disturbance_gain", "payload_mass", "speed")
+_OTHER_FIELDS = ("disturbance_gain", "payload_mass", "speed", "t_end")
 assert set(_CONTROL_FIELDS + _OTHER_FIELDS) == set(DashboardSettings.__dataclass_fields__)
 assert COLUMNS[0] == "time"

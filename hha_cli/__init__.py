@@ -12,8 +12,11 @@ stays fast.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 from typing import NoReturn
 
 import dashboard.commands
@@ -50,6 +53,30 @@ def one_line(message: object) -> str:
     return "; ".join(part.strip() for part in str(message).splitlines() if part.strip())
 
 
+def _interrupt(signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """SIGTERM (what systemd, docker and CI send) raises KeyboardInterrupt, as SIGINT does.
+
+    Every command then stops through its ``finally`` blocks: the dashboard stops its
+    threads, its analysis worker process and the server; a sweep closes its Dask cluster
+    and keeps the finished rows. Without it, SIGTERM ends the interpreter at once and its
+    child processes outlive it. The previous handler comes back afterwards (the command
+    line may run inside another program, e.g. the tests). Main thread only.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the top-level parser with every registered subcommand."""
     parser = OneLineParser(
@@ -76,7 +103,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.func(args) or 0)
+        with terminate_as_interrupt():
+            return int(args.func(args) or 0)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

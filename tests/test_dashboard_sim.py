@@ -135,7 +135,8 @@ def test_traces_metrics_and_csv_from_the_history(sim: SimulationThread, tmp_path
     assert np.all(np.rint(plot_rows["time"] / H) % 10 == 0)
     data, finite = trace_arrays(plot_rows, TRACES[0])
     assert finite and np.allclose(data[1], plot_rows["e1"] * 1e3)
-    d_data, d_finite = trace_arrays(plot_rows, TRACES[3])
+    d_spec = next(spec for spec in TRACES if spec.key == "D")
+    d_data, d_finite = trace_arrays(plot_rows, d_spec)
     assert d_finite
     assert np.allclose(d_data[4], estimated_disturbance(plot_rows)[:, 0])
     # RMS and chattering of the last 3 s, against their definitions

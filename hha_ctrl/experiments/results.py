@@ -46,7 +46,8 @@ def column(data: np.ndarray, prefix: str) -> np.ndarray:
 
 def write_csv(data: np.ndarray, path: Path | str) -> Path:
     """Write rows of :data:`RESULT_DTYPE` as CSV with a header of :data:`COLUMNS`
-    (``%.12g``: 12 significant digits); returns the path."""
+    (``%.17g``: 17 significant digits, so every float64 reads back exactly, as a
+    settings file's rerun must be compared to 1e-12 and better); returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     table = (
@@ -54,7 +55,7 @@ def write_csv(data: np.ndarray, path: Path | str) -> Path:
         if len(data)
         else np.empty((0, len(COLUMNS)))
     )
-    np.savetxt(path, table, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.12g")
+    np.savetxt(path, table, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.17g")
     return path
 
 
