@@ -294,6 +294,7 @@ class Dashboard:
                 hint="a settings file (TOML); the run restarts from it",
             )  # fmt: skip
             self.load_button.on_upload(self._on_load_settings)
+            self.load_md = gui.add_markdown("")
             self.command_md = gui.add_markdown("")
 
     def _add_scalar_slider(self, name: str, label: str, settings: DashboardSettings) -> None:
@@ -420,7 +421,9 @@ class Dashboard:
         try:
             self.load_settings(upload.content.decode("utf-8"), upload.name)
         except (ValueError, UnicodeDecodeError) as exc:
-            self.refused_md.content = f"**Not loaded:** {exc}"
+            self.load_md.content = f"**Not loaded:** {exc}"
+        else:
+            self.load_md.content = f"Loaded {upload.name}; the run restarted from it."
 
     def load_settings(self, text: str, source: str = "settings") -> DashboardSettings:
         """Apply a settings file's text and restart the run from it (ParameterError if
@@ -434,7 +437,6 @@ class Dashboard:
         settings = self.store.update(**from_run_settings(run))
         self._sync_controls(settings)
         self.store.request_reset()
-        self.refused_md.content = ""
         return settings
 
     def _sync_controls(self, settings: DashboardSettings) -> None:

@@ -240,3 +240,89 @@ def test_export_and_screenshot(page: Page, dashboard: Dashboard) -> None:
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "dashboard.png"))
     assert (ARTIFACTS / "dashboard.png").stat().st_size > 50_000
+
+
+def slider_shows(page: Page, label: str) -> float:
+    """The value a slider's thumb shows in the page (its aria-valuenow)."""
+    thumb = page.locator(f"[id='{control_id(page, label)}']").locator("[role=slider]")
+    return float(thumb.get_attribute("aria-valuenow"))
+
+
+def test_lambda_controls_show_the_live_fuzzy_lambda(page: Page, dashboard: Dashboard) -> None:
+    store = dashboard.store
+    choose(page, "Controller", "fsmc-eso")
+    wait_until(lambda: store.status().controller == "fsmc-eso", what="fsmc-eso in use")
+
+    def live() -> float:
+        row = dashboard.sim.history.latest()
+        return float(row["lambda1"])
+
+    seen: set[float] = set()
+
+    def page_follows() -> bool:
+        shown = slider_shows(page, "Lambda1")
+        seen.add(shown)
+        return abs(shown - live()) < 1.0 and len(seen) >= 3  # read-only and updating
+
+    wait_until(page_follows, timeout=30, what="Lambda1 following the live fuzzy lambda")
+    assert page.locator(f"[id='{control_id(page, 'Lambda1')}']").evaluate(
+        "e => e.outerHTML.includes('data-disabled')"
+    )
+    choose(page, "Controller", "smc")
+    wait_until(lambda: slider_shows(page, "Lambda1") == 16.0, what="the SMC's fixed Lambda1")
+    wait_until(lambda: store.status().controller == "smc", what="smc in use")
+    time.sleep(1.0)  # readouts run at 2 Hz: the live display must not come back
+    assert slider_shows(page, "Lambda1") == 16.0
+    assert store.snapshot()[1].smc_switching_gain[0] == 16.0
+
+
+def test_thrust_trace_is_a_min_max_envelope(page: Page, dashboard: Dashboard) -> None:
+    """SMC's bang-bang thrust: every plot column of the tau chart carries the band."""
+    store = dashboard.store
+    choose(page, "Controller", "smc")
+    wait_until(lambda: store.status().controller == "smc", what="smc in use")
+    t0 = store.status().time
+    wait_until(lambda: store.status().time > t0 + 1.5, timeout=60, what="1.5 s of SMC")
+    data = dashboard.plots.handles["tau"].data
+    rows = dashboard.sim.history.last(round(dashboard.config.plots.window / 1e-3))
+    starts, ends = data[0][0::2], data[0][1::2]  # two points per column
+    recent = starts >= starts[-1] - 1.0
+    lows, highs = data[1][0::2][recent], data[1][1::2][recent]
+    band = highs - lows
+    t = rows["time"]
+    tail = rows[(t >= starts[recent][0] - 1e-9) & (t <= ends[-1] + 1e-9)]["tau1"]
+    assert np.max(highs) == pytest.approx(np.max(tail), abs=1e-9)
+    assert np.min(lows) == pytest.approx(np.min(tail), abs=1e-9)
+    assert np.median(band) > 0.5 * (np.max(tail) - np.min(tail))  # the band, not a line
+    page.wait_for_selector("canvas", timeout=10000)
+
+
+def test_save_and_load_settings(page: Page, dashboard: Dashboard, tmp_path: Path) -> None:
+    from hha_ctrl.experiments.settings import parse_settings
+
+    store = dashboard.store
+    choose(page, "Controller", "smc-eso")
+    wait_until(lambda: store.status().controller == "smc-eso", what="smc-eso in use")
+    with page.expect_download(timeout=20000) as info:
+        page.get_by_role("button", name="Save settings", exact=True).click()
+    saved = parse_settings(Path(info.value.path()).read_text())
+    current = store.snapshot()[1]
+    assert saved.controller == "smc-eso"
+    assert saved.parameters["Lambda1"] == current.eso_switching_gain[0]
+    assert saved.parameters["K1"] == current.surface_gain[0]
+    assert "hha simulate --set controller=smc-eso" in status_text(page)
+    changed = saved.replace({"K2": 27.0, "payload_mass": 0.4, "boundary_layer": 0.01})
+    path = tmp_path / "case.toml"
+    path.write_text(changed.to_toml())
+    run_id = store.status().run_id
+    page.locator("input[type=file]").set_input_files(str(path))
+    wait_until(lambda: store.status().run_id > run_id, what="the run restarting from the file")
+    wait_until(lambda: store.status().controller_config.surface_gain[1] == 27.0, what="K2")
+    assert store.status().plant.payload_mass == 0.4
+    assert store.status().controller_config.boundary_layer == 0.01
+    wait_until(lambda: slider_shows(page, "K2") == 27.0, what="the K2 slider in the page")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("K2 = -1\n")
+    page.locator("input[type=file]").set_input_files(str(bad))
+    wait_until(lambda: "Not loaded" in status_text(page), what="the refusal in the page")
+    assert "K2" in status_text(page) and store.snapshot()[1].surface_gain[1] == 27.0
