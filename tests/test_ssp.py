@@ -178,8 +178,12 @@ def test_hha_simulate_ssp_writes_the_csv_of_hha_simulate(
 
 
 def test_cli_errors_are_one_line(tmp_path: Path, capsys) -> None:
-    assert main(["simulate", "--ssp", str(tmp_path / "missing.ssp")]) == 2
-    assert "error: no SSP file at" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as refused:  # refused while parsing (hha_plant.cli_args)
+        main(["simulate", "--ssp", str(tmp_path / "missing.ssp")])
+    assert refused.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --ssp:" in err and "missing.ssp' does not exist" in err
+    assert err.strip().count("\n") == 0
     not_ssp = tmp_path / "x.ssp"
     not_ssp.write_bytes(b"not a zip")
     assert main(["simulate", "--ssp", str(not_ssp)]) == 2
