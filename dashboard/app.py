@@ -42,10 +42,9 @@ from dashboard.settings import (
     settings_file_text,
 )
 from dashboard.sim_thread import SimulationConfig, SimulationThread
-from hha_ctrl.config import CONTROLLER_NAMES
+from hha_ctrl.config import CONTROLLER_NAMES, preset_names
 from hha_ctrl.experiments.results import write_csv
 from hha_ctrl.experiments.settings import parse_settings
-from hha_ctrl.fuzzy import reading_names
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams
 
 #: Speed choices of the dropdown: label -> simulated s per wall-clock s.
@@ -279,7 +278,7 @@ class Dashboard:
     def _add_law_controls(self, settings: DashboardSettings) -> None:
         self._add_scalar_slider("boundary_layer", "boundary layer phi (m/s)", settings)
         self.reading = self.server.gui.add_dropdown(
-            "Fuzzy reading", reading_names(), initial_value=settings.reading,
+            "Fuzzy reading", preset_names(), initial_value=settings.reading,
             hint="Fig. 5(c)'s output sets (FSMC-ESO): see hha_ctrl/README.md",
         )  # fmt: skip
         self.reading.on_update(lambda _: self._write(reading=self.reading.value))

@@ -21,12 +21,17 @@ import time
 from dataclasses import dataclass, field
 from enum import Enum
 
-from hha_ctrl.config import CONTROLLER_NAMES, ControllerConfig, default_config
+from hha_ctrl.config import (
+    CONTROLLER_NAMES,
+    DEFAULT_PRESET,
+    ControllerConfig,
+    canonical_preset,
+    default_config,
+)
 from hha_ctrl.eso import EsoConfig
 from hha_ctrl.experiments.cosim import PlantSettings
 from hha_ctrl.experiments.settings import RunSettings, settings_from_mapping
 from hha_ctrl.experiments.sweep.spec import PARAMETERS
-from hha_ctrl.fuzzy import reading_names
 from hha_plant import ArmParams, Vector3
 from hha_plant.validators import ParameterError, finite_number, one_of, vector3
 
@@ -72,8 +77,9 @@ class DashboardSettings:
     """Payload at the hand, kg (>= 0); the controller's nominal model does not know it."""
     speed: float = 1.0
     """Pacing, simulated s per wall-clock s, in SPEED_RANGE; inf = as fast as it goes."""
-    reading: str = "tens"
-    """Fuzzy reading of Fig. 5(c) used by FSMC-ESO (``hha_ctrl.fuzzy.reading_names``)."""
+    reading: str = DEFAULT_PRESET
+    """Fuzzy preset of Fig. 5(c) used by FSMC-ESO, ``READING/SHAPE``
+    (``hha_ctrl.config.preset_names``; a bare ``READING`` takes the default shape)."""
     boundary_layer: float = 0.0
     """phi, m/s (>= 0): 0 = sgn(S) as in the paper, > 0 = sat(S / phi); all controllers."""
     extra: tuple[tuple[str, float], ...] = ()
@@ -84,7 +90,7 @@ class DashboardSettings:
 
     def __post_init__(self) -> None:
         one_of("DashboardSettings", "controller", self.controller, CONTROLLER_NAMES)
-        one_of("DashboardSettings", "reading", self.reading, reading_names())
+        object.__setattr__(self, "reading", canonical_preset(self.reading))
         finite_number("DashboardSettings", "boundary_layer", self.boundary_layer, at_least=0.0)
         finite_number("DashboardSettings", "t_end", self.t_end, above=0.0, unit="s")
         for name, value in self.extra:
@@ -172,7 +178,7 @@ def from_run_settings(run: RunSettings) -> dict[str, object]:
     config = run.controller_config()
     values = run.parameters
     changes: dict[str, object] = {
-        "controller": run.controller, "reading": run.reading or "tens", "t_end": run.t_end,
+        "controller": run.controller, "reading": run.reading or DEFAULT_PRESET, "t_end": run.t_end,
         "surface_gain": config.surface_gain, "reaching_gain": config.reaching_gain,
         "boundary_layer": config.boundary_layer,
         "payload_mass": values.get("payload_mass", _ARM.payload_mass),

@@ -29,7 +29,16 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 from hha_ctrl.eso import DISCRETIZATIONS, EsoConfig
-from hha_ctrl.fuzzy import FuzzySchedulerConfig, OutputVariable, reading_names, reading_output
+from hha_ctrl.fuzzy import (
+    DEFAULT_READING,
+    DEFAULT_SHAPE,
+    SHAPES,
+    FuzzySchedulerConfig,
+    OutputVariable,
+    parse_preset,
+    reading_names,
+    reading_output,
+)
 from hha_plant import Vector3
 from hha_plant.validators import ParameterError, finite_number, one_of, vector3
 
@@ -199,11 +208,32 @@ def _set_fuzzy_scale(c: ControllerConfig, value: object) -> ControllerConfig:
     return dataclasses.replace(c, switching=dataclasses.replace(scheduler, output=scaled))
 
 
+#: The fuzzy presets of Fig. 5(c) as ``READING/SHAPE`` (hha_ctrl.fuzzy.READINGS x SHAPES).
+def preset_names() -> tuple[str, ...]:
+    """Every fuzzy preset ``READING/SHAPE`` (the ``reading`` override's canonical values)."""
+    return tuple(f"{r}/{s}" for r in reading_names() for s in SHAPES)
+
+
+#: The default preset (``hha_ctrl.fuzzy.DEFAULT_READING`` / ``DEFAULT_SHAPE``).
+DEFAULT_PRESET = f"{DEFAULT_READING}/{DEFAULT_SHAPE}"
+
+
+def canonical_preset(value: object) -> str:
+    """``READING`` or ``READING/SHAPE`` (``hha_ctrl.fuzzy.parse_preset``) as
+    ``READING/SHAPE``; ParameterError (field ``reading``) naming the allowed values."""
+    if not isinstance(value, str):
+        raise ParameterError("reading", f"reading must be a text READING[/SHAPE], got {value!r}")
+    try:
+        reading, shape = parse_preset(value)
+    except ValueError as exc:
+        raise ParameterError("reading", f"reading: {exc}") from None
+    return f"{reading}/{shape}"
+
+
 def _set_reading(c: ControllerConfig, value: object) -> ControllerConfig:
-    one_of("overrides", "reading", value, reading_names())
     scheduler = c.fuzzy
     assert scheduler is not None
-    output = reading_output(str(value))
+    output = reading_output(*parse_preset(canonical_preset(value)))
     return dataclasses.replace(c, switching=dataclasses.replace(scheduler, output=output))
 
 
@@ -248,7 +278,7 @@ OVERRIDES: dict[str, Override] = {
         ),
         *_joint_overrides("eso_bandwidth", "rad/s", "ESO bandwidth w0 (Gao's form)", _ESO),
         Override(
-            "reading", "", "named reading of Fig. 5(c)'s output sets (hha_ctrl.fuzzy.READINGS)",
+            "reading", "", "fuzzy preset of Fig. 5(c): READING or READING/SHAPE (hha_ctrl.fuzzy)",
             ("fsmc-eso",), numeric=False,
         ),
         Override(
@@ -303,9 +333,9 @@ def apply_overrides(config: ControllerConfig, overrides: Mapping[str, object]) -
 
     A per-joint group (``K``/``K1..K3``, ``Lambda``, ``k``, ``eso_bandwidth``) is applied
     at once, the common value before the joint values; ``eso_discretization`` before the
-    bandwidths; ``reading`` (a name of :func:`hha_ctrl.fuzzy.reading_names`, the
-    ``neighbour`` shape) before ``fuzzy_scale``, which scales the reading's sets. The
-    result is validated like any :class:`ControllerConfig`. Raises
+    bandwidths; ``reading`` (a preset ``READING[/SHAPE]`` of
+    :func:`hha_ctrl.fuzzy.parse_preset`) before ``fuzzy_scale``, which scales the reading's
+    sets. The result is validated like any :class:`ControllerConfig`. Raises
     :class:`ParameterError` (``field`` = the name) for an unknown name, a name that does
     not apply to ``config.name`` (e.g. ``Lambda`` for ``fsmc-eso``), or a refused value.
     """

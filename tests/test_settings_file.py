@@ -103,7 +103,7 @@ def test_sweep_base_case_and_reading() -> None:
         controllers=("smc", "fsmc-eso"), base=base.values, reading="literal", t_end=0.1,
     )  # fmt: skip
     cases = {c.controller: c for c in expand_cases(spec)}
-    assert cases["fsmc-eso"].reading == "literal" and cases["smc"].reading == ""
+    assert cases["fsmc-eso"].reading == "literal/equal" and cases["smc"].reading == ""
     assert cases["smc"].values == {"payload_mass": 0.3, "K": 20.0}
     assert cosim_config(cases["smc"]).plant.payload_mass == 0.3
     plain_spec = SweepSpec(controllers=("smc", "fsmc-eso"), base=base.values, t_end=0.1)

@@ -11,6 +11,17 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from fmu.select import fmu_argument
+from hha_plant.cli_args import (
+    input_file,
+    nonempty,
+    nonnegative_float,
+    output_dir,
+    output_file,
+    positive_float,
+    positive_int,
+)
+
 _FMU_HELP = "'python' (the default: the pythonfmu build, build/HHA.fmu) or an FMU file"
 
 
@@ -21,27 +32,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="score the paper's claims for each reading of Fig. 5(c) (scorecard, sampling "
         "study, boundary-layer column)",
     )
-    p.add_argument("--reading", default="all", metavar="NAME|all",
+    p.add_argument("--reading", type=nonempty, default="all", metavar="NAME|all",
                    help="a reading (both shapes), READING/SHAPE, or all (default)")  # fmt: skip
-    p.add_argument("--step", type=float, nargs="+", default=[0.001], metavar="H",
+    p.add_argument("--step", type=positive_float, nargs="+", default=[0.001], metavar="H",
                    help="communication = controller steps, s; the scorecard is scored at the "
                    "first, the sampling study covers all (default 0.001; the study: "
                    "0.001 0.0005 0.0002 0.0001)")  # fmt: skip
-    p.add_argument("--boundary-layer", type=float, default=None, metavar="PHI",
+    p.add_argument("--boundary-layer", type=nonnegative_float, default=None, metavar="PHI",
                    help="phi of the boundary-layer column, m/s (default 0.03 = K x 1 mm; "
                    "0: no column)")  # fmt: skip
-    p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
-    p.add_argument("--fmu", default="python", metavar="FMU", help=_FMU_HELP)
-    p.add_argument("--json", type=Path, default=None, metavar="PATH",
+    p.add_argument("--jobs", type=positive_int, default=2, help="worker processes (default 2)")
+    p.add_argument("--fmu", type=fmu_argument, default="python", metavar="FMU", help=_FMU_HELP)
+    p.add_argument("--json", type=output_file, default=None, metavar="PATH",
                    help="write the scorecard as JSON")  # fmt: skip
-    p.add_argument("--markdown", type=Path, default=None, metavar="PATH",
+    p.add_argument("--markdown", type=output_file, default=None, metavar="PATH",
                    help="write the scorecard and sampling tables as Markdown")  # fmt: skip
-    p.add_argument("--readme", type=Path, default=None, metavar="PATH",
+    p.add_argument("--readme", type=input_file, default=None, metavar="PATH",
                    help="replace the scorecard block of this README with the tables")  # fmt: skip
-    p.add_argument("--figures", type=Path, default=None, metavar="DIR",
+    p.add_argument("--figures", type=output_dir, default=None, metavar="DIR",
                    help="write claims_gains.png (needs runs) and claims_sampling.png "
                    "here")  # fmt: skip
-    p.add_argument("--from-json", type=Path, default=None, metavar="PATH",
+    p.add_argument("--from-json", type=input_file, default=None, metavar="PATH",
                    help="do not run: make the tables (and the sampling figure) from this "
                    "JSON")  # fmt: skip
     p.set_defaults(func=_run_claims)

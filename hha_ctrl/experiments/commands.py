@@ -69,8 +69,9 @@ def _register_simulate(subparsers: argparse._SubParsersAction) -> None:
         "other options)",
     )  # fmt: skip
     sim.add_argument(
-        "--reading", type=nonempty, default=None, metavar="NAME",
-        help="fuzzy reading of Fig. 5(c) for fsmc-eso (tens, literal, split-m2, split-m50)",
+        "--reading", type=nonempty, default=None, metavar="READING[/SHAPE]",
+        help="fuzzy preset of Fig. 5(c) for fsmc-eso (readings tens, literal, split-m2, "
+        "split-m50; shapes neighbour, equal; default split-m2/equal)",
     )  # fmt: skip
     sim.set_defaults(func=_run_simulate)
 

@@ -12,7 +12,7 @@ sweep case. Every error is a :class:`hha_plant.validators.ParameterError` whose
 Example::
 
     controller = "fsmc-eso"
-    reading = "tens"
+    reading = "split-m2/equal"
     t_end = 4.0
     step = 0.001
     payload_mass = 0.5
@@ -29,10 +29,9 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from hha_ctrl.config import CONTROLLER_NAMES, ControllerConfig
+from hha_ctrl.config import CONTROLLER_NAMES, ControllerConfig, canonical_preset
 from hha_ctrl.experiments.cosim import CosimConfig
 from hha_ctrl.experiments.sweep.spec import PARAMETERS, controller_config, scenario_config
-from hha_ctrl.fuzzy import reading_names
 from hha_plant.validators import ParameterError, is_number
 
 #: Keys that are not sweep parameters.
@@ -48,7 +47,8 @@ class RunSettings:
     controller: str = "fsmc-eso"
     """Controller name (``smc``, ``smc-eso``, ``fsmc-eso``)."""
     reading: str = ""
-    """Fuzzy reading of Fig. 5(c) (``fsmc-eso`` only); empty = the default (``tens``)."""
+    """Fuzzy preset of Fig. 5(c), ``READING[/SHAPE]`` (``fsmc-eso`` only; kept as
+    ``READING/SHAPE``); empty = the default (``hha_ctrl.fuzzy.DEFAULT_READING``/``SHAPE``)."""
     t_end: float = 4.0
     """End time, s (> 0, a multiple of ``step``)."""
     step: float = 1e-3
@@ -64,12 +64,11 @@ class RunSettings:
                 f"settings: controller must be one of {', '.join(CONTROLLER_NAMES)}, "
                 f"got {self.controller!r}",
             )
-        if self.reading and self.reading not in reading_names():
-            raise ParameterError(
-                "reading",
-                f"settings: reading must be one of {', '.join(reading_names())}, "
-                f"got {self.reading!r}",
-            )
+        if self.reading:
+            try:
+                object.__setattr__(self, "reading", canonical_preset(self.reading))
+            except ParameterError as exc:
+                raise ParameterError("reading", f"settings: {exc}") from None
         if self.reading and self.controller != "fsmc-eso":
             raise ParameterError(
                 "reading", f"settings: reading applies to fsmc-eso only, not {self.controller}"

@@ -48,9 +48,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "and random axes vary; its controller, reading, t_end and step unless given otherwise",
     )  # fmt: skip
     run.add_argument(
-        "--reading", type=nonempty, default=None, metavar="NAME",
-        help="fuzzy reading of Fig. 5(c) for the fsmc-eso cases (tens, literal, split-m2, "
-        "split-m50)",
+        "--reading", type=nonempty, default=None, metavar="READING[/SHAPE]",
+        help="fuzzy preset of Fig. 5(c) for the fsmc-eso cases (readings tens, literal, "
+        "split-m2, split-m50; shapes neighbour, equal; default split-m2/equal)",
     )  # fmt: skip
     run.add_argument(
         "--controllers", nargs="+", choices=CONTROLLERS, default=None,
@@ -275,8 +275,8 @@ def _write_plots(table: object, directory: Path) -> None:
 
 
 def _params(_args: argparse.Namespace) -> int:
+    from hha_ctrl.config import preset_names
     from hha_ctrl.experiments.sweep.spec import PARAMETERS
-    from hha_ctrl.fuzzy import reading_names
 
     print(f"{'name':16s} {'unit':6s} {'range':16s} description [controllers]")
     for p in PARAMETERS.values():
@@ -286,6 +286,7 @@ def _params(_args: argparse.Namespace) -> int:
         )
     print(
         "settings files also take: controller (smc, smc-eso, fsmc-eso), reading "
-        f"({', '.join(reading_names())}; fsmc-eso), t_end (s, > 0), step (s, > 0)"
+        f"(fsmc-eso: READING[/SHAPE], {', '.join(preset_names())}), t_end (s, > 0), "
+        "step (s, > 0)"
     )
     return 0

@@ -27,10 +27,10 @@ from hha_ctrl.config import (
     ControllerConfig,
     applies,
     apply_overrides,
+    canonical_preset,
     default_config,
 )
 from hha_ctrl.experiments.cosim import CosimConfig, PlantSettings
-from hha_ctrl.fuzzy import reading_names
 from hha_plant import ArmParams
 from hha_plant.validators import ParameterError, is_number
 
@@ -222,8 +222,8 @@ class SweepSpec:
     """(name, value) of the base case (a settings file): every case starts from these
     values and the axes vary them; an axis on the same name wins."""
     reading: str = ""
-    """The fuzzy reading of Fig. 5(c) for the ``fsmc-eso`` cases (a name of
-    :func:`hha_ctrl.fuzzy.reading_names`); empty = the default (``tens``)."""
+    """The fuzzy preset of Fig. 5(c) for the ``fsmc-eso`` cases, ``READING[/SHAPE]``
+    (kept as ``READING/SHAPE``); empty = the default preset."""
 
     def __post_init__(self) -> None:
         self._check_controllers()
@@ -231,11 +231,11 @@ class SweepSpec:
         for name, value in self.base:
             _check_parameter_name("SweepSpec.base", name)
             PARAMETERS[name].check(value, "SweepSpec.base")
-        if self.reading and self.reading not in reading_names():
-            raise ParameterError(
-                "reading",
-                f"SweepSpec.reading must be one of {reading_names()}, got {self.reading!r}",
-            )
+        if self.reading:
+            try:
+                object.__setattr__(self, "reading", canonical_preset(self.reading))
+            except ParameterError as exc:
+                raise ParameterError("reading", f"SweepSpec.{exc}") from None
         for name, value in (("samples", self.samples), ("seed", self.seed)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise ValueError(f"SweepSpec.{name} must be an integer >= 0, got {value!r}")
