@@ -148,18 +148,25 @@ def test_reading_selection_and_one_line_errors():
     [
         (["--reading", "tenths"], "error: unknown reading 'tenths'; allowed: all, tens,"),
         (["--step", "0.0015"], "error: --step: each step must be a number > 0 s that divides"),
-        (["--step=-1e-3"], "error: --step"),
-        (["--boundary-layer", "-0.1"], "error: --boundary-layer must be >= 0 m/s"),
-        (["--jobs", "0"], "error: --jobs must be an integer >= 1"),
-        (["--from-json", "missing.json"], "error: cannot read the scorecard JSON missing.json"),
+        # refused while parsing (hha_plant.cli_args): "hha claims: error: argument ..."
+        (["--step=-1e-3"], "error: argument --step: must be > 0"),
+        (["--boundary-layer", "-0.1"], "error: argument --boundary-layer: must be >= 0"),
+        (["--jobs", "0"], "error: argument --jobs: must be >= 1"),
+        (["--from-json", "missing.json"], "error: argument --from-json: 'missing.json' does not"),
         (["--from-json", "x.json", "--reading", "tens"], "error: --from-json does not run, so "
          "--reading would be ignored"),
     ],
 )
-def test_bad_command_line_input_is_one_line(capsys, argv, message):
-    assert main(["claims", *argv]) == 2
+def test_bad_command_line_input_is_one_line(capsys, argv, message, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "x.json").write_text("{}")
+    try:
+        code = main(["claims", *argv])
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2
     err = capsys.readouterr().err
-    assert err.startswith(message) and err.count("\n") == 1, err
+    assert message in err and err.count("\n") == 1, err
 
 
 def test_uncovered_output_or_input_universe_is_a_one_line_error_naming_what_is_allowed():
