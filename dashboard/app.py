@@ -218,6 +218,13 @@ class Dashboard:
         cam.fov = 50.0 * math.pi / 180.0
 
     # -- GUI -----------------------------------------------------------------------------
+    def _fmu_text(self) -> str:
+        """Which plant FMU the co-simulation runs (``fmu.select.describe_fmu``)."""
+        from fmu.select import describe_fmu
+
+        path = self.config.simulation.fmu_path
+        return "Plant FMU: none" if path is None else f"Plant FMU: `{describe_fmu(path)}`"
+
     def _build_gui(self) -> None:
         gui = self.server.gui
         gui.configure_theme(
@@ -227,6 +234,7 @@ class Dashboard:
         gui.main_panel.dock_left()
         _, settings = self.store.snapshot()
         self.status_md = gui.add_markdown("**starting**")
+        self.fmu_md = gui.add_markdown(self._fmu_text())
         self.run_buttons = gui.add_button_group("Run", ("Pause", "Resume", "Reset"))
         self.run_buttons.on_click(self._on_run_button)
         self.step_buttons = gui.add_button_group("Single-step", ("+1 step", "+10", "+100"))

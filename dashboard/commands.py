@@ -6,6 +6,7 @@ import argparse
 import sys
 import time
 
+from fmu import FMU_HELP
 from fmu.select import fmu_argument
 from hha_plant.cli_args import input_file, nonempty, port, positive_float
 
@@ -18,10 +19,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     dash.add_argument("--host", type=nonempty, default="127.0.0.1", help="interface to listen on")
     dash.add_argument("--port", type=port, default=8080, help="TCP port (default 8080)")
-    dash.add_argument(
-        "--fmu", type=fmu_argument, default="python", metavar="FMU",
-        help="'python' (default: the pythonfmu build, build/HHA.fmu) or an FMU file",
-    )  # fmt: skip
+    dash.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=FMU_HELP)
     dash.add_argument(
         "--duration", type=positive_float, default=None,
         help="stop after this many wall-clock seconds (default: until Ctrl-C)",
@@ -42,13 +40,14 @@ def _run_dashboard(args: argparse.Namespace) -> int:
         print(f"--duration must be > 0 s, got {args.duration}", file=sys.stderr)
         return 2
     print("preparing the HHA FMU ...", flush=True)
-    from fmu.select import resolve_fmu
+    from fmu.select import describe_fmu, resolve_fmu
 
     try:
         fmu_path = resolve_fmu(args.fmu)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    print(f"plant FMU: {describe_fmu(fmu_path)}", flush=True)
     from dashboard.app import Dashboard, DashboardConfig
     from dashboard.settings import DashboardSettings, from_run_settings
     from dashboard.sim_thread import SimulationConfig

@@ -53,8 +53,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="use the demo plant MassDamper3 (FSMC-ESO with a matching "
                      "mass-damper-load nominal model) instead of the HHA arm")  # fmt: skip
     ssp.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU",
-                     help="plant FMU of the HHA loop: 'python' (the default, build/HHA.fmu) "
-                     "or an FMU file with the HHA plant's variables")  # fmt: skip
+                     help="plant FMU of the HHA loop: 'python' (the default, build/HHA.fmu), "
+                     "'native' (build/HHA_native.fmu: the SSP then needs no Python in the "
+                     "plant) or an FMU file with the HHA plant's variables")  # fmt: skip
     ssp.add_argument("-o", "--output", type=output_file, default=None, metavar="PATH",
                      help="SSP file to write, must end in .ssp (default: "
                      "build/HHA_closed_loop.ssp or build/MassDamper3_closed_loop.ssp)")  # fmt: skip
@@ -119,7 +120,10 @@ def _run_build_ssp(args: argparse.Namespace) -> int:
     print(f"building {dest} ...", flush=True)
     start = time.perf_counter()
     try:
-        plant_fmu = ensure_demo_plant_fmu() if args.demo_plant else resolve_fmu(args.fmu)
+        if args.demo_plant:
+            plant_fmu = ensure_demo_plant_fmu()
+        else:  # the SSP's plant defaults to the pythonfmu FMU, as before
+            plant_fmu = resolve_fmu(args.fmu or "python")
         path = build_ssp(dest, plant, fmus=(ensure_controller_fmu(), plant_fmu))
     except ValueError as exc:
         print(f"hha build-ssp: {exc}")

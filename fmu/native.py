@@ -32,6 +32,9 @@ from fmu.compiler import PLANT_C_DIR, PLANT_C_HEADERS, PLANT_C_SOURCES, compile_
 
 #: Model identifier (and file stem) of the native FMU.
 NATIVE_MODEL_IDENTIFIER = "HHA_native"
+#: Model identifier of the native floor FMU (the same FMI plumbing on an empty plant).
+FLOOR_MODEL_IDENTIFIER = "HHA_native_floor"
+FLOOR_SOURCE = "hha_floor_step.c"
 
 _NATIVE_DIR = Path(__file__).resolve().parent / "c"
 MODEL_HEADER = _NATIVE_DIR / "hha_model.h"
@@ -51,6 +54,26 @@ def default_native_fmu_path() -> Path:
     from fmu.build import project_root
 
     return project_root() / "build" / f"{NATIVE_MODEL_IDENTIFIER}.fmu"
+
+
+def native_source_files() -> list[Path]:
+    """The files the native FMU is built from; a newer one makes ``ensure_native_fmu``
+    rebuild."""
+    here = Path(__file__).resolve().parent
+    python = [here / n for n in ("native.py", "hha_slave.py", "model_description.py")]
+    return sorted([*PLANT_C_DIR.glob("*.[ch]"), *_NATIVE_DIR.glob("*.[ch]"), *python,
+                   here / "README.md"])  # fmt: skip
+
+
+def ensure_native_fmu(path: Path | None = None) -> Path:
+    """The path of an up-to-date native FMU (default ``default_native_fmu_path()``),
+    built if missing or older than its sources."""
+    path = default_native_fmu_path() if path is None else Path(path)
+    if path.is_file():
+        newest = max(f.stat().st_mtime for f in native_source_files() if f.is_file())
+        if path.stat().st_mtime >= newest:
+            return path
+    return build_native_fmu(path)
 
 
 def interface_guid() -> str:
@@ -120,9 +143,9 @@ def model_header() -> str:
     return "\n".join(lines)
 
 
-def native_model_description(guid: str) -> bytes:
+def native_model_description(guid: str, floor: bool = False) -> bytes:
     """modelDescription.xml of the native FMU (the pythonfmu FMU's variables and
-    attributes, completed by ``fmu.model_description``)."""
+    attributes, completed by ``fmu.model_description``); ``floor``: of the floor FMU."""
     from fmu.build import _project_version
     from fmu.hha_slave import FMI_ATTRIBUTES, HHA, VARIABLES
     from fmu.model_description import complete_model_description
@@ -132,15 +155,21 @@ def native_model_description(guid: str) -> bytes:
         "generationTool": "hha-cosim fmu.native", "variableNamingConvention": "structured",
         "description": HHA.description, "author": HHA.author, "license": HHA.license,
     })  # fmt: skip
+    if floor:
+        root.set("modelName", FLOOR_MODEL_IDENTIFIER)
+        root.set("description", "The native FMU's FMI plumbing and variables on an empty "
+                 "plant (no work per step): the floor of hha bench")  # fmt: skip
     cs = ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": NATIVE_MODEL_IDENTIFIER, "needsExecutionTool": "false",
+        "modelIdentifier": FLOOR_MODEL_IDENTIFIER if floor else NATIVE_MODEL_IDENTIFIER,
+        "needsExecutionTool": "false",
         "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
         "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions":
         "true", "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true",
     })  # fmt: skip
     files = ET.SubElement(cs, "SourceFiles")
-    for name in [*PLANT_C_SOURCES, FMI_SOURCE]:
+    for name in [FLOOR_SOURCE] if floor else PLANT_C_SOURCES:
         ET.SubElement(files, "File", name=name)
+    ET.SubElement(files, "File", name=FMI_SOURCE)
     categories = ET.SubElement(root, "LogCategories")
     for name, text in (("logStatusWarning", "fmi2Warning"), ("logStatusDiscard", "fmi2Discard"),
                        ("logStatusError", "fmi2Error"), ("logStatusFatal", "fmi2Fatal")):
@@ -163,11 +192,11 @@ def native_model_description(guid: str) -> bytes:
                                       version=_project_version())  # fmt: skip
 
 
-def _binary_name() -> tuple[str, str]:
+def _binary_name(identifier: str) -> tuple[str, str]:
     from hha_plant.native_core import platform_tag
 
     suffix = {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
-    return platform_tag(), NATIVE_MODEL_IDENTIFIER + suffix
+    return platform_tag(), identifier + suffix
 
 
 def fmi_headers_dir() -> Path:
@@ -180,30 +209,34 @@ def fmi_headers_dir() -> Path:
     return path
 
 
-def build_native_fmu(dest: Path) -> Path:
-    """Compile and package the native FMU at ``dest`` (must end in ``.fmu``). Raises
-    ``fmu.compiler.CompilerNotFoundError`` (one line: what to install) without a C compiler."""
+def build_native_fmu(dest: Path, floor: bool = False) -> Path:
+    """Compile and package the native FMU at ``dest`` (must end in ``.fmu``); ``floor``:
+    the floor FMU ``HHA_native_floor`` instead (``fmu/c/hha_floor_step.c`` in place of the
+    plant). Raises ``fmu.compiler.CompilerNotFoundError`` (one line: what to install)
+    without a C compiler."""
     from fmu.build import _PACKAGE_DIR, _write_zip
 
     dest = Path(dest)
     if dest.suffix != ".fmu":
         raise ValueError(f"dest must be a path ending in .fmu, got {str(dest)!r}")
     dest.parent.mkdir(parents=True, exist_ok=True)
+    plant = [FLOOR_SOURCE] if floor else list(PLANT_C_SOURCES)
     sources = {name: (PLANT_C_DIR / name).read_bytes()
-               for name in [*PLANT_C_SOURCES, *PLANT_C_HEADERS]}  # fmt: skip
-    sources[FMI_SOURCE] = (_NATIVE_DIR / FMI_SOURCE).read_bytes()
-    sources[MODEL_HEADER.name] = MODEL_HEADER.read_bytes()
-    platform, binary = _binary_name()
+               for name in [*PLANT_C_SOURCES, *PLANT_C_HEADERS] if name not in (
+                   PLANT_C_SOURCES if floor else ())}  # fmt: skip
+    for name in [*([FLOOR_SOURCE] if floor else []), FMI_SOURCE, MODEL_HEADER.name]:
+        sources[name] = (_NATIVE_DIR / name).read_bytes()
+    platform, binary = _binary_name(FLOOR_MODEL_IDENTIFIER if floor else NATIVE_MODEL_IDENTIFIER)
     with tempfile.TemporaryDirectory(prefix="hha_native_build_") as tmp:
         src = Path(tmp) / "sources"
         src.mkdir()
         for name, content in sources.items():
             (src / name).write_bytes(content)
-        c_files = [src / n for n in [*PLANT_C_SOURCES, FMI_SOURCE]]
+        c_files = [src / n for n in [*plant, FMI_SOURCE]]
         library = compile_shared(c_files, Path(tmp) / binary, [src, fmi_headers_dir()])
         entries = {f"sources/{name}": content for name, content in sources.items()}
         entries[f"binaries/{platform}/{binary}"] = library.read_bytes()
-        entries["modelDescription.xml"] = native_model_description(interface_guid())
+        entries["modelDescription.xml"] = native_model_description(interface_guid(), floor)
         entries["documentation/README.md"] = (_PACKAGE_DIR / "README.md").read_bytes()
         _write_zip(entries, dest)
     return dest

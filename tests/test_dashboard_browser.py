@@ -110,6 +110,7 @@ def test_page_shows_the_3d_canvas_the_gui_and_traces(page: Page, dashboard: Dash
     page.get_by_text("Controller").first.wait_for(timeout=30000)
     page.get_by_text("tracking error e = qd - q (mm)").wait_for(timeout=30000)
     wait_until(lambda: "running" in status_text(page), what="the running status in the page")
+    assert "Plant FMU: HHA (pythonfmu, plant core c)" in status_text(page)  # which FMU runs
     # the WebGL canvas is the largest one; it must draw something (not one flat colour)
     canvases = page.locator("canvas")
     sizes = [canvases.nth(k).bounding_box() for k in range(canvases.count())]

@@ -5,8 +5,9 @@ Each measurement returns numbers (``BenchReport``); printing and JSON are separa
 Timings are wall-clock ``time.perf_counter`` over a batch of calls, repeated: the
 reported figure is the median over repeats, with min and max as the spread. Items:
 
-1. floor: a trivial pythonfmu FMU (one input, one output, ``y = 2 u``) stepped through
-   fmpy's ``FMU2Slave`` (setReal, doStep, getReal), us per step;
+1. floor: a trivial pythonfmu FMU with the HHA FMU's 3 inputs and 9 outputs and no work
+   per step, stepped through fmpy's ``FMU2Slave`` (setReal of 3, doStep, getReal of 9),
+   us per step;
 2. the HHA FMU alone under a constant thrust, us per step (default substeps), from a pose
    it holds (``G(q)`` with eq. (20) off, so no stick-slip events: a smooth RK4 step);
 3. the same plant stepped in process (``hha_plant.rk4_step``), us per step, and the FMU's
@@ -21,7 +22,17 @@ reported figure is the median over repeats, with min and max as the spread. Item
    60,001 points) over random (e, e') points;
 7. accuracy: the paper scenario's closed loop (controller held over each 1 ms) with the
    fixed-step plant against ``hha_plant.reference.reference_step`` (DOP853, rtol 1e-10,
-   events located by solve_ivp): largest position difference, per controller.
+   events located by solve_ivp): largest position difference, per controller;
+8. the native FMUs (when a C compiler is found): the native floor (``HHA_native_floor``:
+   the same FMI plumbing and 3 in / 9 out, an empty plant) and ``HHA_native`` as in
+   items 1 and 2, one ``fmi2DoStep`` of each called straight through ctypes (no fmpy
+   wrapper), and the full loops of item 5 through ``HHA_native``.
+
+Targets (``TARGETS``), each a ratio or a time from this one run: the pythonfmu HHA FMU at
+most 2x its floor, ``HHA_native`` at most 1.5x the native floor, one native ``fmi2DoStep``
+at most 3 us. The two ratios are measured in pairs (item 9: a batch of the floor, then one
+of the FMU, per repeat; the median of the per-repeat ratios), so that a machine whose load
+changes between items 1, 2 and 8 does not skew them.
 """
 
 from __future__ import annotations
@@ -46,6 +57,15 @@ from hha_plant import PAPER_INITIAL_POSITION, ArmParams, gravity_vector, rk4_ste
 
 #: The trivial slave of item 1, a test fixture shipped inside this package.
 FLOOR_SLAVE = "floor_slave.py"
+#: The HHA FMU's inputs and outputs, which both floors have too.
+INPUTS = ["tau1", "tau2", "tau3"]
+OUTPUTS = [f"{n}{i}" for n in ("q", "dq", "D") for i in (1, 2, 3)]
+#: Speed targets of issue #11: (JSON key, what, limit); each is measured in one run.
+TARGETS = (
+    ("pythonfmu_over_floor", "pythonfmu HHA FMU / pythonfmu floor (3 in, 9 out)", 2.0),
+    ("native_over_floor", "HHA_native / native floor (3 in, 9 out)", 1.5),
+    ("native_dostep_us", "one HHA_native fmi2DoStep, us", 3.0),
+)
 
 
 @dataclass(frozen=True)
@@ -92,6 +112,42 @@ class BenchSettings:
 
 
 @dataclass(frozen=True)
+class NativeBench:
+    """Item 8: the native FMUs."""
+
+    fmu: str
+    """The native HHA FMU measured (``fmu.select.describe_fmu``)."""
+    floor_us_per_step: Timing
+    """Native floor (HHA_native_floor) through fmpy: set 3, doStep, get 9, us per step."""
+    fmu_us_per_step: Timing
+    """HHA_native alone, as item 2, us per step."""
+    floor_dostep_us: Timing
+    """One fmi2DoStep of the native floor called through ctypes, us."""
+    dostep_us: Timing
+    """One fmi2DoStep of HHA_native called through ctypes, us."""
+    loop_us_per_step: dict[str, Timing]
+    """Full loop through HHA_native, us per 1 ms step."""
+    real_time_factor: dict[str, float]
+    """Simulated time / wall time of those loops."""
+
+    def to_json(self) -> dict:
+        """The ``native`` block of the JSON (medians, us)."""
+        return {
+            "fmu": self.fmu,
+            "floor_us_per_step": self.floor_us_per_step.median,
+            "fmu_us_per_step": self.fmu_us_per_step.median,
+            "floor_dostep_us": self.floor_dostep_us.median,
+            "dostep_us": self.dostep_us.median,
+            "loop_us_per_step": {k: v.median for k, v in self.loop_us_per_step.items()},
+            "real_time_factor": self.real_time_factor,
+            "spread_us": {
+                k: asdict(getattr(self, k)) for k in
+                ("floor_us_per_step", "fmu_us_per_step", "floor_dostep_us", "dostep_us")
+            },
+        }  # fmt: skip
+
+
+@dataclass(frozen=True)
 class BenchReport:
     """Everything ``hha bench`` measured, in one run on one machine."""
 
@@ -121,6 +177,25 @@ class BenchReport:
     """Largest position difference from the reference over all controllers, m."""
     position_error_by_controller_m: dict[str, float] = field(default_factory=dict)
     """The same per controller, m."""
+    fmu: str = ""
+    """The FMU of items 2 and 5 (``fmu.select.describe_fmu``)."""
+    fmu_core: str = ""
+    """The plant step that FMU runs: ``c`` or ``python`` (its ``plant_core``)."""
+    native: NativeBench | None = None
+    """Item 8, or None without a C compiler."""
+    paired_ratios: dict[str, float] = field(default_factory=dict)
+    """Item 9: FMU / its floor, median of per-repeat ratios (``TARGETS`` keys), 1."""
+
+    def targets(self) -> dict[str, dict[str, float | bool | str]]:
+        """Each target of ``TARGETS``: its value, limit and whether it is met (only those
+        that were measured)."""
+        values = dict(self.paired_ratios)
+        if self.native is not None:
+            values["native_dostep_us"] = self.native.dostep_us.median
+        return {
+            key: {"what": what, "value": values[key], "limit": limit, "met": values[key] <= limit}
+            for key, what, limit in TARGETS if key in values
+        }  # fmt: skip
 
     @property
     def fmu_overhead_ratio(self) -> float:
@@ -149,6 +224,10 @@ class BenchReport:
             "fuzzy_max_abs_diff": self.fuzzy_max_abs_diff,
             "max_position_error_m": self.max_position_error_m,
             "position_error_by_controller_m": self.position_error_by_controller_m,
+            "fmu": self.fmu,
+            "fmu_core": self.fmu_core,
+            "native": None if self.native is None else self.native.to_json(),
+            "targets": self.targets(),
             "spread_us": {
                 "floor_us_per_step": asdict(self.floor_us_per_step),
                 "fmu_us_per_step": asdict(self.fmu_us_per_step),
@@ -256,11 +335,13 @@ def _fmu_steps(slave: _Slave, u_names: list[str], u: list[float], y_names: list[
     return (time.perf_counter() - t0) / n * 1e6
 
 
-def bench_floor(cfg: BenchSettings, work: Path) -> Timing:
-    """Item 1."""
-    path = build_floor_fmu(work)
+def bench_floor(cfg: BenchSettings, path: Path) -> Timing:
+    """Item 1: the pythonfmu floor FMU at ``path``, set 3 inputs, doStep, get 9 outputs."""
     with _Slave(path) as slave:
-        return _repeat(lambda: _fmu_steps(slave, ["u"], [1.0], ["y"], cfg.steps, 1e-3), cfg.repeats)
+        return _repeat(
+            lambda: _fmu_steps(slave, INPUTS, [0.0, 0.0, 0.0], OUTPUTS, cfg.steps, 1e-3),
+            cfg.repeats,
+        )
 
 
 def _holding_thrust() -> tuple[list[float], ArmParams]:
@@ -276,14 +357,82 @@ MAX_HOLD_STEPS = 2000
 def bench_hha_fmu(path: Path, cfg: BenchSettings) -> Timing:
     """Item 2: the HHA FMU at ``path`` at its default substeps, holding the paper's q(0)."""
     tau, _ = _holding_thrust()
-    outputs = [f"{n}{i}" for n in ("q", "dq", "D") for i in (1, 2, 3)]
     steps = min(cfg.steps, MAX_HOLD_STEPS)
 
     def batch() -> float:
         with _Slave(path, {"disturbance_gain": 0.0}) as slave:
-            return _fmu_steps(slave, ["tau1", "tau2", "tau3"], tau, outputs, steps, 1e-3)
+            return _fmu_steps(slave, INPUTS, tau, OUTPUTS, steps, 1e-3)
 
     return _repeat(batch, cfg.repeats)
+
+
+def bench_dostep(path: Path, cfg: BenchSettings) -> Timing:
+    """One ``fmi2DoStep`` of the FMU at ``path`` called straight through ctypes on the
+    instance fmpy made (no fmpy wrapper around it), holding the paper's q(0), us."""
+    import ctypes
+
+    tau, _ = _holding_thrust()
+    steps = min(cfg.steps, MAX_HOLD_STEPS)
+
+    def batch() -> float:
+        with _Slave(path, {"disturbance_gain": 0.0}) as slave:
+            slave.slave.setReal([slave.vr[k] for k in INPUTS], tau)
+            do_step = slave.slave.dll.fmi2DoStep
+            do_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+            do_step.restype = ctypes.c_int
+            component = slave.slave.component
+            t0 = time.perf_counter()
+            for k in range(steps):
+                do_step(component, k * 1e-3, 1e-3, 1)
+            return (time.perf_counter() - t0) / steps * 1e6
+
+    return _repeat(batch, cfg.repeats)
+
+
+def plant_core(path: Path) -> str:
+    """``plant_core`` of a fresh instance of the FMU at ``path`` (``c`` or ``python``)."""
+    with _Slave(path) as slave:
+        return slave.slave.getString([slave.vr["plant_core"]])[0].decode()
+
+
+def bench_paired_ratio(floor: Path, fmu: Path, cfg: BenchSettings) -> float:
+    """Item 9: per repeat, a batch of ``floor`` then one of ``fmu`` (fresh instances, set
+    3, doStep, get 9, holding the paper's q(0)); the median of fmu / floor."""
+    tau, _ = _holding_thrust()
+    steps = min(cfg.steps, MAX_HOLD_STEPS)
+
+    def batch(path: Path) -> float:
+        with _Slave(path) as probe:
+            start = {"disturbance_gain": 0.0} if "disturbance_gain" in probe.vr else None
+        with _Slave(path, start) as slave:
+            return _fmu_steps(slave, INPUTS, tau, OUTPUTS, steps, 1e-3)
+
+    ratios = []
+    for _ in range(cfg.repeats):
+        base = batch(floor)
+        ratios.append(batch(fmu) / base)
+    return statistics.median(ratios)
+
+
+def bench_native(cfg: BenchSettings, work: Path, say: Callable[[str], None]) -> NativeBench | None:
+    """Item 8, or None (reported) when no C compiler is found."""
+    from fmu.compiler import CompilerNotFoundError
+    from fmu.native import build_native_fmu
+    from fmu.select import describe_fmu
+
+    try:
+        floor = build_native_fmu(work / "HHA_native_floor.fmu", floor=True)
+        native = build_native_fmu(work / "HHA_native.fmu")
+    except CompilerNotFoundError as exc:
+        say(f"8/9 native FMUs skipped: {exc}")
+        return None
+    say("8/9 native FMUs: floor, HHA_native, one doStep, full loops")
+    loop, rtf = bench_loop(native, cfg)
+    return NativeBench(
+        fmu=describe_fmu(native, with_path=False), floor_us_per_step=bench_hha_fmu(floor, cfg),
+        fmu_us_per_step=bench_hha_fmu(native, cfg), floor_dostep_us=bench_dostep(floor, cfg),
+        dostep_us=bench_dostep(native, cfg), loop_us_per_step=loop, real_time_factor=rtf,
+    )  # fmt: skip
 
 
 def bench_inprocess(cfg: BenchSettings) -> Timing:
@@ -411,29 +560,42 @@ def run_benchmark(
     cfg: BenchSettings | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> BenchReport:
-    """Run items 1-7 with the HHA FMU at ``fmu_path``; ``progress(label)`` before each."""
+    """Run items 1-9 with the HHA FMU at ``fmu_path`` (items 2, 5, 9) and the native FMUs
+    built here (items 8, 9); ``progress(label)`` before each."""
     cfg = cfg or BenchSettings()
     say = progress or (lambda _label: None)
+    from fmu.select import describe_fmu
+
     with tempfile.TemporaryDirectory() as work:
-        say("1/7 trivial FMU floor")
-        floor = bench_floor(cfg, Path(work))
-    say("2/7 HHA FMU alone")
+        say("1/9 trivial FMU floor (pythonfmu, 3 in, 9 out)")
+        floor_fmu = build_floor_fmu(Path(work))
+        floor = bench_floor(cfg, floor_fmu)
+        native = bench_native(cfg, Path(work), say)
+        say("9/9 the targets' ratios, floor and FMU in pairs")
+        paired = {"pythonfmu_over_floor": bench_paired_ratio(floor_fmu, fmu_path, cfg)}
+        if native is not None:
+            paired["native_over_floor"] = bench_paired_ratio(
+                Path(work) / "HHA_native_floor.fmu", Path(work) / "HHA_native.fmu", cfg)
+    say("2/9 HHA FMU alone")
     fmu_t = bench_hha_fmu(fmu_path, cfg)
-    say("3/7 plant in process")
+    say("3/9 plant in process")
     inproc = bench_inprocess(cfg)
-    say("4/7 controller steps")
+    say("4/9 controller steps")
     ctrl = bench_controllers(cfg)
-    say("5/7 full loops through the FMU")
+    say("5/9 full loops through the FMU")
     loop, rtf = bench_loop(fmu_path, cfg)
-    say("6/7 fuzzy scheduler vs scikit-fuzzy")
+    say("6/9 fuzzy scheduler vs scikit-fuzzy")
     fz, skf, fz_diff = bench_fuzzy(cfg)
-    say("7/7 accuracy vs DOP853 reference")
+    say("7/9 accuracy vs DOP853 reference")
     acc = bench_accuracy(cfg)
     return BenchReport(
         machine=machine_info(), settings=cfg, floor_us_per_step=floor, fmu_us_per_step=fmu_t,
         inprocess_us_per_step=inproc, controller_us=ctrl, loop_us_per_step=loop,
         real_time_factor=rtf, fuzzy_us=fz, skfuzzy_us=skf, fuzzy_max_abs_diff=fz_diff,
         max_position_error_m=max(acc.values()), position_error_by_controller_m=acc,
+        fmu=describe_fmu(fmu_path, with_path=False), fmu_core=plant_core(fmu_path),
+        native=native,
+        paired_ratios=paired,
     )  # fmt: skip
 
 
@@ -444,9 +606,10 @@ def format_report(r: BenchReport) -> str:
         f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy {m['numpy']}, "
         f"fmpy {m['fmpy']}, pythonfmu {m['pythonfmu']}",
         f"repeats: {r.settings.repeats}; timings in us: median (min .. max)",
+        f"items 2, 5: {r.fmu}",
         "",
         f"{'item':<48} {'median (min .. max)':>30}",
-        f"{'1 trivial FMU floor, per step':<48} {r.floor_us_per_step.text():>30}",
+        f"{'1 trivial FMU floor (3 in, 9 out), per step':<48} {r.floor_us_per_step.text():>30}",
         f"{'2 HHA FMU alone, per step':<48} {r.fmu_us_per_step.text():>30}",
         f"{'3 plant in process, per step':<48} {r.inprocess_us_per_step.text():>30}",
         f"{'  FMU overhead ratio (2 / 3)':<48} {r.fmu_overhead_ratio:>30.2f}",
@@ -469,7 +632,28 @@ def format_report(r: BenchReport) -> str:
     ]
     for name, err in r.position_error_by_controller_m.items():
         lines.append(f"{'7 position error vs DOP853 (m), ' + name:<48} {err:>30.2e}")
+    lines += _native_lines(r.native)
+    lines += ["", "targets (this run; the ratios from item 9: floor and FMU in pairs):"]
+    for t in r.targets().values():
+        verdict = "met" if t["met"] else "NOT met"
+        lines.append(f"  {t['what']:<52} {t['value']:8.2f} <= {t['limit']:<4} {verdict}")
     return "\n".join(lines)
+
+
+def _native_lines(n: NativeBench | None) -> list[str]:
+    if n is None:
+        return ["8 native FMUs: not measured (no C compiler)"]
+    lines = [
+        f"8 native: {n.fmu}",
+        f"{'8 native floor (3 in, 9 out), per step':<48} {n.floor_us_per_step.text():>30}",
+        f"{'8 HHA_native alone, per step':<48} {n.fmu_us_per_step.text():>30}",
+        f"{'8 native floor, one fmi2DoStep (ctypes)':<48} {n.floor_dostep_us.text():>30}",
+        f"{'8 HHA_native, one fmi2DoStep (ctypes)':<48} {n.dostep_us.text():>30}",
+    ]
+    for name, t in n.loop_us_per_step.items():
+        lines.append(f"{'8 full loop via HHA_native, ' + name + ', per step':<48} {t.text():>30}")
+        lines.append(f"{'    real-time factor':<48} {f'{n.real_time_factor[name]:.1f}x RT':>30}")
+    return lines
 
 
 def write_json(r: BenchReport, path: Path) -> Path:

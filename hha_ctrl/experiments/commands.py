@@ -13,6 +13,7 @@ import math
 import sys
 from pathlib import Path
 
+from fmu import FMU_HELP
 from fmu.select import fmu_argument
 from hha_plant.cli_args import (
     input_file,
@@ -23,7 +24,10 @@ from hha_plant.cli_args import (
 )
 
 CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")  # hha_ctrl.config.CONTROLLER_NAMES
-_FMU_HELP = "'python' (the default: the pythonfmu build, build/HHA.fmu) or an FMU file"
+_BENCH_FMU_HELP = (
+    "the HHA FMU of items 2 and 5: 'python' (default: build/HHA.fmu, whose keys the JSON "
+    "keeps), 'native' or an FMU file; the native FMUs are measured in item 8 anyway"
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -51,7 +55,7 @@ def _register_simulate(subparsers: argparse._SubParsersAction) -> None:
         "then the plant FMU",
     )  # fmt: skip
     sim.add_argument("--out", type=output_file, default=None, help="write the run as CSV here")
-    sim.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=_FMU_HELP)
+    sim.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=FMU_HELP)
     sim.add_argument(
         "--eso-bandwidths", type=positive_float, nargs=3, metavar=("W1", "W2", "W3"),
         default=None, help="ESO bandwidths w0 per joint, rad/s (default: the paper's 80 60 60)",
@@ -102,7 +106,8 @@ def _register_others(subparsers: argparse._SubParsersAction) -> None:
     bench.add_argument(
         "--json", type=output_file, default=None, help="also write the figures as JSON"
     )
-    bench.add_argument("--fmu", type=fmu_argument, default="python", metavar="FMU", help=_FMU_HELP)
+    bench.add_argument("--fmu", type=fmu_argument, default="python", metavar="FMU",
+                       help=_BENCH_FMU_HELP)  # fmt: skip
     bench.set_defaults(func=_run_bench)
 
 
@@ -113,7 +118,7 @@ def _register_figures(subparsers: argparse._SubParsersAction) -> None:
     fig.add_argument("--out", type=output_dir, default=Path("figures"), help="output directory")
     fig.add_argument("--t-end", type=positive_float, default=4.0)
     fig.add_argument("--step", type=positive_float, default=0.001)
-    fig.add_argument("--fmu", type=fmu_argument, default="python", metavar="FMU", help=_FMU_HELP)
+    fig.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=FMU_HELP)
     fig.add_argument(
         "--reading", type=nonempty, default=None, metavar="READING[/SHAPE]",
         help="FSMC-ESO's fuzzy preset of Fig. 5(c) (default: hha_ctrl.fuzzy's default, "
@@ -158,7 +163,7 @@ def _simulate_settings(args: argparse.Namespace):
 def _run_simulate(args: argparse.Namespace) -> int:
     if args.ssp is not None:
         return _run_simulate_ssp(args)
-    from fmu.select import resolve_fmu
+    from fmu.select import describe_fmu, resolve_fmu
     from hha_ctrl.config import apply_overrides
     from hha_ctrl.controllers import SlidingModeController
     from hha_ctrl.experiments.cosim import run_cosimulation
@@ -178,6 +183,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    print(f"plant FMU: {describe_fmu(fmu_path)}", flush=True)
     bar = ProgressBar(args.controller, cosim.n_steps or 0)
     try:
         result = run_cosimulation(fmu_path, controller, cosim, observer=bar)
@@ -257,7 +263,7 @@ def _run_analyze(args: argparse.Namespace) -> int:
 
 
 def _run_figures(args: argparse.Namespace) -> int:
-    from fmu.select import resolve_fmu
+    from fmu.select import describe_fmu, resolve_fmu
     from hha_ctrl.experiments.cosim import CosimConfig
     from hha_ctrl.experiments.figures import make_figures, run_paper_scenario
     from hha_ctrl.experiments.progress import ProgressBar
@@ -271,6 +277,7 @@ def _run_figures(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    print(f"plant FMU: {describe_fmu(fmu_path)}", flush=True)
     bars: list[ProgressBar] = []
 
     def factory(name: str) -> ProgressBar:

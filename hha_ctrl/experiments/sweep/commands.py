@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+from fmu import FMU_HELP
 from fmu.select import fmu_argument
 from hha_plant.cli_args import (
     input_file,
@@ -93,10 +94,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--workers", type=nonnegative_int, default=None,
         help="local worker processes (default: one per core; 0 = no Dask, in this process)",
     )  # fmt: skip
-    run.add_argument(
-        "--fmu", type=fmu_argument, default="python", metavar="FMU",
-        help="'python' (default: the pythonfmu build, build/HHA.fmu) or an FMU file",
-    )  # fmt: skip
+    run.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU",
+                     help=FMU_HELP + "; the file is shipped to the Dask workers")  # fmt: skip
     run.add_argument(
         "--plots", type=output_dir, default=None, help="write the plots to this directory"
     )
@@ -200,7 +199,7 @@ class _SweepProgress:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from fmu.select import resolve_fmu
+    from fmu.select import describe_fmu, resolve_fmu
     from hha_ctrl.experiments.sweep.run import ClusterConfig, SweepRunConfig
 
     try:
@@ -217,6 +216,7 @@ def _run(args: argparse.Namespace) -> int:
     except (ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    print(f"plant FMU: {describe_fmu(run.fmu_path)}", flush=True)
     return _run_sweep(args, spec, run)
 
 
