@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import re
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,6 +28,8 @@ from hha_ctrl.sliding import reaching_law, switching_function
 from hha_ctrl.trajectory import CallableTrajectory, SinusoidalTrajectory, paper_trajectory
 
 H = 1e-3
+#: Where a warning must not point (it is about the caller's configuration).
+LIBRARY_FILES = {"eso.py", "controllers.py", "warnings.py"}
 
 
 def SmcConfig(**kw: object) -> ControllerConfig:  # noqa: N802 (reads like the config type)
@@ -170,7 +173,9 @@ def test_validate_step_forwards_the_observer_warning_to_the_caller() -> None:
         validate_step(cfg, H)
     assert len(caught) == 1
     assert caught[0].category is UnstableObserverWarning
-    assert caught[0].filename == __file__  # points at the caller, not into the library
+    # it points at the caller, not into the library (the exact caller is this file; under
+    # mutation testing a wrapper frame sits in between, so only the library is excluded)
+    assert Path(caught[0].filename).name not in LIBRARY_FILES
 
 
 # --- ESO configuration and checks ------------------------------------------------------
@@ -227,7 +232,7 @@ def test_unstable_observer_warning_text_and_every_joint_is_checked() -> None:
         "beta1 beta2 > beta3: 2 <= 5); the estimate will diverge"
         for j in (1, 3)
     ]
-    assert all(w.filename == __file__ for w in caught)
+    assert all(Path(w.filename).name not in LIBRARY_FILES for w in caught)
 
 
 def test_discrete_instability_messages() -> None:
@@ -409,3 +414,112 @@ def test_callable_trajectory_passes_time_and_checks_each_output() -> None:
             with _raises(ValueError, f"CallableTrajectory.{name}(0.25) must return 3 finite "
                          f"numbers, got {bad!r}"):  # fmt: skip
                 CallableTrajectory(**fns).evaluate(0.25)
+
+
+# --- nominal models --------------------------------------------------------------------
+
+
+def test_mass_damper_load_model_by_hand() -> None:
+    from hha_ctrl.nominal import MassDamperLoad, measurement_problem, nominal_inverse_dynamics
+
+    model = MassDamperLoad(mass=(2.0, 3.0, 4.0), damping=(0.5, 0.0, 1.5), load=(-1.0, 2.0, 0.0))
+    tau = nominal_inverse_dynamics(model)((9.0, -9.0, 0.0), (1.0, 2.0, -2.0), (0.1, -0.2, 0.3))
+    assert tau == pytest.approx((2.0 * 0.1 + 0.5 * 1.0 - 1.0, 3.0 * -0.2 + 2.0, 4.0 * 0.3 - 3.0))
+    assert MassDamperLoad().inverse_dynamics((0, 0, 0), (5.0, 5.0, 5.0), (1.0, 2.0, 3.0)) == (
+        1.0, 2.0, 3.0,
+    )  # fmt: skip
+    assert measurement_problem(model, (9.0, -9.0, 100.0)) is None
+    assert measurement_problem(hp_params(), (0.25, 0.15, 0.09)) is None
+    assert measurement_problem(hp_params(), (0.4, 0.15, 0.09)) == (
+        "nominal arm model: q1 = 0.4 m is outside the stroke range [0.185, 0.315] m of slip "
+        "tube S1"
+    )
+    with _raises(ValueError, "MassDamperLoad.mass[1] (joint 2) must be a finite number > 0 kg, "
+                 "got 0.0"):  # fmt: skip
+        MassDamperLoad(mass=(1.0, 0.0, 1.0))
+    with _raises(ValueError, "MassDamperLoad.damping must be >= 0 N s/m, got (0.0, -0.1, 0.0)"):
+        MassDamperLoad(damping=(0.0, -0.1, 0.0))
+    with _raises(ValueError, "MassDamperLoad.damping[2] (joint 3) must be a finite number N s/m, "
+                 "got nan"):  # fmt: skip
+        MassDamperLoad(damping=(0.0, 0.0, math.nan))
+    with _raises(ValueError, "MassDamperLoad.load must have 3 entries (one per joint), got "
+                 "(1.0,)"):  # fmt: skip
+        MassDamperLoad(load=(1.0,))
+    MassDamperLoad(load=(-5.0, 0.0, 5.0))  # any sign
+    with _raises(ValueError, "unknown nominal model 'arm'; expected ArmParams or MassDamperLoad"):
+        nominal_inverse_dynamics("arm")  # type: ignore[arg-type]
+
+
+def test_controller_with_a_mass_damper_nominal_model() -> None:
+    from hha_ctrl.nominal import MassDamperLoad
+
+    model = MassDamperLoad(mass=(2.0, 3.0, 4.0), damping=(0.5, 0.0, 1.5), load=(-1.0, 2.0, 0.0))
+    c = make_controller("smc", nominal=model)
+    q, dq = (0.2, 0.1, 0.05), (0.01, 0.0, -0.02)
+    sig = c.step(0.0, q, dq)
+    s = np.array(sig.surface)
+    _, _, ad = paper_trajectory().evaluate(0.0)
+    a = np.array(ad) + 30 * np.array(sig.error_rate) + np.array([16, 21, 18]) * np.sign(s) + 5 * s
+    expected = np.array([2.0, 3.0, 4.0]) * a + np.array([0.5, 0.0, 1.5]) * dq + [-1.0, 2.0, 0.0]
+    np.testing.assert_allclose(sig.thrust, expected, rtol=1e-12)
+
+
+def hp_params():
+    from hha_plant import ArmParams
+
+    return ArmParams()
+
+
+# --- NAME=VALUE overrides ------------------------------------------------------------
+
+
+def test_overrides_set_what_they_name() -> None:
+    from hha_ctrl.config import applies, apply_overrides, default_config
+
+    smc = apply_overrides(default_config("smc"), {"K": 20, "K2": 25.0, "Lambda3": 9.0,
+                                                  "k1": 6.0, "boundary_layer": 0.2})  # fmt: skip
+    assert smc.surface_gain == (20.0, 25.0, 20.0)
+    assert smc.fixed_gain == (16.0, 21.0, 9.0)
+    assert smc.reaching_gain == (6.0, 5.0, 5.0)
+    assert smc.boundary_layer == 0.2
+    eso = apply_overrides(default_config("smc-eso"),
+                          {"eso_bandwidth": 50.0, "eso_bandwidth3": 70.0,
+                           "eso_discretization": "zoh"})  # fmt: skip
+    assert eso.observer.gains == (bandwidth_gains(50.0), bandwidth_gains(50.0),
+                                  bandwidth_gains(70.0))  # fmt: skip
+    assert eso.observer.discretization == "zoh"
+    assert apply_overrides(default_config("smc-eso"), {"eso_bandwidth1": 90.0}).observer.gains[
+        1:] == EsoConfig().gains[1:]  # fmt: skip
+    fuzzy = apply_overrides(default_config("fsmc-eso"), {"fuzzy_scale": 2.0})
+    base = default_config("fsmc-eso").fuzzy.output
+    assert fuzzy.fuzzy.output.universe == (base.universe[0] * 2, base.universe[1] * 2,
+                                           base.universe[2])  # fmt: skip
+    assert fuzzy.fuzzy.output.sets == tuple(tuple(2 * x for x in s) for s in base.sets)
+    assert fuzzy.fuzzy.output.labels == base.labels
+    assert applies("Lambda", "smc") and not applies("Lambda", "fsmc-eso")
+    assert not applies("nonsense", "smc") and applies("fuzzy_scale", "fsmc-eso")
+
+
+def test_override_refusals() -> None:
+    from hha_ctrl.config import OVERRIDES, apply_overrides, default_config
+
+    with _raises(ValueError, f"unknown parameter 'Q'; allowed: {', '.join(OVERRIDES)}"):
+        apply_overrides(default_config("smc"), {"Q": 1.0})
+    with _raises(ValueError, "Lambda does not apply to the fsmc-eso controller (only to smc, "
+                 "smc-eso)"):  # fmt: skip
+        apply_overrides(default_config("fsmc-eso"), {"Lambda": 1.0})
+    with _raises(ValueError, "overrides.K1 must be a finite number, got 'x'"):
+        apply_overrides(default_config("smc"), {"K1": "x"})
+    with _raises(ValueError, "K2: ControllerConfig.surface_gain[1] (joint 2) must be a finite "
+                 "number > 0 1/s, got -1.0"):  # fmt: skip
+        apply_overrides(default_config("smc"), {"K2": -1.0})
+    with _raises(ValueError, "eso_discretization: ControllerConfig.observer.discretization "
+                 "must be one of ('zoh', 'euler'), got 'tustin'"):  # fmt: skip
+        apply_overrides(default_config("smc-eso"), {"eso_discretization": "tustin"})
+    with _raises(ValueError, "fuzzy_scale: overrides.fuzzy_scale must be a finite number > 0, "
+                 "got 0.0"):  # fmt: skip
+        apply_overrides(default_config("fsmc-eso"), {"fuzzy_scale": 0.0})
+    odd = SmcEsoConfig(observer=EsoConfig(gains=((1.0, 2.0, 0.5), *EsoConfig().gains[1:])))
+    with _raises(ValueError, "eso_bandwidth2: the observer gains are not in bandwidth form "
+                 "(3 w0, 3 w0^2, w0^3)"):  # fmt: skip
+        apply_overrides(odd, {"eso_bandwidth2": 60.0})
