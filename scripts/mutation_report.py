@@ -1,6 +1,7 @@
 """Per-module score of the last mutation run (``scripts/mutation.sh``), from ``mutants/``.
 
-A mutant is *killed* when a selected test failed on it, or *timeout* when the tests ran
+Mutants a stopped run did not reach ("not checked") are left out of the counts. A mutant is
+*killed* when a selected test failed on it, or *timeout* when the tests ran
 more than mutmut's limit (15x the clean time: the mutant made the code loop); both count
 as detected. *survived* (the tests passed) and *no tests* (no selected test calls the
 mutated function) count against the score: score = detected / all mutants.
@@ -41,10 +42,12 @@ def table(results: dict[str, dict[str, str]]) -> str:
     ]
     totals = {"n": 0, "killed": 0, "timeout": 0, "survived": 0, "no tests": 0, "detected": 0}
     for source, statuses in results.items():
-        values = list(statuses.values())
+        values = [v for v in statuses.values() if v != "not checked"]
         row = {k: values.count(k) for k in ("killed", "timeout", "survived", "no tests")}
         detected = sum(values.count(k) for k in DETECTED)
         n = len(values)
+        if n == 0:
+            continue
         for k, v in row.items():
             totals[k] += v
         totals["n"] += n

@@ -403,9 +403,9 @@ def test_callable_trajectory_passes_time_and_checks_each_output() -> None:
     traj = CallableTrajectory(
         position=lambda t: (t, 2 * t, 3 * t),
         velocity=lambda t: (1.0, 2.0, 3.0 + t),
-        acceleration=lambda t: (0.0, 0.0, 1.0),
+        acceleration=lambda t: (0.0, 0.0, 1.0 + t),
     )
-    assert traj.evaluate(0.5) == ((0.5, 1.0, 1.5), (1.0, 2.0, 3.5), (0.0, 0.0, 1.0))
+    assert traj.evaluate(0.5) == ((0.5, 1.0, 1.5), (1.0, 2.0, 3.5), (0.0, 0.0, 1.5))
     for name in ("position", "velocity", "acceleration"):
         for bad in [(1.0, 2.0), (1.0, math.nan, 2.0), (1.0, 2.0, 3.0, 4.0)]:
             fns = {"position": lambda t: (0.1, 0.1, 0.1), "velocity": lambda t: (0.0,) * 3,
@@ -523,3 +523,28 @@ def test_override_refusals() -> None:
     with _raises(ValueError, "eso_bandwidth2: the observer gains are not in bandwidth form "
                  "(3 w0, 3 w0^2, w0^3)"):  # fmt: skip
         apply_overrides(odd, {"eso_bandwidth2": 60.0})
+
+
+def test_refusals_name_the_field() -> None:
+    """The ParameterError of a refused step or configuration names what to change."""
+    from hha_plant.validators import ParameterError
+
+    with pytest.raises(ParameterError) as info:
+        validate_step(SmcConfig(surface_gain=(30.0, 120.0, 30.0)), 0.02)
+    assert info.value.field == "step"
+    with pytest.raises(ParameterError) as info:
+        SlidingModeController("smc")  # type: ignore[arg-type]
+    assert info.value.field == "config"
+    with pytest.raises(ParameterError) as info:
+        make_controller("smc-eso", config=SmcConfig())
+    assert info.value.field == "config"
+
+
+def test_observer_object_keeps_its_config_and_step() -> None:
+    from hha_ctrl.eso import ExtendedStateObserver
+
+    cfg = EsoConfig.from_bandwidths((50.0, 70.0, 90.0), "zoh")
+    obs = ExtendedStateObserver(cfg, 2e-3)
+    assert obs.config is cfg and obs.step_size == 2e-3 and obs.state is None
+    assert [j.discretization for j in obs.joints] == ["zoh"] * 3
+    assert [j.step for j in obs.joints] == [2e-3] * 3

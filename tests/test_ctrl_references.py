@@ -186,8 +186,9 @@ def test_euler_and_zoh_observers_differ_measurably() -> None:
 
 T = np.arange(41) * 0.1  # 0 .. 4 s
 Q_POSE = (0.25, 0.15, 0.09)
-Z3_CONST = (0.5, -1.0, 2.0)
+Z3_CONST = (0.5, -1.5, 2.0)  # none of magnitude 1: a product cannot pass for a quotient
 EST_ERR = (1.0, 2.0, 0.25)  # N: |(-M0 z3) - D| on 1..4 s, alternating in sign
+RMS1 = math.sqrt((30 * 0.6e-3**2 + 0.9e-3**2) / 31)  # joint 1's RMS error over 1..4 s, m
 
 
 def _series() -> np.ndarray:
@@ -200,6 +201,7 @@ def _series() -> np.ndarray:
     e1 = np.array([0.010, 0.005, 0.0025, -0.002, 0.0015, 0.0008, 4e-4, 4e-4, 4e-4, 4e-4]
                   + [0.0] * 31)  # fmt: skip
     e1[late] = 6e-4 * alt[late]
+    e1[-1] = 9e-4  # the window's last sample (t = 4 s) differs from the others
     data["e1"], data["e2"] = e1, -2 * e1
     data["e3"][1] = 5e-4  # joint 3: starts at zero, one sample at 0.5 mm
     tau1 = np.full(len(T), 3.0)
@@ -219,8 +221,10 @@ def test_metrics_of_hand_series() -> None:
     j1, j2, j3 = joint_metrics(_series(), "hand")
     # peak |e| for t >= 0.2 s: 2.5 mm at 0.2 s (joint 2: twice), 0 on joint 3
     assert (j1.peak_error, j2.peak_error, j3.peak_error) == pytest.approx((2.5e-3, 5e-3, 0.0))
-    # RMS over 1..4 s of +-0.6 mm (joint 2: +-1.2 mm)
-    assert (j1.rms_error, j2.rms_error, j3.rms_error) == pytest.approx((6e-4, 1.2e-3, 0.0))
+    # RMS over 1..4 s (31 samples, both ends in): 30 of +-0.6 mm and 0.9 mm at 4 s (joint 2:
+    # twice)
+    rms1 = math.sqrt((30 * 0.6e-3**2 + 0.9e-3**2) / 31)
+    assert (j1.rms_error, j2.rms_error, j3.rms_error) == pytest.approx((rms1, 2 * rms1, 0.0))
     # overshoot: the largest excursion past zero opposite e(0): 2 mm (joint 2 started
     # negative and went to +4 mm); e(0) = 0 on joint 3 has no side: nan
     assert (j1.overshoot, j2.overshoot) == pytest.approx((2e-3, 4e-3))
@@ -266,8 +270,8 @@ def test_metrics_table_and_csv_of_hand_series() -> None:
         " | settling to 1 mm (s) | peak abs(tau) (N) | int tau^2 dt (N^2 s) | TV(tau)/s 1-4 s"
         " (N/s) | RMS(-M0 z3 - D) 1-4 s (N) |",
         "|---|---|---|---|---|---|---|---|---|---|",
-        "| hand | 1 | 2.500 | 0.6000 | 2.000 | 0.500 | 50.0 | 285.1 | 60 | 1.00 |",
-        "| hand | 2 | 5.000 | 1.2000 | 4.000 | - | 100.0 | 1140 | 120 | 2.00 |",
+        f"| hand | 1 | 2.500 | {RMS1 * 1e3:.4f} | 2.000 | 0.500 | 50.0 | 285.1 | 60 | 1.00 |",
+        f"| hand | 2 | 5.000 | {2 * RMS1 * 1e3:.4f} | 4.000 | - | 100.0 | 1140 | 120 | 2.00 |",
         "| hand | 3 | 0.000 | 0.0000 | - | 0.000 | 7.0 | 196 | 0 | 0.25 |",
     ]
     lines = metrics_csv(rows).splitlines()
@@ -276,8 +280,8 @@ def test_metrics_table_and_csv_of_hand_series() -> None:
         "control_energy,chattering,estimate_rms_error"
     )
     expected = [
-        (1, 2.5e-3, 6e-4, 2e-3, 0.5, 50.0, 285.1, 60.0, 1.0),
-        (2, 5e-3, 1.2e-3, 4e-3, math.nan, 100.0, 1140.4, 120.0, 2.0),
+        (1, 2.5e-3, RMS1, 2e-3, 0.5, 50.0, 285.1, 60.0, 1.0),
+        (2, 5e-3, 2 * RMS1, 4e-3, math.nan, 100.0, 1140.4, 120.0, 2.0),
         (3, 0.0, 0.0, math.nan, 0.0, 7.0, 196.0, 0.0, 0.25),
     ]
     assert len(lines) == 4 and metrics_csv(rows).endswith("\n")
@@ -318,3 +322,23 @@ def test_metric_windows_clip_to_short_runs() -> None:
     data = _series()
     data["e1"][10] = 0.05  # at exactly 1.0 s: inside the RMS window
     assert joint_metrics(data, "x")[0].rms_error > 6e-3
+
+
+def test_metric_edges() -> None:
+    """Two rows are enough; a sample exactly at 1 mm is inside the settling band; a run that
+    ends exactly at 1 s has no chattering window, one that ends at 1.5 s has one."""
+    data = _series()
+    two = joint_metrics(data[:2], "two")[0]  # 0 and 0.1 s: no peak window (t >= 0.2 s) yet
+    assert math.isnan(two.peak_error) and two.peak_thrust == 50.0
+    data["e1"][:6] = (0.002, 0.001, 0.0005, 0.0005, 0.001, 0.0005)
+    assert joint_metrics(data, "band")[0].settling_time == pytest.approx(0.1)
+    assert math.isnan(joint_metrics(_series()[:11], "1s")[0].chattering)
+    # 1.0 .. 1.5 s: five reversals of 6 N in 0.5 s
+    assert joint_metrics(_series()[:16], "1.5s")[0].chattering == pytest.approx(60.0)
+
+
+def test_csv_of_one_row() -> None:
+    from hha_ctrl.experiments.metrics import metrics_csv
+
+    rows = joint_metrics(_series(), "hand")[:1]
+    assert metrics_csv(list(rows)).splitlines()[1].startswith("hand,1,0.0025,")
