@@ -135,18 +135,37 @@ class SlidingModeController:
                 "config", f"a controller needs a ControllerConfig, got {config!r}"
             )
         validate_step(config, step)
-        self.config = config
+        self._config = config
         self.step_size = float(step)
-        self.trajectory = trajectory or paper_trajectory()
-        self.nominal = nominal or ArmParams()
-        self._inverse_dynamics = nominal_inverse_dynamics(self.nominal)
+        self._trajectory = trajectory or paper_trajectory()
+        self._nominal = nominal or ArmParams()
+        self._inverse_dynamics = nominal_inverse_dynamics(self._nominal)
         self.observer = (
             ExtendedStateObserver(config.observer, step) if config.observer is not None else None
         )
         """The ESO (explicit state ``observer.state``), or None for the plain SMC."""
         fuzzy = config.fuzzy
         self._scheduler = FuzzyScheduler(fuzzy) if fuzzy is not None else None
-        self._fixed_lambda = config.fixed_gain
+        fixed = config.fixed_gain
+        self._fixed_lambda = tuple(map(float, fixed)) if fixed is not None else None
+        # looked up once, not at every step (config, trajectory and model are fixed)
+        self._desired = self._trajectory.evaluate
+        self._gains = (config.surface_gain, config.reaching_gain, config.boundary_layer)
+
+    @property
+    def config(self) -> ControllerConfig:
+        """The gains (fixed for the controller's life: build a new one to change them)."""
+        return self._config
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """qd(t) (fixed for the controller's life)."""
+        return self._trajectory
+
+    @property
+    def nominal(self) -> NominalModel:
+        """The model the controller believes (fixed for the controller's life)."""
+        return self._nominal
 
     @property
     def name(self) -> str:
@@ -161,17 +180,14 @@ class SlidingModeController:
     def step(self, t: float, q: Vector3, dq: Vector3) -> ControlSignals:
         """Signals (thrust in N) for measured q (m), q' (m/s) at time t (s); advances the
         observer by one step."""
-        cfg = self.config
-        (qd1, qd2, qd3), (vd1, vd2, vd3), (ad1, ad2, ad3) = self.trajectory.evaluate(t)
+        (qd1, qd2, qd3), (vd1, vd2, vd3), (ad1, ad2, ad3) = self._desired(t)
         q1, q2, q3 = q
         v1, v2, v3 = dq
-        e = (qd1 - q1, qd2 - q2, qd3 - q3)
-        de = (vd1 - v1, vd2 - v2, vd3 - v3)
-        K1, K2, K3 = cfg.surface_gain
-        k1, k2, k3 = cfg.reaching_gain
-        s = (de[0] + K1 * e[0], de[1] + K2 * e[1], de[2] + K3 * e[2])
+        (K1, K2, K3), (k1, k2, k3), phi = self._gains
+        e = e1, e2, e3 = (qd1 - q1, qd2 - q2, qd3 - q3)
+        de = de1, de2, de3 = (vd1 - v1, vd2 - v2, vd3 - v3)
+        s = s1, s2, s3 = (de1 + K1 * e1, de2 + K2 * e2, de3 + K3 * e3)
         lam = self._fixed_lambda or self._scheduler.evaluate(e, de)  # type: ignore[union-attr]
-        phi = cfg.boundary_layer
         observer = self.observer
         if observer is not None:
             if observer.state is None:
@@ -181,9 +197,9 @@ class SlidingModeController:
         else:
             z3 = ZERO3
         a = (
-            ad1 + K1 * de[0] + lam[0] * switching_function(s[0], phi) + k1 * s[0] - z3[0],
-            ad2 + K2 * de[1] + lam[1] * switching_function(s[1], phi) + k2 * s[1] - z3[1],
-            ad3 + K3 * de[2] + lam[2] * switching_function(s[2], phi) + k3 * s[2] - z3[2],
+            ad1 + K1 * de1 + lam[0] * switching_function(s1, phi) + k1 * s1 - z3[0],
+            ad2 + K2 * de2 + lam[1] * switching_function(s2, phi) + k2 * s2 - z3[1],
+            ad3 + K3 * de3 + lam[2] * switching_function(s3, phi) + k3 * s3 - z3[2],
         )
         tau = self._inverse_dynamics(q, dq, a)
         if observer is not None:
@@ -192,7 +208,7 @@ class SlidingModeController:
             z2 = (state[0][1], state[1][1], state[2][1])  # type: ignore[index]
         else:
             z1 = z2 = z3 = NAN3
-        return ControlSignals((qd1, qd2, qd3), e, de, s, z1, z2, z3, tuple(lam), tau)  # type: ignore[arg-type]
+        return ControlSignals((qd1, qd2, qd3), e, de, s, z1, z2, z3, lam, tau)  # type: ignore[arg-type]
 
 
 def make_controller(

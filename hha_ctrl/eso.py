@@ -226,8 +226,19 @@ def observer_update(
     z1: float, z2: float, z3: float, y: float, v: float, observer: DiscreteObserver
 ) -> tuple[float, float, float]:
     """One step ``z[n+1] = Ad z[n] + Bd (y[n], v[n])``; y in m, v in m/s^2."""
-    (a11, a12, a13), (a21, a22, a23), (a31, a32, a33) = observer.ad
-    (b11, b12), (b21, b22), (b31, b32) = observer.bd
+    return _advance((z1, z2, z3), y, v, _flat_matrices(observer))
+
+
+def _flat_matrices(observer: DiscreteObserver) -> tuple[float, ...]:
+    """``Ad`` row by row, then ``Bd`` row by row: the 15 numbers of one joint's update."""
+    return (*observer.ad[0], *observer.ad[1], *observer.ad[2],
+            *observer.bd[0], *observer.bd[1], *observer.bd[2])  # fmt: skip
+
+
+def _advance(z: Vector3, y: float, v: float, m: tuple[float, ...]) -> Vector3:
+    """``Ad z + Bd (y, v)`` with ``m`` from :func:`_flat_matrices`."""
+    z1, z2, z3 = z
+    a11, a12, a13, a21, a22, a23, a31, a32, a33, b11, b12, b21, b22, b31, b32 = m
     return (
         a11 * z1 + a12 * z2 + a13 * z3 + b11 * y + b12 * v,
         a21 * z1 + a22 * z2 + a23 * z3 + b21 * y + b22 * v,
@@ -250,6 +261,9 @@ class ExtendedStateObserver:
         self.joints: tuple[DiscreteObserver, DiscreteObserver, DiscreteObserver] = tuple(
             discretize(g, step, config.discretization) for g in config.gains
         )  # type: ignore[assignment]
+        # the matrices flattened once: unpacking nested tuples at every step cost more
+        # than the update's arithmetic
+        self._matrices = tuple(_flat_matrices(o) for o in self.joints)
         self.state: tuple[Vector3, Vector3, Vector3] | None = None
         """Per joint (z1 m, z2 m/s, z3 m/s^2); None before the first reset."""
 
@@ -260,9 +274,9 @@ class ExtendedStateObserver:
     def update(self, y: Vector3, v: Vector3) -> None:
         """``z[n+1] = Ad z[n] + Bd (y[n], v[n])`` for each joint; y in m, v in m/s^2."""
         s0, s1, s2 = self.state  # type: ignore[misc]
-        o = self.joints
+        m0, m1, m2 = self._matrices
         self.state = (
-            observer_update(*s0, y[0], v[0], o[0]),
-            observer_update(*s1, y[1], v[1], o[1]),
-            observer_update(*s2, y[2], v[2], o[2]),
+            _advance(s0, y[0], v[0], m0),
+            _advance(s1, y[1], v[1], m1),
+            _advance(s2, y[2], v[2], m2),
         )

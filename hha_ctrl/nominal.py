@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from hha_plant import ArmParams, Vector3, check_in_stroke, inverse_dynamics
+from hha_plant import ArmParams, Vector3, check_in_stroke, inverse_dynamics_of
 from hha_plant.validators import ParameterError, vector3
 
 InverseDynamics = Callable[[Vector3, Vector3, Vector3], Vector3]
@@ -59,11 +59,15 @@ NominalModel = ArmParams | MassDamperLoad
 
 
 def nominal_inverse_dynamics(model: NominalModel) -> InverseDynamics:
-    """``(q m, dq m/s, a m/s^2) -> tau N`` of ``model`` (raises ValueError for an unknown type)."""
+    """``(q m, dq m/s, a m/s^2) -> tau N`` of ``model`` (raises ValueError for an unknown type).
+
+    For the arm it is ``hha_plant.inverse_dynamics_of(model)``: ``inverse_dynamics`` with
+    the model's coefficients and strokes looked up once, not at every controller step.
+    """
     if isinstance(model, MassDamperLoad):
         return model.inverse_dynamics
     if isinstance(model, ArmParams):
-        return lambda q, dq, a: inverse_dynamics(q, dq, a, model)
+        return inverse_dynamics_of(model)
     raise ValueError(f"unknown nominal model {model!r}; expected ArmParams or MassDamperLoad")
 
 

@@ -8,7 +8,7 @@ the result gives the usual 3x3 array.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from hha_plant import _generated_dynamics as gen
 from hha_plant.params import ArmParams, check_in_stroke
@@ -214,3 +214,35 @@ def inverse_dynamics(
         m12 * a1 + m22 * a2 + m23 * a3 + h2 + g2 + d[1],
         m13 * a1 + m23 * a2 + m33 * a3 + h3 + g3 + d[2],
     )
+
+
+def inverse_dynamics_of(p: ArmParams) -> Callable[[Vector3, Vector3, Vector3], Vector3]:
+    """``inverse_dynamics(q, dq, ddq, p)`` (disturbance off) for a fixed ``p``, as a
+    function of the motion alone, N.
+
+    The same arithmetic in the same order (without the zero disturbance's ``+ 0.0``, the
+    results are bit-identical but for the sign of an exact zero); what it saves per call
+    is the lookups of ``p``'s coefficients and stroke ranges, done once here, and the
+    general stroke check, replaced by three chained comparisons (a q outside a stroke,
+    or nan, still raises the ``ParameterError`` of :func:`check_in_stroke`). For a
+    controller that evaluates its nominal model at every step.
+    """
+    coefficients = p.coefficients
+    (lo1, hi1), (lo2, hi2), (lo3, hi3) = p.stroke_ranges
+    terms = gen.dynamics_terms
+
+    def thrust(q: Vector3, dq: Vector3, ddq: Vector3) -> Vector3:
+        q1, q2, q3 = q
+        if not (lo1 <= q1 <= hi1 and lo2 <= q2 <= hi2 and lo3 <= q3 <= hi3):
+            check_in_stroke(q, p)  # raises, naming the joint
+        m11, m12, m13, m22, m23, m33, h1, h2, h3, g1, g2, g3 = terms(
+            q1, q2, q3, dq[0], dq[1], dq[2], coefficients
+        )
+        a1, a2, a3 = ddq
+        return (
+            m11 * a1 + m12 * a2 + m13 * a3 + h1 + g1,
+            m12 * a1 + m22 * a2 + m23 * a3 + h2 + g2,
+            m13 * a1 + m23 * a2 + m33 * a3 + h3 + g3,
+        )
+
+    return thrust

@@ -16,6 +16,7 @@ from hha_ctrl.config import ControllerConfig, FixedGain, default_config
 from hha_ctrl.controllers import make_controller, validate_step
 from hha_ctrl.eso import (
     EsoConfig,
+    ExtendedStateObserver,
     UnstableObserverWarning,
     bandwidth_gains,
     discretize,
@@ -99,6 +100,21 @@ def _observe(method: str, velocity0: float, d: float, v_amplitude: float, steps:
         z = observer_update(*z, x, v, obs)
         x, xd = x + xd * H + 0.5 * (v + d) * H * H, xd + (v + d) * H
     return z, x, xd
+
+
+def test_the_observers_update_is_ad_z_plus_bd_u_per_joint():
+    # reference: numpy's matrix products on the discretized matrices of each joint
+    eso = ExtendedStateObserver(EsoConfig.from_bandwidths((80.0, 60.0, 40.0), "zoh"), H)
+    rng = np.random.default_rng(3)
+    eso.reset(tuple(rng.normal(size=3)), tuple(rng.normal(size=3)))
+    for _ in range(5):
+        y, v = tuple(rng.normal(size=3)), tuple(rng.normal(size=3))
+        before = np.array(eso.state)
+        eso.update(y, v)
+        for j, joint in enumerate(eso.joints):
+            expected = np.array(joint.ad) @ before[j] + np.array(joint.bd) @ (y[j], v[j])
+            np.testing.assert_allclose(eso.state[j], expected, rtol=1e-13, atol=1e-15)
+            assert observer_update(*before[j], y[j], v[j], joint) == eso.state[j]
 
 
 def test_euler_eso_estimates_a_constant_disturbance_exactly():

@@ -211,3 +211,21 @@ def test_bias_force_equals_christoffel_coriolis(q: tuple, dq: tuple) -> None:
     h = np.array(gen.dynamics_terms(*q, *dq, P.coefficients)[6:9])
     c_dq = np.array(hp.coriolis_matrix(q, dq, P)) @ np.array(dq)
     np.testing.assert_allclose(h, c_dq, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(c_dq).max()))
+
+
+@settings(max_examples=200, deadline=None)
+@given(q=poses(0.0), dq=velocities(), ddq=velocities())
+def test_inverse_dynamics_of_a_fixed_model_is_inverse_dynamics(q, dq, ddq) -> None:
+    # the controllers' per-step form: the same numbers, bit for bit
+    assert hp.inverse_dynamics_of(P)(q, dq, ddq) == hp.inverse_dynamics(q, dq, ddq, P)
+
+
+@pytest.mark.parametrize("joint", [0, 1, 2])
+@pytest.mark.parametrize("where", ["below", "above", "nan"])
+def test_inverse_dynamics_of_refuses_a_pose_outside_a_stroke(joint: int, where: str) -> None:
+    q = list(hp.PAPER_INITIAL_POSITION)
+    lo, hi = P.stroke_ranges[joint]
+    q[joint] = {"below": lo - 1e-9, "above": hi + 1e-9, "nan": math.nan}[where]
+    with pytest.raises(hp.ParameterError, match=f"q{joint + 1} = .* outside the stroke") as exc:
+        hp.inverse_dynamics_of(P)(tuple(q), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert exc.value.field == f"q{joint + 1}"
