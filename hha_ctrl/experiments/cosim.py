@@ -183,6 +183,88 @@ def _check_state(t: float, q: Vector3, dq: Vector3, p: ArmParams) -> str | None:
     return None
 
 
+def _logging_callbacks(log: list[str]) -> Any:
+    """FMI callbacks whose logger appends each message to ``log``."""
+    from fmpy.fmi2 import defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+
+    def logger(_env, _name, status, _category, message) -> None:
+        if status > 0:  # warnings and errors explain a refusal; OK-status news does not
+            log.append(message.decode("utf-8", "replace") if message else "")
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = defaultCallbacks.allocateMemory
+    callbacks.freeMemory = defaultCallbacks.freeMemory
+    with contextlib.suppress(Exception):
+        from fmpy.logging import addLoggerProxy
+
+        addLoggerProxy(byref(callbacks))
+    return callbacks
+
+
+def _instantiate(slave: Any, log: list[str]) -> Any:
+    """Instantiate ``slave`` with logging on (else the FMU drops the messages that explain
+    a refused step) into ``log``; returns the callbacks, which must be kept alive (the
+    FMU holds pointers into them)."""
+    callbacks = _logging_callbacks(log)
+    slave.instantiate(callbacks=callbacks, loggingOn=True)
+    return callbacks
+
+
+class FmuInstance:
+    """One extracted, instantiated HHA FMU that co-simulations use one after another.
+
+    ``CoSimulation(path, controller, config, instance=fmu_instance)`` initializes it
+    (setup, every start value of the run, initialization mode) and, on leaving, resets
+    it (``fmi2Reset``: the state right after instantiation, all start values back to
+    the FMU's defaults) instead of freeing it, so a sweep worker extracts and
+    instantiates once for all its cases. The FMU's log messages reach each run's
+    messages as with a fresh instance. A reset that fails marks it unusable
+    (:attr:`usable`): make a new one. :meth:`close` frees it and removes its files.
+    """
+
+    def __init__(self, fmu_path: Path | str, unzip_dir: Path | str | None = None) -> None:
+        """fmu_path: the FMU file; unzip_dir: an empty directory to extract it into (kept
+        on close: e.g. a worker's own directory), or None for a temporary one (removed)."""
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.path = Path(fmu_path)
+        md = read_model_description(str(self.path))
+        self._own_dir = unzip_dir is None
+        target = None if unzip_dir is None else str(unzip_dir)
+        self.unzip_dir = Path(extract(str(self.path), target))
+        self.log: list[str] = []
+        """The FMU's messages (cleared at each run's initialization)."""
+        self.slave = FMU2Slave(
+            guid=md.guid, unzipDirectory=str(self.unzip_dir),
+            modelIdentifier=md.coSimulation.modelIdentifier, instanceName="hha",
+        )  # fmt: skip
+        self._keep = _instantiate(self.slave, self.log)
+        self.usable = True
+        """False once a reset failed (the instance may be in any state)."""
+        self.runs = 0
+        """Co-simulations that used it."""
+
+    def reset(self) -> None:
+        """``fmi2Reset``; on failure :attr:`usable` becomes False."""
+        try:
+            self.slave.reset()
+        except Exception:
+            self.usable = False
+
+    def close(self) -> None:
+        """Free the instance and remove the files it extracted (idempotent)."""
+        try:
+            if self.slave is not None:
+                with contextlib.suppress(Exception):
+                    self.slave.freeInstance()
+        finally:
+            self.slave, self.usable = None, False
+            if self._own_dir:
+                shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+
 class _Fmu:
     """The fmpy side: model description, value references, ctypes arrays, lifecycle."""
 
@@ -199,10 +281,15 @@ class _Fmu:
                 "fmu_path", f"{fmu_path} is not the HHA FMU: no variable(s) {missing}"
             )
         self.md, self.path = md, fmu_path
+        self.log: list[str] = []
+        self.shared = shared = instance if isinstance(instance, FmuInstance) else None
+        if shared is not None:  # its directory, slave and log, cleared for this run
+            unzip_dir, instance, self.log = shared.unzip_dir, shared.slave, shared.log
+            self.log.clear()
+            shared.runs += 1
         self.own_dir, self.own_instance = unzip_dir is None, instance is None
         self.unzip_dir = unzip_dir
         self.slave = instance
-        self.log: list[str] = []
         self.instantiated = instance is not None
         self.initialized = False
         self._arrays()
@@ -231,30 +318,12 @@ class _Fmu:
                 guid=self.md.guid, unzipDirectory=str(self.unzip_dir),
                 modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="hha",
             )  # fmt: skip
-            # loggingOn: else the FMU drops the messages that explain a refused step
-            self.slave.instantiate(callbacks=self._callbacks(), loggingOn=True)
+            self._keep = _instantiate(self.slave, self.log)
             self.instantiated = True
         s = self.slave
         self.component = s.component
         self.get_real, self.set_real, self.do_step = s.fmi2GetReal, s.fmi2SetReal, s.fmi2DoStep
 
-    def _callbacks(self) -> Any:
-        from fmpy.fmi2 import defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-
-        def logger(_env, _name, status, _category, message) -> None:
-            if status > 0:  # warnings and errors explain a refusal; OK-status news does not
-                self.log.append(message.decode("utf-8", "replace") if message else "")
-
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        callbacks.allocateMemory = defaultCallbacks.allocateMemory
-        callbacks.freeMemory = defaultCallbacks.freeMemory
-        with contextlib.suppress(Exception):
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(byref(callbacks))
-        self._keep = callbacks  # the FMU holds pointers into it
-        return callbacks
 
     def initialize(self, config: CosimConfig, plant: PlantSettings) -> None:
         """Start values, initialization mode and out of it (ValueError if refused)."""
@@ -299,6 +368,8 @@ class _Fmu:
         finally:
             if self.instantiated and self.own_instance:
                 self.slave.freeInstance()
+            elif self.shared is not None:
+                self.shared.reset()  # back to instantiated for the next run
             elif self.instantiated:
                 with contextlib.suppress(Exception):
                     self.slave.reset()  # back to instantiated: the caller may reuse it
@@ -323,7 +394,8 @@ class CoSimulation:
         """fmu_path: the HHA FMU file (see :func:`fmu.select.resolve_fmu`); controller:
         built with the config's step; config: scenario (paper's by default); unzip_dir: an
         extracted copy of the FMU to use (kept); instance: an instantiated, not yet
-        initialized ``fmpy.fmi2.FMU2Slave`` on it (reset and kept on close); observer:
+        initialized ``fmpy.fmi2.FMU2Slave`` on it (reset and kept on close), or an
+        :class:`FmuInstance` (which brings its directory and log); observer:
         ``observer(n, t)`` after every step."""
         self.config = cfg = config or CosimConfig()
         self._check_step(controller)

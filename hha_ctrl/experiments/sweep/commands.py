@@ -240,7 +240,12 @@ def _run_sweep(args: argparse.Namespace, spec: object, run: object) -> int:
         return 130
     bar.close()
     where = f"on {outcome.workers} workers" if outcome.workers else "in this process (no Dask)"
-    rate = f"{outcome.cases_per_second:.2f} cases/s" if outcome.ran else "nothing to run"
+    rate = "nothing to run"
+    if outcome.ran:
+        rate = (
+            f"{outcome.cases_per_second:.2f} cases/s, scheduling overhead "
+            f"{1e3 * outcome.overhead_per_case:.0f} ms per case"
+        )
     print(
         f"{outcome.ran} cases run, {outcome.skipped} already done, {where}: "
         f"{outcome.run_seconds:.1f} s ({rate}; startup {outcome.startup_seconds:.1f} s)"

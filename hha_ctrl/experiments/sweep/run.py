@@ -29,6 +29,7 @@ from typing import Any
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
+from hha_ctrl.experiments.cosim import FmuInstance
 from hha_ctrl.experiments.sweep.spec import (
     PARAMETERS,
     SweepCase,
@@ -49,15 +50,18 @@ from hha_ctrl.experiments.sweep.table import (
 )
 
 
-def run_case(case: SweepCase, fmu_path: Path) -> CaseResult:
+def run_case(case: SweepCase, fmu_path: Path, instance: FmuInstance | None = None) -> CaseResult:
     """Co-simulate one case with the FMU at ``fmu_path`` and compute its metrics.
 
-    Never raises for a bad case: exceptions become ``status = "error"``.
+    instance: an :class:`~hha_ctrl.experiments.cosim.FmuInstance` of that FMU to use
+    (initialized for this case, reset after it), or None to extract and instantiate the
+    FMU for this case alone. Never raises for a bad case: exceptions become
+    ``status = "error"``.
     """
     start = time.perf_counter()
     try:
         from hha_ctrl.controllers import SlidingModeController
-        from hha_ctrl.experiments.cosim import run_cosimulation
+        from hha_ctrl.experiments.cosim import CoSimulation
         from hha_ctrl.experiments.metrics import joint_metrics
 
         with warnings.catch_warnings(record=True) as caught:
@@ -66,7 +70,8 @@ def run_case(case: SweepCase, fmu_path: Path) -> CaseResult:
             controller = SlidingModeController(
                 controller_config(case.controller, case.values, case.reading), step=case.step
             )
-            result = run_cosimulation(Path(fmu_path), controller, config)
+            with CoSimulation(Path(fmu_path), controller, config, instance=instance) as sim:
+                result = sim.run()
         notes = "; ".join(f"{w.category.__name__}: {w.message}" for w in caught)
         message = result.message + (f" [{notes}]" if notes else "")
         t_reached = float(result.data["time"][-1]) if len(result.data) else math.nan
@@ -87,6 +92,8 @@ def run_case(case: SweepCase, fmu_path: Path) -> CaseResult:
 
 #: FMU files written by :class:`FmuPlugin` in this (worker) process: SHA-256 -> path.
 _WORKER_FMUS: dict[str, Path] = {}
+#: The one instance of each FMU that this (worker) process reuses: SHA-256 -> instance.
+_WORKER_INSTANCES: dict[str, FmuInstance] = {}
 
 
 def fmu_digest(content: bytes) -> str:
@@ -119,8 +126,27 @@ class FmuPlugin(WorkerPlugin):
         _WORKER_FMUS[self.digest] = path
 
     def teardown(self, worker: Any) -> None:
-        """Forget the path (the worker's local directory is removed with the worker)."""
+        """Free this FMU's instance and forget the path (the worker's local directory is
+        removed with the worker)."""
         _WORKER_FMUS.pop(self.digest, None)
+        instance = _WORKER_INSTANCES.pop(self.digest, None)
+        if instance is not None:
+            instance.close()
+
+
+def worker_instance(digest: str, path: Path) -> FmuInstance:
+    """This process's instance of the FMU ``digest`` (at ``path``): extracted next to the
+    file and instantiated on first use, then reused by every case; a new one when the last
+    reset failed."""
+    instance = _WORKER_INSTANCES.get(digest)
+    if instance is not None and instance.usable:
+        return instance
+    if instance is not None:
+        instance.close()
+    directory = path.parent / f"{digest}-{os.getpid()}-{time.monotonic_ns()}"
+    directory.mkdir(parents=True)
+    _WORKER_INSTANCES[digest] = instance = FmuInstance(path, directory)
+    return instance
 
 
 def run_case_on_worker(case: SweepCase, digest: str) -> CaseResult:
@@ -131,7 +157,19 @@ def run_case_on_worker(case: SweepCase, digest: str) -> CaseResult:
             case, "error", f"RuntimeError: FMU {digest[:16]} is not installed on this worker",
             math.nan, None, 0.0,
         )  # fmt: skip
-    return run_case(case, path)
+    try:
+        instance = worker_instance(digest, path)
+    except Exception as exc:  # the FMU cannot be instantiated here: every case says so
+        return CaseResult(
+            case, "error", f"{type(exc).__name__}: {exc}", math.nan, None, 0.0,
+        )  # fmt: skip
+    runs = instance.runs
+    result = run_case(case, path, instance)
+    if result.status == "error" and instance.runs != runs:
+        # an exception while the FMU was in use: do not trust its state
+        _WORKER_INSTANCES.pop(digest, None)
+        instance.close()
+    return result
 
 
 
@@ -193,11 +231,25 @@ class SweepOutcome:
     """Time to start (or connect to) the cluster and install the FMU, s."""
     run_seconds: float
     """Time from the first submission to the last result, s."""
+    case_seconds: float = math.nan
+    """Sum over the cases run of their own wall time where they ran (``elapsed_s``: the
+    controller's construction, the co-simulation, the metrics), s."""
 
     @property
     def cases_per_second(self) -> float:
         """Throughput of this run (``ran / run_seconds``), 1/s."""
         return self.ran / self.run_seconds if self.run_seconds > 0 else math.nan
+
+    @property
+    def overhead_per_case(self) -> float:
+        """Scheduling overhead per case, s: the busy time the workers had
+        (``run_seconds`` x workers, 1 in this process) less the time the cases took
+        themselves, over the cases run. It holds Dask's scheduling, the transfer of each
+        case and its result, the client writing the table, and idle workers at the end
+        (nan when nothing ran)."""
+        if not self.ran or not math.isfinite(self.case_seconds):
+            return math.nan
+        return (self.run_seconds * max(self.workers, 1) - self.case_seconds) / self.ran
 
 
 ProgressCallback = Callable[[CaseResult, int, int], None]
@@ -239,6 +291,7 @@ def run_sweep(
         {*spec.parameter_names, *(c for c in old_columns if c in PARAMETERS)}
     )
     results: dict[str, dict[str, str | float]] = {str(r["case_id"]): dict(r) for r in existing}
+    case_seconds = [0.0]
     out.parent.mkdir(parents=True, exist_ok=True)
     write_results(out, columns, results.values())  # header (and any new column) up front
     startup = time.perf_counter()
@@ -250,6 +303,7 @@ def run_sweep(
         def record(result: CaseResult, n_done: int) -> None:
             row = result_row(result, digest)
             results[result.case.case_id] = row
+            case_seconds[0] += result.elapsed if math.isfinite(result.elapsed) else 0.0
             writer.writerow([_cell(row.get(c)) for c in columns])
             f.flush()
             if progress is not None:
@@ -257,8 +311,7 @@ def run_sweep(
 
         if todo and run.cluster.workers == 0 and run.cluster.scheduler is None:
             run_start = time.perf_counter()
-            for n, case in enumerate(todo, start=1):
-                record(run_case(case, fmu_path), n)
+            _run_here(todo, fmu_path, record)
         elif todo:
             workers, run_start = _run_on_dask(todo, content, run.cluster, record)
     run_seconds = time.perf_counter() - run_start
@@ -270,9 +323,24 @@ def run_sweep(
     return SweepOutcome(
         table=ResultTable(columns, tuple(ordered)), path=out, cases=len(cases), ran=len(todo),
         skipped=len(cases) - len(todo), workers=workers, startup_seconds=startup_seconds,
-        run_seconds=run_seconds,
+        run_seconds=run_seconds, case_seconds=case_seconds[0],
     )  # fmt: skip
 
+
+
+def _run_here(
+    todo: Sequence[SweepCase], fmu_path: Path, record: Callable[[CaseResult, int], None]
+) -> None:
+    """Run ``todo`` one after another in this process on one reused FMU instance."""
+    instance = FmuInstance(fmu_path)
+    try:
+        for n, case in enumerate(todo, start=1):
+            if not instance.usable:
+                instance.close()
+                instance = FmuInstance(fmu_path)
+            record(run_case(case, fmu_path, instance), n)
+    finally:
+        instance.close()
 
 
 def _run_on_dask(
