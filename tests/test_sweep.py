@@ -12,7 +12,10 @@ from hypothesis import strategies as st
 
 from hha_ctrl.experiments.sweep import (
     METRIC_COLUMNS,
+    METRIC_FIELDS,
+    PARAMETERS,
     ClusterConfig,
+    FmuPlugin,
     GridAxis,
     RandomAxis,
     SweepRunConfig,
@@ -26,6 +29,7 @@ from hha_ctrl.experiments.sweep import (
     read_results,
     result_row,
     run_case,
+    run_case_on_worker,
     run_sweep,
     summarize,
     write_results,
@@ -249,3 +253,160 @@ def test_cli_dry_run_run_and_report(hha_fmu_path: Path, tmp_path: Path, capsys) 
     assert main(["sweep", "report", str(out)]) == 0
     assert main(["sweep", "run", *common, "--grid", "mass=1"]) == 2
     assert "error:" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------- FMU reuse on a worker
+
+SHORT = 0.3  # s: long enough for the thrust peaks and the early errors to differ
+
+
+def _case(controller: str, t_end: float = SHORT, **values: float):
+    grid = tuple(GridAxis(k, (v,)) for k, v in values.items())
+    (case,) = expand_cases(SweepSpec(controllers=(controller,), grid=grid, t_end=t_end))
+    return case
+
+
+class _Worker:
+    """What FmuPlugin.setup needs of a Dask worker."""
+
+    def __init__(self, directory: Path) -> None:
+        self.local_directory = str(directory)
+
+
+def test_a_worker_reuses_one_instance_and_each_case_matches_a_fresh_run(
+    hha_fmu_path: Path, tmp_path: Path
+) -> None:
+    from hha_ctrl.experiments.sweep import run as sweep_run
+
+    plugin = FmuPlugin(hha_fmu_path.read_bytes())
+    plugin.setup(_Worker(tmp_path))
+    try:
+        # a diverging case, one with every plant setting changed, then the defaults again:
+        # the reset must leave nothing of the earlier cases behind
+        cases = [
+            _case("smc", payload_mass=DIVERGING_PAYLOAD, t_end=0.6),
+            _case("smc-eso", payload_mass=0.4, mass_scale=1.1, disturbance_gain=0.5, q1_0=0.23),
+            _case("smc-eso"),
+            _case("fsmc-eso", dq2_0=0.02),
+        ]
+        reused = [run_case_on_worker(c, plugin.digest) for c in cases]
+        instance = sweep_run._WORKER_INSTANCES[plugin.digest]
+        assert instance.runs == len(cases) and instance.usable
+    finally:
+        plugin.teardown(_Worker(tmp_path))
+    assert plugin.digest not in sweep_run._WORKER_INSTANCES
+    assert [r.status for r in reused] == ["diverged", "completed", "completed", "completed"]
+    for case, got in zip(cases, reused, strict=True):
+        fresh = run_case(case, hha_fmu_path)  # its own extraction and instance
+        row_a, row_b = result_row(got, "x"), result_row(fresh, "x")
+        row_a.pop("elapsed_s"), row_b.pop("elapsed_s")
+        _assert_rows_equal(row_a, row_b)
+
+
+def test_the_outcome_measures_the_scheduling_overhead(hha_fmu_path: Path, tmp_path: Path) -> None:
+    spec = SweepSpec(controllers=("smc",), grid=(GridAxis("payload_mass", (0.0, 0.2)),),
+                     t_end=SHORT)  # fmt: skip
+    outcome = run_sweep(spec, SweepRunConfig(out=tmp_path / "t.csv", fmu_path=hha_fmu_path,
+                                             cluster=ClusterConfig(workers=0)))  # fmt: skip
+    elapsed = sum(float(r["elapsed_s"]) for r in outcome.table.rows)
+    assert outcome.case_seconds == pytest.approx(elapsed)
+    assert 0.0 < outcome.case_seconds <= outcome.run_seconds
+    assert outcome.overhead_per_case == pytest.approx(
+        (outcome.run_seconds - elapsed) / 2, abs=1e-9
+    )
+
+
+# ------------------------------------------------------ every parameter reaches the run
+
+#: A changed value for every parameter of the registry (defaults: the paper's).
+CHANGED_VALUES = {
+    "payload_mass": 0.3, "mass_scale": 1.2, "disturbance_gain": 0.4,
+    "q1_0": 0.23, "q2_0": 0.16, "q3_0": 0.11, "dq1_0": 0.02, "dq2_0": -0.02, "dq3_0": 0.02,
+    "K": 40.0, "K1": 40.0, "K2": 40.0, "K3": 40.0,
+    "Lambda": 9.0, "Lambda1": 9.0, "Lambda2": 9.0, "Lambda3": 9.0,
+    "k": 8.0, "k1": 8.0, "k2": 8.0, "k3": 8.0,
+    "eso_bandwidth": 100.0, "eso_bandwidth1": 100.0, "eso_bandwidth2": 100.0,
+    "eso_bandwidth3": 100.0, "fuzzy_scale": 1.3, "boundary_layer": 0.05,
+}  # fmt: skip
+
+
+def test_every_registry_parameter_has_a_changed_value() -> None:
+    assert set(CHANGED_VALUES) == set(PARAMETERS)
+
+
+def _metrics(result) -> np.ndarray:
+    assert result.status == "completed", result.message
+    return np.array([[getattr(m, f) for f in METRIC_FIELDS] for m in result.metrics])
+
+
+@pytest.fixture(scope="module")
+def shared_instance(hha_fmu_path: Path):
+    from hha_ctrl.experiments.cosim import FmuInstance
+
+    instance = FmuInstance(hha_fmu_path)
+    yield instance
+    instance.close()
+
+
+@pytest.fixture(scope="module")
+def paper_metrics(hha_fmu_path: Path, shared_instance) -> dict[str, np.ndarray]:
+    return {c: _metrics(run_case(_case(c), hha_fmu_path, shared_instance))
+            for c in ("smc", "smc-eso", "fsmc-eso")}  # fmt: skip
+
+
+@pytest.mark.parametrize("name", sorted(PARAMETERS))
+def test_every_sweep_parameter_changes_the_result_of_a_case(
+    name: str, hha_fmu_path: Path, shared_instance, paper_metrics
+) -> None:
+    controller = PARAMETERS[name].controllers[0]
+    case = _case(controller, **{name: CHANGED_VALUES[name]})
+    assert case.values == {name: CHANGED_VALUES[name]}  # kept in the case
+    changed = _metrics(run_case(case, hha_fmu_path, shared_instance))
+    base = paper_metrics[controller]
+    both = np.isfinite(changed) & np.isfinite(base)
+    assert both.any() and np.any(changed[both] != base[both]), f"{name} changed nothing"
+
+
+# ------------------------------------------------------------ the summary's worst case
+
+def _table(rms: list[tuple[float, float, float]], statuses: list[str]):
+    rows = []
+    for n, (values, status) in enumerate(zip(rms, statuses, strict=True)):
+        row: dict[str, str | float] = {"case_id": f"c{n}", "controller": "smc", "status": status,
+                                       "payload_mass": float(n)}  # fmt: skip
+        for m in METRIC_FIELDS:
+            for j in (1, 2, 3):
+                row[f"{m}_{j}"] = values[j - 1] if status == "completed" else math.nan
+        rows.append(row)
+    from hha_ctrl.experiments.sweep import ResultTable, table_columns
+
+    return ResultTable(table_columns(["payload_mass"]), tuple(rows))
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.tuples(*[st.floats(0.0, 1.0) | st.just(math.nan)] * 3),
+            st.sampled_from(["completed", "completed", "diverged", "error"]),
+        ),
+        min_size=1,
+        max_size=12,
+    )
+)
+def test_the_summarys_worst_case_is_the_worst_row(rows) -> None:
+    table = _table([r[0] for r in rows], [r[1] for r in rows])
+    (summary,) = summarize(table)
+    # independent: each completed row's largest finite joint RMS error, by hand
+    row_worst = {
+        f"c{n}": max(finite)
+        for n, (values, status) in enumerate(rows)
+        if status == "completed" and (finite := [v for v in values if not math.isnan(v)])
+    }
+    if not row_worst:
+        assert summary.worst_case_id == "" and math.isnan(summary.worst_rms_error)
+        return
+    worst = max(row_worst.values())
+    assert summary.worst_rms_error == worst
+    assert row_worst[summary.worst_case_id] == worst
+    assert dict(summary.worst_parameters)["payload_mass"] == float(summary.worst_case_id[1:])

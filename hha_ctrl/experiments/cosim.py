@@ -171,6 +171,11 @@ def _stroke_model(controller: SlidingModeController) -> ArmParams:
 
 
 def _check_state(t: float, q: Vector3, dq: Vector3, p: ArmParams) -> str | None:
+    (lo1, hi1), (lo2, hi2), (lo3, hi3) = p.stroke_ranges
+    isfinite = math.isfinite
+    if (lo1 <= q[0] <= hi1 and lo2 <= q[1] <= hi2 and lo3 <= q[2] <= hi3
+            and isfinite(dq[0]) and isfinite(dq[1]) and isfinite(dq[2])):  # fmt: skip
+        return None  # the usual case in six comparisons (a nan q fails its own)
     if not all(math.isfinite(x) for x in (*q, *dq)):
         return f"plant state is not finite at t = {t:.6f} s: q = {q} m, dq = {dq} m/s"
     joint = outside_stroke(q, p.stroke_ranges)

@@ -103,7 +103,8 @@ def joint_metrics(
     window = _window(t, WINDOW[0], min(WINDOW[1], t_end))
     chat = t >= WINDOW[0] - 1e-12
     has_eso = np.isfinite(data["z31"]).any()
-    dhat = estimated_disturbance(data, nominal) if has_eso else None
+    # the estimate only where it is compared (the window), one mass matrix per row
+    dhat = estimated_disturbance(data[window], nominal) if has_eso else None
     out = []
     for i in (1, 2, 3):
         e = data[f"e{i}"]
@@ -124,7 +125,7 @@ def joint_metrics(
         )
         est = math.nan
         if dhat is not None and window.any():
-            err = dhat[window, i - 1] - data[f"D{i}"][window]
+            err = dhat[:, i - 1] - data[f"D{i}"][window]
             est = float(np.sqrt(np.mean(err**2)))
         out.append(
             JointMetrics(
