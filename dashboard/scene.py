@@ -20,6 +20,7 @@ import viser
 from hha_plant import ArmParams, drawing_points, forward_kinematics
 
 Point = tuple[float, float, float]
+Quaternion = tuple[float, float, float, float]
 
 
 @dataclass(frozen=True)
@@ -56,23 +57,26 @@ MOTORS: tuple[tuple[str, str, str], ...] = (("Q", "M1", "O"), ("O", "M2", "Q"), 
 """(point, motor name, point that gives the motor's axis direction)."""
 
 
-def segment_pose(a: Point, b: Point) -> tuple[np.ndarray, np.ndarray, float]:
-    """(midpoint m, wxyz quaternion turning +z onto a->b, length m) of a segment."""
-    pa, pb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    d = pb - pa
-    length = float(np.linalg.norm(d))
-    mid = (pa + pb) / 2
+def segment_pose(a: Point, b: Point) -> tuple[Point, Quaternion, float]:
+    """(midpoint m, wxyz quaternion turning +z onto a->b, length m) of a segment.
+
+    Plain floats: the publisher calls this about 800 times a second (two arms at the frame
+    rate), where numpy's per-call cost on 3-vectors was most of the drawing time.
+    """
+    ax, ay, az = a
+    bx, by, bz = b
+    dx, dy, dz = bx - ax, by - ay, bz - az
+    length = math.sqrt(dx * dx + dy * dy + dz * dz)
+    mid = ((ax + bx) / 2, (ay + by) / 2, (az + bz) / 2)
     if length == 0.0:
-        return mid, np.array([1.0, 0.0, 0.0, 0.0]), 0.0
-    u = d / length
-    z = np.array([0.0, 0.0, 1.0])
-    c = float(np.dot(z, u))
-    if c < -1.0 + 1e-12:
-        return mid, np.array([0.0, 1.0, 0.0, 0.0]), length
-    axis = np.cross(z, u)
-    w = 1.0 + c
-    quat = np.array([w, *axis])
-    return mid, quat / np.linalg.norm(quat), length
+        return mid, (1.0, 0.0, 0.0, 0.0), 0.0
+    ux, uy, uz = dx / length, dy / length, dz / length
+    if uz < -1.0 + 1e-12:  # pointing down: half a turn about x
+        return mid, (0.0, 1.0, 0.0, 0.0), length
+    # the half-way quaternion (1 + z.u, z x u), normalized; z x u = (-uy, ux, 0)
+    w = 1.0 + uz
+    norm = math.sqrt(w * w + uy * uy + ux * ux)
+    return mid, (w / norm, -uy / norm, ux / norm, 0.0), length
 
 
 def payload_radius(payload_mass: float) -> float:
@@ -176,6 +180,8 @@ class WristTrails:
     ) -> None:
         """params: geometry for forward_kinematics."""
         self.params = params
+        self._hand: dict[tuple[float, ...], Point] = {}
+        self._drawn: list[tuple[float, ...]] = []
         zero = np.zeros((1, 2, 3), dtype=np.float32)
         self.actual = server.scene.add_line_segments(
             f"{prefix}/actual", zero, (214, 39, 40), thickness=3.0, thickness_units="screen"
@@ -189,5 +195,19 @@ class WristTrails:
         for handle, path in ((self.actual, q_path), (self.desired, qd_path)):
             if len(path) < 2:
                 continue
-            pts = np.array([forward_kinematics(tuple(qk), self.params)["I"] for qk in path])
+            pts = np.array(self._hand_points(path))
             handle.points = np.stack([pts[:-1], pts[1:]], axis=1).astype(np.float32)
+        # keep the points of the paths just drawn: the next update shares most of them
+        self._hand = {q: self._hand[q] for q in self._drawn}
+        self._drawn = []
+
+    def _hand_points(self, path: np.ndarray) -> list[Point]:
+        """Hand point I (m) of each pose, from forward_kinematics once per distinct pose."""
+        out = []
+        for q in map(tuple, path.tolist()):
+            point = self._hand.get(q)
+            if point is None:
+                point = self._hand[q] = forward_kinematics(q, self.params)["I"]
+            out.append(point)
+            self._drawn.append(q)
+        return out

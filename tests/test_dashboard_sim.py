@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dashboard.app import run_csv
 from dashboard.observer_report import analysis_markdown
@@ -186,3 +188,32 @@ def test_a_slider_drag_does_not_rebuild_the_controller_per_update(
     interval = sim.config.apply_interval
     assert 1 <= len(builds) <= wall / interval + 2
     assert np.all(np.diff(builds) >= interval * 0.9)
+
+
+def _rotate(quat: tuple[float, float, float, float], v: np.ndarray) -> np.ndarray:
+    """v rotated by the unit quaternion (w, x, y, z), via its rotation matrix."""
+    w, x, y, z = quat
+    r = np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])  # fmt: skip
+    return r @ v
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.tuples(*[st.floats(-1.0, 1.0)] * 3),
+    st.tuples(*[st.floats(-1.0, 1.0)] * 3),
+)
+def test_a_segment_pose_turns_the_cylinder_axis_onto_the_segment(a, b) -> None:
+    from dashboard.scene import segment_pose
+
+    mid, quat, length = segment_pose(a, b)
+    d = np.subtract(b, a)
+    assert length == pytest.approx(np.linalg.norm(d), abs=1e-12)
+    np.testing.assert_allclose(mid, np.add(a, b) / 2, atol=1e-15)
+    assert np.linalg.norm(quat) == pytest.approx(1.0, abs=1e-12)
+    if length > 1e-6:
+        np.testing.assert_allclose(_rotate(quat, np.array([0.0, 0.0, 1.0])), d / length,
+                                   atol=1e-9)  # fmt: skip
