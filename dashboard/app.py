@@ -31,7 +31,7 @@ import numpy as np
 import viser
 
 from dashboard.observer_report import analysis_markdown
-from dashboard.plots import PlotConfig, TracePanel, window_metrics
+from dashboard.plots import PlotConfig, TracePanel, sampled, window_metrics
 from dashboard.scene import ArmScene, WristTrails
 from dashboard.settings import (
     DashboardSettings,
@@ -495,7 +495,9 @@ class Dashboard:
                     rows = self.sim.history.last(round(cfg.plots.window / h))
                     if len(rows) >= 2:
                         trail = rows[rows["time"] >= rows["time"][-1] - cfg.trail_length]
-                        trail = trail[:: max(1, round(0.02 / h))]
+                        # on a fixed grid of steps (not from the slice's start), so that
+                        # consecutive updates share their poses (WristTrails keeps them)
+                        trail = sampled(trail, max(1, round(0.02 / h)), h)
                         q = np.column_stack([trail[f"q{i}"] for i in (1, 2, 3)])
                         qd = np.column_stack([trail[f"qd{i}"] for i in (1, 2, 3)])
                         with self.server.atomic():

@@ -265,6 +265,7 @@ class SettingsStore:
         self._version = 0
         self._requests = _Requests()
         self._status = RunStatus()
+        self._time = self._status.time
 
     # -- settings ------------------------------------------------------------------------
     def snapshot(self) -> tuple[int, DashboardSettings]:
@@ -382,10 +383,20 @@ class SettingsStore:
     def publish(self, **changes: object) -> RunStatus:
         """Replace fields of the run status (called by the simulation thread)."""
         with self._lock:
+            if "time" in changes:
+                self._time = changes["time"]  # type: ignore[assignment]
             self._status = dataclasses.replace(self._status, **changes)
             return self._status
 
+    def progress(self, t: float) -> None:
+        """The simulated time reached, s, after every step: one attribute store, so the
+        status's ``time`` never lags the history (the other fields are published at the
+        status cadence)."""
+        self._time = t
+
     def status(self) -> RunStatus:
-        """The latest run status."""
+        """The latest run status (its ``time`` as of the latest :meth:`progress`)."""
         with self._lock:
+            if self._status.time != self._time:
+                self._status = dataclasses.replace(self._status, time=self._time)
             return self._status

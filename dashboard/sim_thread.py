@@ -294,7 +294,7 @@ class SimulationThread(threading.Thread):
         store = self.store
         now = self._clock()
         t_next = sim.time
-        self._meter.add(now, t_next - self.config.step)
+        store.progress(t_next)
         if store.shutdown_requested or store.reset_requested:
             return False
         if store.paused:
@@ -303,6 +303,7 @@ class SimulationThread(threading.Thread):
             now = self._clock()
         if now - self._last_status >= self.config.status_interval:
             self._last_status = now
+            self._meter.add(now, t_next - self.config.step)  # at this cadence: enough for it
             store.publish(
                 state=RunState.PAUSED if store.paused else RunState.RUNNING,
                 time=t_next, real_time_factor=self._meter.rate(),
@@ -340,7 +341,6 @@ class SimulationThread(threading.Thread):
     ) -> None:
         """Apply changed settings to ``sim`` from ``t_next`` (s) on, and say so."""
         self._processed_version = version
-        self._last_apply = self._clock()  # the interval runs from this build, not the step
         in_use = self._in_use
         assert in_use is not None
         new_controller = None
@@ -368,6 +368,10 @@ class SimulationThread(threading.Thread):
             sim.set_plant(plant)
             changes["plant"] = plant
         self.store.publish(**changes)
+        # the interval runs from the end of this application (not from the step, nor from
+        # its start): two builds are then at least apply_interval apart, however long one
+        # build or a descheduled thread takes
+        self._last_apply = self._clock()
 
 
 _CONTROL_FIELDS = (

@@ -59,6 +59,16 @@ def test_rows_follow_the_step_grid_and_match_the_controller(sim: SimulationThrea
     assert sim.store.status().controller == "smc-eso"
 
 
+def test_the_status_time_never_lags_the_history(sim: SimulationThread) -> None:
+    # the status is read after the history: it must be at least as far (the time of the
+    # step after the latest row, or that row's while the thread is between the two)
+    wait_until(lambda: sim.history.count > 10)
+    for _ in range(200):
+        latest = float(sim.history.latest()["time"])
+        assert sim.store.status().time >= latest - 1e-12
+        time.sleep(0.001)
+
+
 def test_a_gain_change_reaches_the_running_controller(sim: SimulationThread) -> None:
     store = sim.store
     store.set_joint("eso_switching_gain", 0, 12.5)
@@ -215,5 +225,6 @@ def test_a_segment_pose_turns_the_cylinder_axis_onto_the_segment(a, b) -> None:
     np.testing.assert_allclose(mid, np.add(a, b) / 2, atol=1e-15)
     assert np.linalg.norm(quat) == pytest.approx(1.0, abs=1e-12)
     if length > 1e-6:
+        # within 1e-12 of straight down the half turn about x is used: off by <= 1.5e-6 rad
         np.testing.assert_allclose(_rotate(quat, np.array([0.0, 0.0, 1.0])), d / length,
-                                   atol=1e-9)  # fmt: skip
+                                   atol=2e-6)  # fmt: skip
