@@ -329,7 +329,6 @@ class _Fmu:
         self.component = s.component
         self.get_real, self.set_real, self.do_step = s.fmi2GetReal, s.fmi2SetReal, s.fmi2DoStep
 
-
     def initialize(self, config: CosimConfig, plant: PlantSettings) -> None:
         """Start values, initialization mode and out of it (ValueError if refused)."""
         from fmpy.fmi1 import FMICallException
