@@ -410,3 +410,27 @@ def test_the_summarys_worst_case_is_the_worst_row(rows) -> None:
     assert summary.worst_rms_error == worst
     assert row_worst[summary.worst_case_id] == worst
     assert dict(summary.worst_parameters)["payload_mass"] == float(summary.worst_case_id[1:])
+
+
+@pytest.mark.parametrize("runs", [0, 1])
+def test_an_instance_closes_cleanly_unused_or_after_a_run(hha_fmu_path: Path, runs: int) -> None:
+    # in a child process: a crash in fmi2FreeInstance would take the test run with it
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from hha_ctrl.controllers import make_controller\n"
+        "from hha_ctrl.experiments.cosim import CoSimulation, CosimConfig, FmuInstance\n"
+        "fmu = sys.argv[1]\n"
+        "instance = FmuInstance(fmu)\n"
+        f"for _ in range({runs}):\n"
+        "    with CoSimulation(fmu, make_controller('smc'), CosimConfig(t_end=0.01),\n"
+        "                      instance=instance) as sim:\n"
+        "        sim.run()\n"
+        "instance.close()\n"
+        "print('closed')\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code, str(hha_fmu_path)],
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert done.returncode == 0 and done.stdout.strip() == "closed", done.stderr[-2000:]

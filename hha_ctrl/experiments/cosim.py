@@ -259,9 +259,20 @@ class FmuInstance:
             self.usable = False
 
     def close(self) -> None:
-        """Free the instance and remove the files it extracted (idempotent)."""
+        """Free the instance and remove the files it extracted (idempotent).
+
+        It is freed from the terminated state: a pythonfmu FMU instantiated with logging
+        on crashes the process in ``fmi2FreeInstance`` right after instantiation or
+        ``fmi2Reset`` (pythonfmu 0.7.0), and that is the state every run leaves it in; so
+        it is initialized with its defaults and terminated first.
+        """
         try:
             if self.slave is not None:
+                with contextlib.suppress(Exception):
+                    self.slave.setupExperiment(startTime=0.0)
+                    self.slave.enterInitializationMode()
+                    self.slave.exitInitializationMode()
+                    self.slave.terminate()
                 with contextlib.suppress(Exception):
                     self.slave.freeInstance()
         finally:
