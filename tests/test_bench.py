@@ -37,7 +37,24 @@ def test_bench_quick_writes_every_documented_figure(tmp_path: Path, capsys) -> N
         assert math.isfinite(native[key]) and native[key] > 0, key
     for key in ("loop_us_per_step", "real_time_factor"):
         assert set(native[key]) == CONTROLLERS, key
+    per_loop = {f"{k}.{c}" for k in ("loop_over_floor", "real_time_factor", "native_loop_us")
+                for c in CONTROLLERS}  # fmt: skip
     assert set(data["targets"]) == {"pythonfmu_over_floor", "native_over_floor",
-                                    "native_dostep_us"}  # fmt: skip
+                                    "native_dostep_us", "sweep_cases_per_s", *per_loop}  # fmt: skip
     for target in data["targets"].values():
-        assert target["met"] == (target["value"] <= target["limit"])
+        value, limit = target["value"], target["limit"]
+        assert target["met"] == (value <= limit if target["sense"] == "<=" else value >= limit)
+    # issue #12: the sweep on two workers, with the load average beside it
+    sweep = data["sweep"]
+    assert sweep["workers"] == 2 and sweep["cases"] == 3 and sweep["completed"] == 3
+    assert math.isfinite(sweep["cases_per_s"]) and sweep["cases_per_s"] > 0
+    assert math.isfinite(sweep["load_avg"]) and sweep["load_avg"] >= 0
+    assert sweep["mean_case_s"] > 0 and math.isfinite(sweep["overhead_per_case_s"])
+    # every missed loop or sweep target comes with a profile whose parts add up to its run
+    profiled = {"loop_over_floor", "real_time_factor", "native_loop_us", "sweep_cases_per_s"}
+    missed = [k for k, t in data["targets"].items() if not t["met"] and k.split(".")[0] in profiled]
+    assert bool(data["profiles"]) == bool(missed)
+    for profile in data["profiles"]:
+        assert sum(profile["parts_s"].values()) <= profile["total_s"] * 1.001
+        assert sum(profile["parts_s"].values()) >= profile["total_s"] * 0.9
+    assert ("where the time went" in printed) == bool(data["profiles"])

@@ -26,17 +26,26 @@ reported figure is the median over repeats, with min and max as the spread. Item
 8. the native FMUs (when a C compiler is found): the native floor (``HHA_native_floor``:
    the same FMI plumbing and 3 in / 9 out, an empty plant) and ``HHA_native`` as in
    items 1 and 2, one ``fmi2DoStep`` of each called straight through ctypes (no fmpy
-   wrapper), and the full loops of item 5 through ``HHA_native``.
+   wrapper), and the full loops of item 5 through ``HHA_native``;
+10. a sweep of the paper scenario (:mod:`hha_ctrl.experiments.sweep.throughput`) on a
+   local 2-worker Dask cluster, through ``HHA_native`` when it was built (else the FMU of
+   items 2 and 5): cases per second, the scheduling overhead per case, and the machine's
+   1-minute load average beside them.
 
 Targets (``TARGETS``), each a ratio or a time from this one run: the pythonfmu HHA FMU at
 most 2x its floor, ``HHA_native`` at most 1.5x the native floor, one native ``fmi2DoStep``
 at most 3 us. The two ratios are measured in pairs (item 9: a batch of the floor, then one
 of the FMU, per repeat; the median of the per-repeat ratios), so that a machine whose load
-changes between items 1, 2 and 8 does not skew them.
+changes between items 1, 2 and 8 does not skew them. Issue #12: each controller's full
+loop through the FMU of item 5 at most 6x the floor and at least 20x real time, through
+``HHA_native`` at most 35 us per step; the sweep of item 10 at least 10 cases/s. For
+every missed target of a loop or of the sweep the report carries a profile of that loop
+or of one sweep case (:mod:`hha_ctrl.experiments.profile`): where the time went.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import platform
@@ -53,6 +62,8 @@ import numpy as np
 from hha_ctrl.config import CONTROLLER_NAMES
 from hha_ctrl.controllers import make_controller
 from hha_ctrl.experiments.cosim import CosimConfig, simulate
+from hha_ctrl.experiments.profile import Profile, case_profile, loop_profile
+from hha_ctrl.experiments.sweep.throughput import SweepThroughput, measure_throughput
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams, gravity_vector, rk4_step
 
 #: The trivial slave of item 1, a test fixture shipped inside this package.
@@ -60,11 +71,22 @@ FLOOR_SLAVE = "floor_slave.py"
 #: The HHA FMU's inputs and outputs, which both floors have too.
 INPUTS = ["tau1", "tau2", "tau3"]
 OUTPUTS = [f"{n}{i}" for n in ("q", "dq", "D") for i in (1, 2, 3)]
-#: Speed targets of issue #11: (JSON key, what, limit); each is measured in one run.
+#: Speed targets (JSON key, what, limit, "<=" or ">="); each is measured in one run.
+#: Issue #11: the FMUs against their floors; issue #12: loops, real time, the sweep.
 TARGETS = (
-    ("pythonfmu_over_floor", "pythonfmu HHA FMU / pythonfmu floor (3 in, 9 out)", 2.0),
-    ("native_over_floor", "HHA_native / native floor (3 in, 9 out)", 1.5),
-    ("native_dostep_us", "one HHA_native fmi2DoStep, us", 3.0),
+    ("pythonfmu_over_floor", "pythonfmu HHA FMU / pythonfmu floor (3 in, 9 out)", 2.0, "<="),
+    ("native_over_floor", "HHA_native / native floor (3 in, 9 out)", 1.5, "<="),
+    ("native_dostep_us", "one HHA_native fmi2DoStep, us", 3.0, "<="),
+    *(
+        target
+        for name in CONTROLLER_NAMES
+        for target in (
+            (f"loop_over_floor.{name}", f"{name} loop via the FMU / floor", 6.0, "<="),
+            (f"real_time_factor.{name}", f"{name} loop via the FMU, x real time", 20.0, ">="),
+            (f"native_loop_us.{name}", f"{name} loop via HHA_native, us per step", 35.0, "<="),
+        )
+    ),
+    ("sweep_cases_per_s", "paper-scenario sweep on 2 workers, cases/s", 10.0, ">="),
 )
 
 
@@ -102,12 +124,20 @@ class BenchSettings:
     per joint each)."""
     accuracy_t_end: float = 4.0
     """Simulated time of the accuracy runs, s."""
+    sweep_cases: int = 42
+    """Cases of the sweep of item 9 (0: item 9 is not run)."""
+    sweep_t_end: float = 4.0
+    """Simulated time of each sweep case, s."""
+    profile_t_end: float = 4.0
+    """Simulated time of a profiled loop (missed targets; the loops' own length, so that
+    setup and steps weigh as in the timing), s."""
 
     @classmethod
     def quick(cls) -> BenchSettings:
         return cls(
             steps=500, repeats=2, loop_t_end=0.2, fuzzy_evaluations=100, fuzzy_points=100,
-            fuzzy_check_points=5, accuracy_t_end=0.2,
+            fuzzy_check_points=5, accuracy_t_end=0.2, sweep_cases=3, sweep_t_end=0.2,
+            profile_t_end=0.1,
         )  # fmt: skip
 
 
@@ -185,16 +215,37 @@ class BenchReport:
     """Item 8, or None without a C compiler."""
     paired_ratios: dict[str, float] = field(default_factory=dict)
     """Item 9: FMU / its floor, median of per-repeat ratios (``TARGETS`` keys), 1."""
+    sweep: SweepThroughput | None = None
+    """Item 10, or None when it was not run."""
+    sweep_fmu: str = ""
+    """The FMU of item 10 (``fmu.select.describe_fmu``)."""
+    profiles: tuple[Profile, ...] = ()
+    """Where the time went, for each missed target of a loop or of the sweep."""
+
+    def target_values(self) -> dict[str, float]:
+        """The measured value of every target of ``TARGETS`` that was measured."""
+        floor = self.floor_us_per_step.median
+        values: dict[str, float] = dict(self.paired_ratios)
+        for name, t in self.loop_us_per_step.items():
+            values[f"loop_over_floor.{name}"] = t.median / floor
+            values[f"real_time_factor.{name}"] = self.real_time_factor[name]
+        if self.native is not None:
+            n = self.native
+            values["native_dostep_us"] = n.dostep_us.median
+            for name, t in n.loop_us_per_step.items():
+                values[f"native_loop_us.{name}"] = t.median
+        if self.sweep is not None:
+            values["sweep_cases_per_s"] = self.sweep.cases_per_s
+        return values
 
     def targets(self) -> dict[str, dict[str, float | bool | str]]:
-        """Each target of ``TARGETS``: its value, limit and whether it is met (only those
-        that were measured)."""
-        values = dict(self.paired_ratios)
-        if self.native is not None:
-            values["native_dostep_us"] = self.native.dostep_us.median
+        """Each target of ``TARGETS``: its value, limit, sense and whether it is met (only
+        those that were measured)."""
+        values = self.target_values()
         return {
-            key: {"what": what, "value": values[key], "limit": limit, "met": values[key] <= limit}
-            for key, what, limit in TARGETS if key in values
+            key: {"what": what, "value": values[key], "limit": limit, "sense": sense,
+                  "met": values[key] <= limit if sense == "<=" else values[key] >= limit}
+            for key, what, limit, sense in TARGETS if key in values
         }  # fmt: skip
 
     @property
@@ -228,6 +279,12 @@ class BenchReport:
             "fmu_core": self.fmu_core,
             "native": None if self.native is None else self.native.to_json(),
             "targets": self.targets(),
+            "sweep": None if self.sweep is None else {**self.sweep.to_json(),
+                                                      "fmu": self.sweep_fmu},
+            "profiles": [
+                {"what": p.what, "total_s": p.total_s, "parts_s": dict(p.parts)}
+                for p in self.profiles
+            ],
             "spread_us": {
                 "floor_us_per_step": asdict(self.floor_us_per_step),
                 "fmu_us_per_step": asdict(self.fmu_us_per_step),
@@ -560,43 +617,80 @@ def run_benchmark(
     cfg: BenchSettings | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> BenchReport:
-    """Run items 1-9 with the HHA FMU at ``fmu_path`` (items 2, 5, 9) and the native FMUs
-    built here (items 8, 9); ``progress(label)`` before each."""
+    """Run items 1-10 with the HHA FMU at ``fmu_path`` (items 2, 5, 9) and the native FMUs
+    built here (items 8, 9, 10), then profile what missed its target; ``progress(label)``
+    before each."""
     cfg = cfg or BenchSettings()
     say = progress or (lambda _label: None)
     from fmu.select import describe_fmu
 
-    with tempfile.TemporaryDirectory() as work:
-        say("1/9 trivial FMU floor (pythonfmu, 3 in, 9 out)")
-        floor_fmu = build_floor_fmu(Path(work))
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        say("1/10 trivial FMU floor (pythonfmu, 3 in, 9 out)")
+        floor_fmu = build_floor_fmu(work)
         floor = bench_floor(cfg, floor_fmu)
-        native = bench_native(cfg, Path(work), say)
-        say("9/9 the targets' ratios, floor and FMU in pairs")
+        native = bench_native(cfg, work, say)
+        native_path = work / "HHA_native.fmu" if native is not None else None
+        say("9/10 the targets' ratios, floor and FMU in pairs")
         paired = {"pythonfmu_over_floor": bench_paired_ratio(floor_fmu, fmu_path, cfg)}
         if native is not None:
             paired["native_over_floor"] = bench_paired_ratio(
-                Path(work) / "HHA_native_floor.fmu", Path(work) / "HHA_native.fmu", cfg)
-    say("2/9 HHA FMU alone")
-    fmu_t = bench_hha_fmu(fmu_path, cfg)
-    say("3/9 plant in process")
-    inproc = bench_inprocess(cfg)
-    say("4/9 controller steps")
-    ctrl = bench_controllers(cfg)
-    say("5/9 full loops through the FMU")
-    loop, rtf = bench_loop(fmu_path, cfg)
-    say("6/9 fuzzy scheduler vs scikit-fuzzy")
-    fz, skf, fz_diff = bench_fuzzy(cfg)
-    say("7/9 accuracy vs DOP853 reference")
-    acc = bench_accuracy(cfg)
-    return BenchReport(
-        machine=machine_info(), settings=cfg, floor_us_per_step=floor, fmu_us_per_step=fmu_t,
-        inprocess_us_per_step=inproc, controller_us=ctrl, loop_us_per_step=loop,
-        real_time_factor=rtf, fuzzy_us=fz, skfuzzy_us=skf, fuzzy_max_abs_diff=fz_diff,
-        max_position_error_m=max(acc.values()), position_error_by_controller_m=acc,
-        fmu=describe_fmu(fmu_path, with_path=False), fmu_core=plant_core(fmu_path),
-        native=native,
-        paired_ratios=paired,
-    )  # fmt: skip
+                work / "HHA_native_floor.fmu", work / "HHA_native.fmu", cfg)
+        say("2/10 HHA FMU alone")
+        fmu_t = bench_hha_fmu(fmu_path, cfg)
+        say("3/10 plant in process")
+        inproc = bench_inprocess(cfg)
+        say("4/10 controller steps")
+        ctrl = bench_controllers(cfg)
+        say("5/10 full loops through the FMU")
+        loop, rtf = bench_loop(fmu_path, cfg)
+        say("6/10 fuzzy scheduler vs scikit-fuzzy")
+        fz, skf, fz_diff = bench_fuzzy(cfg)
+        say("7/10 accuracy vs DOP853 reference")
+        acc = bench_accuracy(cfg)
+        sweep_path = native_path or Path(fmu_path)
+        sweep_fmu = describe_fmu(sweep_path, with_path=False)
+        sweep = None
+        if cfg.sweep_cases > 0:
+            say(f"10/10 sweep of the paper scenario on 2 workers ({sweep_fmu})")
+            sweep = measure_throughput(sweep_path, cfg.sweep_cases, 2, cfg.sweep_t_end)
+        report = BenchReport(
+            machine=machine_info(), settings=cfg, floor_us_per_step=floor,
+            fmu_us_per_step=fmu_t, inprocess_us_per_step=inproc, controller_us=ctrl,
+            loop_us_per_step=loop, real_time_factor=rtf, fuzzy_us=fz, skfuzzy_us=skf,
+            fuzzy_max_abs_diff=fz_diff, max_position_error_m=max(acc.values()),
+            position_error_by_controller_m=acc, fmu=describe_fmu(fmu_path, with_path=False),
+            fmu_core=plant_core(fmu_path), native=native, paired_ratios=paired, sweep=sweep,
+            sweep_fmu=sweep_fmu,
+        )  # fmt: skip
+        profiles = missed_target_profiles(report, Path(fmu_path), native_path, sweep_path, say)
+    return dataclasses.replace(report, profiles=profiles)
+
+
+def missed_target_profiles(
+    report: BenchReport,
+    fmu_path: Path,
+    native_path: Path | None,
+    sweep_path: Path,
+    say: Callable[[str], None],
+) -> tuple[Profile, ...]:
+    """A profile of every loop (per FMU and controller) and of one sweep case whose target
+    ``report`` misses: where the time went."""
+    missed = {k for k, t in report.targets().items() if not t["met"]}
+    t_end = min(report.settings.profile_t_end, report.settings.loop_t_end)
+    out = []
+    for name in CONTROLLER_NAMES:
+        if {f"loop_over_floor.{name}", f"real_time_factor.{name}"} & missed:
+            say(f"profile: {name} loop via the FMU (missed target)")
+            out.append(loop_profile(fmu_path, name, t_end))
+        if f"native_loop_us.{name}" in missed and native_path is not None:
+            say(f"profile: {name} loop via HHA_native (missed target)")
+            p = loop_profile(native_path, name, t_end)
+            out.append(dataclasses.replace(p, what=p.what + " via HHA_native"))
+    if "sweep_cases_per_s" in missed:
+        say("profile: one sweep case (missed target)")
+        out.append(case_profile(sweep_path, "fsmc-eso", report.settings.sweep_t_end))
+    return tuple(out)
 
 
 def format_report(r: BenchReport) -> str:
@@ -633,11 +727,31 @@ def format_report(r: BenchReport) -> str:
     for name, err in r.position_error_by_controller_m.items():
         lines.append(f"{'7 position error vs DOP853 (m), ' + name:<48} {err:>30.2e}")
     lines += _native_lines(r.native)
+    lines += _sweep_lines(r)
     lines += ["", "targets (this run; the ratios from item 9: floor and FMU in pairs):"]
     for t in r.targets().values():
         verdict = "met" if t["met"] else "NOT met"
-        lines.append(f"  {t['what']:<52} {t['value']:8.2f} <= {t['limit']:<4} {verdict}")
+        lines.append(
+            f"  {t['what']:<52} {t['value']:8.2f} {t['sense']} {t['limit']:<4} {verdict}"
+        )
+    for p in r.profiles:
+        lines += ["", p.text()]
     return "\n".join(lines)
+
+
+def _sweep_lines(r: BenchReport) -> list[str]:
+    w = r.sweep
+    if w is None:
+        return ["10 sweep: not run"]
+    return [
+        f"10 sweep: {w.cases} cases of the paper scenario ({w.completed} completed) on "
+        f"{w.workers} workers, {r.sweep_fmu}",
+        f"{'10 sweep, cases per second':<48} {w.cases_per_s:>30.2f}",
+        f"{'    mean case where it ran (s)':<48} {w.mean_case_s:>30.3f}",
+        f"{'    scheduling overhead per case (s)':<48} {w.overhead_per_case_s:>30.3f}",
+        f"{'    cluster start (s, not in the rate)':<48} {w.startup_s:>30.1f}",
+        f"{'    1-minute load average after it':<48} {w.load_avg:>30.2f}",
+    ]
 
 
 def _native_lines(n: NativeBench | None) -> list[str]:
