@@ -6,7 +6,7 @@ the browser tests do), lets it run, and prints the simulated seconds per wall-cl
 second over the measured span, the CPU each thread of this process used, and the
 machine's load average (the machine may be shared: the rate means little without it).
 
-    .venv/bin/python scripts/dashboard_speed.py [--fmu python|PATH]
+    .venv/bin/python scripts/dashboard_speed.py [--fmu python|native|PATH]
         [--controller fsmc-eso] [--seconds 10] [--no-browser]
 """
 
@@ -103,7 +103,7 @@ def main() -> None:
     from fmu.select import resolve_fmu
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--fmu", default="python", help="python (the default) or an FMU file")
+    parser.add_argument("--fmu", default="python", help="python, native or an FMU file")
     parser.add_argument("--controller", default="fsmc-eso", choices=("smc", "smc-eso", "fsmc-eso"))
     parser.add_argument("--seconds", type=float, default=10.0, help="measured span, wall s")
     parser.add_argument("--no-browser", action="store_true", help="measure without a browser")
