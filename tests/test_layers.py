@@ -29,12 +29,6 @@ LAYERS: dict[str, int] = {
 CONTROL_LAW_FORBIDDEN = ("fmpy", "fmu", "dashboard", "hha_ctrl.experiments")
 MAX_FUNCTION_LINES = 60
 GENERATED = {Path("hha_plant/_generated_dynamics.py")}
-#: Not yet split, with the reason; this set may only shrink (the test below checks that
-#: every entry still has a long function, so a split file must leave the set).
-NOT_YET_SPLIT = {
-    Path("scripts/derive_dynamics.py"): "the generator is being extended to emit C; its "
-    "derive() and _emit() are split together with that change",
-}
 
 
 def layer_of(module: str) -> tuple[str, int] | None:
@@ -117,13 +111,8 @@ def long_functions(path: Path) -> list[str]:
 
 
 def test_no_function_is_longer_than_60_lines() -> None:
-    long = [
-        f for p in python_files() if p.relative_to(ROOT) not in NOT_YET_SPLIT
-        for f in long_functions(p)
-    ]  # fmt: skip
+    long = [f for p in python_files() for f in long_functions(p)]
     assert not long, "functions over 60 lines: " + ", ".join(long)
-    for path in NOT_YET_SPLIT:
-        assert long_functions(ROOT / path), f"{path} meets the limit now: remove it from the set"
 
 
 def test_the_checks_catch_a_violation() -> None:
