@@ -452,13 +452,13 @@ class FuzzyScheduler:
         self._error_lookup = _InputLookup(cfg.error)
         self._rate_lookup = _InputLookup(cfg.rate)
         self._sampled: _SampledCentroid | None = None
-        self._partition: _PartitionCentroid | None = None
+        self._closed_form: _ClosedForm | None = None
         self._fast: _FastExact | None = None
         if cfg.defuzzification == "discretized":
             self._sampled = _SampledCentroid(cfg.output)
         else:
-            self._partition = _PartitionCentroid.build(cfg.output)
-            self._fast = _FastExact.build(cfg, self._rule_index, self._partition)
+            self._closed_form = _closed_form(cfg.output)
+            self._fast = _FastExact.build(cfg, self._rule_index, self._closed_form)
 
     def activations(self, e: float, de: float) -> list[float]:
         """Activation (0..1) of each output set for one joint: e in m, de in m/s."""
@@ -482,8 +482,8 @@ class FuzzyScheduler:
         cuts = [self.activations(a, b) for a, b in zip(e, de, strict=True)]
         if self._sampled is not None:
             moments = self._sampled.moments(cuts)
-        elif self._partition is not None:
-            moments = [self._partition.moments(c) for c in cuts]
+        elif self._closed_form is not None:
+            moments = [self._closed_form.moments(c) for c in cuts]
         else:
             sets, (lo, hi, _) = self.config.output.sets, self.config.output.universe
             moments = [_layer_cake_moments(c, sets, lo, hi) for c in cuts]
@@ -525,6 +525,8 @@ class _PartitionCentroid:
         peaks = [s[1] for s in sets]
         self.gap = [q - p for p, q in itertools.pairwise(peaks)]
         self.gap_moment = [(p + 0.5 * g) * g for p, g in zip(peaks[:-1], self.gap, strict=True)]
+        self._own = list(zip(self.width, self.p_coef, self.q_coef, strict=True))
+        self._pair = list(zip(self.gap, self.gap_moment, strict=True))
 
     @classmethod
     def build(cls, output: OutputVariable) -> _PartitionCentroid | None:
@@ -550,62 +552,9 @@ class _PartitionCentroid:
                 mom -= self.gap_moment[k] * t
         return mom, area
 
-
-class _FastExact:
-    """The exact mode's hot path: uniform input partitions, partitioned output.
-
-    Fuzzification by index arithmetic (peak spacing ``step``): x at u = (x - min)/step
-    lies between the sets i = floor(u) and i + 1 with degrees 1 - t and t, t = u - i, so
-    exactly the 2 x 2 rules of one FAM block fire."""
-
-    def __init__(
-        self, error: tuple[float, float, float, int], rate: tuple[float, float, float, int],
-        rules: tuple[tuple[int, ...], ...], partition: _PartitionCentroid, n_terms: int,
-    ) -> None:  # fmt: skip
-        self._e = error
-        self._r = rate
-        self._n = n_terms
-        self._blocks = [
-            [
-                (rules[j][i], rules[j][i + 1], rules[j + 1][i], rules[j + 1][i + 1])
-                for i in range(error[3] + 1)
-            ]
-            for j in range(rate[3] + 1)
-        ]
-        self._ranges = [[(min(b), max(b) + 1) for b in row] for row in self._blocks]
-        p = partition
-        self._own = list(zip(p.width, p.p_coef, p.q_coef, strict=True))
-        self._pair = list(zip(p.gap, p.gap_moment, strict=True))
-
-    @classmethod
-    def build(
-        cls, cfg: FuzzySchedulerConfig, rules: tuple[tuple[int, ...], ...],
-        partition: _PartitionCentroid | None,
-    ) -> _FastExact | None:  # fmt: skip
-        """The hot path if the configuration allows it, else None."""
-        error, rate = _uniform_partition(cfg.error), _uniform_partition(cfg.rate)
-        if partition is None or error is None or rate is None:
-            return None
-        return cls(error, rate, rules, partition, len(cfg.output.sets))
-
-    def joint(self, e: float, de: float) -> float:
-        """lambda (m/s^2) of one joint from e (m) and e' (m/s)."""
-        i, t = _cell(e, self._e)
-        j, v = _cell(de, self._r)
-        k00, k01, k10, k11 = self._blocks[j][i]
-        kmin, kmax = self._ranges[j][i]
-        te, tr = 1.0 - t, 1.0 - v
-        h = [0.0] * self._n
-        h[k00] = tr if tr < te else te
-        m = tr if tr < t else t
-        if m > h[k01]:
-            h[k01] = m
-        m = v if v < te else te
-        if m > h[k10]:
-            h[k10] = m
-        m = v if v < t else t
-        if m > h[k11]:
-            h[k11] = m
+    def block_moments(self, h: Sequence[float], kmin: int, kmax: int) -> tuple[float, float]:
+        """:meth:`moments` for cuts that one 2 x 2 block of rules gives (nonzero only for
+        kmin <= k < kmax; at most one above 1/2), without the m >= 1/2 branch."""
         area = mom = 0.0
         own = self._own
         for k in range(kmin, kmax):
@@ -626,6 +575,202 @@ class _FastExact:
                 gap, gm = pair[k]
                 area -= gap * g
                 mom -= gm * g
+        return mom, area
+
+
+class _TranslateCentroid:
+    """Closed-form centroid for output sets that are translates of one triangle (the
+    ``equal`` shapes): set k is ``(p_k - wl, p_k, p_k + wr)`` with peaks p_k strictly
+    increasing and the same widths wl, wr > 0 for every set; the universe [lo, hi] cuts
+    the aggregate (only the integration range changes).
+
+    Set k cut at h_k is the trapezoid f_k(x) = min(h_k, T(x - p_k)), T the tent that rises
+    with slope 1/wl from -wl to 0 and falls with slope -1/wr to wr. All rising edges are
+    parallel, and so are all falling edges; this makes the upper envelope E = max_k f_k a
+    sequence of pieces of single trapezoids:
+
+    * Single crossing. For fired sets i < j, d = p_j - p_i > 0, there is a point c_ij with
+      f_i >= f_j on x <= c_ij and f_j >= f_i on x >= c_ij. The tents cross where i's
+      falling edge meets j's rising edge, at x_ij = p_i + wr d / (wl + wr), height
+      y_ij = 1 - d / (wl + wr) (left of x_ij i's tent is the higher, right of it j's; for
+      y_ij <= 0 the tents do not overlap and x_ij lies where both are 0). The cuts move the
+      change to where one edge reaches the other set's cut:
+
+        c_ij = x_ij                  if y_ij <= min(h_i, h_j),
+        c_ij = p_j - wl (1 - h_i)    else if h_i <= h_j  (j's rising edge meets i's top),
+        c_ij = p_i + wr (1 - h_j)    else                (i's falling edge meets j's top).
+
+    * Upper envelope. Pairwise single crossing in index order means the set that attains E
+      has a non-decreasing index along x (as for the upper envelope of lines): sweep the
+      fired sets in order with a stack of winners; a new set j removes the top winner b
+      (with predecessor a) while c_bj <= c_ab (then f_b <= max(f_a, f_j) everywhere), and
+      is pushed with its crossing c_bj (the newest set always wins just left of its right
+      foot, where the others are 0). Winner t is E on [c_t, c_t+1] (c_0 = -inf,
+      c_m = +inf), cut to [lo, hi].
+    * Integration. There E is winner t's trapezoid: a rising edge, the top and a falling
+      edge, each cut to the piece; a line segment from (x0, y0) to (x1, y1) has area
+      (x1 - x0)(y0 + y1)/2 and first moment (x1 - x0)(x0 (2 y0 + y1) + x1 (y0 + 2 y1))/6,
+      exactly.
+
+    Pure Python on floats: at most 4 sets fire (one 2 x 2 block of rules), so the stack
+    has at most 4 entries.
+    """
+
+    def __init__(self, peaks: Sequence[float], wl: float, wr: float, lo: float, hi: float) -> None:
+        self.peaks = tuple(float(p) for p in peaks)
+        """p_k, m/s^2."""
+        self.wl, self.wr, self.lo, self.hi = wl, wr, lo, hi
+        """Rising and falling widths, universe ends, m/s^2."""
+        self._crossing = (wl, wr, 1.0 / (wl + wr), wr / (wl + wr))
+        self._geometry = (lo, hi, wl, wr, 1.0 / wl, 1.0 / wr)
+
+    @classmethod
+    def build(cls, output: OutputVariable) -> _TranslateCentroid | None:
+        """The translate centroid if ``output``'s sets are translates of one triangle (widths
+        equal to round-off, 1e-14 of the largest coordinate), else None."""
+        s = output.sets
+        lo, hi, _ = output.universe
+        wl, wr = s[0][1] - s[0][0], s[0][2] - s[0][1]
+        tol = 1e-14 * max(hi - lo, *(abs(v) for t in s for v in t))
+        same = all(abs(b - a - wl) <= tol and abs(c - b - wr) <= tol for a, b, c in s)
+        rising = all(p[1] < q[1] for p, q in itertools.pairwise(s))
+        if not (same and rising and wl > 0.0 and wr > 0.0):
+            return None
+        return cls([t[1] for t in s], wl, wr, lo, hi)
+
+    def moments(self, cuts: Sequence[float]) -> tuple[float, float]:
+        """(moment m^2/s^4, area m/s^2) of the aggregate of sets cut at ``cuts``."""
+        return self.block_moments(cuts, 0, len(cuts))
+
+    def block_moments(self, h: Sequence[float], kmin: int, kmax: int) -> tuple[float, float]:
+        """(moment, area) of the aggregate of the sets kmin <= k < kmax cut at ``h[k]``."""
+        peaks = self.peaks
+        wl, wr, inv_sum, x_share = self._crossing
+        winners: list[tuple[float, float, float]] = []  # (peak, cut, where it takes over)
+        for k in range(kmin, kmax):
+            hj = h[k]
+            if hj > 0.0:
+                pj = peaks[k]
+                x = -math.inf
+                while winners:  # the bottom one takes over at -inf: the stack never empties
+                    pi, hi_, xi = winners[-1]
+                    d = pj - pi
+                    y = 1.0 - d * inv_sum  # the tents' crossing height y_ij
+                    if y <= hi_ and y <= hj:
+                        x = pi + x_share * d  # x_ij
+                    elif hi_ <= hj:
+                        x = pj - wl * (1.0 - hi_)  # j's rising edge at i's cut
+                    else:
+                        x = pi + wr * (1.0 - hj)  # i's falling edge at j's cut
+                    if x > xi:
+                        break
+                    winners.pop()  # c_bj <= c_ab: b is never above both neighbours
+                winners.append((pj, hj, x))
+        return self._integrate(winners)
+
+    def _integrate(self, winners: list[tuple[float, float, float]]) -> tuple[float, float]:
+        """(moment, area) of E: winner t's trapezoid from its takeover point to the next
+        winner's, cut to [lo, hi], one linear piece after the other."""
+        lo, hi, wl, wr, inv_wl, inv_wr = self._geometry
+        area2 = mom6 = 0.0  # twice the area, six times the moment
+        n = len(winners)
+        for t in range(n):
+            p, h, u = winners[t]
+            v = winners[t + 1][2] if t + 1 < n else hi
+            u = lo if u < lo else u
+            v = hi if v > hi else v
+            a = p - wl  # left foot; the top is [b1, b2]
+            b1 = a + wl * h
+            if u < a:
+                u = a
+            if u < b1 and u < v:  # rising edge y = s / wl, s = x - a
+                x1 = v if v < b1 else b1
+                s0, s1 = u - a, x1 - a
+                q = s1 * s1 - s0 * s0
+                area2 += q * inv_wl
+                mom6 += (3.0 * a * q + 2.0 * (s1 * s1 * s1 - s0 * s0 * s0)) * inv_wl
+                u = x1
+            c = p + wr  # right foot
+            b2 = c - wr * h
+            if u < b2 and u < v:  # top y = h
+                x1 = v if v < b2 else b2
+                area2 += 2.0 * h * (x1 - u)
+                mom6 += 3.0 * h * (x1 * x1 - u * u)
+                u = x1
+            if v > c:
+                v = c
+            if u < v:  # falling edge y = s / wr, s = c - x (here u >= b2)
+                s0, s1 = c - u, c - v
+                q = s0 * s0 - s1 * s1
+                area2 += q * inv_wr
+                mom6 += (3.0 * c * q - 2.0 * (s0 * s0 * s0 - s1 * s1 * s1)) * inv_wr
+        return mom6 / 6.0, 0.5 * area2
+
+
+#: The closed-form centroids the exact mode has besides the layer cake.
+_ClosedForm = _PartitionCentroid | _TranslateCentroid
+
+
+def _closed_form(output: OutputVariable) -> _ClosedForm | None:
+    """The closed-form centroid for ``output``'s sets, or None (then: the layer cake)."""
+    return _PartitionCentroid.build(output) or _TranslateCentroid.build(output)
+
+
+class _FastExact:
+    """The exact mode's hot path: uniform input partitions, a closed-form output centroid.
+
+    Fuzzification by index arithmetic (peak spacing ``step``): x at u = (x - min)/step
+    lies between the sets i = floor(u) and i + 1 with degrees 1 - t and t, t = u - i, so
+    exactly the 2 x 2 rules of one FAM block fire; the centroid's ``block_moments`` then
+    looks only at the output sets that block names."""
+
+    def __init__(
+        self, error: tuple[float, float, float, int], rate: tuple[float, float, float, int],
+        rules: tuple[tuple[int, ...], ...], centroid: _ClosedForm, n_terms: int,
+    ) -> None:  # fmt: skip
+        self._e = error
+        self._r = rate
+        self._n = n_terms
+        self._blocks = [
+            [
+                (rules[j][i], rules[j][i + 1], rules[j + 1][i], rules[j + 1][i + 1])
+                for i in range(error[3] + 1)
+            ]
+            for j in range(rate[3] + 1)
+        ]
+        self._ranges = [[(min(b), max(b) + 1) for b in row] for row in self._blocks]
+        self._block_moments = centroid.block_moments
+
+    @classmethod
+    def build(
+        cls, cfg: FuzzySchedulerConfig, rules: tuple[tuple[int, ...], ...],
+        centroid: _ClosedForm | None,
+    ) -> _FastExact | None:  # fmt: skip
+        """The hot path if the configuration allows it, else None."""
+        error, rate = _uniform_partition(cfg.error), _uniform_partition(cfg.rate)
+        if centroid is None or error is None or rate is None:
+            return None
+        return cls(error, rate, rules, centroid, len(cfg.output.sets))
+
+    def joint(self, e: float, de: float) -> float:
+        """lambda (m/s^2) of one joint from e (m) and e' (m/s)."""
+        i, t = _cell(e, self._e)
+        j, v = _cell(de, self._r)
+        k00, k01, k10, k11 = self._blocks[j][i]
+        kmin, kmax = self._ranges[j][i]
+        te, tr = 1.0 - t, 1.0 - v
+        h = [0.0] * self._n
+        h[k00] = tr if tr < te else te
+        m = tr if tr < t else t
+        if m > h[k01]:
+            h[k01] = m
+        m = v if v < te else te
+        if m > h[k10]:
+            h[k10] = m
+        m = v if v < t else t
+        if m > h[k11]:
+            h[k11] = m
+        mom, area = self._block_moments(h, kmin, kmax)
         return mom / area
 
 

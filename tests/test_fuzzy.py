@@ -23,6 +23,7 @@ from hha_ctrl.fuzzy import (
     OutputVariable,
     _layer_cake_moments,
     _PartitionCentroid,
+    _TranslateCentroid,
     default_output,
     reading_names,
     reading_output,
@@ -239,16 +240,87 @@ def test_exact_mode_matches_scikit_fuzzy_on_the_fine_universe(preset, e, de):
     assert ours == pytest.approx(_skfuzzy(*preset, "fine", e, de), rel=1e-6)
 
 
-@settings(max_examples=200, deadline=None)
-@given(st.sampled_from(reading_names()), st.floats(-0.04, 0.04), st.floats(-2.2, 2.2))
-def test_partition_closed_form_equals_the_layer_cake(reading, e, de):
-    """The hot path (neighbour shapes) and the general layer-cake formula (which the equal
-    shapes use) agree."""
-    cfg = FuzzySchedulerConfig.from_reading(reading, "neighbour")
+@pytest.mark.parametrize("preset", PRESETS, ids="/".join)
+@settings(max_examples=150, deadline=None)
+@given(*_inputs)
+@example(e=0.004, de=-0.78)  # three sets fire; the crossings of both "edge meets top" kinds
+@example(e=0.03, de=0.0)  # one set, the last one, cut by the universe's end
+def test_closed_form_centroid_equals_the_layer_cake(preset, e, de):
+    """Every preset takes a closed-form hot path (the neighbour shapes the partition's, the
+    equal shapes the translates' upper envelope); both agree with the general layer-cake
+    formula, which integrates over the levels instead of along lambda."""
+    cfg = FuzzySchedulerConfig.from_reading(*preset)
     sched = FuzzyScheduler(cfg)
+    assert sched._fast is not None, "no hot path for this preset"
     lo, hi, _ = cfg.output.universe
     moment, area = _layer_cake_moments(sched.activations(e, de), cfg.output.sets, lo, hi)
     assert sched.evaluate((e,), (de,))[0] == pytest.approx(moment / area, rel=1e-12)
+
+
+@pytest.mark.parametrize("reading", reading_names())
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.just(0.0) | st.floats(1e-12, 1.0), min_size=7, max_size=7))
+def test_translate_moments_equal_the_layer_cake_for_any_cuts(reading, cuts):
+    """Any activations (up to all seven sets, several above 1/2, so also the crossing of two
+    edges below both cuts, which one 2 x 2 block of rules hardly ever gives): the upper
+    envelope of the equal shapes equals the layer-cake formula."""
+    output = reading_output(reading, "equal")
+    lo, hi, _ = output.universe
+    if max(cuts) == 0.0:
+        cuts[3] = 0.5
+    moment, area = _TranslateCentroid.build(output).moments(cuts)
+    ref_moment, ref_area = _layer_cake_moments(cuts, output.sets, lo, hi)
+    assert area == pytest.approx(ref_area, rel=1e-12)
+    assert moment / area == pytest.approx(ref_moment / ref_area, rel=1e-12)
+
+
+_widths = st.floats(0.05, 20.0)
+
+
+@settings(max_examples=400, deadline=None)
+@given(
+    st.lists(st.floats(0.0, 100.0), min_size=1, max_size=7, unique=True),
+    _widths,
+    _widths,
+    st.floats(-30.0, 60.0),
+    st.floats(10.0, 60.0),
+    st.randoms(),
+)
+def test_translate_moments_for_any_geometry(peaks, wl, wr, lo, span, rng):
+    """Translates of any triangle (asymmetric, gaps between the tents, tops beyond the
+    universe's ends) and any cuts: the same as the layer cake whenever the aggregate has an
+    area on the universe."""
+    peaks = sorted(peaks)
+    hi = lo + span
+    sets = [(p - wl, p, p + wr) for p in peaks]
+    cuts = [rng.choice((0.0, rng.uniform(1e-9, 1.0), 1.0)) for _ in peaks]
+    ref_moment, ref_area = _layer_cake_moments(cuts, sets, lo, hi)
+    moment, area = _TranslateCentroid(peaks, wl, wr, lo, hi).moments(cuts)
+    scale = (wl + wr) * span  # the largest area possible
+    assert area == pytest.approx(ref_area, rel=1e-12, abs=1e-13 * scale)
+    if ref_area > 1e-9 * scale:
+        assert moment / area == pytest.approx(ref_moment / ref_area, rel=1e-12)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_hand_computed_point_tens_equal(mode):
+    """tens/equal (half-width 10) at the hand-computed point's activations VS 0.3, S 0.6,
+    M 0.4: VS (-2, 8, 18) is 0.2 at the universe's start 0 and reaches its cut at 1;
+    S (4, 14, 24) rises through 0.3 at 14 - 10 (1 - 0.3) = 7 (VS is still at its cut),
+    reaches 0.6 at 10, leaves it at 18 and falls to M's cut 0.4 at 14 + 10 * 0.6 = 20;
+    M (10, 20, 30) stays at 0.4 until 26 and is 0 at 30."""
+    sched = FuzzyScheduler(FuzzySchedulerConfig.from_reading("tens", "equal", mode))
+    assert sched.activations(0.004, -0.78) == pytest.approx([0, 0.3, 0.6, 0.4, 0, 0, 0])
+    vertices = [(0, 0.2), (1, 0.3), (7, 0.3), (10, 0.6), (18, 0.6), (20, 0.4), (26, 0.4),
+                (30, 0)]  # fmt: skip
+    area = moment = 0.0
+    for (x1, y1), (x2, y2) in itertools.pairwise(vertices):
+        area += (x2 - x1) * (y1 + y2) / 2
+        moment += (x2 - x1) / 6 * (x1 * (2 * y1 + y2) + x2 * (y1 + 2 * y2))
+    # area = 0.25 + 1.8 + 1.35 + 4.8 + 1.0 + 2.4 + 0.8
+    assert area == pytest.approx(12.4, abs=1e-12)
+    # every vertex is a sample of the 601-point universe: the discretized mode is exact here
+    assert sched.evaluate((0.004,), (-0.78,))[0] == pytest.approx(moment / area, rel=1e-12)
 
 
 @settings(max_examples=300, deadline=None)
