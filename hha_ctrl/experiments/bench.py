@@ -15,9 +15,10 @@ reported figure is the median over repeats, with min and max as the spread. Item
 4. each controller's ``step`` alone, us;
 5. the full loop through the FMU, the paper's 4 s scenario at 1 ms, per controller: us per
    step and real-time factor (simulated time / wall time);
-6. the fuzzy scheduler for three joints (the exact centroid, the default) against
-   scikit-fuzzy's ControlSystemSimulation of the paper's sets and rules (three scalar
-   evaluations on its own 601-point universe), us, the ratio, and the largest output
+6. the fuzzy scheduler for three joints (the default preset, ``DEFAULT_READING`` /
+   ``DEFAULT_SHAPE``, named in the report, and the exact centroid) against scikit-fuzzy's
+   ControlSystemSimulation of the paper's sets and rules (three scalar evaluations on the
+   preset's own sampled universe), us, the ratio, and the largest output
    difference from scikit-fuzzy on the fine universe (``fuzzy_reference.fine_points``,
    60,001 points) over random (e, e') points;
 7. accuracy: the paper scenario's closed loop (controller held over each 1 ms) with the
@@ -64,6 +65,7 @@ from hha_ctrl.controllers import make_controller
 from hha_ctrl.experiments.cosim import CosimConfig, simulate
 from hha_ctrl.experiments.profile import Profile, case_profile, loop_profile
 from hha_ctrl.experiments.sweep.throughput import SweepThroughput, measure_throughput
+from hha_ctrl.fuzzy import DEFAULT_READING, DEFAULT_SHAPE
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams, gravity_vector, rk4_step
 
 #: The trivial slave of item 1, a test fixture shipped inside this package.
@@ -719,7 +721,8 @@ def format_report(r: BenchReport) -> str:
             f"{f'{r.real_time_factor[name]:.1f}x RT, {ratio:.1f}x floor':>30}"
         )
     lines += [
-        f"{'6 fuzzy, ours, 3 joints':<48} {r.fuzzy_us.text():>30}",
+        f"{f'6 fuzzy, ours ({DEFAULT_READING}/{DEFAULT_SHAPE}), 3 joints':<48} "
+        f"{r.fuzzy_us.text():>30}",
         f"{'6 fuzzy, scikit-fuzzy, 3 joints':<48} {r.skfuzzy_us.text():>30}",
         f"{'    speed ratio':<48} {r.skfuzzy_us.median / r.fuzzy_us.median:>29.0f}x",
         f"{'    largest output difference (m/s^2)':<48} {r.fuzzy_max_abs_diff:>30.2e}",
