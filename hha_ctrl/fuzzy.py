@@ -17,8 +17,10 @@ Mamdani inference as scikit-fuzzy's ``ControlSystemSimulation`` does it:
      sets that fire; no sampled universe. With a partition (every set's feet at its
      neighbours' peaks) the aggregate between two neighbouring peaks is
      ``max(min(c_k, 1 - t), min(c_k+1, t))`` and area and moment are sums of the clipped
-     triangles' minus their pairwise overlaps (:class:`_PartitionCentroid`); with any other
-     ordered triangles the layer-cake formula is used (:func:`_layer_cake_centroid`).
+     triangles' minus their pairwise overlaps (:class:`_PartitionCentroid`); with translates
+     of one triangle (the ``equal`` shapes) it is the upper envelope of the clipped sets,
+     swept once and integrated piece by piece (:class:`_TranslateCentroid`); with any other
+     ordered triangles the layer-cake formula is used (:func:`_layer_cake_moments`).
    * ``"discretized"``: scikit-fuzzy's arithmetic on the sampled universe
      ``linspace(min, max, n)``: the sampled sets are clipped and max-aggregated, the
      universe is refined with the points where each set's interpolated membership equals
@@ -38,8 +40,8 @@ claims scorecard (``hha claims``): ``split-m2`` with ``equal`` sets, VVS..VVB at
 1.4, 2, 50, 60, 70 m/s^2 on [0, 80], each of half-width 48 m/s^2. Every output set lies on
 lambda > 0, so lambda > 0 always (the Lyapunov argument of Section 3.3 needs it).
 
-The exact mode's hot path (uniform input partitions and a partitioned output, which all
-the ``neighbour`` readings are) is pure Python on floats: at most 2 x 2 rules fire per
+The exact mode's hot path (uniform input partitions and a partitioned or translated
+output, which every preset is) is pure Python on floats: at most 2 x 2 rules fire per
 joint and the centroid needs only the sets they name.
 """
 
