@@ -245,16 +245,21 @@ def test_exact_mode_matches_scikit_fuzzy_on_the_fine_universe(preset, e, de):
 @given(*_inputs)
 @example(e=0.004, de=-0.78)  # three sets fire; the crossings of both "edge meets top" kinds
 @example(e=0.03, de=0.0)  # one set, the last one, cut by the universe's end
+@example(e=1e-14, de=1.78125)  # split-m50/neighbour: lambda = 0.37, round-off 1e-12 m/s^2
 def test_closed_form_centroid_equals_the_layer_cake(preset, e, de):
     """Every preset takes a closed-form hot path (the neighbour shapes the partition's, the
     equal shapes the translates' upper envelope); both agree with the general layer-cake
-    formula, which integrates over the levels instead of along lambda."""
+    formula, which integrates over the levels instead of along lambda. Tolerance 1e-12
+    relative plus 1e-13 of the universe's end: the partition's sums subtract overlaps of
+    size up to the universe's end, so a small lambda on a wide universe (lambda = 0.37 on
+    split-m50/neighbour's [0, 80]) keeps about 1e-12 m/s^2 of round-off."""
     cfg = FuzzySchedulerConfig.from_reading(*preset)
     sched = FuzzyScheduler(cfg)
     assert sched._fast is not None, "no hot path for this preset"
     lo, hi, _ = cfg.output.universe
     moment, area = _layer_cake_moments(sched.activations(e, de), cfg.output.sets, lo, hi)
-    assert sched.evaluate((e,), (de,))[0] == pytest.approx(moment / area, rel=1e-12)
+    lam = sched.evaluate((e,), (de,))[0]
+    assert lam == pytest.approx(moment / area, rel=1e-12, abs=1e-13 * hi)
 
 
 @pytest.mark.parametrize("reading", reading_names())
