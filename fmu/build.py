@@ -215,7 +215,7 @@ def _finalize(raw: Path, variables: Sequence[Any], dest: Path) -> None:
         digest.update(name.encode() + b"\0" + hashlib.sha256(content).digest())
     guid = "{" + str(uuid.uuid5(_GUID_NAMESPACE, digest.hexdigest())) + "}"
     entries[xml_name] = draft.replace(placeholder.encode(), guid.encode())
-    _write_zip(entries, dest)
+    write_zip(entries, dest)
 
 
 def _forget_staged_modules(stage: Path) -> None:
@@ -248,7 +248,9 @@ def _generation_date() -> str | None:
     return datetime.fromtimestamp(int(epoch), tz=UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
 
 
-def _write_zip(entries: dict[str, bytes], dest: Path) -> None:
+def write_zip(entries: dict[str, bytes], dest: Path) -> None:
+    """Write ``entries`` (name -> bytes) as a reproducible zip (sorted names, fixed date,
+    mode 644) to ``dest``, atomically through a temporary file beside it."""
     tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
     try:
         with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:

@@ -214,7 +214,7 @@ def build_native_fmu(dest: Path, floor: bool = False) -> Path:
     the floor FMU ``HHA_native_floor`` instead (``fmu/c/hha_floor_step.c`` in place of the
     plant). Raises ``fmu.compiler.CompilerNotFoundError`` (one line: what to install)
     without a C compiler."""
-    from fmu.build import _PACKAGE_DIR, _write_zip
+    from fmu.build import _PACKAGE_DIR, write_zip
 
     dest = Path(dest)
     if dest.suffix != ".fmu":
@@ -238,7 +238,7 @@ def build_native_fmu(dest: Path, floor: bool = False) -> Path:
         entries[f"binaries/{platform}/{binary}"] = library.read_bytes()
         entries["modelDescription.xml"] = native_model_description(interface_guid(), floor)
         entries["documentation/README.md"] = (_PACKAGE_DIR / "README.md").read_bytes()
-        _write_zip(entries, dest)
+        write_zip(entries, dest)
     return dest
 
 

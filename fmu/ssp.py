@@ -18,12 +18,11 @@ The SSD validates against the SSP 1.0 schema that fmpy ships (``fmpy/ssp/schema`
 
 from __future__ import annotations
 
-import os
 import xml.etree.ElementTree as ET
-import zipfile
 from pathlib import Path
 from typing import Any
 
+from fmu.build import write_zip
 from fmu.model_description import UNIT_EXPONENTS
 from fmu.table_slave import Variable
 
@@ -37,7 +36,6 @@ _NS = {
 }
 for _prefix, _uri in _NS.items():
     ET.register_namespace(_prefix, _uri)
-_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 _J = (1, 2, 3)
 _FMU_TYPE = "application/x-fmu-sharedlibrary"
 
@@ -263,15 +261,5 @@ def build_ssp(
         f"resources/{plant_id}.fmu": Path(fmus[1]).read_bytes(),
     }
     dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
-    try:
-        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-            for name in sorted(entries):
-                info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-                info.compress_type = zipfile.ZIP_DEFLATED
-                info.external_attr = 0o644 << 16
-                zf.writestr(info, entries[name])
-        os.replace(tmp, dest)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_zip(entries, dest)
     return dest
