@@ -17,7 +17,7 @@ import signal
 import sys
 import threading
 from collections.abc import Iterator, Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 import dashboard.commands
 import fmu.commands
@@ -41,7 +41,12 @@ class OneLineParser(argparse.ArgumentParser):
     """An ``ArgumentParser`` whose errors are one line (``PROG: error: ...``), status 2.
 
     Subcommand parsers are of the same class (``add_subparsers`` uses the parent's).
+    Options are never abbreviated: ``--set`` must not quietly stand for ``--settings``.
     """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         """Print ``PROG: error: MESSAGE`` (one line; ``--help`` shows the usage) and exit 2."""

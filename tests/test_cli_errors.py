@@ -121,6 +121,8 @@ def test_every_option_refuses_bad_input_on_one_line(tmp_path: Path, capsys) -> N
         (["sweep", "run", "--grid", "K=abc", "--dry-run"], "--grid"),
         (["sweep", "run", "--grid", "K=-1,2", "--dry-run"], "> 0"),
         (["sweep", "run", "--reading", "tenths", "--dry-run"], "reading"),
+        (["sweep", "run", "--set", "K=3", "--dry-run"], "unrecognized arguments: --set"),
+        (["simulate", "--settin", "x.toml"], "unrecognized arguments: --settin"),
     ],
 )
 def test_input_refused_by_the_command_is_one_line(argv: list[str], words: str, capsys) -> None:
