@@ -12,6 +12,7 @@ import argparse
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 from fmu import FMU_HELP
 from fmu.select import fmu_argument
@@ -167,8 +168,6 @@ def _run_simulate(args: argparse.Namespace) -> int:
     from hha_ctrl.config import apply_overrides
     from hha_ctrl.controllers import SlidingModeController
     from hha_ctrl.experiments.cosim import run_cosimulation
-    from hha_ctrl.experiments.figures import summary_lines
-    from hha_ctrl.experiments.metrics import joint_metrics
     from hha_ctrl.experiments.progress import ProgressBar
 
     try:
@@ -189,18 +188,10 @@ def _run_simulate(args: argparse.Namespace) -> int:
         result = run_cosimulation(fmu_path, controller, cosim, observer=bar)
     finally:
         bar.close()
-    if args.out is not None:
-        print(f"wrote {result.to_csv(args.out)}")
-    print(f"{args.controller}: {result.message} ({len(result.data)} rows)")
-    if len(result.data) >= 2:
-        for line in summary_lines(joint_metrics(result.data, args.controller)):
-            print(line)
-    return 0 if result.completed else 1
+    return _report_run(result, args.controller, args.controller, args.out)
 
 
 def _run_simulate_ssp(args: argparse.Namespace) -> int:
-    from hha_ctrl.experiments.figures import summary_lines
-    from hha_ctrl.experiments.metrics import joint_metrics
     from hha_ctrl.experiments.progress import ProgressBar
     from hha_ctrl.experiments.ssp_master import SspRun, run_ssp
 
@@ -226,11 +217,19 @@ def _run_simulate_ssp(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    if args.out is not None:
-        print(f"wrote {result.to_csv(args.out)}")
-    print(f"{result.controller} ({args.ssp}): {result.message} ({len(result.data)} rows)")
+    return _report_run(result, f"{result.controller} ({args.ssp})", result.controller, args.out)
+
+
+def _report_run(result: Any, label: str, controller: str, out: Path | None) -> int:
+    """Write the run's CSV (when asked), print its outcome and metrics; the exit status."""
+    from hha_ctrl.experiments.figures import summary_lines
+    from hha_ctrl.experiments.metrics import joint_metrics
+
+    if out is not None:
+        print(f"wrote {result.to_csv(out)}")
+    print(f"{label}: {result.message} ({len(result.data)} rows)")
     if len(result.data) >= 2:
-        for line in summary_lines(joint_metrics(result.data, result.controller)):
+        for line in summary_lines(joint_metrics(result.data, controller)):
             print(line)
     return 0 if result.completed else 1
 
