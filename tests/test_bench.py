@@ -58,3 +58,35 @@ def test_bench_quick_writes_every_documented_figure(tmp_path: Path, capsys) -> N
         assert sum(profile["parts_s"].values()) <= profile["total_s"] * 1.001
         assert sum(profile["parts_s"].values()) >= profile["total_s"] * 0.9
     assert ("where the time went" in printed) == bool(data["profiles"])
+
+
+def test_bench_fuzzy_times_python_floats_on_distinct_points(monkeypatch) -> None:
+    """Item 6 feeds the scheduler what the loop feeds it (tuples of Python floats, not
+    numpy scalars, whose arithmetic is about twice as slow), a new point per call."""
+    import numpy as np
+
+    from hha_ctrl.experiments.bench import BenchSettings, bench_fuzzy, fuzzy_inputs
+    from hha_ctrl.fuzzy import FuzzyScheduler
+
+    seen: list[tuple[tuple[float, ...], tuple[float, ...]]] = []
+    original = FuzzyScheduler.evaluate
+
+    def spy(self, e, de):
+        seen.append((e, de))
+        return original(self, e, de)
+
+    monkeypatch.setattr(FuzzyScheduler, "evaluate", spy)
+    cfg = BenchSettings(repeats=2, fuzzy_evaluations=40, fuzzy_points=100, fuzzy_check_points=2)
+    ours, _skf, diff = bench_fuzzy(cfg)
+    assert ours.median > 0 and diff <= 1e-4
+    assert len(seen) == 2 + 80  # the checked points, then the two timed batches
+    timed = seen[2:]
+    assert all(type(x) is float for e, de in timed for x in (*e, *de))
+    assert all(type(e) is tuple and len(e) == len(de) == 3 for e, de in timed)
+    assert len(set(timed)) == len(timed)  # no input twice: nothing to memoize
+    # the pairs are the rows of the array, value for value
+    points = np.arange(12.0).reshape(2, 6) / 7
+    assert fuzzy_inputs(points) == [
+        (tuple(points[0, :3]), tuple(points[0, 3:])),
+        (tuple(points[1, :3]), tuple(points[1, 3:])),
+    ]

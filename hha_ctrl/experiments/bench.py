@@ -16,7 +16,8 @@ reported figure is the median over repeats, with min and max as the spread. Item
 5. the full loop through the FMU, the paper's 4 s scenario at 1 ms, per controller: us per
    step and real-time factor (simulated time / wall time);
 6. the fuzzy scheduler for three joints (the default preset, ``DEFAULT_READING`` /
-   ``DEFAULT_SHAPE``, named in the report, and the exact centroid) against scikit-fuzzy's
+   ``DEFAULT_SHAPE``, named in the report, and the exact centroid), fed what the loop
+   feeds it (tuples of Python floats, a new random point per call) against scikit-fuzzy's
    ControlSystemSimulation of the paper's sets and rules (three scalar evaluations on the
    preset's own sampled universe), us, the ratio, and the largest output
    difference from scikit-fuzzy on the fine universe (``fuzzy_reference.fine_points``,
@@ -543,8 +544,23 @@ def bench_loop(path: Path, cfg: BenchSettings) -> tuple[dict[str, Timing], dict[
     return timings, rtf
 
 
+def fuzzy_inputs(points: np.ndarray) -> list[tuple[tuple[float, float, float], ...]]:
+    """Rows ``(e1, e2, e3, e1', e2', e3')`` of ``points`` as the ``(e, e')`` pairs of
+    Python floats that the controller hands the scheduler in the loop.
+
+    The co-simulation master reads q, q' from a ctypes ``fmi2Real`` array (indexing it
+    gives Python floats) and the controller's errors are differences of Python floats,
+    so ``FuzzyScheduler.evaluate`` sees tuples of ``float``. Rows of a numpy array would
+    give ``numpy.float64`` scalars instead, whose arithmetic costs about twice as much
+    and would time something the loop never runs.
+    """
+    return [((r[0], r[1], r[2]), (r[3], r[4], r[5])) for r in points.tolist()]
+
+
 def bench_fuzzy(cfg: BenchSettings) -> tuple[Timing, Timing, float]:
-    """Item 6."""
+    """Item 6: our scheduler on tuples of Python floats (:func:`fuzzy_inputs`, what the
+    loop feeds it), each call on another random point (no two calls of a batch share
+    an input: nothing can be memoized), against scikit-fuzzy."""
     import warnings
 
     from hha_ctrl.fuzzy import FuzzyScheduler
@@ -558,13 +574,18 @@ def bench_fuzzy(cfg: BenchSettings) -> tuple[Timing, Timing, float]:
     r_lo, r_hi = ours.config.rate.universe
     points = np.column_stack([rng.uniform(e_lo, e_hi, (cfg.fuzzy_points, 3)),
                               rng.uniform(r_lo, r_hi, (cfg.fuzzy_points, 3))])  # fmt: skip
+    inputs = fuzzy_inputs(points)
+    n_ours = min(cfg.fuzzy_evaluations, len(inputs))  # distinct inputs within a batch
+    start = [0]
 
     def ours_batch() -> float:
+        batch = [inputs[(start[0] + k) % len(inputs)] for k in range(n_ours)]
+        start[0] += n_ours
+        evaluate = ours.evaluate
         t0 = time.perf_counter()
-        for k in range(cfg.fuzzy_evaluations):
-            row = points[k % len(points)]  # distinct inputs: nothing can be memoized
-            ours.evaluate((row[0], row[1], row[2]), (row[3], row[4], row[5]))
-        return (time.perf_counter() - t0) / cfg.fuzzy_evaluations * 1e6
+        for e, de in batch:
+            evaluate(e, de)
+        return (time.perf_counter() - t0) / n_ours * 1e6
 
     n_ref = max(10, cfg.fuzzy_evaluations // 10)
     offset = [0]
@@ -572,9 +593,9 @@ def bench_fuzzy(cfg: BenchSettings) -> tuple[Timing, Timing, float]:
     def ref_batch() -> float:
         t0 = time.perf_counter()
         for k in range(n_ref):
-            row = points[(offset[0] + k) % len(points)]
+            e, de = inputs[(offset[0] + k) % len(inputs)]
             for j in range(3):
-                skfuzzy_evaluate(ref, row[j], row[3 + j])
+                skfuzzy_evaluate(ref, e[j], de[j])
         offset[0] += n_ref
         return (time.perf_counter() - t0) / n_ref * 1e6
 
@@ -582,10 +603,10 @@ def bench_fuzzy(cfg: BenchSettings) -> tuple[Timing, Timing, float]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)  # scikit-fuzzy's own numpy use
         skf = _repeat(ref_batch, cfg.repeats)
-        for row in points[: cfg.fuzzy_check_points]:
-            mine = ours.evaluate((row[0], row[1], row[2]), (row[3], row[4], row[5]))
+        for e, de in inputs[: cfg.fuzzy_check_points]:
+            mine = ours.evaluate(e, de)
             for j in range(3):
-                diff = max(diff, abs(mine[j] - skfuzzy_evaluate(fine, row[j], row[3 + j])))
+                diff = max(diff, abs(mine[j] - skfuzzy_evaluate(fine, e[j], de[j])))
     return _repeat(ours_batch, cfg.repeats), skf, diff
 
 
@@ -723,6 +744,7 @@ def format_report(r: BenchReport) -> str:
     lines += [
         f"{f'6 fuzzy, ours ({DEFAULT_READING}/{DEFAULT_SHAPE}), 3 joints':<48} "
         f"{r.fuzzy_us.text():>30}",
+        f"{'    inputs: Python floats, as the loop feeds it':<48}",
         f"{'6 fuzzy, scikit-fuzzy, 3 joints':<48} {r.skfuzzy_us.text():>30}",
         f"{'    speed ratio':<48} {r.skfuzzy_us.median / r.fuzzy_us.median:>29.0f}x",
         f"{'    largest output difference (m/s^2)':<48} {r.fuzzy_max_abs_diff:>30.2e}",
