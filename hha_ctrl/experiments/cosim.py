@@ -254,7 +254,8 @@ class FmuInstance:
         from fmpy.fmi2 import FMU2Slave
 
         self.path = Path(fmu_path)
-        md = read_model_description(str(self.path))
+        self.md = md = read_model_description(str(self.path))
+        """The model description, read once for every run on this instance."""
         self._own_dir = unzip_dir is None
         target = None if unzip_dir is None else str(unzip_dir)
         self.unzip_dir = Path(extract(str(self.path), target))
@@ -308,7 +309,9 @@ class _Fmu:
 
         if not fmu_path.is_file():
             raise ParameterError("fmu_path", f"no FMU file at {fmu_path}")
-        md = read_model_description(str(fmu_path))
+        shared = instance if isinstance(instance, FmuInstance) else None
+        # a reused instance brings its model description (parsing it costs ~2 ms a run)
+        md = shared.md if shared is not None else read_model_description(str(fmu_path))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         missing = [n for n in ("tau1", "q1", "dq1", "D1", "q1_0", "dq1_0") if n not in self.vr]
         if missing:
@@ -317,7 +320,7 @@ class _Fmu:
             )
         self.md, self.path = md, fmu_path
         self.log: list[str] = []
-        self.shared = shared = instance if isinstance(instance, FmuInstance) else None
+        self.shared = shared
         if shared is not None:  # its directory, slave and log, cleared for this run
             unzip_dir, instance, self.log = shared.unzip_dir, shared.slave, shared.log
             self.log.clear()

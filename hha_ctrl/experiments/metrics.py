@@ -75,16 +75,19 @@ def estimated_disturbance(data: np.ndarray, nominal: ArmParams | None = None) ->
     out = np.full((len(data), 3), np.nan)
     q_rows = np.column_stack([data[f"q{i}"] for i in (1, 2, 3)]).tolist()
     z_rows = np.column_stack([data[f"z3{i}"] for i in (1, 2, 3)])
-    finite = np.isfinite(z_rows).all(axis=1)
+    rows = np.flatnonzero(np.isfinite(z_rows).all(axis=1))
     z_list = z_rows.tolist()
-    for n in np.flatnonzero(finite).tolist():  # plain floats: no per-element numpy access
+    values = []
+    for n in rows.tolist():  # plain floats: no per-element numpy access
         z1, z2, z3 = z_list[n]
-        m = mass_matrix(q_rows[n], p)
-        out[n] = (
-            -(m[0][0] * z1 + m[0][1] * z2 + m[0][2] * z3),
-            -(m[1][0] * z1 + m[1][1] * z2 + m[1][2] * z3),
-            -(m[2][0] * z1 + m[2][1] * z2 + m[2][2] * z3),
-        )
+        (m11, m12, m13), (m21, m22, m23), (m31, m32, m33) = mass_matrix(q_rows[n], p)
+        values.append((
+            -(m11 * z1 + m12 * z2 + m13 * z3),
+            -(m21 * z1 + m22 * z2 + m23 * z3),
+            -(m31 * z1 + m32 * z2 + m33 * z3),
+        ))  # fmt: skip
+    if values:
+        out[rows] = values  # one assignment, not one per row
     return out
 
 
@@ -105,43 +108,50 @@ def joint_metrics(
     has_eso = np.isfinite(data["z31"]).any()
     # the estimate only where it is compared (the window), one mass matrix per row
     dhat = estimated_disturbance(data[window], nominal) if has_eso else None
-    out = []
-    for i in (1, 2, 3):
-        e = data[f"e{i}"]
-        tau = data[f"tau{i}"]
-        after = t >= PEAK_AFTER - 1e-12
-        e0 = float(e[0])
-        overshoot = max(float(np.max(-np.sign(e0) * e)), 0.0) if e0 != 0 else math.nan
-        outside = np.nonzero(np.abs(e) > SETTLING_BAND)[0]
-        if len(outside) == 0:
-            settling = float(t[0])
-        elif outside[-1] == len(e) - 1:
-            settling = math.nan
-        else:
-            settling = float(t[outside[-1] + 1])
-        span = t_end - WINDOW[0]
-        chattering = (
-            float(np.sum(np.abs(np.diff(tau[chat]))) / span) if span > 0 else math.nan
-        )
-        est = math.nan
-        if dhat is not None and window.any():
-            err = dhat[:, i - 1] - data[f"D{i}"][window]
-            est = float(np.sqrt(np.mean(err**2)))
-        out.append(
-            JointMetrics(
-                controller=controller,
-                joint=i,
-                peak_error=float(np.max(np.abs(e[after]))) if after.any() else math.nan,
-                rms_error=float(np.sqrt(np.mean(e[window] ** 2))) if window.any() else math.nan,
-                overshoot=overshoot,
-                settling_time=settling,
-                peak_thrust=float(np.max(np.abs(tau))),
-                control_energy=float(np.trapezoid(tau**2, t)),
-                chattering=chattering,
-                estimate_rms_error=est,
-            )
-        )
-    return tuple(out)
+    after = t >= PEAK_AFTER - 1e-12  # the masks and the spans once for the three joints
+    any_after, any_window = bool(after.any()), bool(window.any())
+    span = t_end - WINDOW[0]
+    return tuple(
+        _joint(i, controller, data, t, window, chat, after, any_after, any_window, span, dhat)
+        for i in (1, 2, 3)
+    )
+
+
+def _joint(
+    i: int, controller: str, data: np.ndarray, t: np.ndarray, window: np.ndarray,
+    chat: np.ndarray, after: np.ndarray, any_after: bool, any_window: bool, span: float,
+    dhat: np.ndarray | None,
+) -> JointMetrics:  # fmt: skip
+    """Joint ``i``'s metrics from the masks :func:`joint_metrics` computed once."""
+    e = data[f"e{i}"]
+    tau = data[f"tau{i}"]
+    abs_e = np.abs(e)
+    e0 = float(e[0])
+    overshoot = max(float(np.max(-np.sign(e0) * e)), 0.0) if e0 != 0 else math.nan
+    outside = np.flatnonzero(abs_e > SETTLING_BAND)
+    if len(outside) == 0:
+        settling = float(t[0])
+    elif outside[-1] == len(e) - 1:
+        settling = math.nan
+    else:
+        settling = float(t[outside[-1] + 1])
+    chattering = float(np.sum(np.abs(np.diff(tau[chat]))) / span) if span > 0 else math.nan
+    est = math.nan
+    if dhat is not None and any_window:
+        err = dhat[:, i - 1] - data[f"D{i}"][window]
+        est = float(np.sqrt(np.mean(err**2)))
+    return JointMetrics(
+        controller=controller,
+        joint=i,
+        peak_error=float(np.max(abs_e[after])) if any_after else math.nan,
+        rms_error=float(np.sqrt(np.mean(e[window] ** 2))) if any_window else math.nan,
+        overshoot=overshoot,
+        settling_time=settling,
+        peak_thrust=float(np.max(np.abs(tau))),
+        control_energy=float(np.trapezoid(tau**2, t)),
+        chattering=chattering,
+        estimate_rms_error=est,
+    )
 
 
 CHATTERING_WINDOW = 0.01

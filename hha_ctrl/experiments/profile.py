@@ -54,14 +54,30 @@ class Profile:
         return "\n".join(lines)
 
 
+#: Parts counted only where the master's steps call them (key -> the cosim.py callers):
+#: the FMU's start values go through the same fmi2SetReal outside the steps.
+_FROM_STEPS: dict[str, frozenset[str]] = {
+    "do_step": frozenset({"_advance"}),
+    "get_set": frozenset({"read", "_advance"}),
+}
+
+
 def _cumulative(stats: pstats.Stats, key: str) -> float:
-    """Cumulative time (callees included) of the functions ``_FUNCTIONS[key]``, s."""
+    """Cumulative time (callees included) of the functions ``_FUNCTIONS[key]``, s (for
+    the keys of ``_FROM_STEPS`` only the calls from the master's steps)."""
     file_end, names = _FUNCTIONS[key]
     wanted = set(names.split("|"))
+    callers = _FROM_STEPS.get(key)
     total = 0.0
     for (filename, _line, name), entry in stats.stats.items():  # type: ignore[attr-defined]
         if name in wanted and filename.endswith(file_end):
-            total += entry[3]
+            if callers is None:
+                total += entry[3]
+            else:
+                total += sum(
+                    edge[3] for (f, _l, caller), edge in entry[4].items()
+                    if caller in callers and f.endswith("cosim.py")
+                )  # fmt: skip
     return total
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import hashlib
+import importlib
 import math
 import os
 import time
@@ -115,7 +116,8 @@ class FmuPlugin(WorkerPlugin):
         self.name = f"hha-fmu-{self.digest[:16]}"
 
     def setup(self, worker: Any) -> None:
-        """Write ``<local_directory>/hha-fmu/<sha256>.fmu`` (atomically) if missing."""
+        """Write ``<local_directory>/hha-fmu/<sha256>.fmu`` (atomically) if missing, then
+        prepare the worker for its cases (:func:`prepare_worker`)."""
         directory = Path(worker.local_directory) / "hha-fmu"
         directory.mkdir(parents=True, exist_ok=True)
         path = directory / f"{self.digest}.fmu"
@@ -124,6 +126,7 @@ class FmuPlugin(WorkerPlugin):
             tmp.write_bytes(self.content)
             os.replace(tmp, path)
         _WORKER_FMUS[self.digest] = path
+        prepare_worker(self.digest, path)
 
     def teardown(self, worker: Any) -> None:
         """Free this FMU's instance and forget the path (the worker's local directory is
@@ -147,6 +150,17 @@ def worker_instance(digest: str, path: Path) -> FmuInstance:
     directory.mkdir(parents=True)
     _WORKER_INSTANCES[digest] = instance = FmuInstance(path, directory)
     return instance
+
+
+def prepare_worker(digest: str, path: Path) -> None:
+    """What every case needs, done once when the FMU is installed (part of the sweep's
+    start-up, not of its first case): the modules a case imports and this process's
+    FMU instance (:func:`worker_instance`). A failure here is left to the cases, which
+    try again and report it."""
+    for module in ("hha_ctrl.controllers", "hha_ctrl.experiments.metrics"):
+        importlib.import_module(module)
+    with contextlib.suppress(Exception):
+        worker_instance(digest, path)
 
 
 def run_case_on_worker(case: SweepCase, digest: str) -> CaseResult:
