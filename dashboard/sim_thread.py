@@ -218,6 +218,7 @@ class SimulationThread(threading.Thread):
         self._in_use: DashboardSettings | None = None
         self._last_apply = -math.inf
         self._last_status = -math.inf
+        self._seen: tuple[int, DashboardSettings] | None = None
 
     # -- thread body -------------------------------------------------------------------
     def run(self) -> None:
@@ -246,7 +247,7 @@ class SimulationThread(threading.Thread):
         self._pacer.reanchor()
         self._meter.clear()
         self._run_id += 1
-        version, settings = self.store.snapshot()
+        version, settings = self._seen = self.store.snapshot()
         self._processed_version = version
         self._last_apply = self._clock()
         controller, refused = self._build(settings)
@@ -308,13 +309,21 @@ class SimulationThread(threading.Thread):
                 state=RunState.PAUSED if store.paused else RunState.RUNNING,
                 time=t_next, real_time_factor=self._meter.rate(),
             )  # fmt: skip
-        version, settings = store.snapshot()
+        version, settings = self._latest_settings()
         if version != self._processed_version and now - self._last_apply >= (
             self.config.apply_interval
         ):
             self._apply(sim, version, settings, t_next)
         self._pace(t_next, settings.speed, now)
         return True
+
+    def _latest_settings(self) -> tuple[int, DashboardSettings]:
+        """(version, settings) as of now: a new snapshot (a lock) only when the version,
+        one attribute read, says the settings changed; not one per step."""
+        seen = self._seen
+        if seen is None or seen[0] != self.store.version:
+            seen = self._seen = self.store.snapshot()
+        return seen
 
     def _pace(self, t_next: float, speed: float, now: float) -> None:
         """Sleep until simulated time ``t_next`` (s) is due at ``speed``."""
