@@ -124,3 +124,36 @@ def test_the_controller_gets_python_floats(native_fmu_path: Path) -> None:
         assert type(t) is float
         assert type(q) is tuple and type(dq) is tuple and len(q) == len(dq) == 3
         assert all(type(x) is float for x in (*q, *dq))
+
+
+def test_an_endless_recorded_run_grows_without_losing_a_row(native_fmu_path: Path) -> None:
+    """Past its first 1024 rows an endless recorded run moves to a larger array; the
+    rows are packed into the new one, the same bits as a run of known length."""
+    finite = CoSimulation(native_fmu_path, make_controller("smc-eso"), CosimConfig(t_end=2.5))
+    with finite as sim:
+        expected = sim.run().data
+    endless = CosimConfig(t_end=float("inf"), record=True)
+    with CoSimulation(native_fmu_path, make_controller("smc-eso"), endless) as sim:
+        sim.run(until=2.5)
+        assert sim.step()  # the row at 2.5 s
+        data = sim.data
+    assert len(data) == len(expected) == 2501
+    assert data.tobytes() == expected.tobytes()
+
+
+def test_profile_counts_the_fmu_calls_of_the_steps_only(native_fmu_path: Path) -> None:
+    """The start values of every run go through fmi2SetReal too; the profile's FMU
+    value exchange is what the steps called (so the parts add up to the run)."""
+    from hha_ctrl.experiments.profile import _cumulative, loop_parts, profiled
+
+    def many_starts() -> None:
+        with CoSimulation(native_fmu_path, make_controller("smc"), CosimConfig()) as sim:
+            for _ in range(200):  # 200 initializations, one step each
+                sim.step()
+                sim.reset()
+
+    stats, total = profiled(many_starts)
+    assert _cumulative(stats, "get_set") <= _cumulative(stats, "master")
+    assert _cumulative(stats, "do_step") <= _cumulative(stats, "master")
+    parts = dict(loop_parts(stats, total))
+    assert sum(parts.values()) <= total * 1.001
