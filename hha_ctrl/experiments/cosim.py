@@ -29,8 +29,10 @@ set), :meth:`~CoSimulation.set_plant` (tunable parameters from the next step on)
 
 Hot path: the value-reference and value arrays are ctypes arrays allocated once, and
 fmpy's low-level ``fmi2GetReal`` / ``fmi2SetReal`` / ``fmi2DoStep`` are called with them
-(not the convenience methods, which allocate per call); rows go into a preallocated
-structured array (``time`` first) through a float view, one flat tuple per row.
+(not the convenience methods, which allocate per call); each row's 28 doubles are
+packed (``struct.pack_into``) straight into a preallocated structured array (``time``
+first); the stroke bounds, ``t0`` and ``h`` are read once, not per step. The controller
+receives q and q' as tuples of Python floats read from the ctypes output array.
 """
 
 from __future__ import annotations
@@ -58,8 +60,8 @@ StepObserver = Callable[[int, float], None]
 _PLANT_REALS = ("payload_mass", "mass_scale", "disturbance_gain")
 _NCOL = len(COLUMNS)
 #: One row of RESULT_DTYPE as raw native doubles: ``pack_into`` writes a step's 28 values
-#: straight into the preallocated array's memory (measured 0.6 us per row against 2.1 us
-#: for assigning a tuple to a numpy row; the same float64 bits either way).
+#: straight into the preallocated array's memory (about a third of the time of assigning
+#: a tuple to a numpy row; the same float64 bits either way).
 _ROW = struct.Struct(f"={_NCOL}d")
 assert _ROW.size == RESULT_DTYPE.itemsize
 
