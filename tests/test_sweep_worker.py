@@ -42,3 +42,21 @@ def test_an_fmu_that_cannot_be_instantiated_is_reported_by_each_case(tmp_path: P
         assert result.status == "error" and result.message
     finally:
         plugin.teardown(_Worker(tmp_path))
+
+
+def test_a_task_without_a_result_becomes_an_error_row() -> None:
+    """What Dask yields for a task that raised (type, exception, traceback), or a bare
+    exception, becomes the case's error result with the exception's message."""
+    from hha_ctrl.experiments.sweep.run import _lost
+
+    (case,) = expand_cases(SweepSpec(controllers=("smc",), t_end=0.05))
+    try:
+        raise RuntimeError("worker lost")
+    except RuntimeError as exc:
+        failure = (type(exc), exc, exc.__traceback__)
+    for value in (failure, KeyError("k")):
+        result = _lost(case, value)
+        assert result.case is case and result.status == "error"
+        assert result.message == (
+            "RuntimeError: worker lost" if value is failure else "KeyError: 'k'"
+        )

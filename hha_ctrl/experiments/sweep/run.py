@@ -357,6 +357,15 @@ def _run_here(
         instance.close()
 
 
+def _lost(case: SweepCase, failure: object) -> CaseResult:
+    """The error result of a task that did not return one (lost worker, unpicklable
+    result, ...): ``failure`` is Dask's (type, exception, traceback) or the exception."""
+    exc = failure[1] if isinstance(failure, tuple) and len(failure) == 3 else failure
+    return CaseResult(
+        case, "error", f"{type(exc).__name__}: {exc}", math.nan, None, math.nan,
+    )  # fmt: skip
+
+
 def _run_on_dask(
     todo: Sequence[SweepCase],
     content: bytes,
@@ -388,14 +397,10 @@ def _run_on_dask(
         case_of = {fut.key: case for fut, case in zip(futures, todo, strict=True)}
         n_done = 0
         try:
-            for fut in as_completed(futures):
-                try:
-                    result = fut.result()
-                except Exception as exc:  # lost worker, unpicklable result, ...
-                    result = CaseResult(
-                        case_of[fut.key], "error", f"{type(exc).__name__}: {exc}",
-                        math.nan, None, math.nan,
-                    )  # fmt: skip
+            # results gathered by the client's event loop as they finish (not one
+            # blocking round trip per case from this thread)
+            for fut, value in as_completed(futures, with_results=True, raise_errors=False):
+                result = value if isinstance(value, CaseResult) else _lost(case_of[fut.key], value)
                 n_done += 1
                 record(result, n_done)
                 fut.release()
