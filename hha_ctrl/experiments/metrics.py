@@ -102,27 +102,45 @@ def joint_metrics(
     t = data["time"]
     if len(t) < 2:
         raise ValueError("metrics need a run of at least two rows")
-    t_end = float(t[-1])
-    window = _window(t, WINDOW[0], min(WINDOW[1], t_end))
-    chat = t >= WINDOW[0] - 1e-12
+    w = _Windows.of(t)
     has_eso = np.isfinite(data["z31"]).any()
     # the estimate only where it is compared (the window), one mass matrix per row
-    dhat = estimated_disturbance(data[window], nominal) if has_eso else None
-    after = t >= PEAK_AFTER - 1e-12  # the masks and the spans once for the three joints
-    any_after, any_window = bool(after.any()), bool(window.any())
-    span = t_end - WINDOW[0]
-    return tuple(
-        _joint(i, controller, data, t, window, chat, after, any_after, any_window, span, dhat)
-        for i in (1, 2, 3)
-    )
+    dhat = estimated_disturbance(data[w.window], nominal) if has_eso else None
+    return tuple(_joint(i, controller, data, w, dhat) for i in (1, 2, 3))
+
+
+@dataclass(frozen=True)
+class _Windows:
+    """The time masks of one run's metrics, computed once for its three joints."""
+
+    t: np.ndarray
+    """The ``time`` column, s."""
+    window: np.ndarray
+    """Rows in the RMS and estimate window (``WINDOW``, clipped to the run), bool."""
+    chat: np.ndarray
+    """Rows from ``WINDOW[0]`` s on (the chattering index), bool."""
+    after: np.ndarray
+    """Rows from ``PEAK_AFTER`` s on (the peak error), bool."""
+    span: float
+    """The chattering index's span, end of the run - ``WINDOW[0]``, s."""
+
+    @classmethod
+    def of(cls, t: np.ndarray) -> _Windows:
+        t_end = float(t[-1])
+        return cls(
+            t=t, window=_window(t, WINDOW[0], min(WINDOW[1], t_end)),
+            chat=t >= WINDOW[0] - 1e-12, after=t >= PEAK_AFTER - 1e-12,
+            span=t_end - WINDOW[0],
+        )  # fmt: skip
 
 
 def _joint(
-    i: int, controller: str, data: np.ndarray, t: np.ndarray, window: np.ndarray,
-    chat: np.ndarray, after: np.ndarray, any_after: bool, any_window: bool, span: float,
-    dhat: np.ndarray | None,
-) -> JointMetrics:  # fmt: skip
-    """Joint ``i``'s metrics from the masks :func:`joint_metrics` computed once."""
+    i: int, controller: str, data: np.ndarray, w: _Windows, dhat: np.ndarray | None
+) -> JointMetrics:
+    """Joint ``i``'s metrics, with the masks ``w`` and the estimate ``dhat`` of
+    :func:`joint_metrics`."""
+    t, window, span = w.t, w.window, w.span
+    any_window = bool(window.any())
     e = data[f"e{i}"]
     tau = data[f"tau{i}"]
     abs_e = np.abs(e)
@@ -135,7 +153,7 @@ def _joint(
         settling = math.nan
     else:
         settling = float(t[outside[-1] + 1])
-    chattering = float(np.sum(np.abs(np.diff(tau[chat]))) / span) if span > 0 else math.nan
+    chattering = float(np.sum(np.abs(np.diff(tau[w.chat]))) / span) if span > 0 else math.nan
     est = math.nan
     if dhat is not None and any_window:
         err = dhat[:, i - 1] - data[f"D{i}"][window]
@@ -143,7 +161,7 @@ def _joint(
     return JointMetrics(
         controller=controller,
         joint=i,
-        peak_error=float(np.max(abs_e[after])) if any_after else math.nan,
+        peak_error=float(np.max(abs_e[w.after])) if w.after.any() else math.nan,
         rms_error=float(np.sqrt(np.mean(e[window] ** 2))) if any_window else math.nan,
         overshoot=overshoot,
         settling_time=settling,
