@@ -61,6 +61,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      "build/HHA_closed_loop.ssp or build/MassDamper3_closed_loop.ssp)")  # fmt: skip
     ssp.set_defaults(func=_run_build_ssp)
 
+    core = subparsers.add_parser(
+        "build-core",
+        help="compile the controllers' C cores into the packages (the nominal model and "
+        "the fuzzy hot path; scripts/setup.sh runs it)",
+        description="Compile hha_plant/c into hha_plant/_build (the plant step and the "
+        "nominal inverse dynamics) and hha_ctrl/c into hha_ctrl/_build (the fuzzy "
+        "scheduler's exact hot path), where the controllers load them; only those missing "
+        "or older than their sources, unless --force. Without them the controllers run "
+        "the Python reference (and say so); HHA_CTRL_CORE=python forces that.",
+    )
+    core.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    core.set_defaults(func=_run_build_core)
+
 
 def _run_build_fmu(args: argparse.Namespace) -> int:
     import time
@@ -130,4 +143,17 @@ def _run_build_ssp(args: argparse.Namespace) -> int:
         return 2
     size_kb = path.stat().st_size / 1024
     print(f"wrote {path} ({size_kb:.0f} kB) in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def _run_build_core(args: argparse.Namespace) -> int:
+    from fmu.compiler import CompileError, CompilerNotFoundError, build_package_cores
+
+    try:
+        built = build_package_cores(force=args.force)
+    except (CompilerNotFoundError, CompileError) as exc:
+        print(f"hha build-core: {exc}")
+        return 1
+    for library, rebuilt in built:
+        print(f"{'built' if rebuilt else 'up to date'}: {library}")
     return 0

@@ -1,4 +1,5 @@
-"""Finding the C compiler and compiling the plant's C sources (for both FMUs).
+"""Finding the C compiler and compiling the C sources: the plant's (for both FMUs) and the
+controllers' compiled cores inside the packages (``hha build-core``).
 
 The compiler is ``$CC`` if set, else the first of ``gcc``, ``cc``, ``clang`` on PATH.
 Every C file is compiled as C99 with ``-Wall -Wextra -Werror`` and ``-ffp-contract=off``
@@ -11,6 +12,7 @@ import os
 import shlex
 import shutil
 import subprocess
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -47,18 +49,57 @@ def find_compiler() -> list[str]:
 
 
 def compile_shared(sources: Sequence[Path], dest: Path, include: Sequence[Path] = ()) -> Path:
-    """Compile ``sources`` into the shared library ``dest`` (``-shared -lm``)."""
+    """Compile ``sources`` into the shared library ``dest`` (``-shared -lm``). The file
+    is written under a temporary name and renamed into place, so a process loading
+    ``dest`` meanwhile sees the old library or the new one, never half of one."""
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    fd, partial = tempfile.mkstemp(prefix=f".{dest.name}.", dir=dest.parent)
+    os.close(fd)
     command = [
         *find_compiler(), *CFLAGS, "-shared", *(f"-I{d}" for d in include),
-        "-o", str(dest), *(str(s) for s in sources), "-lm",
+        "-o", partial, *(str(s) for s in sources), "-lm",
     ]  # fmt: skip
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    run = subprocess.run(command, capture_output=True, text=True)
-    if run.returncode != 0:
-        raise CompileError(f"{shlex.join(command)} failed:\n{run.stdout}{run.stderr}")
+    try:
+        run = subprocess.run(command, capture_output=True, text=True)
+        if run.returncode != 0:
+            raise CompileError(f"{shlex.join(command)} failed:\n{run.stdout}{run.stderr}")
+        os.chmod(partial, 0o755)
+        os.replace(partial, dest)
+    finally:
+        if os.path.exists(partial):
+            os.remove(partial)
     return dest
 
 
 def build_core_library(dest: Path) -> Path:
     """The plant step alone (``hha_plant/c``) as a shared library for ctypes, at ``dest``."""
     return compile_shared([PLANT_C_DIR / s for s in PLANT_C_SOURCES], dest, [PLANT_C_DIR])
+
+
+def package_cores() -> list[tuple[Path, list[Path], list[Path]]]:
+    """The compiled cores the packages load (library, sources, include folders): the plant
+    step and nominal model (``hha_plant.compiled.CORE_LIBRARY``) and the fuzzy hot path
+    (``hha_ctrl.native.FUZZY_LIBRARY``)."""
+    from hha_ctrl import native
+    from hha_plant import compiled
+
+    fuzzy_dir = native.SOURCE_DIR
+    return [
+        (compiled.CORE_LIBRARY, [PLANT_C_DIR / s for s in PLANT_C_SOURCES], [PLANT_C_DIR]),
+        (native.FUZZY_LIBRARY, [fuzzy_dir / "hha_fuzzy.c"], [fuzzy_dir]),
+    ]
+
+
+def build_package_cores(force: bool = False) -> list[tuple[Path, bool]]:
+    """Compile every :func:`package_cores` library that is missing or older than its
+    sources (all of them with ``force``): ``(library, rebuilt)`` per library."""
+    from hha_plant.compiled import library_problem
+
+    out = []
+    for library, sources, include in package_cores():
+        headers = [h for d in include for h in sorted(d.glob("*.h"))]
+        stale = force or library_problem(library, [*sources, *headers]) is not None
+        if stale:
+            compile_shared(sources, library, include)
+        out.append((library, stale))
+    return out

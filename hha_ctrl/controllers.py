@@ -41,7 +41,7 @@ from hha_ctrl.config import CONTROLLER_NAMES, ControllerConfig, default_config
 from hha_ctrl.eso import ExtendedStateObserver, validate_observer
 from hha_ctrl.fuzzy import FuzzyScheduler
 from hha_ctrl.linear_model import sampled_closed_loop, spectral_radius
-from hha_ctrl.nominal import NominalModel, nominal_inverse_dynamics
+from hha_ctrl.nominal import NominalModel, nominal_core
 from hha_ctrl.sliding import switching_function
 from hha_ctrl.trajectory import Trajectory, paper_trajectory
 from hha_plant import ArmParams, Vector3
@@ -139,13 +139,18 @@ class SlidingModeController:
         self.step_size = float(step)
         self._trajectory = trajectory or paper_trajectory()
         self._nominal = nominal or ArmParams()
-        self._inverse_dynamics = nominal_inverse_dynamics(self._nominal)
+        self._inverse_dynamics, nominal = nominal_core(self._nominal)
         self.observer = (
             ExtendedStateObserver(config.observer, step) if config.observer is not None else None
         )
         """The ESO (explicit state ``observer.state``), or None for the plain SMC."""
         fuzzy = config.fuzzy
         self._scheduler = FuzzyScheduler(fuzzy) if fuzzy is not None else None
+        self.cores = {"nominal": nominal}
+        """Which implementation runs each hot part: ``"c"`` or ``"python"`` per ``nominal``
+        (the model's thrust) and ``fuzzy`` (FSMC-ESO's scheduler), :mod:`hha_ctrl.native`."""
+        if self._scheduler is not None:
+            self.cores["fuzzy"] = self._scheduler.core
         fixed = config.fixed_gain
         self._fixed_lambda = tuple(map(float, fixed)) if fixed is not None else None
         # looked up once, not at every step (config, trajectory and model are fixed)
@@ -166,6 +171,13 @@ class SlidingModeController:
     def nominal(self) -> NominalModel:
         """The model the controller believes (fixed for the controller's life)."""
         return self._nominal
+
+    @property
+    def core(self) -> str:
+        """``"c"`` if every part in :attr:`cores` runs compiled, ``"python"`` if none does,
+        else ``"mixed"``."""
+        kinds = set(self.cores.values())
+        return kinds.pop() if len(kinds) == 1 else "mixed"
 
     @property
     def name(self) -> str:

@@ -50,7 +50,7 @@ from __future__ import annotations
 import bisect
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -461,6 +461,9 @@ class FuzzyScheduler:
         else:
             self._closed_form = _closed_form(cfg.output)
             self._fast = _FastExact.build(cfg, self._rule_index, self._closed_form)
+        self._compiled = _compiled_hot_path(self)
+        self.core = "python" if self._compiled is None else "c"
+        """``"c"`` (the C twin, :mod:`hha_ctrl.native`) or ``"python"``: what computes lambda."""
 
     def activations(self, e: float, de: float) -> list[float]:
         """Activation (0..1) of each output set for one joint: e in m, de in m/s."""
@@ -479,6 +482,8 @@ class FuzzyScheduler:
         """lambda per joint, m/s^2, for errors ``e`` (m) and error rates ``de`` (m/s)."""
         if len(e) != len(de):
             raise ValueError(f"fuzzy scheduler: {len(e)} errors for {len(de)} error rates")
+        if self._compiled is not None and len(e) == 3:
+            return self._compiled(e, de)
         if self._fast is not None:
             return tuple(map(self._fast.joint, e, de))
         cuts = [self.activations(a, b) for a, b in zip(e, de, strict=True)]
@@ -497,6 +502,13 @@ class FuzzyScheduler:
                 )
             out.append(num / den)
         return tuple(out)
+
+
+def _compiled_hot_path(scheduler: FuzzyScheduler) -> Callable[..., tuple[float, ...]] | None:
+    """The C twin of the exact hot path for three joints (:mod:`hha_ctrl.native`), or None."""
+    from hha_ctrl import native  # here: native reads this module's centroid classes
+
+    return native.fuzzy_hot_path(scheduler)
 
 
 # --- exact centroid ----------------------------------------------------------------------

@@ -9,9 +9,10 @@ The controllers of :mod:`hha_ctrl.controllers` compute a commanded acceleration 
   (mass kg, damping N s/m, constant load N), defined for every q. This is the model of
   a user's own simple plant, e.g. the demo plant FMU of ``fmu/demo_plant_slave.py``.
 
-:func:`nominal_inverse_dynamics` gives the thrust function of either, and
-:func:`measurement_problem` says why a measured q is outside the model's domain (or
-None). Pure Python, no numpy.
+:func:`nominal_inverse_dynamics` gives the thrust function of either (the arm's through
+the compiled core when ``HHA_CTRL_CORE`` allows it, :mod:`hha_ctrl.native`;
+:func:`nominal_core` also says which runs), and :func:`measurement_problem` says why a
+measured q is outside the model's domain (or None). Pure Python, no numpy.
 """
 
 from __future__ import annotations
@@ -19,7 +20,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from hha_plant import ArmParams, Vector3, check_in_stroke, inverse_dynamics_of
+from hha_ctrl.native import requested_core
+from hha_plant import ArmParams, Vector3, check_in_stroke
+from hha_plant.compiled import fastest_inverse_dynamics_of
 from hha_plant.validators import ParameterError, vector3
 
 InverseDynamics = Callable[[Vector3, Vector3, Vector3], Vector3]
@@ -64,10 +67,18 @@ def nominal_inverse_dynamics(model: NominalModel) -> InverseDynamics:
     For the arm it is ``hha_plant.inverse_dynamics_of(model)``: ``inverse_dynamics`` with
     the model's coefficients and strokes looked up once, not at every controller step.
     """
+    return nominal_core(model)[0]
+
+
+def nominal_core(model: NominalModel) -> tuple[InverseDynamics, str]:
+    """:func:`nominal_inverse_dynamics` and which implementation runs it: ``"c"`` (the
+    arm's ``hha_plant.compiled.fastest_inverse_dynamics_of`` with the core that
+    ``HHA_CTRL_CORE`` asks for) or ``"python"`` (the mass-damper model is always Python)."""
     if isinstance(model, MassDamperLoad):
-        return model.inverse_dynamics
+        return model.inverse_dynamics, "python"
     if isinstance(model, ArmParams):
-        return inverse_dynamics_of(model)
+        thrust, core = fastest_inverse_dynamics_of(model, requested_core())
+        return thrust, core
     raise ValueError(f"unknown nominal model {model!r}; expected ArmParams or MassDamperLoad")
 
 

@@ -5,6 +5,9 @@
 the plant exactly as ``hha_plant.rk4_step`` does (same operations in the same order; the
 tests hold the two together). The pythonfmu FMU carries such a library in its resources
 and calls it once per communication step; without it the FMU runs ``rk4_step``.
+``NativeCore.inverse_dynamics_of(p, fallback)`` is the controller's nominal model
+``tau = M(q) a + C(q, q') q' + G(q)`` through the same library (``hha_inverse_dynamics``);
+``hha_plant.compiled`` finds the package's own build of it.
 """
 
 from __future__ import annotations
@@ -12,11 +15,15 @@ from __future__ import annotations
 import ctypes
 import platform
 import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # no import at run time: the FMU may load this file on its own
     from hha_plant.params import ArmParams
+
+#: ``(q m, dq m/s, a m/s^2) -> tau N``, as ``hha_plant.inverse_dynamics_of`` returns.
+ThrustFunction = Callable[[Sequence[float], Sequence[float], Sequence[float]], tuple[float, ...]]
 
 #: Return codes of ``hha_step`` (``hha_plant/c/hha_step.h``).
 STEP_OK, STEP_BAD_ARGUMENT, STEP_NOT_FINITE, STEP_LEFT_STROKE, STEP_NOT_ASSEMBLED = range(5)
@@ -78,6 +85,35 @@ class NativeCore:
         hi = (ctypes.c_double * 3)(*(r[1] for r in p.stroke_ranges))
         self._set(buffer, coefficients, p.disturbance_gain, lo, hi)
         return buffer
+
+    def inverse_dynamics_of(self, p: "ArmParams", fallback: ThrustFunction) -> ThrustFunction:  # noqa: UP037
+        """``hha_plant.inverse_dynamics_of(p)`` in C: the same doubles.
+
+        The library's ``hha_inverse_dynamics`` computes tau when every q is inside its
+        stroke and no floating-point exception is raised on the way; otherwise (a q
+        outside a stroke or NaN, a math domain error, a division by zero, an overflow) it
+        hands the call back and ``fallback`` (the Python ``inverse_dynamics_of(p)``)
+        decides, so errors are Python's own (``check_in_stroke``'s ``ParameterError``
+        naming the joint). The plant memory and the argument arrays are allocated here,
+        once; a call copies 9 doubles in and 3 out."""
+        plant = self.plant(p)
+        motion = (ctypes.c_double * 9)()
+        tau = (ctypes.c_double * 3)()
+        call = self._library.hha_inverse_dynamics
+        call.restype = ctypes.c_int
+        args = (ctypes.byref(plant), ctypes.byref(motion), ctypes.byref(tau))
+
+        def thrust(
+            q: Sequence[float], dq: Sequence[float], a: Sequence[float]
+        ) -> tuple[float, ...]:
+            motion[0:3] = q
+            motion[3:6] = dq
+            motion[6:9] = a
+            if call(*args):  # not HHA_ID_OK: Python raises or computes, as it always did
+                return fallback(q, dq, a)
+            return (tau[0], tau[1], tau[2])  # (faster than tuple(tau))
+
+        return thrust
 
 
 def load_core(path: Path | str) -> NativeCore:

@@ -4,7 +4,9 @@
 #   scripts/setup.sh --test    plus the test extra and Debian's chromium for the browser tests
 # Both install Debian's gcc if no C compiler is there: it compiles the plant's C step (the
 # native FMU, and the compiled core inside the pythonfmu FMU; without it that FMU runs
-# the pure-Python plant and the native FMU cannot be built).
+# the pure-Python plant and the native FMU cannot be built) and the controllers' C cores
+# (`hha build-core`: the nominal model and the fuzzy hot path, into hha_plant/_build and
+# hha_ctrl/_build; without them the controllers run the Python reference and say so).
 # Idempotent: it reinstalls only when pyproject.toml changed since the last run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -51,4 +53,9 @@ if [ "${#debian_packages[@]}" -gt 0 ]; then
     else
         echo "[setup] warning: not Debian; install ${debian_packages[*]} yourself" >&2
     fi
+fi
+
+# The controllers' compiled cores: rebuilt only when missing or older than their sources.
+if ! .venv/bin/hha build-core | sed 's/^/[setup] build-core: /'; then
+    echo "[setup] warning: the controllers' C cores were not built; they run in Python" >&2
 fi

@@ -345,3 +345,28 @@ int hha_step(const hha_plant *p, double t, double h, int substeps, const double 
     if (d) hha_disturbance(p->gain, x, d);
     return HHA_STEP_OK;
 }
+
+/* dynamics.inverse_dynamics_of(p)'s thrust: the stroke check as its three chained
+ * comparisons (lo <= q <= hi, false for NaN), then dynamics_terms and each row of
+ * M a + (C dq) + G summed left to right as Python does. Python raises on a math domain
+ * error (ValueError), a division by zero and a ** overflow (OverflowError); C flags
+ * FE_INVALID, FE_DIVBYZERO, FE_OVERFLOW instead, so any of them hands the call back. */
+int hha_inverse_dynamics(const hha_plant *p, const double in[9], double tau[3]) {
+    const double *q = in, *dq = in + 3, *a = in + 6;
+    for (int j = 0; j < 3; j++)
+        if (!(p->lo[j] <= q[j] && q[j] <= p->hi[j])) return HHA_ID_LEFT_STROKE;
+    const int watched = FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW;
+    fexcept_t saved;
+    fegetexceptflag(&saved, watched);
+    feclearexcept(watched);
+    double t[12], out[3];
+    hha_dynamics_terms(q[0], q[1], q[2], dq[0], dq[1], dq[2], p->c, p->k, t);
+    const double m[3][3] = {{t[0], t[1], t[2]}, {t[1], t[3], t[4]}, {t[2], t[4], t[5]}};
+    for (int j = 0; j < 3; j++) /* m_j1 a1 + m_j2 a2 + m_j3 a3 + h_j + g_j */
+        out[j] = m[j][0] * a[0] + m[j][1] * a[1] + m[j][2] * a[2] + t[6 + j] + t[9 + j];
+    const int raised = fetestexcept(watched);
+    fesetexceptflag(&saved, watched);
+    if (raised) return HHA_ID_FP_EXCEPTION;
+    memcpy(tau, out, sizeof out);
+    return HHA_ID_OK;
+}

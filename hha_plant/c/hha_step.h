@@ -51,4 +51,19 @@ int hha_step(const hha_plant *p, double t, double h, int substeps, const double 
 /* eq. (20): gain * (a + b dq + c sin(q) + e sgn(dq)) per joint, N (disturbance()). */
 void hha_disturbance(double gain, const double x[6], double d[3]);
 
+/* Return codes of hha_inverse_dynamics. */
+enum {
+    HHA_ID_OK = 0,
+    HHA_ID_LEFT_STROKE = 1,  /* a q outside its stroke, or NaN (check_in_stroke raises) */
+    HHA_ID_FP_EXCEPTION = 2  /* invalid operation, division by zero or overflow on the way */
+};
+
+/* The nominal inverse dynamics tau = M(q) a + C(q, dq) dq + G(q) (N), without eq. (20):
+ * the thrust of dynamics.inverse_dynamics_of(p), the same doubles. in = (q1..q3 m,
+ * dq1..dq3 m/s, a1..a3 m/s^2). tau is written only when HHA_ID_OK is returned; on any
+ * other code the caller lets the Python twin decide (it raises, or returns what Python's
+ * arithmetic gives where C only flagged an exception). The caller's floating-point
+ * exception flags are left as they were. */
+int hha_inverse_dynamics(const hha_plant *p, const double in[9], double tau[3]);
+
 #endif

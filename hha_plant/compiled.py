@@ -1,0 +1,120 @@
+"""The package's own build of the compiled core, and the fastest nominal inverse dynamics.
+
+``hha build-core`` (or ``scripts/setup.sh``, which runs it) compiles ``hha_plant/c`` into
+:data:`CORE_LIBRARY`, ``hha_plant/_build/hha_step.so`` (``.dll``, ``.dylib`` elsewhere;
+the folder is not in git). :func:`core_library` loads it once per process;
+:func:`fastest_inverse_dynamics_of` gives ``inverse_dynamics_of(p)`` through it (the same
+doubles, ``NativeCore.inverse_dynamics_of``) or, if it is missing, older than its sources
+or cannot be loaded, the Python one with one :class:`CoreFallbackWarning` saying why and
+how to build it. Which one runs is a choice of the caller (``core``): ``"auto"`` (the
+compiled one when it loads), ``"c"`` (required: :class:`CoreUnavailableError` without it)
+or ``"python"``. The controllers pass ``HHA_CTRL_CORE`` (:mod:`hha_ctrl.native`).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import warnings
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NamedTuple
+
+from hha_plant.dynamics import Vector3, inverse_dynamics_of
+from hha_plant.native_core import NativeCore, library_name
+from hha_plant.params import ArmParams
+
+#: Where the package's build of ``hha_plant/c`` lives (created by ``hha build-core``).
+BUILD_DIR = Path(__file__).resolve().parent / "_build"
+#: The compiled plant step and nominal model, ``hha_step.so`` on Linux.
+CORE_LIBRARY = BUILD_DIR / library_name()
+#: The C sources the library is built from.
+SOURCE_DIR = Path(__file__).resolve().parent / "c"
+#: The values a caller may ask for: the compiled core if it loads, it or an error, Python.
+CORE_CHOICES = ("auto", "c", "python")
+#: How to (re)build the compiled cores; quoted by every warning and error.
+BUILD_HINT = "build it with `hha build-core` (needs gcc; scripts/setup.sh runs it)"
+
+
+class CoreFallbackWarning(UserWarning):
+    """A compiled core is missing, stale or cannot be loaded: Python runs instead."""
+
+
+class CoreUnavailableError(OSError):
+    """The compiled core was required (``core="c"``) but cannot be used."""
+
+
+def library_problem(path: Path, sources: Sequence[Path]) -> str | None:
+    """Why the library at ``path`` built from ``sources`` cannot be used, or None:
+    missing, or older than one of the sources that exist (edited since the build)."""
+    if not path.is_file():
+        return f"{path} is missing"
+    newest = max((s.stat().st_mtime for s in sources if s.is_file()), default=0.0)
+    if path.stat().st_mtime < newest:
+        return f"{path} is older than its C sources"
+    return None
+
+
+@functools.cache
+def load_library(path: Path, sources: tuple[Path, ...]) -> ctypes.CDLL | str:
+    """The library at ``path`` (loaded once per process and path), or why it cannot be."""
+    problem = library_problem(path, sources)
+    if problem is not None:
+        return problem
+    try:
+        return ctypes.CDLL(str(path))
+    except OSError as exc:
+        return f"{path} cannot be loaded ({exc})"
+
+
+def choose(core: str, library: object, what: str) -> bool:
+    """Whether ``what`` runs compiled for the caller's ``core`` choice and its ``library``
+    (a loaded one, or the string saying why there is none): warns once per reason
+    (``auto``), raises (``c``)."""
+    if core not in CORE_CHOICES:
+        raise ValueError(f"unknown core {core!r} for {what}; allowed: {', '.join(CORE_CHOICES)}")
+    if core == "python":
+        return False
+    if isinstance(library, str):
+        if core == "c":
+            raise CoreUnavailableError(f"{what} must run compiled, but {library}; {BUILD_HINT}")
+        _warn_once(f"{what} runs in Python: {library}; {BUILD_HINT}")
+        return False
+    return True
+
+
+@functools.cache
+def _warn_once(message: str) -> None:
+    warnings.warn(CoreFallbackWarning(message), stacklevel=4)
+
+
+def core_library() -> NativeCore | str:
+    """The package's compiled core (:data:`CORE_LIBRARY`), or why it cannot be used."""
+    library = load_library(CORE_LIBRARY, tuple(sorted(SOURCE_DIR.glob("*.[ch]"))))
+    return library if isinstance(library, str) else _core(library)
+
+
+@functools.cache
+def _core(library: ctypes.CDLL) -> NativeCore:
+    return NativeCore(library, CORE_LIBRARY)
+
+
+class InverseDynamics(NamedTuple):
+    """A nominal model's thrust function and which implementation runs it."""
+
+    thrust: Callable[[Vector3, Vector3, Vector3], Vector3]
+    """``(q m, dq m/s, a m/s^2) -> tau N``, as :func:`hha_plant.inverse_dynamics_of`."""
+    core: str
+    """``"c"`` (the compiled :data:`CORE_LIBRARY`) or ``"python"``."""
+
+
+def fastest_inverse_dynamics_of(p: ArmParams, core: str = "auto") -> InverseDynamics:
+    """:func:`hha_plant.inverse_dynamics_of` ``(p)`` through the compiled core when ``core``
+    allows it and the library is usable (see the module docstring), else the Python one.
+    Both give the same doubles and raise the same errors."""
+    python = inverse_dynamics_of(p)
+    library = core_library() if core != "python" else "not asked for"
+    if not choose(core, library, "the nominal model (hha_plant.inverse_dynamics_of)"):
+        return InverseDynamics(python, "python")
+    assert isinstance(library, NativeCore)
+    return InverseDynamics(library.inverse_dynamics_of(p, python), "c")  # type: ignore[arg-type]
