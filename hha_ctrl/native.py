@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import ctypes
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -62,6 +62,17 @@ def requested_core() -> str:
             f"{', '.join(CORE_CHOICES)} (or unset)"
         )
     return value
+
+
+def describe_cores(cores: Mapping[str, str]) -> str:
+    """One line for a controller's ``cores``: ``c (nominal c, fuzzy c)``, ``python
+    (nominal python; HHA_CTRL_CORE=python)``; an unmixed result names itself first."""
+    kinds = set(cores.values())
+    overall = kinds.pop() if len(kinds) == 1 else "mixed"
+    parts = ", ".join(f"{part} {kind}" for part, kind in cores.items())
+    raw = os.environ.get(CORE_ENVIRONMENT_VARIABLE, "")
+    setting = f"; {CORE_ENVIRONMENT_VARIABLE}={raw}" if raw else ""
+    return f"{overall} ({parts}{setting})"
 
 
 class _Grid(ctypes.Structure):

@@ -214,6 +214,8 @@ class BenchReport:
     """The FMU of items 2 and 5 (``fmu.select.describe_fmu``)."""
     fmu_core: str = ""
     """The plant step that FMU runs: ``c`` or ``python`` (its ``plant_core``)."""
+    controller_core: str = ""
+    """What runs the controllers' nominal model and fuzzy scheduler (``hha_ctrl.native``)."""
     native: NativeBench | None = None
     """Item 8, or None without a C compiler."""
     paired_ratios: dict[str, float] = field(default_factory=dict)
@@ -280,6 +282,7 @@ class BenchReport:
             "position_error_by_controller_m": self.position_error_by_controller_m,
             "fmu": self.fmu,
             "fmu_core": self.fmu_core,
+            "controller_core": self.controller_core,
             "native": None if self.native is None else self.native.to_json(),
             "targets": self.targets(),
             "sweep": None if self.sweep is None else {**self.sweep.to_json(),
@@ -684,10 +687,16 @@ def run_benchmark(
             fuzzy_max_abs_diff=fz_diff, max_position_error_m=max(acc.values()),
             position_error_by_controller_m=acc, fmu=describe_fmu(fmu_path, with_path=False),
             fmu_core=plant_core(fmu_path), native=native, paired_ratios=paired, sweep=sweep,
-            sweep_fmu=sweep_fmu,
+            sweep_fmu=sweep_fmu, controller_core=_controller_core(),
         )  # fmt: skip
         profiles = missed_target_profiles(report, Path(fmu_path), native_path, sweep_path, say)
     return dataclasses.replace(report, profiles=profiles)
+
+
+def _controller_core() -> str:
+    from hha_ctrl.native import describe_cores
+
+    return describe_cores(make_controller("fsmc-eso").cores)
 
 
 def missed_target_profiles(
@@ -724,6 +733,7 @@ def format_report(r: BenchReport) -> str:
         f"fmpy {m['fmpy']}, pythonfmu {m['pythonfmu']}",
         f"repeats: {r.settings.repeats}; timings in us: median (min .. max)",
         f"items 2, 5: {r.fmu}",
+        f"controller core (items 4-8): {r.controller_core}",
         "",
         f"{'item':<48} {'median (min .. max)':>30}",
         f"{'1 trivial FMU floor (3 in, 9 out), per step':<48} {r.floor_us_per_step.text():>30}",

@@ -169,6 +169,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
     from hha_ctrl.controllers import SlidingModeController
     from hha_ctrl.experiments.cosim import run_cosimulation
     from hha_ctrl.experiments.progress import ProgressBar
+    from hha_ctrl.native import describe_cores
 
     try:
         settings = _simulate_settings(args)
@@ -183,6 +184,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(f"plant FMU: {describe_fmu(fmu_path)}", flush=True)
+    print(f"controller core: {describe_cores(controller.cores)}", flush=True)
     bar = ProgressBar(args.controller, cosim.n_steps or 0)
     try:
         result = run_cosimulation(fmu_path, controller, cosim, observer=bar)
