@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 import zipfile
 from pathlib import Path
 
@@ -11,6 +12,17 @@ import pytest
 #: The plant FMUs the shared FMU tests run on: the pythonfmu FMU on its compiled core
 #: (the default), the same FMU forced onto its pure-Python core, and the native FMU.
 FMU_KINDS = ("pythonfmu-c", "pythonfmu-python", "native")
+
+
+@pytest.fixture(autouse=True)
+def restore_sys_path() -> object:
+    """Undo what an in-process pythonfmu FMU leaves on ``sys.path`` (its ``resources``
+    folder) after each test: a Dask worker spawned later inherits ``sys.path`` and would
+    import the project's packages from such an FMU's copy of them (which carries no
+    compiled controller cores) instead of from the project."""
+    saved = list(sys.path)
+    yield
+    sys.path[:] = saved
 
 
 @pytest.fixture(scope="session")
