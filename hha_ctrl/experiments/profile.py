@@ -18,11 +18,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-#: Where each measured function lives: key -> (file name ends with, function names).
+#: Where each measured function lives: key -> (file name ends with, function names), each
+#: "a|b" for alternatives (the nominal model's thrust is Python's or the compiled core's).
 _FUNCTIONS: dict[str, tuple[str, str]] = {
     "do_step": ("fmi2.py", "fmi2DoStep"),
     "get_set": ("fmi2.py", "fmi2GetReal|fmi2SetReal"),
-    "nominal": ("dynamics.py", "thrust"),
+    "nominal": ("dynamics.py|native_core.py", "thrust"),
     "fuzzy": ("fuzzy.py", "evaluate"),
     "eso": ("eso.py", "update"),
     "trajectory": ("trajectory.py", "evaluate"),
@@ -65,12 +66,12 @@ _FROM_STEPS: dict[str, frozenset[str]] = {
 def _cumulative(stats: pstats.Stats, key: str) -> float:
     """Cumulative time (callees included) of the functions ``_FUNCTIONS[key]``, s (for
     the keys of ``_FROM_STEPS`` only the calls from the master's steps)."""
-    file_end, names = _FUNCTIONS[key]
-    wanted = set(names.split("|"))
+    file_ends, names = _FUNCTIONS[key]
+    wanted, ends = set(names.split("|")), tuple(file_ends.split("|"))
     callers = _FROM_STEPS.get(key)
     total = 0.0
     for (filename, _line, name), entry in stats.stats.items():  # type: ignore[attr-defined]
-        if name in wanted and filename.endswith(file_end):
+        if name in wanted and filename.endswith(ends):
             if callers is None:
                 total += entry[3]
             else:
