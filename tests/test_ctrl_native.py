@@ -286,3 +286,11 @@ def test_hha_simulate_prints_the_controller_core(
                  "--fmu", str(native_fmu_path)]) == 0  # fmt: skip
     assert "controller core: python (nominal python; HHA_CTRL_CORE=python)\n" in (
         capsys.readouterr().out)  # fmt: skip
+
+
+def test_the_loop_profile_counts_the_compiled_nominal_model(native_fmu_path: Path) -> None:
+    from hha_ctrl.experiments.profile import loop_profile
+
+    assert make_controller("smc").cores == {"nominal": "c"}
+    parts = dict(loop_profile(native_fmu_path, "smc", 0.2).parts)
+    assert parts["controller: nominal model M0 a + C0 q' + G0"] > 0.0
