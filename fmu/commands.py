@@ -68,8 +68,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Compile hha_plant/c into hha_plant/_build (the plant step and the "
         "nominal inverse dynamics) and hha_ctrl/c into hha_ctrl/_build (the fuzzy "
         "scheduler's exact hot path), where the controllers load them; only those missing "
-        "or older than their sources, unless --force. Without them the controllers run "
-        "the Python reference (and say so); HHA_CTRL_CORE=python forces that.",
+        "or built from other sources (by content), unless --force. Without them the "
+        "controllers run the Python reference (and say so); HHA_CTRL_CORE=python forces that.",
     )
     core.add_argument("--force", action="store_true", help="rebuild even if up to date")
     core.set_defaults(func=_run_build_core)

@@ -91,15 +91,17 @@ def package_cores() -> list[tuple[Path, list[Path], list[Path]]]:
 
 
 def build_package_cores(force: bool = False) -> list[tuple[Path, bool]]:
-    """Compile every :func:`package_cores` library that is missing or older than its
-    sources (all of them with ``force``): ``(library, rebuilt)`` per library."""
-    from hha_plant.compiled import library_problem
+    """Compile every :func:`package_cores` library that is missing or was built from other
+    sources (all of them with ``force``), each with the digest record of its sources
+    (``hha_plant.compiled.digest_record``): ``(library, rebuilt)`` per library."""
+    from hha_plant.compiled import digest_record, library_problem, sources_digest
 
     out = []
     for library, sources, include in package_cores():
-        headers = [h for d in include for h in sorted(d.glob("*.h"))]
-        stale = force or library_problem(library, [*sources, *headers]) is not None
+        every = sorted({*sources, *(h for d in include for h in d.glob("*.h"))})
+        stale = force or library_problem(library, every) is not None
         if stale:
             compile_shared(sources, library, include)
+            digest_record(library).write_text(sources_digest(every) + "\n", encoding="utf-8")
         out.append((library, stale))
     return out

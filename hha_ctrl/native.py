@@ -14,7 +14,8 @@ readable Python they mirror:
 Both libraries are built by ``hha build-core`` (``scripts/setup.sh`` runs it); the
 folders are not in git. The environment variable :data:`CORE_ENVIRONMENT_VARIABLE`
 (``HHA_CTRL_CORE``), read when a controller or scheduler is built, picks the core:
-unset, empty or ``auto``: the compiled one where its library loads, else Python with one
+unset, empty or ``auto``: the compiled one where its library loads and was built from the
+C sources beside it, else Python with one
 ``hha_plant.compiled.CoreFallbackWarning`` saying why; ``c``: compiled or a
 ``CoreUnavailableError``; ``python``: the Python reference everywhere. The scheduler and
 the controller say which one runs (``FuzzyScheduler.core``, ``SlidingModeController.core``).

@@ -4,9 +4,10 @@
 :data:`CORE_LIBRARY`, ``hha_plant/_build/hha_step.so`` (``.dll``, ``.dylib`` elsewhere;
 the folder is not in git). :func:`core_library` loads it once per process;
 :func:`fastest_inverse_dynamics_of` gives ``inverse_dynamics_of(p)`` through it (the same
-doubles, ``NativeCore.inverse_dynamics_of``) or, if it is missing, older than its sources
-or cannot be loaded, the Python one with one :class:`CoreFallbackWarning` saying why and
-how to build it. Which one runs is a choice of the caller (``core``): ``"auto"`` (the
+doubles, ``NativeCore.inverse_dynamics_of``) or, if it is missing, was built from other
+C sources than those beside it (the record ``hha_step.so.sha256`` written with it holds
+their digest) or cannot be loaded, the Python one with one :class:`CoreFallbackWarning`
+saying why and how to build it. Which one runs is a choice of the caller (``core``): ``"auto"`` (the
 compiled one when it loads), ``"c"`` (required: :class:`CoreUnavailableError` without it)
 or ``"python"``. The controllers pass ``HHA_CTRL_CORE`` (:mod:`hha_ctrl.native`).
 """
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import hashlib
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -44,14 +46,33 @@ class CoreUnavailableError(OSError):
     """The compiled core was required (``core="c"``) but cannot be used."""
 
 
+def sources_digest(sources: Sequence[Path]) -> str:
+    """SHA-256 over the names and contents of ``sources`` (in name order), hex."""
+    digest = hashlib.sha256()
+    for source in sorted(sources, key=lambda p: p.name):
+        digest.update(source.name.encode() + b"\0" + hashlib.sha256(source.read_bytes()).digest())
+    return digest.hexdigest()
+
+
+def digest_record(library: Path) -> Path:
+    """The file beside ``library`` that holds the digest of the sources it was built from."""
+    return library.with_name(library.name + ".sha256")
+
+
 def library_problem(path: Path, sources: Sequence[Path]) -> str | None:
-    """Why the library at ``path`` built from ``sources`` cannot be used, or None:
-    missing, or older than one of the sources that exist (edited since the build)."""
+    """Why the library at ``path`` cannot be used with ``sources``, or None: missing, or
+    built from other contents than those of the sources that exist (by content, so a
+    checkout that rewrites a file unchanged does not count; a copy without its sources,
+    e.g. inside an FMU, is taken as it is)."""
     if not path.is_file():
         return f"{path} is missing"
-    newest = max((s.stat().st_mtime for s in sources if s.is_file()), default=0.0)
-    if path.stat().st_mtime < newest:
-        return f"{path} is older than its C sources"
+    present = [s for s in sources if s.is_file()]
+    if not present:
+        return None
+    record = digest_record(path)
+    built_from = record.read_text(encoding="utf-8").strip() if record.is_file() else ""
+    if built_from != sources_digest(present):
+        return f"{path} was not built from the C sources beside it"
     return None
 
 

@@ -245,15 +245,23 @@ def test_missing_libraries_fall_back_to_python_and_say_so(
         make_controller("smc")
 
 
-def test_a_library_older_than_its_sources_is_not_used(
+def test_a_library_built_from_other_sources_is_not_used(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, core_env
 ) -> None:
-    stale = compiled.CORE_LIBRARY
+    built = compiled.CORE_LIBRARY
     plant, _ = _point_libraries_at(tmp_path, monkeypatch)
-    shutil.copy2(stale, plant)
-    os.utime(plant, (0.0, 0.0))
+    shutil.copy2(built, plant)
+    shutil.copy2(compiled.digest_record(built), compiled.digest_record(plant))
     os.environ.pop(native.CORE_ENVIRONMENT_VARIABLE, None)
-    with pytest.warns(compiled.CoreFallbackWarning, match="older than its C sources"):
+    assert make_controller("smc").core == "c"  # the copy with its record loads
+    compiled.load_library.cache_clear()
+    compiled.digest_record(plant).write_text("0" * 64 + "\n")  # the sources changed since
+    with pytest.warns(compiled.CoreFallbackWarning, match="not built from the C sources beside"):
+        assert make_controller("smc").core == "python"
+    compiled.load_library.cache_clear()
+    compiled._warn_once.cache_clear()  # the same reason again
+    compiled.digest_record(plant).unlink()  # a library without its record
+    with pytest.warns(compiled.CoreFallbackWarning, match="not built from the C sources beside"):
         assert make_controller("smc").core == "python"
 
 
@@ -265,8 +273,11 @@ def test_build_core_builds_what_is_missing_or_stale(
     plant, fuzzy = _point_libraries_at(tmp_path, monkeypatch)
     assert build_package_cores() == [(plant, True), (fuzzy, True)]
     assert build_package_cores() == [(plant, False), (fuzzy, False)]
-    os.utime(fuzzy, (0.0, 0.0))
+    compiled.digest_record(fuzzy).write_text("0" * 64 + "\n")  # built from other sources
     assert build_package_cores() == [(plant, False), (fuzzy, True)]
+    for source in sorted(native.SOURCE_DIR.glob("*.[ch]")):
+        os.utime(source)  # rewritten unchanged (a checkout): no rebuild
+    assert build_package_cores() == [(plant, False), (fuzzy, False)]
     assert build_package_cores(force=True) == [(plant, True), (fuzzy, True)]
     os.environ[native.CORE_ENVIRONMENT_VARIABLE] = "c"
     assert make_controller("fsmc-eso").core == "c"  # the fresh build loads
