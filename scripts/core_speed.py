@@ -1,0 +1,68 @@
+"""The closed loops' time per step with the controllers' compiled cores and with their Python
+reference (``HHA_CTRL_CORE=c`` / ``python``), through both plant FMUs: the README's table.
+
+Each figure is ``simulate(name, fmu, CosimConfig(t_end))`` (FMU setup and teardown
+included) divided by its rows, best of ``--repeats``, over ``--rounds`` rounds that
+alternate the two cores, so both see the same machine load (printed per round). The
+Python core is the code the compiled one replaced, unchanged, so its rows are "before".
+
+    .venv/bin/python scripts/core_speed.py [--rounds 3] [--repeats 3] [--t-end 4]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+from fmu.select import resolve_fmu
+from hha_ctrl.config import CONTROLLER_NAMES
+from hha_ctrl.controllers import make_controller
+from hha_ctrl.experiments.cosim import CosimConfig, simulate
+from hha_ctrl.native import CORE_ENVIRONMENT_VARIABLE
+
+CORES = ("python", "c")
+FMUS = ("native", "python")
+
+
+def loop_us(fmu: str, name: str, t_end: float, repeats: int) -> float:
+    """Best wall time per step of ``repeats`` runs, us."""
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = simulate(name, fmu, CosimConfig(t_end=t_end))
+        best = min(best, (time.perf_counter() - start) / len(result.data))
+    return best * 1e6
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--t-end", type=float, default=4.0)
+    args = parser.parse_args()
+    paths = {kind: str(resolve_fmu(kind)) for kind in FMUS}
+    best: dict[tuple[str, str, str], float] = {}
+    for round_ in range(1, args.rounds + 1):
+        print(f"round {round_}: load average {os.getloadavg()[0]:.2f}", flush=True)
+        for core in CORES:
+            os.environ[CORE_ENVIRONMENT_VARIABLE] = core
+            assert make_controller("fsmc-eso").core == core, f"core {core} is not available"
+            for kind in FMUS:
+                for name in CONTROLLER_NAMES:
+                    us = loop_us(paths[kind], name, args.t_end, args.repeats)
+                    key = (kind, core, name)
+                    best[key] = min(best.get(key, us), us)
+    print(f"load average at the end {os.getloadavg()[0]:.2f}\n")
+    print("| loop, us per step (x real time) | " + " | ".join(CONTROLLER_NAMES) + " |")
+    print("|---|" + "---|" * len(CONTROLLER_NAMES))
+    label = {"native": "`HHA_native`", "python": "`HHA.fmu`"}
+    for kind in FMUS:
+        for core in CORES:
+            cells = [best[(kind, core, n)] for n in CONTROLLER_NAMES]
+            text = " | ".join(f"{us:.1f} ({1e3 / us:.1f}x)" for us in cells)
+            print(f"| through {label[kind]}, `HHA_CTRL_CORE={core}` | {text} |")
+
+
+if __name__ == "__main__":
+    main()
