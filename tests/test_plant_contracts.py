@@ -227,3 +227,98 @@ def test_upper_loop_message_gives_the_hand_computed_argument() -> None:
     r = math.hypot(x_q - 0.15, h)
     arg = (0.15**2 - r**2 - 0.103**2) / (2 * r * 0.103)
     assert f"(loop-closure argument {arg:.3f}, allowed" in str(info.value)
+
+
+# --- the field each refusal names, the ends of the checked ranges ----------------------
+
+UPPER = {"q1_range": (0.10, 0.315), "q2_range": (0.05, 0.215)}  # A-B-C cannot close
+
+
+@pytest.mark.parametrize(
+    ("changes", "field"),
+    [
+        ({"l0": 0.0}, "l0"), ({"mass_scale": -1.0}, "mass_scale"),
+        ({"payload_mass": -0.1}, "payload_mass"), ({"g": math.nan}, "g"),
+        ({"disturbance_gain": -1.0}, "disturbance_gain"), ({"incline": -0.1}, "incline"),
+        ({"l4": 0.06}, "l6"), ({"orbit_spacing": 0.5}, "orbit_spacing"),
+        ({"forearm_motor_offset": 0.3}, "forearm_motor_offset"),
+        ({"q1_range": (0.2, 0.1)}, "q1_range"), ({"q2_range": (0.2, 0.1)}, "q2_range"),
+        ({"q3_range": (0.2, 0.1)}, "q3_range"), (UPPER, "q1_range"),
+        ({"q3_range": (0.01, 0.14)}, "q3_range"),
+    ],
+)  # fmt: skip
+def test_each_refusal_names_its_field(changes: dict, field: str) -> None:
+    """``ParameterError.field`` is what the FMU and the command line report as the refused
+    variable: each check names the field it refuses (the upper loop's stroke is q1 + q2,
+    reported on q1_range)."""
+    with pytest.raises(hp.ParameterError) as info:
+        P.replace(**changes)
+    assert info.value.field == field
+
+
+def test_a_pose_of_the_wrong_length_is_refused_on_q() -> None:
+    with pytest.raises(hp.ParameterError) as info:
+        hp.check_in_stroke((0.25, 0.15, 0.09, 0.0), P)
+    assert info.value.field == "q"
+    assert str(info.value) == "q must have 3 entries (q1, q2, q3), got 4"
+
+
+def test_right_triangle_at_exactly_1_percent_is_accepted() -> None:
+    """The check refuses l3^2 + l4^2 - l6^2 *beyond* 1 % of l6^2. Exactly 1 % in floating
+    point needs an l6 a few ulps from 0.103 m and the l4 that closes it; both are found
+    here by stepping through adjacent floats."""
+    l3, l6 = 0.09, 0.103
+    for _ in range(200):
+        up = down = math.sqrt(l6**2 - l3**2 + 0.01 * l6**2)
+        candidates = [up]
+        for _ in range(20):
+            up, down = math.nextafter(up, 1.0), math.nextafter(down, 0.0)
+            candidates += [up, down]
+        exact = [x for x in candidates if abs(l3**2 + x**2 - l6**2) == 0.01 * l6**2]
+        if exact:
+            break
+        l6 = math.nextafter(l6, 1.0)
+    assert exact, "no float l4 puts the triangle exactly on 1 %"
+    assert abs(l6 - 0.103) < 1e-13
+    hp.ArmParams(l3=l3, l4=exact[0], l6=l6)  # accepted
+    beyond = max(exact)
+    while abs(l3**2 + beyond**2 - l6**2) == 0.01 * l6**2:
+        beyond = math.nextafter(beyond, 1.0)
+    with pytest.raises(hp.ParameterError, match="right triangle"):  # the next float is not
+        hp.ArmParams(l3=l3, l4=beyond, l6=l6)
+
+
+def _upper_margin_sigma() -> float:
+    """q1 + q2 (m) beyond the pose nearest the motor axis (sigma > xQ) at which the upper
+    loop's acos argument reaches -0.95, by hand: with r = |B'C| (the distance from the
+    loop's fixed end), (l2^2 - r^2 - l6^2) / (2 r l6) = -0.95 solved for r."""
+    l0, h, l2, l6, c = 0.5, 0.06, 0.15, 0.103, 0.95
+    r = c * l6 + math.sqrt((c * l6) ** 2 + l2**2 - l6**2)
+    return math.sqrt(l0**2 - h**2) + math.sqrt(r**2 - h**2)
+
+
+def test_upper_check_covers_the_whole_stroke_and_no_more() -> None:
+    """Like the wrist check: q1 + q2 is sampled on 201 points from the lowest to the highest
+    sum. A stroke whose highest sum ends 0.6 mm inside the margin is accepted, 0.6 mm past
+    it refused at that end (the grid spacing is 2.3 mm here)."""
+    sigma = _upper_margin_sigma()
+    assert sigma == pytest.approx(0.7333, abs=1e-4)
+    hp.ArmParams(q1_range=(0.185, sigma - 6e-4 - 0.215))
+    with pytest.raises(hp.ParameterError) as info:
+        hp.ArmParams(q1_range=(0.185, sigma + 6e-4 - 0.215))
+    assert f"at q1 + q2 = {sigma + 6e-4:.4f} m" in str(info.value), str(info.value)
+    assert info.value.field == "q1_range"
+
+
+def test_wrist_stroke_past_the_forearm_is_refused_with_the_dead_point_value() -> None:
+    """|DF| = l5 - |CG| - q3 <= 0 cannot be assembled at all: cos(theta) is reported as
+    2.000 (outside any margin), both for |DF| exactly 0 and below it."""
+    end = 0.30 - 0.02  # |DF| = 0 at q3 = l5 - |CG|, computed as the check does
+    for q3_max in (end, 0.30):
+        with pytest.raises(hp.ParameterError) as info:
+            hp.ArmParams(q3_range=(0.04, q3_max))
+        assert str(info.value) == (
+            "ArmParams.q3_range: the wrist slider-crank is at or near a dead point at "
+            f"q3 = {q3_max:.4f} m (cos(theta) = 2.000, allowed |.| <= 0.95)"
+        )
+        assert info.value.field == "q3_range"

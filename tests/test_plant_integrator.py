@@ -221,6 +221,29 @@ def test_stick_slip_convergence_order_at_every_gain(gain: float) -> None:
         assert ((velocity == 0.0).sum(axis=0) >= 2).all()
 
 
+@pytest.mark.parametrize("gain", [0.0, 0.1, 0.5, 2.0])
+def test_stick_slip_order_over_the_first_second(gain: float) -> None:
+    """The convergence test above in small: the first 1 s of the same run (the release at
+    rest, the first reversals, sticking and breakaways), 1 and 4 substeps against 16.
+    Measured orders 3.98-4.13 on every joint at these gains; it must stay >= 3.5. It takes
+    a tenth of the time of the 2 s run, so that the mutation run can afford it for every
+    integrator mutant (see ``[tool.mutmut]`` in pyproject.toml)."""
+    p = P.replace(disturbance_gain=gain)
+    fine = _computed_torque_run(16, p, 1e-2, 1.0)
+    errors = np.array(
+        [np.abs(_computed_torque_run(n, p, 1e-2, 1.0)[:, :3] - fine[:, :3]).max(axis=0)
+         for n in (1, 4)]
+    )  # fmt: skip
+    order = np.log(errors[0] / errors[1]) / np.log(4.0)
+    assert (errors[1] > 1e-15).all(), errors
+    assert (order >= 3.5).all(), f"orders {order.round(2).tolist()}, errors {errors.tolist()}"
+    velocity = fine[:, 3:]
+    reversals = (np.diff(np.sign(velocity), axis=0) != 0).sum(axis=0)
+    if gain > 0:  # every tube reverses, and tubes 1 and 2 stick (v = 0 after the start)
+        assert (reversals >= 1).all(), reversals
+        assert ((velocity[1:, :2] == 0.0).sum(axis=0) >= 1).all(), velocity
+
+
 def test_tube_released_at_rest_that_reverses_in_the_same_substep() -> None:
     """A state the computed-torque run at 10 ms and gain 0.1 passes through: tubes 1 and 2
     at rest are released (tube 1 forwards, tube 2 backwards) and tube 1 reverses 8.8 ms
@@ -240,3 +263,32 @@ def test_tube_released_at_rest_that_reverses_in_the_same_substep() -> None:
     order = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert ((order > 3) & (order < 5)).all(), (errors, order)
     assert ref.dq[0] == 0.0  # tube 1 reversed and then stuck
+
+
+def test_open_loop_run_of_one_step_is_one_rk4_step() -> None:
+    """The defaults: one RK4 substep per step, the run starting at t = 0; a run of a single
+    step is allowed and is exactly ``rk4_step``."""
+    tau = (1.0, -2.0, 0.5)
+    dq0 = (0.1, -0.1, 0.2)
+    traj = hp.simulate_open_loop(Q_MID, dq0, lambda t: tau, 1e-3, 1e-3, NO_DIST)
+    assert len(traj) == 2
+    assert traj[0] == (0.0, Q_MID, dq0)
+    one = hp.rk4_step(0.0, Q_MID, dq0, tau, 1e-3, NO_DIST, substeps=1)
+    two = hp.rk4_step(0.0, Q_MID, dq0, tau, 1e-3, NO_DIST, substeps=2)
+    assert one.q != two.q  # the substep count shows in the last bits
+    assert traj[1] == (1e-3, one.q, one.dq)
+
+
+def test_open_loop_run_must_span_a_positive_multiple_of_h() -> None:
+    hold = hp.gravity_vector(Q_MID, NO_DIST)
+    for t0, t_end in ((0.0, 0.0), (0.5, 0.4), (0.5, 0.5015)):
+        with pytest.raises(ValueError, match=r"\(t_end - t0\) = -?0\.\d+ s must be a positive "
+                                             r"multiple of h = 0\.001 s"):  # fmt: skip
+            hp.simulate_open_loop(Q_MID, (0, 0, 0), lambda t: hold, t_end, 1e-3, NO_DIST, t0=t0)
+    # the end may miss t0 + n h by 1e-9 s, relative to t_end beyond 1 s
+    for t_end, n in ((0.5 + 0.9e-9, 1), (2.0 + 1.9e-9, 4)):
+        traj = hp.simulate_open_loop(Q_MID, (0, 0, 0), lambda t: hold, t_end, 0.5, NO_DIST)
+        assert [t for t, _, _ in traj] == [0.5 * k for k in range(n + 1)]
+    for t_end in (0.5 + 1.1e-9, 2.0 + 2.1e-9):
+        with pytest.raises(ValueError, match=r"positive multiple of h = 0\.5 s"):
+            hp.simulate_open_loop(Q_MID, (0, 0, 0), lambda t: hold, t_end, 0.5, NO_DIST)
