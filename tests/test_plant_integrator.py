@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -277,6 +278,8 @@ def test_open_loop_run_of_one_step_is_one_rk4_step() -> None:
     two = hp.rk4_step(0.0, Q_MID, dq0, tau, 1e-3, NO_DIST, substeps=2)
     assert one.q != two.q  # the substep count shows in the last bits
     assert traj[1] == (1e-3, one.q, one.dq)
+    traj = hp.simulate_open_loop(Q_MID, dq0, lambda t: tau, 1e-3, 1e-3, NO_DIST, substeps=2)
+    assert traj[1] == (1e-3, two.q, two.dq)
 
 
 def test_open_loop_run_must_span_a_positive_multiple_of_h() -> None:
@@ -292,3 +295,201 @@ def test_open_loop_run_must_span_a_positive_multiple_of_h() -> None:
     for t_end in (0.5 + 1.1e-9, 2.0 + 2.1e-9):
         with pytest.raises(ValueError, match=r"positive multiple of h = 0\.5 s"):
             hp.simulate_open_loop(Q_MID, (0, 0, 0), lambda t: hold, t_end, 0.5, NO_DIST)
+
+
+@pytest.mark.parametrize(
+    ("name", "span", "root", "most"),
+    [
+        ("exp rising", 1.0, 0.3, 29), ("exp falling", 1.0, 0.7, 29), ("exp negated", 1.0, 0.3, 29),
+        ("cubic", 1.0, 0.4, 15), ("steep tanh", 1.0, 0.3, 26), ("short span", 0.01, 0.0061, 11),
+        ("short and steep", 0.01, 0.0061, 29), ("kinked", 1.0, 0.3, 40),
+        ("kinked", 0.01, 0.0061, 42), ("square root", 1.0, 0.3, 26),
+    ],
+)  # fmt: skip
+def test_event_time_finds_the_root_past_it_in_few_evaluations(
+    name: str, span: float, root: float, most: int
+) -> None:
+    """The event search (Illinois regula falsi) on functions with a known root: it returns a
+    time within 1e-12 of the span at or past the root (f there has the end's sign, or is 0),
+    in at most ``most`` evaluations (the counts measured; plain regula falsi keeps one end
+    fixed on a convex function and never narrows the bracket, and a lost halving slows the
+    search down; the kinked function takes the bisection fallback)."""
+    from hha_plant.integrator import _event_time
+
+    f = {
+        "exp rising": lambda t: math.exp(20 * t) - math.exp(20 * root),
+        "exp falling": lambda t: math.exp(-20 * t) - math.exp(-20 * root),
+        "exp negated": lambda t: math.exp(20 * root) - math.exp(20 * t),
+        "cubic": lambda t: (t - root) ** 3 + 1e-3 * (t - root),
+        "steep tanh": lambda t: math.tanh(1e6 * (t - root)),
+        "short span": lambda t: 0.3 * ((t - root) / span) + 20 * ((t - root) / span) ** 3,
+        "short and steep": lambda t: math.tanh(1e9 * (t - root)),
+        # 1e20 times steeper below the root: the secant point rounds to the end of the
+        # bracket, and the search halves the bracket instead
+        "kinked": lambda t: 1e20 * (t - root) if t < root else t - root,
+        "square root": lambda t: math.copysign(math.sqrt(abs(t - root)), t - root),
+    }[name]
+    calls: list[float] = []
+
+    def counted(t: float) -> float:
+        calls.append(t)
+        return f(t)
+
+    t = _event_time(f(0.0), f(span), span, counted)
+    assert abs(t - root) <= 1e-12 * span, (t, root)
+    assert f(t) == 0.0 or (f(t) > 0) == (f(span) > 0), (t, f(t))
+    assert 0 < len(calls) <= most, len(calls)
+    assert all(0.0 < c < span for c in calls)  # only inside the bracket
+
+
+def test_rk4_step_defaults_to_one_substep() -> None:
+    tau, dq0 = (1.0, -2.0, 0.5), (0.1, -0.1, 0.2)
+    one = hp.rk4_step(0.0, Q_MID, dq0, tau, 1e-3, NO_DIST, substeps=1)
+    assert hp.rk4_step(0.0, Q_MID, dq0, tau, 1e-3, NO_DIST) == one
+
+
+def test_non_finite_initial_velocity_is_refused_at_t0() -> None:
+    hold = hp.gravity_vector(Q_MID, NO_DIST)
+    message = (
+        "plant state is not finite at t = 0.200000 s: q = (0.25, 0.15, 0.09), "
+        "dq = (nan, 0.0, 0.0)"
+    )
+    with pytest.raises(hp.PlantDivergenceError, match="^" + re.escape(message) + "$"):
+        hp.simulate_open_loop(Q_MID, (math.nan, 0, 0), lambda t: hold, 0.3, 1e-3, NO_DIST, t0=0.2)
+
+
+def test_leaving_the_stroke_names_the_tube_its_range_and_the_time() -> None:
+    for joint, push in ((0, (2000.0, 0.0, 0.0)), (2, (0.0, 0.0, -2000.0))):
+        q, dq = Q_MID, (0.0, 0.0, 0.0)
+        lo, hi = P.stroke_ranges[joint]
+        with pytest.raises(hp.StrokeRangeError) as info:
+            for n in range(2000):
+                r = hp.rk4_step(n * 1e-3, q, dq, push, 1e-3, P)
+                q, dq = r.q, r.dq
+        # the time is that of the first state outside: the end of step n
+        assert re.fullmatch(
+            rf"q{joint + 1} = \d\.\d{{6}} m left the stroke range \[{lo}, {hi}\] m of slip tube "
+            rf"S{joint + 1} at t = {(n + 1) * 1e-3:.6f} s",
+            str(info.value),
+        ), str(info.value)
+
+
+def test_a_linkage_that_cannot_be_assembled_names_the_substep_time() -> None:
+    """A thrust of 1.6 kN on the wrist over a 20 ms step in two substeps: the first substep
+    ends inside the stroke, the second one's RK4 stages leave the region where the wrist
+    linkage closes. The error gives the start of that substep (t + dt) and its state."""
+    with pytest.raises(hp.StrokeRangeError) as info:
+        hp.rk4_step(0.25, Q_MID, (0.0, 0.0, 0.0), (0.0, 0.0, 1600.0), 0.02, NO_DIST, substeps=2)
+    assert re.fullmatch(
+        r"the linkage cannot be assembled during the step at t = 0\.260000 s "
+        r"\(q = \(0\.\d+, 0\.\d+, 0\.\d+\)\): .+",
+        str(info.value),
+    ), str(info.value)
+    assert isinstance(info.value.__cause__, ValueError)
+
+
+@pytest.mark.parametrize("joint", [0, 1, 2])
+@pytest.mark.parametrize("direction", [1.0, -1.0])
+def test_a_tube_at_rest_breaks_away_either_way(joint: int, direction: float) -> None:
+    """All three tubes at rest, the others balanced: a push of 1.1 times the Coulomb force
+    (5 N, 5 N, 3 N) moves that tube in the push's direction and no other; 0.9 times it
+    holds every tube (each mode combination of the three, sliding backwards too, must be
+    reachable)."""
+    rest = hp.disturbance(Q_MID, (0, 0, 0))
+    balance = [g + d for g, d in zip(hp.gravity_vector(Q_MID, P), rest, strict=True)]
+    coulomb = (5.0, 5.0, 3.0)[joint]
+    for factor in (0.9, 1.1):
+        tau = list(balance)
+        tau[joint] += direction * factor * coulomb
+        r = hp.rk4_step(0.0, Q_MID, (0.0, 0.0, 0.0), tau, 1e-3, P)
+        if factor < 1.0:
+            assert r.q == Q_MID and r.dq == (0.0, 0.0, 0.0)
+        else:
+            assert r.dq[joint] * direction > 0.0, r.dq
+            # the push beyond the Coulomb force accelerates it; the others' share is small
+            assert abs(r.dq[joint]) > 10 * max(abs(v) for i, v in enumerate(r.dq) if i != joint)
+
+
+def test_tube_2_released_forwards_that_reverses_in_the_same_substep() -> None:
+    """As above for tube 2 (gain 0.1): tubes 2 and 3 at rest, tube 1 moving backwards; tube
+    2 is pushed just past its Coulomb force, slides forwards by 7 nm, reverses and sticks
+    within the 10 ms step. Its reversal (from rest, no bracket) is located on its own
+    velocity: one substep is within 1e-10 of 256 substeps and each halving of the substep
+    shrinks the error at least 6 times (a search on another tube's velocity, or on the
+    bracket of a moving tube, was off by 4e-4)."""
+    q, dq = (0.2, 0.2, 0.09), (-0.3, 0.0, 0.0)
+    tau = (-21.2, -10.36, 4.57)
+    p = P.replace(disturbance_gain=0.1)
+    ref = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=256)
+    errors = []
+    for n in (1, 2, 4):
+        r = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=n)
+        errors.append(np.abs(np.array([*r.q, *r.dq]) - np.array([*ref.q, *ref.dq])).max())
+    assert errors[0] < 1e-10, errors
+    assert errors[0] > 6 * errors[1] > 36 * errors[2], errors
+    assert ref.dq[1:] == (0.0, 0.0)  # tube 2 reversed and stuck, tube 3 held
+    assert 1e-9 < ref.q[1] - 0.2 < 1e-7  # after sliding forwards
+
+
+@pytest.mark.parametrize(
+    ("gain", "dq", "tau", "joint", "direction"),
+    [
+        (1.0, (-0.6, 0.0, 0.0), (0.0, 12.850183784622885, 11.637243873284127), 1, -1.0),
+        (1.0, (0.6, 0.0, 0.0), (0.0, -10.07673075910704, 5.59258142431494), 1, 1.0),
+        (0.1, (0.0, 0.3, 0.0), (-11.996042194650954, 0.0, 6.99953228095918), 2, 1.0),
+    ],
+)
+def test_a_held_tube_breaks_away_inside_the_step(gain, dq, tau, joint, direction) -> None:
+    """One tube moving, the others held; the thrust holds ``joint`` at 0.999 of its Coulomb
+    force at the start, and the moving tube's coupling pushes it past the limit within
+    the 10 ms step. The breakaway is located and the tube slides off the way the friction
+    it needed pointed (backwards, forwards): one substep is within 1e-6 of 256 substeps
+    and each halving shrinks the error at least 8 times (measured orders 3.9-4.2; sliding
+    off the wrong way, or staying held, was off by 7e-4 to 3e-2)."""
+    q = (0.25, 0.15, 0.09)
+    p = P.replace(disturbance_gain=gain)
+    ref = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=256)
+    errors = []
+    for n in (1, 2, 4):
+        r = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=n)
+        errors.append(np.abs(np.array([*r.q, *r.dq]) - np.array([*ref.q, *ref.dq])).max())
+    assert errors[0] < 1e-6, errors
+    assert errors[0] > 8 * errors[1] > 64 * errors[2], errors
+    assert ref.dq[joint] * direction > 0.0, ref.dq
+
+
+def test_event_time_is_bounded_to_60_evaluations_and_never_early() -> None:
+    """A function 1e20 times steeper above the root than below: each secant step lands
+    just past the last point below, and the Illinois halving doubles that step only once
+    per evaluation, so the search does not converge. It is bounded (at most 60
+    evaluations) and then answers a time past the root (a late event, never an early one:
+    now the end of the bracket)."""
+    from hha_plant.integrator import _event_time
+
+    calls: list[float] = []
+
+    def f(t: float) -> float:
+        calls.append(t)
+        return t - 0.3 if t < 0.3 else 1e20 * (t - 0.3)
+
+    t = _event_time(-0.3, 0.7e20, 1.0, f)
+    assert 0.3 <= t <= 1.0
+    assert 0 < len(calls) <= 60
+
+
+def test_past_the_event_limit_the_substep_ends_with_the_modes_it_has(monkeypatch) -> None:
+    """Past ``MAX_EVENTS_PER_SUBSTEP`` located events, the rest of the substep is one plain
+    RK4 step with the modes it then has. With the limit at 0, the backward breakaway case
+    above is one RK4 step with the modes decided at its start: tube 2 stays held (a finite
+    state, no error), 2.8e-3 m/s off the located breakaway."""
+    from hha_plant import integrator
+
+    q, dq = (0.25, 0.15, 0.09), (-0.6, 0.0, 0.0)
+    tau = (0.0, 12.850183784622885, 11.637243873284127)
+    p = P.replace(disturbance_gain=1.0)
+    full = hp.rk4_step(0.0, q, dq, tau, 0.01, p)
+    monkeypatch.setattr(integrator, "MAX_EVENTS_PER_SUBSTEP", 0)
+    cut = hp.rk4_step(0.0, q, dq, tau, 0.01, p)
+    assert cut.dq[1] == 0.0 and cut.q[1] == q[1]  # held all along
+    assert full.dq[1] < -1e-3  # where the located breakaway lets it slide off
+    assert cut.dq[0] == pytest.approx(full.dq[0], abs=1e-2)

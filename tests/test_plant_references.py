@@ -239,3 +239,73 @@ def test_fmu_matches_solve_ivp_with_eq20_on(reference_solution, hha_instance) ->
     assert np.abs(ours[:, 3:] - reference_solution[:, 3:]).max() < 1e-8
     d = inst.get("D1", "D2", "D3")
     np.testing.assert_allclose(d, eq20(tuple(ours[-1, :3]), tuple(ours[-1, 3:])), rtol=1e-9)
+
+
+# --- Tubes held by friction, from M, C, G and eq. (20) written here --------------------
+
+STUCK_CASES = [
+    # (q, dq with the stuck tubes at rest, thrust, stuck, gain of eq. 20)
+    ((0.25, 0.15, 0.09), (0.3, 0.0, -0.4), (3.0, -2.0, 7.0), (False, True, False), 0.7),
+    ((0.21, 0.19, 0.12), (0.0, -0.6, 0.0), (-4.0, 6.0, 1.5), (True, False, True), 0.7),
+    ((0.30, 0.10, 0.05), (0.0, 0.0, 0.8), (2.0, 1.0, -3.0), (True, True, False), 0.1),
+    ((0.24, 0.16, 0.10), (0.2, -0.3, 0.5), (1.0, 2.0, 3.0), (False, False, False), 0.7),
+]
+
+
+@pytest.mark.parametrize(("q", "dq", "tau", "stuck", "k"), STUCK_CASES)
+def test_stuck_tubes_from_the_equations_of_motion(q, dq, tau, stuck, k) -> None:
+    """The integrator's model of a tube held by Coulomb friction (``_accel_stuck``): the
+    held tubes do not accelerate, the others follow M q'' + C q' + G + eq. (20) = tau with
+    their Coulomb sign, and the friction a held tube needs (the unknown force in its own
+    row) over the Coulomb force k*5 N (k*3 N) is the reported ratio (0 for a sliding
+    tube). Solved here with numpy, with moving tubes of both signs so that every term
+    acts, and with no tube held (the plain equations of motion)."""
+    from hha_plant.dynamics import _accel_stuck
+
+    p = P.replace(disturbance_gain=k)
+    m = np.array(hp.mass_matrix(q, p))
+    rhs = np.array(tau) - np.array(hp.coriolis_matrix(q, dq, p)) @ np.array(dq)
+    rhs -= np.array(hp.gravity_vector(q, p)) + k * eq20(q, dq)  # sgn(0) = 0 for held tubes
+    free = [j for j in range(3) if not stuck[j]]
+    acc = np.zeros(3)
+    acc[free] = np.linalg.solve(m[np.ix_(free, free)], rhs[free])
+    coulomb = k * np.array([5.0, 5.0, 3.0])
+    ratio = np.zeros(3)
+    for j in range(3):
+        if stuck[j]:
+            ratio[j] = (rhs[j] - m[j] @ acc) / coulomb[j]
+    signs = [_sgn(v) for v in dq]
+    got = _accel_stuck(*q, *dq, *tau, p, *signs, stuck)
+    np.testing.assert_allclose(got[:3], acc, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(got[3:], ratio, rtol=1e-9, atol=1e-12)
+    assert all(got[j] == 0.0 for j in range(3) if stuck[j])
+    assert any(abs(r) > 0.05 for r in ratio) or not any(stuck)  # held tubes need friction
+
+
+def test_a_held_tube_without_friction_cannot_stick() -> None:
+    """With eq. (20) off there is no Coulomb force: the ratio of a held tube is infinite,
+    signed like the force it would need (so any check |s*| <= 1 lets it go)."""
+    from hha_plant.dynamics import _accel_stuck
+
+    p = P.replace(disturbance_gain=0.0)
+    q, dq = (0.25, 0.15, 0.09), (0.0, 0.0, 0.0)
+    g = hp.gravity_vector(q, p)
+    for push, sign in ((1.0, 1.0), (-1.0, -1.0)):
+        tau = (g[0] + push, g[1], g[2])
+        got = _accel_stuck(*q, *dq, *tau, p, 0.0, 0.0, 0.0, (True, False, False))
+        assert got[3] == sign * math.inf
+        assert got[0] == 0.0 and got[4:] == (0.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("q", "dq"), [((0.25, 0.15, 0.09), (0.0, 0.0, 0.0)), ((0.22, 0.17, 0.1), (0.0, 0.3, 0.0))]
+)
+def test_forward_dynamics_at_rest_takes_sgn_0_as_0(q: tuple, dq: tuple) -> None:
+    """eq. (20)'s sgn(q') is 0 for a tube at rest in the plain acceleration (the integrator
+    decides sticking separately)."""
+    tau = (3.0, -2.0, 7.0)
+    m = np.array(hp.mass_matrix(q, P))
+    c = np.array(hp.coriolis_matrix(q, dq, P))
+    g = np.array(hp.gravity_vector(q, P))
+    expected = np.linalg.solve(m, np.array(tau) - c @ np.array(dq) - g - eq20(q, dq))
+    np.testing.assert_allclose(hp.forward_dynamics(q, dq, tau, P), expected, rtol=1e-9)
