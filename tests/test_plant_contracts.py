@@ -322,3 +322,21 @@ def test_wrist_stroke_past_the_forearm_is_refused_with_the_dead_point_value() ->
             f"q3 = {q3_max:.4f} m (cos(theta) = 2.000, allowed |.| <= 0.95)"
         )
         assert info.value.field == "q3_range"
+
+
+def test_a_stroke_end_exactly_on_the_margin_is_allowed() -> None:
+    """The messages say "allowed |.| <= 0.95": a stroke end where the loop-closure argument
+    (upper linkage) or cos(theta) (wrist) is exactly 0.95 in floating point is accepted.
+    Exact hits need a link a few ulps off the paper's length (l2 one ulp above 0.15 m,
+    l10 a few ulps above 0.065 m); the stroke ends were found by stepping through adjacent
+    floats, and the test recomputes the value at the end with the documented formulas."""
+    l2, q1_lo, q2_lo = 0.15000000000000002, 0.1745060739540561, 0.085
+    sigma = q1_lo + q2_lo  # the first sample of the upper stroke
+    x_q, h = math.sqrt(0.5**2 - 0.06**2), 0.06
+    r = math.hypot(x_q - sigma, h)
+    assert (l2**2 - r**2 - 0.103**2) / (2 * r * 0.103) == -0.95
+    hp.ArmParams(l2=l2, q1_range=(q1_lo, 0.315), q2_range=(q2_lo, 0.215))
+    l10, q3_lo = 0.06500000000000007, 0.02933715633922601
+    s = 0.30 - 0.02 - q3_lo  # |DF| at the last sample of the wrist stroke
+    assert (s**2 + l10**2 - 0.19**2) / (2 * s * l10) == 0.95
+    hp.ArmParams(l10=l10, q3_range=(q3_lo, 0.14))
