@@ -493,3 +493,18 @@ def test_past_the_event_limit_the_substep_ends_with_the_modes_it_has(monkeypatch
     assert cut.dq[1] == 0.0 and cut.q[1] == q[1]  # held all along
     assert full.dq[1] < -1e-3  # where the located breakaway lets it slide off
     assert cut.dq[0] == pytest.approx(full.dq[0], abs=1e-2)
+
+
+def test_tube_3_released_that_reverses_in_the_same_substep() -> None:
+    """Tubes 2 and 3 at rest, tube 1 moving backwards at gain 0.1 (a state near the one
+    above): both are released, and tube 3 reverses within the 10 ms step. One substep is
+    within 1e-10 m (m/s) of 256 substeps, four within 1e-11 (searching tube 3's reversal
+    on the wrong entry of the state failed outright)."""
+    q = (0.2006480371880262, 0.19918306644295924, 0.08895778646704243)
+    dq, tau = (-0.1, 0.0, 0.0), (-33.36964913918147, -21.86619527567933, 4.396419226662684)
+    p = P.replace(disturbance_gain=0.1)
+    ref = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=256)
+    for n, bound in ((1, 1e-10), (4, 1e-11)):
+        r = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=n)
+        assert np.abs(np.array([*r.q, *r.dq]) - np.array([*ref.q, *ref.dq])).max() < bound
+    assert ref.dq[1] != 0.0 and ref.dq[2] != 0.0  # both released
