@@ -899,17 +899,14 @@ class _SampledCentroid:
         self._xl = x.tolist()
         mf = np.array([trimf(x, s) for s in out.sets])
         self._mfl = mf.tolist()
-        n_terms, n_points = mf.shape
-        self._n_terms = n_terms
-        # Unimodal sampled sets: the rising part ends at the first peak sample, the falling
+        n_points = mf.shape[1]
+        # A sampled triangle is unimodal ((x - a)/(b - a) and (c - x)/(c - b) are monotone
+        # under rounding too): the rising part ends at the first peak sample, the falling
         # part starts at the last one; level crossings are searched by bisection on each side.
         self._sides = []
-        for k in range(n_terms):
-            row = mf[k]
+        for row in mf:
             top = int(np.argmax(row))
             last_top = n_points - 1 - int(np.argmax(row[::-1]))
-            if np.any(np.diff(row[: top + 1]) < 0) or np.any(np.diff(row[last_top:]) > 0):
-                raise ValueError(f"output set {out.labels[k]} is not unimodal on the universe")
             rising, falling = row[: top + 1].tolist(), row[last_top:][::-1].tolist()
             self._sides.append((rising, top, falling, last_top))
         # Layers: at each grid point the sets with nonzero membership, padded with (set 0, 0).

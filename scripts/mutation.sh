@@ -21,6 +21,9 @@ if [ "${1:-}" = "--report" ]; then
     exec .venv/bin/python scripts/mutation_report.py "$@"
 fi
 
+# The mutated code is the Python reference of the control law: force it, so that the C core
+# (chosen when it is built) does not stand in for the mutated functions.
+export HHA_CTRL_CORE=python
 jobs="${JOBS:-2}"
 rm -rf mutants  # a fresh run: mutmut would otherwise reuse results cached in mutants/
 start=$(date +%s)

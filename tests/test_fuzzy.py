@@ -1,5 +1,10 @@
 """Fuzzy switching-gain scheduler: Table 1, readings of Fig. 5(c), exact and discretized
-centroids against hand arithmetic and against scikit-fuzzy."""
+centroids against hand arithmetic and against scikit-fuzzy; the paths the presets do not
+take (layer cake, closed form without the hot path, the sampled centroid's refinement on
+coarse universes), the validation rules at their boundaries and the exact text of every
+refusal. References are computed here from the definitions (hand arithmetic, or
+scikit-fuzzy's documented steps written out in plain Python), never by the code under
+test."""
 
 from __future__ import annotations
 
@@ -7,8 +12,10 @@ import dataclasses
 import itertools
 import math
 import random
+import re
 import sys
 
+import numpy as np
 import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
@@ -21,13 +28,19 @@ from hha_ctrl.fuzzy import (
     FuzzySchedulerConfig,
     InputVariable,
     OutputVariable,
+    _cell,
     _layer_cake_moments,
     _PartitionCentroid,
     _TranslateCentroid,
+    _uniform_partition,
     default_output,
+    parse_preset,
+    partition_triangles,
     reading_names,
     reading_output,
+    trimf,
 )
+from hha_ctrl.fuzzy_reference import ERROR_SETS, RATE_SETS, table_1
 
 PRESETS = [(r, s) for r in reading_names() for s in SHAPES]
 MODES = ("exact", "discretized")
@@ -364,3 +377,383 @@ def test_discretization_error_is_second_order():
                          for e, d in points))  # fmt: skip
     assert 2.5 < worst[0] / worst[1] < 6.0, worst
     assert math.isfinite(worst[1]) and worst[1] > 0
+
+
+# --- paths the presets do not take, validation, refusals ---------------------------------
+
+
+def _raises(message: str):
+    """pytest.raises(ValueError) for exactly this message (the whole text)."""
+    return pytest.raises(ValueError, match="^" + re.escape(message) + "$")
+
+
+def _mu(x: float, abc: tuple[float, float, float]) -> float:
+    """Triangular membership from its definition: 1 at the peak, linear to 0 at the feet."""
+    a, b, c = abc
+    if x == b:
+        return 1.0
+    if a < x < b:
+        return (x - a) / (b - a)
+    if b < x < c:
+        return (c - x) / (c - b)
+    return 0.0
+
+
+def _polyline_centroid(vertices: list[tuple[float, float]]) -> tuple[float, float]:
+    """(moment, area) of the piecewise-linear function through ``vertices``."""
+    area = moment = 0.0
+    for (x1, y1), (x2, y2) in itertools.pairwise(vertices):
+        area += (x2 - x1) * (y1 + y2) / 2
+        moment += (x2 - x1) / 6 * (x1 * (2 * y1 + y2) + x2 * (y1 + 2 * y2))
+    return moment, area
+
+
+TENS = ((0, 2, 8), (2, 8, 14), (8, 14, 20), (14, 20, 30), (20, 30, 40), (30, 40, 50),
+        (40, 50, 60))  # fmt: skip
+
+
+# --- paths the presets do not take --------------------------------------------------------
+
+
+@pytest.mark.parametrize("mode", ("exact", "discretized"))
+def test_ordered_sets_that_are_neither_partition_nor_translates(mode):
+    """tens/neighbour with M narrowed to (14, 20, 26): ordered, but not a partition (M's right
+    foot is not B's peak 30) nor translates, so the exact mode takes the layer cake. At the
+    hand point the aggregate is VS's rise (x - 2)/6 to 0.3 at 3.8, 0.3 until S's rise
+    (x - 8)/6 passes it at 9.8, S's cut 0.6 from 11.6 until S's fall (20 - x)/6 leaves it
+    at 16.4, down to M's cut 0.4 at 17.6, M's top until M's fall (26 - x)/6 leaves it at
+    23.6, and 0 at 26 (every vertex a sample: the discretized mode is exact too)."""
+    sets = (*TENS[:3], (14, 20, 26), *TENS[4:])
+    cfg = FuzzySchedulerConfig(output=OutputVariable((0.0, 60.0, 601), sets),
+                               defuzzification=mode)  # fmt: skip
+    sched = FuzzyScheduler(cfg)
+    assert sched._fast is None and sched._closed_form is None
+    moment, area = _polyline_centroid([(2, 0), (3.8, 0.3), (9.8, 0.3), (11.6, 0.6), (16.4, 0.6),
+                                       (17.6, 0.4), (23.6, 0.4), (26, 0)])  # fmt: skip
+    # area = 0.27 + 1.8 + 0.81 + 2.88 + 0.6 + 2.4 + 0.48 = 9.24
+    assert area == pytest.approx(9.24, abs=1e-12)
+    lam = sched.evaluate((0.004, 0.0, 0.03), (-0.78, 0.0, 0.0))
+    # (ZO, ZO) -> M alone: centroid of (14, 20, 26) = 20; (PB, ZO) -> VVB (40, 50, 60): 50
+    assert lam == pytest.approx((moment / area, 20.0, 50.0), rel=1e-12)
+
+
+NON_UNIFORM_ERROR = InputVariable(
+    universe=(-0.03, 0.03), sets=partition_triangles((-0.03, -0.02, -0.005, 0.0, 0.01, 0.02, 0.03))
+)
+
+
+@pytest.mark.parametrize(
+    ("shape", "vertices"),
+    [
+        ("neighbour", [(2, 0), (3.8, 0.3), (9.8, 0.3), (11.6, 0.6), (16.4, 0.6), (17.6, 0.4),
+                       (26, 0.4), (30, 0)]),
+        ("equal", [(0, 0.2), (1, 0.3), (7, 0.3), (10, 0.6), (18, 0.6), (20, 0.4), (26, 0.4),
+                   (30, 0)]),
+    ],
+)  # fmt: skip
+def test_closed_form_without_the_hot_path(shape, vertices):
+    """Error sets with unevenly spaced peaks (NS at -0.005) leave the index arithmetic of the
+    hot path; ZO (-0.005, 0, 0.01) and PS (0, 0.01, 0.02) still give 0.6 and 0.4 at
+    e = 0.004, so the aggregate of test_hand_computed_point_tens_reading is unchanged; the
+    centroid comes from the partition's or the translates' closed form. e = -0.0025 lies
+    between NS (-0.02, -0.005, 0) and ZO at 0.5 each (the uniform sets would give 0.25, 0.75)."""
+    cfg = dataclasses.replace(FuzzySchedulerConfig.from_reading("tens", shape),
+                              error=NON_UNIFORM_ERROR)  # fmt: skip
+    sched = FuzzyScheduler(cfg)
+    assert sched._fast is None and sched._closed_form is not None
+    # (ZO, NS) -> B and (ZO, ZO) -> M at 0.5 each
+    assert sched.activations(-0.0025, 0.0) == pytest.approx([0, 0, 0, 0.5, 0.5, 0, 0])
+    moment, area = _polyline_centroid(vertices)
+    lam = sched.evaluate((0.004, 0.0), (-0.78, 0.0))
+    centroid_m = 64 / 3 if shape == "neighbour" else 20.0  # M = (14, 20, 30) or (10, 20, 30)
+    assert lam == pytest.approx((moment / area, centroid_m), rel=1e-12)
+
+
+def test_uniform_partition_is_recognised_exactly():
+    """(min, max, 1/step, n - 2) for evenly spaced peaks; anything else None."""
+    rate = InputVariable((-1.8, 1.8), partition_triangles((-1.8, -1.2, -0.6, 0, 0.6, 1.2, 1.8)))
+    assert _uniform_partition(rate) == pytest.approx((-1.8, 1.8, 1 / 0.6, 5))
+    assert _uniform_partition(InputVariable((0.0, 2.0), ((0, 0, 2), (0, 2, 2)),
+                                            labels=("N", "P"))) == (0.0, 2.0, 0.5, 0)
+    assert _uniform_partition(InputVariable((0.0, 1.0), ((-1, 0.5, 2),), labels=("A",))) is None
+    assert _uniform_partition(NON_UNIFORM_ERROR) is None
+    # evenly spaced peaks, but feet beyond the neighbours' peaks: not a partition
+    wide = InputVariable((0.0, 2.0), ((0, 0, 2), (0, 1, 2), (0, 2, 2)), labels=("N", "Z", "P"))
+    assert _uniform_partition(wide) is None
+    # peaks within 1e-12 of the span of the even ones still count
+    near = InputVariable((0.0, 2.0), ((0, 0, 1), (0, 1 + 1e-13, 2), (1, 2, 2)),
+                         labels=("N", "Z", "P"))  # fmt: skip
+    assert _uniform_partition(near) == (0.0, 2.0, 1.0, 1)
+    off = InputVariable((0.0, 2.0), ((0, 0, 1), (0, 1 + 1e-11, 2), (1, 2, 2)),
+                        labels=("N", "Z", "P"))  # fmt: skip
+    assert _uniform_partition(off) is None
+
+
+def test_cell_at_and_near_the_universe_ends():
+    """x <= min: first cell at t = 0; x >= max: last cell at t = 1; one ulp below max,
+    where (x - min)/step rounds to n - 1, still the last cell at t = 1."""
+    grid = (-0.03, 0.03, 100.0, 5)
+    assert _cell(-0.03, grid) == (0, 0.0) and _cell(-1.0, grid) == (0, 0.0)
+    assert _cell(0.03, grid) == (5, 1.0) and _cell(1.0, grid) == (5, 1.0)
+    assert _cell(math.nextafter(0.03, 0.0), grid) == (5, 1.0)
+    i, t = _cell(0.004, grid)
+    assert i == 3 and t == pytest.approx(0.4, abs=1e-12)
+    i, t = _cell(-0.025, grid)
+    assert i == 0 and t == pytest.approx(0.5, abs=1e-12)
+    sched = FuzzyScheduler(FuzzySchedulerConfig.from_reading("tens", "neighbour"))
+    top = math.nextafter(1.8, 0.0)
+    assert sched.evaluate((math.nextafter(0.03, 0.0),), (top,)) == sched.evaluate((0.03,), (1.8,))
+
+
+# --- the sampled centroid on coarse universes, against scikit-fuzzy's steps -------------
+
+
+def _typed_activations(e: float, de: float) -> list[float]:
+    """Activations from the typed Fig. 5(a), (b) and Table 1: min for AND, max per set."""
+    e = min(max(e, -0.03), 0.03)
+    de = min(max(de, -1.8), 1.8)
+    labels = ("VVS", "VS", "S", "M", "B", "VB", "VVB")
+    cuts = [0.0] * 7
+    for (rate_label, error_label), out in table_1().items():
+        s = min(_mu(e, ERROR_SETS[error_label]), _mu(de, RATE_SETS[rate_label]))
+        k = labels.index(out)
+        cuts[k] = max(cuts[k], s)
+    return cuts
+
+
+def _skfuzzy_steps(output: OutputVariable, cuts: list[float]) -> float:
+    """scikit-fuzzy's centroid as its documentation describes it: sample every set on
+    linspace(min, max, n), add to the universe the points where a set's sampled (linearly
+    interpolated) membership crosses its activation, clip and max-aggregate on the refined
+    universe, and take the centroid of that polyline."""
+    lo, hi, n = output.universe
+    grid = np.linspace(lo, hi, n)
+    sampled = [[_mu(float(x), s) for x in grid] for s in output.sets]
+    points = set(grid.tolist())
+    for mf, c in zip(sampled, cuts, strict=True):
+        for j in range(n - 1):
+            y1, y2 = mf[j], mf[j + 1]
+            if c > 0 and min(y1, y2) < c < max(y1, y2):
+                points.add(float(grid[j] + (c - y1) * (grid[j + 1] - grid[j]) / (y2 - y1)))
+    xs = sorted(points)
+    ys = [max(min(c, float(np.interp(x, grid, mf))) for mf, c in zip(sampled, cuts, strict=True))
+          for x in xs]  # fmt: skip
+    moment, area = _polyline_centroid(list(zip(xs, ys, strict=True)))
+    return moment / area
+
+
+POINTS = [(0.004, -0.78), (0.0, 0.0), (0.03, 0.0), (0.0, 1.8), (-0.013, 0.41), (0.021, -1.37),
+          (0.0075, 0.95), (-0.0299, -0.05), (0.017, 1.69), (-0.006, -0.33), (0.05, 2.5),
+          (0.0123, -0.0), (-0.0181, 1.02), (0.0264, 0.77), (0.008, 1.7), (-0.009, -1.75),
+          (0.025, 0.3), (-0.028, -0.2)]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("reading", "shape", "n"),
+    [("tens", "neighbour", 13), ("tens", "equal", 17), ("split-m2", "equal", 9),
+     ("split-m2", "neighbour", 161), ("literal", "neighbour", 11)],
+)  # fmt: skip
+def test_discretized_centroid_on_coarse_universes(reading, shape, n):
+    """Few samples, so the sets' feet, peaks and cut points fall inside grid cells (several
+    in one cell): the refined polyline matters. All points go through one call (the joints
+    are evaluated together)."""
+    out = reading_output(reading, shape)
+    coarse = OutputVariable((out.universe[0], out.universe[1], n), out.sets)
+    sched = FuzzyScheduler(FuzzySchedulerConfig(output=coarse, defuzzification="discretized"))
+    es, des = zip(*POINTS, strict=True)
+    got = sched.evaluate(es, des)
+    want = [_skfuzzy_steps(coarse, _typed_activations(e, de)) for e, de in POINTS]
+    assert got == pytest.approx(want, rel=1e-12)
+
+
+def test_discretized_centroid_by_hand_on_five_samples():
+    """Output universe [0, 8] with 5 samples (0, 2, 4, 6, 8) and sets A (0, 1, 4) and
+    B (3, 6, 8) only; rule table: A everywhere except (ZO, ZO) -> B. At e = 0.002 m,
+    e' = 0: ZO 0.8, PS 0.2 and e' ZO 1: A 0.2 (from (ZO, PS)), B 0.8.
+    Sampled A: 0, 2/3, 0, 0, 0; B: 0, 0, 1/3, 1, 0. Cut points inside cells: A's rise
+    0 -> 2/3 on [0, 2] reaches 0.2 at 0.6, A's fall 2/3 -> 0 on [2, 4] at 2 + 2 (2/3 - 0.2)
+    / (2/3) = 3.4; B's rise 1/3 -> 1 on [4, 6] reaches 0.8 at 4 + 2 (0.8 - 1/3)/(2/3) = 5.4,
+    B's fall 1 -> 0 on [6, 8] at 6.4. On the refined universe the aggregate is the max of
+    the clipped interpolated samples: at 3.4 A is at its cut 0.2 but B's interpolation
+    0 -> 1/3 on [2, 4] is already 0.7/3. Refined polyline: (0, 0), (0.6, 0.2), (2, 0.2),
+    (3.4, 0.7/3), (4, 1/3), (5.4, 0.8), (6, 0.8), (6.4, 0.8), (8, 0)."""
+    out = OutputVariable((0.0, 8.0, 5), ((0, 1, 4), (3, 6, 8)), labels=("A", "B"))
+    rules = tuple(tuple("B" if (i, j) == (3, 3) else "A" for j in range(7)) for i in range(7))
+    sched = FuzzyScheduler(FuzzySchedulerConfig(output=out, rules=rules,
+                                                defuzzification="discretized"))  # fmt: skip
+    assert sched.activations(0.002, 0.0) == pytest.approx([0.2, 0.8], abs=1e-12)
+    moment, area = _polyline_centroid([(0, 0), (0.6, 0.2), (2, 0.2), (3.4, 0.7 / 3), (4, 1 / 3),
+                                       (5.4, 0.8), (6, 0.8), (6.4, 0.8), (8, 0)])  # fmt: skip
+    # area = 0.06 + 0.28 + 0.303333 + 0.17 + 0.793333 + 0.48 + 0.32 + 0.64 = 3.046667
+    assert area == pytest.approx(3.0466666666667, abs=1e-12)
+    assert sched.evaluate((0.002,), (0.0,))[0] == pytest.approx(moment / area, rel=1e-12)
+    # the exact centroid of the same activations differs (the samples miss A's peak):
+    exact = FuzzyScheduler(dataclasses.replace(sched.config, defuzzification="exact"))
+    assert abs(exact.evaluate((0.002,), (0.0,))[0] - moment / area) > 1e-3
+
+
+def test_discretized_centroid_where_more_sets_meet_than_any_one_has_samples():
+    """Universe [1, 5], 5 samples. L (1, 1, 3.5) and R (2.5, 5, 5) have 3 samples each, the
+    narrow B, C, D, E around 3 one each, so 6 sets are nonzero at x = 3. Only (ZO, ZO) -> E:
+    at e = e' = 0 only E fires, and its one sample makes the triangle (2, 0), (3, 1), (4, 0)."""
+    out = OutputVariable((1.0, 5.0, 5), ((1, 1, 3.5), (2.5, 5, 5), (2.5, 3, 3.5), (2.6, 3, 3.4),
+                                        (2.7, 3, 3.3), (2.8, 3, 3.2)),
+                         labels=("L", "R", "B", "C", "D", "E"))  # fmt: skip
+    rules = tuple(tuple("E" if (i, j) == (3, 3) else "L" for j in range(7)) for i in range(7))
+    sched = FuzzyScheduler(FuzzySchedulerConfig(output=out, rules=rules,
+                                                defuzzification="discretized"))  # fmt: skip
+    assert sched.evaluate((0.0,), (0.0,)) == (3.0,)
+    # e = 0.004: ZO 0.6, PS 0.4: E 0.6, L 0.4 (from (ZO, PS)); the reference's steps
+    lam = sched.evaluate((0.004,), (0.0,))[0]
+    assert lam == pytest.approx(_skfuzzy_steps(out, [0.4, 0, 0, 0, 0, 0.6]), rel=1e-12)
+
+
+def test_discretized_centroid_of_a_set_nonzero_at_both_ends():
+    """W (-2, 2, 6) on [0, 4] (5 samples) is 0.5 at both ends, so its cut 0.4 lies below its
+    first sample (no crossing on the rising side) and below its last one; N (1.9, 2, 2.1)
+    has its one sample at 2. Rules: W only at (ZO, PS), so e = 0.004, e' = 0 gives W 0.4 and
+    N 0.6; the clipped polyline is 0.4 everywhere except 0.6 at x = 2: centroid 2."""
+    out = OutputVariable((0.0, 4.0, 5), ((-2, 2, 6), (1.9, 2, 2.1)), labels=("W", "N"))
+    rules = tuple(tuple("W" if (i, j) == (3, 4) else "N" for j in range(7)) for i in range(7))
+    sched = FuzzyScheduler(FuzzySchedulerConfig(output=out, rules=rules,
+                                                defuzzification="discretized"))  # fmt: skip
+    assert sched.activations(0.004, 0.0) == pytest.approx([0.4, 0.6])
+    assert sched.evaluate((0.004,), (0.0,))[0] == pytest.approx(2.0, rel=1e-12)
+    # e = 0.006: ZO 0.4, PS 0.6: W 0.6 crosses its samples (0.5 -> 0.75 on [0, 1] at 0.4,
+    # 0.75 -> 0.5 on [3, 4] at 3.6), N 0.4
+    assert sched.evaluate((0.006,), (0.0,))[0] == pytest.approx(
+        _skfuzzy_steps(out, [0.6, 0.4]), rel=1e-12)  # fmt: skip
+    assert _skfuzzy_steps(out, [0.6, 0.4]) == pytest.approx(2.0, rel=1e-12)  # symmetric
+
+
+def test_trimf_samples_by_the_definition():
+    x = np.array([0.0, 1.0, 2.0, 2.5, 3.0, 4.0, 5.0])
+    assert trimf(x, (1.0, 3.0, 4.0)).tolist() == [0, 0, 0.5, 0.75, 1, 0, 0]
+    assert trimf(x, (0.0, 0.0, 2.0)).tolist() == [1, 0.5, 0, 0, 0, 0, 0]  # left shoulder
+    assert trimf(x, (3.0, 5.0, 5.0)).tolist() == [0, 0, 0, 0, 0, 0.5, 1]  # right shoulder
+    assert trimf(x, (2.2, 2.6, 2.8)).tolist() == [0, 0, 0, pytest.approx(0.75), 0, 0, 0]
+
+
+# --- fuzzification, presets, input validation ---------------------------------------------
+
+
+def test_input_memberships_by_hand():
+    error = FuzzySchedulerConfig().error
+    (k1, mu1), (k2, mu2) = error.memberships(0.004)
+    assert (k1, k2) == (3, 4) and (mu1, mu2) == pytest.approx((0.6, 0.4), abs=1e-12)
+    (k1, mu1), (k2, mu2) = error.memberships(-0.025)
+    assert (k1, k2) == (0, 1) and (mu1, mu2) == pytest.approx((0.5, 0.5), abs=1e-12)
+    assert error.memberships(0.0) == [(3, 1.0)]  # neighbours at 0 are left out
+    assert error.memberships(-1.0) == [(0, 1.0)] and error.memberships(1.0) == [(6, 1.0)]
+    assert error.memberships(-0.03) == [(0, 1.0)] and error.memberships(0.03) == [(6, 1.0)]
+
+
+def test_reading_names_and_the_default_output():
+    assert reading_names() == ("tens", "literal", "split-m2", "split-m50")
+    out = default_output()  # split-m2's peaks, feet at the neighbours, ends at 0 and 80
+    assert out.universe == (0.0, 80.0, 801)
+    assert out.sets == ((0, 0.2, 0.8), (0.2, 0.8, 1.4), (0.8, 1.4, 2), (1.4, 2, 50), (2, 50, 60),
+                        (50, 60, 70), (60, 70, 80))  # fmt: skip
+    assert default_output((1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0), (0.0, 9.0, 91)).sets[::6] == (
+        (0.0, 1.0, 2.0), (6.0, 7.0, 9.0))  # fmt: skip
+
+
+def test_parse_preset():
+    assert parse_preset("tens") == ("tens", DEFAULT_SHAPE)
+    assert parse_preset("split-m50/neighbour") == ("split-m50", "neighbour")
+    assert parse_preset("literal/equal") == ("literal", "equal")
+    allowed = ("allowed: READING or READING/SHAPE with READING one of tens, literal, split-m2, "
+               "split-m50 and SHAPE one of neighbour, equal")  # fmt: skip
+    for bad in ("tens/round", "tenths", "", "/equal", "tens/equal/x"):
+        with _raises(f"unknown fuzzy preset {bad!r}; {allowed}"):
+            parse_preset(bad)
+
+
+def test_input_variable_rules_at_their_boundaries():
+    labels2 = ("N", "P")
+    InputVariable((0.0, 1.0), ((0, 0, 1), (0, 1, 1)), labels2)  # shoulders: a == b, b == c
+    for universe in ((1.0, 1.0), (1.0, 0.0), (0.0, math.inf), (math.nan, 1.0)):
+        with _raises(f"InputVariable.universe must be (min, max), min < max, got {universe!r}"):
+            InputVariable(universe, ((0, 0, 1), (0, 1, 1)), labels2)
+    with _raises("InputVariable: 1 sets for 2 labels ('N', 'P')"):
+        InputVariable((0.0, 1.0), ((0, 0.5, 1),), labels2)
+    with _raises("InputVariable: 0 sets for 0 labels ()"):
+        InputVariable((0.0, 1.0), (), ())
+    for bad in ((0.6, 0.5, 1.0), (0.0, 1.0, 0.9), (0.0, 0.5, math.inf), (-math.inf, 0.0, 0.5)):
+        with _raises(f"InputVariable set P: need left <= peak <= right, got {bad}"):
+            InputVariable((0.0, 1.0), ((0, 0, 1), bad), labels2)
+    with _raises("InputVariable set P: a triangle needs a width, got (0.5, 0.5, 0.5)"):
+        InputVariable((0.0, 1.0), ((0, 0, 1), (0.5, 0.5, 0.5)), labels2)
+    # an input set may not be 0 at the universe's ends (the output's outer feet may)
+    with _raises("InputVariable: no set covers x = 0 of the universe (0.0, 1.0); allowed: sets "
+                 "whose (left, right) spans together reach over all of [0, 1]"):  # fmt: skip
+        InputVariable((0.0, 1.0), ((0, 0.5, 1),), ("A",))
+    with _raises("InputVariable: no set covers x = 0.5 of the universe (0.0, 1.0); allowed: "
+                 "sets whose (left, right) spans together reach over all of [0, 1]"):  # fmt: skip
+        InputVariable((0.0, 1.0), ((0, 0, 0.5), (0.5, 1, 1)), labels2)
+    OutputVariable((0.0, 1.0, 3), ((0, 0.5, 1),), ("A",))
+
+
+def test_output_variable_rules_at_their_boundaries():
+    one = ("A",)
+    OutputVariable((0.0, 1.0, 3), ((0, 0.5, 1),), one)  # min = 0 and 3 points are allowed
+    for universe in ((-0.5, 1.0, 3), (1.0, 1.0, 3), (0.0, math.inf, 3), (math.nan, 1.0, 3)):
+        with _raises(f"OutputVariable.universe must have 0 <= min < max (lambda > 0), "
+                     f"got {universe!r}"):  # fmt: skip
+            OutputVariable(universe, ((0, 0.5, 1),), one)
+    for n in (2, 3.0, "3"):
+        with _raises(f"OutputVariable.universe: number of points must be an int >= 3, got {n!r}"):
+            OutputVariable((0.0, 1.0, n), ((0, 0.5, 1),), one)
+    with _raises("OutputVariable: 2 sets for 1 labels ('A',)"):
+        OutputVariable((0.0, 1.0, 3), ((0, 0.5, 1), (0, 0.5, 1)), one)
+    with _raises("OutputVariable: 0 sets for 0 labels ()"):
+        OutputVariable((0.0, 1.0, 3), (), ())
+    for bad in ((0.6, 0.5, 1.0), (0.0, 0.6, 0.5), (0.5, 0.5, 0.5)):
+        with _raises(f"OutputVariable set A: need left <= peak <= right, got {bad}"):
+            OutputVariable((0.0, 1.0, 3), (bad,), one)
+    OutputVariable((0.0, 1.0, 3), ((0.0, 1e-9, 1.0),), one)
+    with _raises("OutputVariable set A: peak must be > 0 (lambda > 0), got 0.0"):
+        OutputVariable((0.0, 1.0, 3), ((0.0, 0.0, 1.0),), one)
+    with _raises("OutputVariable set A (1.0, 2.0, 3.0) has no sample on the universe "
+                 "(0.0, 1.0, 3)"):  # fmt: skip
+        OutputVariable((0.0, 1.0, 3), ((1.0, 2.0, 3.0),), one)
+    with _raises("OutputVariable set A (0.1, 0.2, 0.4) has no sample on the universe "
+                 "(0.0, 1.0, 3)"):  # fmt: skip
+        OutputVariable((0.0, 1.0, 3), ((0.1, 0.2, 0.4),), one)
+    with _raises("OutputVariable: no set covers lambda = 0.5 of the universe [0.0, 1.0]; "
+                 "allowed: sets whose (left, right) spans together reach over all of (0, 1)"):
+        OutputVariable((0.0, 1.0, 5), ((0, 0.25, 0.5), (0.5, 1, 1)), ("A", "B"))
+
+
+def test_scheduler_config_refusals():
+    with _raises("FuzzySchedulerConfig.rules must be 7 rows (e' sets) x 7 columns (e sets)"):
+        FuzzySchedulerConfig(rules=(("M",) * 7,) * 6)
+    with _raises("FuzzySchedulerConfig.rules must be 7 rows (e' sets) x 7 columns (e sets)"):
+        FuzzySchedulerConfig(rules=(("M",) * 7,) * 6 + (("M",) * 6,))
+    with _raises("FuzzySchedulerConfig.rules: unknown output set 'XL'; allowed ('VVS', 'VS', "
+                 "'S', 'M', 'B', 'VB', 'VVB')"):  # fmt: skip
+        FuzzySchedulerConfig(rules=(("M",) * 7,) * 6 + (("M",) * 6 + ("XL",),))
+    with _raises("FuzzySchedulerConfig.defuzzification must be one of exact, discretized, "
+                 "got 'mom'"):  # fmt: skip
+        FuzzySchedulerConfig(defuzzification="mom")
+    sets = (*TENS[:5], TENS[6], TENS[5])
+    with _raises("FuzzySchedulerConfig: the exact defuzzification needs output sets whose left "
+                 "feet, peaks and right feet each grow in label order; use 'discretized'"):
+        FuzzySchedulerConfig(output=OutputVariable((0.0, 60.0, 601), sets))
+    with _raises("unknown fuzzy reading 'tenths'; allowed: tens, literal, split-m2, split-m50"):
+        reading_output("tenths")
+    with _raises("unknown fuzzy set shape 'round'; allowed: neighbour, equal"):
+        reading_output("tens", "round")
+    with _raises("fuzzy scheduler: 2 errors for 3 error rates"):
+        FuzzyScheduler().evaluate((0.0, 0.0), (0.0, 0.0, 0.0))
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "ordered"),
+    [((0, 4, 8), (0, 6, 10), True), ((0, 4, 10), (0, 4, 10), True),  # equal is in order
+     ((1, 4, 8), (0, 6, 10), False),  # left feet decrease
+     ((0, 5, 8), (0, 4, 10), False),  # peaks decrease
+     ((0, 4, 10), (0, 6, 9), False)],  # right feet decrease
+)  # fmt: skip
+def test_is_ordered_needs_each_of_feet_and_peaks_in_order(a, b, ordered):
+    assert OutputVariable((0.0, 10.0, 11), (a, b), ("A", "B")).is_ordered() is ordered
