@@ -23,6 +23,7 @@ from hypothesis import strategies as st
 from hha_ctrl.fuzzy import (
     DEFAULT_READING,
     DEFAULT_SHAPE,
+    PAPER_RULE_TABLE,
     SHAPES,
     FuzzyScheduler,
     FuzzySchedulerConfig,
@@ -437,6 +438,79 @@ def test_ordered_sets_that_are_neither_partition_nor_translates(mode):
     assert lam == pytest.approx((moment / area, 20.0, 50.0), rel=1e-12)
 
 
+@pytest.mark.parametrize(
+    ("changed", "e", "de", "vertices"),
+    [  # VVS's right foot 9, not VS's peak 8: VVS 0.6 and VS 0.4 at e = 0.004, e' = 1.8
+     ({0: (0, 2, 9)}, 0.004, 1.8, [(0, 0), (1.2, 0.6), (4.8, 0.6), (6.2, 0.4), (11.6, 0.4),
+                                   (14, 0)]),
+     # VVS's left foot -1 below the universe: at e = 0, e' = 1.8 only VVS, cut at 0
+     ({0: (-1, 2, 8)}, 0.0, 1.8, [(0, 1 / 3), (2, 1), (8, 0)]),
+     # VVB's right foot 65 beyond the universe's 60: at e = 0.03, e' = 0 only VVB
+     ({6: (40, 50, 65)}, 0.03, 0.0, [(40, 0), (50, 1), (60, 1 / 3)])],
+)  # fmt: skip
+def test_partition_needs_every_neighbour_and_the_outer_feet_inside(changed, e, de, vertices):
+    """tens/neighbour with one foot moved is no partition: the layer cake (exact, cut to the
+    universe) gives the polyline's centroid."""
+    sets = tuple(changed.get(k, s) for k, s in enumerate(TENS))
+    sched = FuzzyScheduler(FuzzySchedulerConfig(output=OutputVariable((0.0, 60.0, 601), sets)))
+    assert sched._closed_form is None
+    moment, area = _polyline_centroid(vertices)
+    assert sched.evaluate((e,), (de,))[0] == pytest.approx(moment / area, rel=1e-12)
+
+
+def _two_or_three(*sets, universe=None):
+    lo = min(min(s) for s in sets) if universe is None else universe[0]
+    hi = max(max(s) for s in sets) if universe is None else universe[1]
+    return OutputVariable((max(lo, 0.0), hi, 101), tuple(sets), tuple("ABC")[: len(sets)])
+
+
+def test_translates_are_recognised_within_their_tolerance():
+    """Translates of one triangle: the same (rising, falling) widths up to 1e-14 of the
+    largest coordinate or universe span, peaks strictly rising, both widths > 0."""
+    build = _TranslateCentroid.build
+    assert build(_two_or_three((0, 1, 2), (1, 2, 3), (2, 3, 4))) is not None
+    assert build(_two_or_three((0, 1, 2), (0, 1, 2), (1, 2, 3))) is None  # equal peaks
+    assert build(_two_or_three((0.5, 1.5, 2.5), (0, 1, 2))) is None  # peaks fall
+    assert build(_two_or_three((1, 1, 2), (2, 2, 3), (3, 3, 4))) is None  # no rising side
+    assert build(_two_or_three((0, 1, 1), (1, 2, 2), (2, 3, 3))) is None  # no falling side
+    assert build(_two_or_three((0, 1, 2), (1, 2, 3.5), (2, 3, 4))) is None  # one width off
+    # tolerance 1e-14 x 65 (the largest coordinate) = 6.5e-13 on [40, 60]
+    assert build(_two_or_three((35, 45, 55), (45, 55, 65 + 8e-13), universe=(40, 60))) is None
+    assert build(_two_or_three((35, 45, 55), (45, 55, 65 + 4e-13), universe=(40, 60))) is not None
+    # exactly at the tolerance: the universe [0, m] makes 1e-14 m = t = 91 x 2^-51 exactly,
+    # and a width 1 + t (left, then right) is also exact
+    m, t = 4.04121180963557, 91 * 2.0**-51
+    assert 1e-14 * m == t and (2 + t) - 1 - 1 == t and (3 + t) - 2 - 1 == t
+    last = (m - 2, m - 1, m)
+    assert build(_two_or_three((0, 1, 2), (1, 2 + t, 3 + t), last)) is not None
+    assert build(_two_or_three((0, 1, 2), (1, 2, 3 + t), last)) is not None
+    assert build(_two_or_three((0, 1, 2), (1, 2 + 2 * t, 3 + 2 * t), last)) is None
+    assert build(_two_or_three((0, 1, 2), (1, 2, 3 + 2 * t), last)) is None
+
+
+def test_from_reading_passes_the_defuzzification_on():
+    cfg = FuzzySchedulerConfig.from_reading("tens", "equal", "discretized")
+    assert cfg.defuzzification == "discretized"
+    assert cfg.output == reading_output("tens", "equal") and cfg.rules == PAPER_RULE_TABLE
+    assert FuzzySchedulerConfig.from_reading().output == reading_output(DEFAULT_READING, "equal")
+
+
+@pytest.mark.parametrize(
+    ("sets", "cuts", "universe", "vertices"),
+    [  # a falling side narrower than 1 cut by the universe's end
+     ([(0, 1, 1.8)], [1.0], (0, 1.5), [(0, 0), (1, 1), (1.5, 0.375)]),
+     # a rising side narrower than 1 cut by the universe's start
+     ([(0.2, 1, 1.8)], [1.0], (0.5, 4), [(0.5, 0.375), (1, 1), (1.8, 0)]),
+     # a left shoulder (no rising side), alone and overlapping a set cut higher
+     ([(1, 1, 3)], [0.5], (0, 4), [(1, 0.5), (2, 0.5), (3, 0)]),
+     ([(0, 1, 2), (1, 1, 3)], [0.6, 0.5], (0, 4),
+      [(0, 0), (0.6, 0.6), (1.4, 0.6), (1.5, 0.5), (2, 0.5), (3, 0)])],
+)  # fmt: skip
+def test_layer_cake_by_hand(sets, cuts, universe, vertices):
+    moment, area = _polyline_centroid(vertices)
+    assert _layer_cake_moments(cuts, sets, *universe) == pytest.approx((moment, area), rel=1e-12)
+
+
 NON_UNIFORM_ERROR = InputVariable(
     universe=(-0.03, 0.03), sets=partition_triangles((-0.03, -0.02, -0.005, 0.0, 0.01, 0.02, 0.03))
 )
@@ -480,10 +554,13 @@ def test_uniform_partition_is_recognised_exactly():
     # evenly spaced peaks, but feet beyond the neighbours' peaks: not a partition
     wide = InputVariable((0.0, 2.0), ((0, 0, 2), (0, 1, 2), (0, 2, 2)), labels=("N", "Z", "P"))
     assert _uniform_partition(wide) is None
-    # peaks within 1e-12 of the span of the even ones still count
-    near = InputVariable((0.0, 2.0), ((0, 0, 1), (0, 1 + 1e-13, 2), (1, 2, 2)),
+    # corners within 1e-12 of the span of the even ones still count (1e-12 of 2 here)
+    near = InputVariable((0.0, 2.0), ((0, 0, 1), (0, 1 + 1e-12, 2), (1, 2, 2)),
                          labels=("N", "Z", "P"))  # fmt: skip
     assert _uniform_partition(near) == (0.0, 2.0, 1.0, 1)
+    edge = InputVariable((0.0, 1.0), ((-1e-12, 0, 0.5), (0, 0.5, 1), (0.5, 1, 1)),
+                         labels=("N", "Z", "P"))  # fmt: skip
+    assert _uniform_partition(edge) == (0.0, 1.0, 2.0, 1)  # exactly at the tolerance
     off = InputVariable((0.0, 2.0), ((0, 0, 1), (0, 1 + 1e-11, 2), (1, 2, 2)),
                         labels=("N", "Z", "P"))  # fmt: skip
     assert _uniform_partition(off) is None
@@ -496,6 +573,10 @@ def test_cell_at_and_near_the_universe_ends():
     assert _cell(-0.03, grid) == (0, 0.0) and _cell(-1.0, grid) == (0, 0.0)
     assert _cell(0.03, grid) == (5, 1.0) and _cell(1.0, grid) == (5, 1.0)
     assert _cell(math.nextafter(0.03, 0.0), grid) == (5, 1.0)
+    # [0, 0.9] with 8 sets: (0.9 - 0) / step rounds to 6.999999999999999, yet x = max is t = 1
+    eight = _uniform_partition(InputVariable((0.0, 0.9), partition_triangles(
+        [0.9 * k / 7 for k in range(8)]), labels=tuple("ABCDEFGH")))  # fmt: skip
+    assert eight is not None and _cell(0.9, eight) == (6, 1.0)
     i, t = _cell(0.004, grid)
     assert i == 3 and t == pytest.approx(0.4, abs=1e-12)
     i, t = _cell(-0.025, grid)
@@ -650,6 +731,7 @@ def test_input_memberships_by_hand():
 
 def test_reading_names_and_the_default_output():
     assert reading_names() == ("tens", "literal", "split-m2", "split-m50")
+    assert reading_output().sets == TENS and reading_output().universe == (0.0, 60.0, 601)
     out = default_output()  # split-m2's peaks, feet at the neighbours, ends at 0 and 80
     assert out.universe == (0.0, 80.0, 801)
     assert out.sets == ((0, 0.2, 0.8), (0.2, 0.8, 1.4), (0.8, 1.4, 2), (1.4, 2, 50), (2, 50, 60),
@@ -692,6 +774,10 @@ def test_input_variable_rules_at_their_boundaries():
                  "sets whose (left, right) spans together reach over all of [0, 1]"):  # fmt: skip
         InputVariable((0.0, 1.0), ((0, 0, 0.5), (0.5, 1, 1)), labels2)
     OutputVariable((0.0, 1.0, 3), ((0, 0.5, 1),), ("A",))
+    # shoulders end at 0.3 and start at 0.7: the gap is the open interval, named by its middle
+    with _raises("InputVariable: no set covers x = 0.5 of the universe (0.0, 1.0); allowed: "
+                 "sets whose (left, right) spans together reach over all of [0, 1]"):  # fmt: skip
+        InputVariable((0.0, 1.0), ((-1, 0.3, 0.3), (0.7, 0.7, 2)), labels2)
 
 
 def test_output_variable_rules_at_their_boundaries():
@@ -746,6 +832,10 @@ def test_scheduler_config_refusals():
         reading_output("tens", "round")
     with _raises("fuzzy scheduler: 2 errors for 3 error rates"):
         FuzzyScheduler().evaluate((0.0, 0.0), (0.0, 0.0, 0.0))
+    # off the hot path a nan belongs to no set, so no rule fires
+    discretized = FuzzyScheduler(FuzzySchedulerConfig(defuzzification="discretized"))
+    with _raises("fuzzy scheduler: no rule fired for e = 0.0 m, e' = nan m/s"):
+        discretized.evaluate((0.01, 0.0), (0.0, math.nan))
 
 
 @pytest.mark.parametrize(
