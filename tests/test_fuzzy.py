@@ -488,6 +488,14 @@ def test_translates_are_recognised_within_their_tolerance():
     assert build(_two_or_three((0, 1, 2), (1, 2, 3 + 2 * t), last)) is None
 
 
+def test_schedulers_off_the_hot_path_run_in_python():
+    """Only the exact hot path has a compiled twin: the other paths name the Python core."""
+    for cfg in (FuzzySchedulerConfig(defuzzification="discretized"),
+                dataclasses.replace(FuzzySchedulerConfig(), error=NON_UNIFORM_ERROR)):  # fmt: skip
+        sched = FuzzyScheduler(cfg)
+        assert sched.core == "python" and sched._fast is None
+
+
 def test_from_reading_passes_the_defuzzification_on():
     cfg = FuzzySchedulerConfig.from_reading("tens", "equal", "discretized")
     assert cfg.defuzzification == "discretized"
