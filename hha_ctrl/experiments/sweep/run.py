@@ -242,7 +242,8 @@ class SweepOutcome:
     workers: int
     """Worker processes used (0 = in this process)."""
     startup_seconds: float
-    """Time to start (or connect to) the cluster and install the FMU, s."""
+    """Time to start (or connect to) the cluster and install the FMU (which prepares
+    each worker, :func:`prepare_worker`), s."""
     run_seconds: float
     """Time from the first submission to the last result, s."""
     case_seconds: float = math.nan

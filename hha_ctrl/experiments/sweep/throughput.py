@@ -39,7 +39,9 @@ class SweepThroughput:
     run_s: float
     """That time, s."""
     startup_s: float
-    """Starting the cluster and installing the FMU on the workers, s (not in the rate)."""
+    """Starting the cluster, installing the FMU on the workers and preparing each (its
+    modules imported, its FMU instance made: ``sweep.run.prepare_worker``), s (not in
+    the rate)."""
     mean_case_s: float
     """Mean wall time of a case where it ran (construction, co-simulation, metrics), s."""
     overhead_per_case_s: float
