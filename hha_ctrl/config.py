@@ -355,5 +355,7 @@ def apply_overrides(config: ControllerConfig, overrides: Mapping[str, object]) -
         try:
             config = step(config)
         except ParameterError as exc:
-            raise ParameterError(name, f"{name}: {exc}") from exc
+            text = str(exc)  # prefixed with the name once (canonical_preset's already is)
+            prefix = f"{name}: "
+            raise ParameterError(name, text if text.startswith(prefix) else prefix + text) from exc
     return config

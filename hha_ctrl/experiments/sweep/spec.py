@@ -72,11 +72,14 @@ class SweepParameter:
             ok = (v > self.low if self.low_open else v >= self.low) and v <= self.high
         if not ok:
             unit = f" {self.unit}" if self.unit and self.unit != "1" else ""
-            bound = f"in {self.range_text}" if math.isfinite(self.high) else self.range_text
+            bound = ""  # no bound: "a finite number m/s"
+            if math.isfinite(self.high):
+                bound = f" in {self.range_text}"
+            elif math.isfinite(self.low):
+                bound = f" {self.range_text}"
             raise ParameterError(
                 self.name,
-                f"{owner}: {self.name} must be a finite number {bound}{unit}, "
-                f"got {value!r}",
+                f"{owner}: {self.name} must be a finite number{bound}{unit}, got {value!r}",
             )
         return float(value)  # type: ignore[arg-type]
 
