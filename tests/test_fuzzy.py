@@ -20,6 +20,7 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
+from hha_ctrl import fuzzy as fuzzy_module
 from hha_ctrl.fuzzy import (
     DEFAULT_READING,
     DEFAULT_SHAPE,
@@ -494,6 +495,25 @@ def test_schedulers_off_the_hot_path_run_in_python():
                 dataclasses.replace(FuzzySchedulerConfig(), error=NON_UNIFORM_ERROR)):  # fmt: skip
         sched = FuzzyScheduler(cfg)
         assert sched.core == "python" and sched._fast is None
+
+
+def test_three_joints_go_to_the_compiled_twin_when_there_is_one(monkeypatch):
+    """The dispatch alone, with a stand-in twin (so it runs with or without a C compiler):
+    a scheduler that has a twin names the C core and sends three joints to it; any other
+    number of joints takes the Python path."""
+    one = FuzzyScheduler().evaluate((0.01,), (0.1,))
+    calls = []
+
+    def twin(e, de):
+        calls.append((tuple(e), tuple(de)))
+        return (1.0, 2.0, 3.0)
+
+    monkeypatch.setattr(fuzzy_module, "_compiled_hot_path", lambda scheduler: twin)
+    sched = FuzzyScheduler()
+    assert sched.core == "c" and sched._compiled is twin
+    assert sched.evaluate((0.01, 0.0, 0.0), (0.1, 0.2, 0.3)) == (1.0, 2.0, 3.0)
+    assert calls == [((0.01, 0.0, 0.0), (0.1, 0.2, 0.3))]
+    assert sched.evaluate((0.01,), (0.1,)) == one and len(calls) == 1
 
 
 def test_from_reading_passes_the_defuzzification_on():
