@@ -256,11 +256,7 @@ def test_tube_released_at_rest_that_reverses_in_the_same_substep() -> None:
     dq = (0.0, 0.0, -0.09581656224429258)
     tau = (-34.51334517841559, -24.195457020860943, 3.0975000731070805)
     p = P.replace(disturbance_gain=0.1)
-    ref = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=256)
-    errors = []
-    for n in (1, 2, 4):
-        r = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=n)
-        errors.append(np.abs(np.array([*r.q, *r.dq]) - np.array([*ref.q, *ref.dq])).max())
+    ref, errors = _errors_against_256_substeps(q, dq, tau, p)
     order = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert ((order > 3) & (order < 5)).all(), (errors, order)
     assert ref.dq[0] == 0.0  # tube 1 reversed and then stuck
@@ -420,11 +416,7 @@ def test_tube_2_released_forwards_that_reverses_in_the_same_substep() -> None:
     q, dq = (0.2, 0.2, 0.09), (-0.3, 0.0, 0.0)
     tau = (-21.2, -10.36, 4.57)
     p = P.replace(disturbance_gain=0.1)
-    ref = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=256)
-    errors = []
-    for n in (1, 2, 4):
-        r = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=n)
-        errors.append(np.abs(np.array([*r.q, *r.dq]) - np.array([*ref.q, *ref.dq])).max())
+    ref, errors = _errors_against_256_substeps(q, dq, tau, p)
     assert errors[0] < 1e-10, errors
     assert errors[0] > 6 * errors[1] > 36 * errors[2], errors
     assert ref.dq[1:] == (0.0, 0.0)  # tube 2 reversed and stuck, tube 3 held
@@ -448,11 +440,7 @@ def test_a_held_tube_breaks_away_inside_the_step(gain, dq, tau, joint, direction
     off the wrong way, or staying held, was off by 7e-4 to 3e-2)."""
     q = (0.25, 0.15, 0.09)
     p = P.replace(disturbance_gain=gain)
-    ref = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=256)
-    errors = []
-    for n in (1, 2, 4):
-        r = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=n)
-        errors.append(np.abs(np.array([*r.q, *r.dq]) - np.array([*ref.q, *ref.dq])).max())
+    ref, errors = _errors_against_256_substeps(q, dq, tau, p)
     assert errors[0] < 1e-6, errors
     assert errors[0] > 8 * errors[1] > 64 * errors[2], errors
     assert ref.dq[joint] * direction > 0.0, ref.dq
@@ -508,3 +496,14 @@ def test_tube_3_released_that_reverses_in_the_same_substep() -> None:
         r = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=n)
         assert np.abs(np.array([*r.q, *r.dq]) - np.array([*ref.q, *ref.dq])).max() < bound
     assert ref.dq[1] != 0.0 and ref.dq[2] != 0.0  # both released
+
+
+def _errors_against_256_substeps(q, dq, tau, p):
+    """One 10 ms step with 256 substeps (the reference) and the largest state errors
+    (m, m/s) of 1, 2 and 4 substeps against it."""
+    ref = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=256)
+    errors = []
+    for n in (1, 2, 4):
+        r = hp.rk4_step(0.0, q, dq, tau, 0.01, p, substeps=n)
+        errors.append(np.abs(np.array([*r.q, *r.dq]) - np.array([*ref.q, *ref.dq])).max())
+    return ref, errors
