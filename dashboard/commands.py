@@ -33,12 +33,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run_dashboard(args: argparse.Namespace) -> int:
-    if not 0 <= args.port <= 65535:
-        print(f"--port must be in [0, 65535], got {args.port}", file=sys.stderr)
-        return 2
-    if args.duration is not None and not args.duration > 0:
-        print(f"--duration must be > 0 s, got {args.duration}", file=sys.stderr)
-        return 2
     print("preparing the HHA FMU ...", flush=True)
     from fmu.select import describe_fmu, resolve_fmu
 
