@@ -135,3 +135,25 @@ def test_missing_output_folders_are_created(tmp_path: Path, capsys) -> None:
     out = tmp_path / "missing" / "dir" / "geometry.png"
     assert main(["geometry", "--out", str(out)]) == 0
     assert out.is_file()
+
+
+def test_reading_help_names_the_presets_that_exist() -> None:
+    """``--reading``'s help (typed in the command module so ``hha --help`` needs no numpy)
+    lists exactly hha_ctrl.fuzzy's readings, shapes and defaults."""
+    from hha_ctrl.experiments.commands import READINGS_HELP
+    from hha_ctrl.fuzzy import DEFAULT_READING, DEFAULT_SHAPE, SHAPES, reading_names
+
+    expected = (
+        f"readings {', '.join(reading_names())}; shapes {', '.join(SHAPES)}; "
+        f"default {DEFAULT_READING}/{DEFAULT_SHAPE}"
+    )
+    assert expected == READINGS_HELP
+    helps = {
+        words: action.help
+        for words, parser in _leaf_parsers(build_parser())
+        for action in parser._actions
+        if "--reading" in action.option_strings
+    }
+    assert {"simulate", "sweep run"} <= {" ".join(w) for w in helps}
+    for words in (("simulate",), ("sweep", "run")):
+        assert READINGS_HELP in helps[words], words

@@ -25,6 +25,13 @@ from hha_plant.cli_args import (
 )
 
 CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")  # hha_ctrl.config.CONTROLLER_NAMES
+#: The fuzzy presets for ``--reading`` help texts: typed here, not imported from
+#: hha_ctrl.fuzzy (numpy), so that ``hha --help`` stays fast; a test holds it to
+#: hha_ctrl.fuzzy.reading_names(), SHAPES and the defaults.
+READINGS_HELP = (
+    "readings tens, literal, split-m2, split-m50; shapes neighbour, equal; "
+    "default split-m2/equal"
+)
 _BENCH_FMU_HELP = (
     "the HHA FMU of items 2 and 5: 'python' (default: build/HHA.fmu, whose keys the JSON "
     "keeps), 'native' or an FMU file; the native FMUs are measured in item 8 anyway"
@@ -75,8 +82,7 @@ def _register_simulate(subparsers: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     sim.add_argument(
         "--reading", type=nonempty, default=None, metavar="READING[/SHAPE]",
-        help="fuzzy preset of Fig. 5(c) for fsmc-eso (readings tens, literal, split-m2, "
-        "split-m50; shapes neighbour, equal; default split-m2/equal)",
+        help=f"fuzzy preset of Fig. 5(c) for fsmc-eso ({READINGS_HELP})",
     )  # fmt: skip
     sim.set_defaults(func=_run_simulate)
 

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from fmu import FMU_HELP
 from fmu.select import fmu_argument
+from hha_ctrl.experiments.commands import READINGS_HELP
 from hha_plant.cli_args import (
     input_file,
     nonempty,
@@ -50,8 +51,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     run.add_argument(
         "--reading", type=nonempty, default=None, metavar="READING[/SHAPE]",
-        help="fuzzy preset of Fig. 5(c) for the fsmc-eso cases (readings tens, literal, "
-        "split-m2, split-m50; shapes neighbour, equal; default split-m2/equal)",
+        help=f"fuzzy preset of Fig. 5(c) for the fsmc-eso cases ({READINGS_HELP})",
     )  # fmt: skip
     run.add_argument(
         "--controllers", nargs="+", choices=CONTROLLERS, default=None,
