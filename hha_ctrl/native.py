@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from hha_ctrl.fuzzy import _PartitionCentroid, _TranslateCentroid
-from hha_plant.compiled import CORE_CHOICES, choose, load_library
+from hha_plant.compiled import CORE_CHOICES, compiled_library, load_library
 from hha_plant.native_core import library_name
 
 if TYPE_CHECKING:
@@ -145,14 +145,16 @@ def fuzzy_hot_path(scheduler: FuzzyScheduler) -> Lambdas | None:
     fast = scheduler._fast
     if fast is None:
         return None
-    library = fuzzy_library() if requested_core() != "python" else "not asked for"
-    if not choose(requested_core(), library, "the fuzzy scheduler's exact hot path"):
+    library = compiled_library(
+        requested_core(), fuzzy_library, "the fuzzy scheduler's exact hot path"
+    )
+    if library is None:
         return None
     spec = fuzzy_spec(fast._e, fast._r, scheduler._rule_index, scheduler._closed_form)
     if spec is None:
         return None
     inputs, out = (ctypes.c_double * 6)(), (ctypes.c_double * 3)()
-    call = library.hha_fuzzy_lambda3  # type: ignore[union-attr]
+    call = library.hha_fuzzy_lambda3
     args = (ctypes.byref(spec), ctypes.byref(inputs), ctypes.byref(out))
     python = fast.joint
 

@@ -20,7 +20,7 @@ import hashlib
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NamedTuple
+from typing import NamedTuple, TypeVar
 
 from hha_plant.dynamics import Vector3, inverse_dynamics_of
 from hha_plant.native_core import NativeCore, library_name
@@ -34,6 +34,8 @@ CORE_LIBRARY = BUILD_DIR / library_name()
 SOURCE_DIR = Path(__file__).resolve().parent / "c"
 #: The values a caller may ask for: the compiled core if it loads, it or an error, Python.
 CORE_CHOICES = ("auto", "c", "python")
+T = TypeVar("T")
+
 #: How to (re)build the compiled cores; quoted by every warning and error.
 BUILD_HINT = "build it with `hha build-core` (needs gcc; scripts/setup.sh runs it)"
 
@@ -88,20 +90,22 @@ def load_library(path: Path, sources: tuple[Path, ...]) -> ctypes.CDLL | str:
         return f"{path} cannot be loaded ({exc})"
 
 
-def choose(core: str, library: object, what: str) -> bool:
-    """Whether ``what`` runs compiled for the caller's ``core`` choice and its ``library``
-    (a loaded one, or the string saying why there is none): warns once per reason
-    (``auto``), raises (``c``)."""
+def compiled_library(core: str, load: Callable[[], T | str], what: str) -> T | None:
+    """The compiled library that runs ``what`` for the caller's ``core`` choice, or None
+    (then Python runs). ``load()`` gives the loaded library or the string saying why there
+    is none; it is not called for ``python``. Without a library: warns once per reason
+    (``auto``), raises :class:`CoreUnavailableError` (``c``)."""
     if core not in CORE_CHOICES:
         raise ValueError(f"unknown core {core!r} for {what}; allowed: {', '.join(CORE_CHOICES)}")
     if core == "python":
-        return False
+        return None
+    library = load()
     if isinstance(library, str):
         if core == "c":
             raise CoreUnavailableError(f"{what} must run compiled, but {library}; {BUILD_HINT}")
         _warn_once(f"{what} runs in Python: {library}; {BUILD_HINT}")
-        return False
-    return True
+        return None
+    return library
 
 
 @functools.cache
@@ -134,8 +138,9 @@ def fastest_inverse_dynamics_of(p: ArmParams, core: str = "auto") -> InverseDyna
     allows it and the library is usable (see the module docstring), else the Python one.
     Both give the same doubles and raise the same errors."""
     python = inverse_dynamics_of(p)
-    library = core_library() if core != "python" else "not asked for"
-    if not choose(core, library, "the nominal model (hha_plant.inverse_dynamics_of)"):
+    library = compiled_library(
+        core, core_library, "the nominal model (hha_plant.inverse_dynamics_of)"
+    )
+    if library is None:
         return InverseDynamics(python, "python")
-    assert isinstance(library, NativeCore)
     return InverseDynamics(library.inverse_dynamics_of(p, python), "c")  # type: ignore[arg-type]
