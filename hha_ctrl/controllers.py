@@ -41,6 +41,7 @@ from hha_ctrl.config import CONTROLLER_NAMES, ControllerConfig, default_config
 from hha_ctrl.eso import ExtendedStateObserver, validate_observer
 from hha_ctrl.fuzzy import FuzzyScheduler
 from hha_ctrl.linear_model import sampled_closed_loop, spectral_radius
+from hha_ctrl.native import overall_core
 from hha_ctrl.nominal import NominalModel, nominal_core
 from hha_ctrl.sliding import switching_function
 from hha_ctrl.trajectory import Trajectory, paper_trajectory
@@ -176,8 +177,7 @@ class SlidingModeController:
     def core(self) -> str:
         """``"c"`` if every part in :attr:`cores` runs compiled, ``"python"`` if none does,
         else ``"mixed"``."""
-        kinds = set(self.cores.values())
-        return kinds.pop() if len(kinds) == 1 else "mixed"
+        return overall_core(self.cores)
 
     @property
     def name(self) -> str:

@@ -65,11 +65,17 @@ def requested_core() -> str:
     return value
 
 
+def overall_core(cores: Mapping[str, str]) -> str:
+    """``"c"`` if every part in ``cores`` runs compiled, ``"python"`` if none does, else
+    ``"mixed"``."""
+    kinds = set(cores.values())
+    return kinds.pop() if len(kinds) == 1 else "mixed"
+
+
 def describe_cores(cores: Mapping[str, str]) -> str:
     """One line for a controller's ``cores``: ``c (nominal c, fuzzy c)``, ``python
     (nominal python; HHA_CTRL_CORE=python)``; an unmixed result names itself first."""
-    kinds = set(cores.values())
-    overall = kinds.pop() if len(kinds) == 1 else "mixed"
+    overall = overall_core(cores)
     parts = ", ".join(f"{part} {kind}" for part, kind in cores.items())
     raw = os.environ.get(CORE_ENVIRONMENT_VARIABLE, "")
     setting = f"; {CORE_ENVIRONMENT_VARIABLE}={raw}" if raw else ""

@@ -77,8 +77,7 @@ def nominal_core(model: NominalModel) -> tuple[InverseDynamics, str]:
     if isinstance(model, MassDamperLoad):
         return model.inverse_dynamics, "python"
     if isinstance(model, ArmParams):
-        thrust, core = fastest_inverse_dynamics_of(model, requested_core())
-        return thrust, core
+        return fastest_inverse_dynamics_of(model, requested_core())
     raise ValueError(f"unknown nominal model {model!r}; expected ArmParams or MassDamperLoad")
 
 
