@@ -194,9 +194,8 @@ def _state_ok(q: Vector3, dq: Vector3, b: tuple[float, ...]) -> bool:
 
 
 def _check_state(t: float, q: Vector3, dq: Vector3, p: ArmParams) -> str | None:
-    """Why the state cannot go on (not finite, out of a stroke), or None."""
-    if _state_ok(q, dq, _stroke_bounds(p)):
-        return None
+    """Why the state cannot go on (not finite, out of a stroke), or None: the words for a
+    state that :func:`_state_ok`, the per-step test, refused."""
     if not all(math.isfinite(x) for x in (*q, *dq)):
         return f"plant state is not finite at t = {t:.6f} s: q = {q} m, dq = {dq} m/s"
     joint = outside_stroke(q, p.stroke_ranges)
