@@ -36,10 +36,7 @@ def hha_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="session")
 def hha_fmu_dir(hha_fmu_path: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The session's HHA FMU extracted into a temporary directory (read-only use)."""
-    directory = tmp_path_factory.mktemp("fmu_extracted")
-    with zipfile.ZipFile(hha_fmu_path) as zf:
-        zf.extractall(directory)
-    return directory
+    return _extracted(hha_fmu_path, tmp_path_factory)
 
 
 @pytest.fixture(scope="session")
@@ -53,10 +50,7 @@ def native_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="session")
 def native_fmu_dir(native_fmu_path: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The session's native FMU extracted into a temporary directory (read-only use)."""
-    directory = tmp_path_factory.mktemp("native_fmu_extracted")
-    with zipfile.ZipFile(native_fmu_path) as zf:
-        zf.extractall(directory)
-    return directory
+    return _extracted(native_fmu_path, tmp_path_factory)
 
 
 class HHAInstance:
@@ -178,6 +172,7 @@ def demo_plant_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def _extracted(path: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The FMU at ``path`` extracted into a new temporary directory."""
     directory = tmp_path_factory.mktemp(f"{path.stem}_extracted")
     with zipfile.ZipFile(path) as zf:
         zf.extractall(directory)
