@@ -43,8 +43,8 @@ from dashboard.settings import (
 )
 from dashboard.sim_thread import SimulationConfig, SimulationThread
 from hha_ctrl.config import CONTROLLER_NAMES, preset_names
-from hha_ctrl.experiments.results import write_csv
-from hha_ctrl.experiments.settings import parse_settings
+from hha_experiments.results import write_csv
+from hha_experiments.settings import parse_settings
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams
 
 #: Speed choices of the dropdown: label -> simulated s per wall-clock s.
@@ -108,7 +108,7 @@ class DashboardConfig:
 
 
 def run_csv(rows: np.ndarray, controller: str, step: float) -> bytes:
-    """The kept history as CSV bytes, written by ``hha_ctrl.experiments.results.write_csv``
+    """The kept history as CSV bytes, written by ``hha_experiments.results.write_csv``
     (the format of ``hha simulate --out``); ``controller`` and ``step`` (s) are not in
     the file (kept for the caller's file name)."""
     with tempfile.TemporaryDirectory() as tmp:

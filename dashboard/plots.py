@@ -1,7 +1,7 @@
 """Rolling-window traces (viser's uPlot) and the readout metrics of the last window.
 
 Data preparation is pure (:func:`trace_arrays`, :func:`window_metrics` take a history
-slice, a structured array of ``hha_ctrl.experiments.results.RESULT_DTYPE``);
+slice, a structured array of ``hha_experiments.results.RESULT_DTYPE``);
 :class:`TracePanel` only pushes the arrays into uPlot handles. The high-rate traces
 (tau, lambda, S, and e) are decimated by min/max per plot column (:func:`minmax_decimate`):
 each column of ``columns`` across the window draws its lowest and highest value, so the
@@ -20,7 +20,7 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
-from hha_ctrl.experiments.metrics import WINDOW, JointMetrics, estimated_disturbance, joint_metrics
+from hha_experiments.metrics import WINDOW, JointMetrics, estimated_disturbance, joint_metrics
 
 JOINT_COLOURS: tuple[str, str, str] = ("#1f77b4", "#d62728", "#2ca02c")
 """Trace colour of joints 1, 2, 3 (CSS)."""
@@ -125,7 +125,7 @@ def trace_arrays(
     """(time s, series...) for ``spec`` from history rows, and whether all are finite.
 
     For the disturbance chart the estimate series are ``-M0 z3`` of
-    ``hha_ctrl.experiments.metrics.estimated_disturbance`` (pass it as ``estimate``, (n, 3) N, to
+    ``hha_experiments.metrics.estimated_disturbance`` (pass it as ``estimate``, (n, 3) N, to
     reuse values computed earlier); without an observer they are zeros (uPlot cannot
     range NaN, and changing the series would rebuild the chart) and the flag is False.
     """
@@ -153,7 +153,7 @@ def envelope_data(
 
 
 def window_metrics(rows: np.ndarray, controller: str) -> tuple[JointMetrics, ...] | None:
-    """``hha_ctrl.experiments.metrics.joint_metrics`` of the last window of rows (None if
+    """``hha_experiments.metrics.joint_metrics`` of the last window of rows (None if
     too short).
 
     The library's RMS error and chattering index are defined over its fixed window

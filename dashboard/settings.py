@@ -29,9 +29,9 @@ from hha_ctrl.config import (
     default_config,
 )
 from hha_ctrl.eso import EsoConfig
-from hha_ctrl.experiments.cosim import PlantSettings
-from hha_ctrl.experiments.settings import RunSettings, settings_from_mapping
-from hha_ctrl.experiments.sweep.spec import PARAMETERS
+from hha_experiments.cosim import PlantSettings
+from hha_experiments.settings import RunSettings, settings_from_mapping
+from hha_experiments.sweep.spec import PARAMETERS
 from hha_plant import ArmParams, Vector3
 from hha_plant.validators import ParameterError, finite_number, one_of, vector3
 
@@ -144,7 +144,7 @@ _CONTROLLED: frozenset[str] = frozenset(
 def run_settings(
     settings: DashboardSettings, name: str | None = None, step: float = 1e-3
 ) -> RunSettings:
-    """The settings file's form (:class:`hha_ctrl.experiments.settings.RunSettings`) of
+    """The settings file's form (:class:`hha_experiments.settings.RunSettings`) of
     controller ``name`` (default: the chosen one): the one path from the dashboard's
     settings to a controller and a scenario, the same as ``hha simulate --settings``."""
     name = name or settings.controller

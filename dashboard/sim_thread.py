@@ -1,11 +1,11 @@
 """The co-simulation in a background thread, paced to (a multiple of) real time.
 
-:class:`SimulationThread` drives an endless :class:`hha_ctrl.experiments.cosim.CoSimulation`
+:class:`SimulationThread` drives an endless :class:`hha_experiments.cosim.CoSimulation`
 (``t_end = inf``, ``record = False``) itself, one ``sim.step()`` at a time; after every
 communication step it:
 
 1. appends the step's row (``sim.last_row``, columns of
-   ``hha_ctrl.experiments.results.COLUMNS``) to a bounded :class:`History` ring that the
+   ``hha_experiments.results.COLUMNS``) to a bounded :class:`History` ring that the
    GUI reads for drawing, plots and CSV export;
 2. ends the run on a reset or shutdown request (the ``with`` block closes the FMU);
 3. waits while paused (single-step requests let steps through one by one);
@@ -47,8 +47,8 @@ from dashboard.settings import (
     run_settings,
 )
 from hha_ctrl.controllers import SlidingModeController, make_controller
-from hha_ctrl.experiments.cosim import CoSimulation, PlantSettings
-from hha_ctrl.experiments.results import COLUMNS, RESULT_DTYPE
+from hha_experiments.cosim import CoSimulation, PlantSettings
+from hha_experiments.results import COLUMNS, RESULT_DTYPE
 
 
 @dataclass(frozen=True)
@@ -147,7 +147,7 @@ class RateMeter:
 
 
 class History:
-    """A thread-safe ring of the latest rows (``hha_ctrl.experiments.results.RESULT_DTYPE``)."""
+    """A thread-safe ring of the latest rows (``hha_experiments.results.RESULT_DTYPE``)."""
 
     def __init__(self, capacity: int) -> None:
         """capacity: rows kept (>= 2)."""

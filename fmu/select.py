@@ -7,9 +7,8 @@ or older than its sources); ``"python"`` the pythonfmu plant FMU (``build/HHA.fm
 interface, which must exist. ``None`` is the fastest one available (:func:`default_choice`):
 the native FMU when it can be built here (a C compiler) or is already built, else the
 pythonfmu one. :func:`describe_fmu` says in one line which FMU a run uses; every command
-prints it. Only the command line (``hha_cli`` and each package's ``commands``) and the
-dashboard's command call these: the experiments take the FMU path as an argument and
-never build one.
+prints it. Only the command line (``hha_cli``) calls these: the experiments take the FMU
+path as an argument and never build one.
 """
 
 from __future__ import annotations
@@ -66,19 +65,6 @@ def resolve_fmu(choice: str | Path | None = DEFAULT_FMU) -> Path:
     return path
 
 
-def fmu_argument(text: str) -> str:
-    """``argparse`` type of ``--fmu``: a name of :data:`FMU_CHOICES` or an existing file
-    (refused while parsing, with a one-line reason)."""
-    import argparse
-
-    if text in FMU_CHOICES:
-        return text
-    path = Path(text)
-    if not text.strip() or not path.is_file():
-        raise argparse.ArgumentTypeError(
-            f"no FMU file at {text!r} (give a .fmu file or one of {', '.join(FMU_CHOICES)})"
-        )
-    return text
 def describe_fmu(path: Path | str, with_path: bool = True) -> str:
     """One line naming the FMU at ``path``: model identifier, kind, which plant step runs
     in it, and (``with_path``) the file, e.g. ``HHA_native (native C plant) at

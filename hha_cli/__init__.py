@@ -1,12 +1,12 @@
-"""The ``hha`` command line: the top of the layer order, importing every package downward.
+"""The ``hha`` command line: the top layer, importing every package below it.
 
-Layers, lowest first: ``hha_plant`` < ``hha_ctrl`` (the control law, its root modules)
-< ``fmu`` < ``hha_ctrl.experiments`` < ``dashboard`` < ``hha_cli``. Each package that
-has commands keeps them next to its code in a ``commands`` module with
-``register(subparsers)``; this module imports those modules explicitly (no import by
-string) and adds their subcommands. The ``commands`` modules import only the standard
-library at import time and load the heavy modules in their handlers, so ``hha --help``
-stays fast.
+Layers, lowest first: ``hha_plant`` < ``hha_ctrl`` < ``fmu`` < ``hha_experiments`` <
+``dashboard`` < ``hha_cli`` (the import-linter contract in ``pyproject.toml``). Every
+subcommand lives in a module of :mod:`hha_cli.commands` with ``register(subparsers)``,
+its argument types in :mod:`hha_cli.args`; this module imports those modules explicitly
+(no import by string) and adds their subcommands. The command modules import only the
+standard library at import time and load the heavy modules in their handlers, so
+``hha --help`` stays fast.
 """
 
 from __future__ import annotations
@@ -19,22 +19,10 @@ import threading
 from collections.abc import Iterator, Sequence
 from typing import Any, NoReturn
 
-import dashboard.commands
-import fmu.commands
-import hha_ctrl.experiments.claims_commands
-import hha_ctrl.experiments.commands
-import hha_ctrl.experiments.sweep.commands
-import hha_plant.commands
+from hha_cli.commands import build, claims, dashboard, plant, simulate, sweep
 
 #: The command modules, in the order their subcommands appear in ``hha --help``.
-COMMAND_MODULES = (
-    hha_plant.commands,
-    hha_ctrl.experiments.commands,
-    hha_ctrl.experiments.claims_commands,
-    fmu.commands,
-    hha_ctrl.experiments.sweep.commands,
-    dashboard.commands,
-)
+COMMAND_MODULES = (plant, simulate, claims, build, sweep, dashboard)
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -356,7 +356,7 @@ def reading_output(reading: str = "tens", shape: str = "neighbour") -> OutputVar
 
 #: The default preset (reading and shape) of Fig. 5(c): the one that holds the most of the
 #: paper's claims on the committed claims scorecard (``hha claims``; the rule, with its
-#: tie-break, is :data:`hha_ctrl.experiments.claims.DEFAULT_RULE`; a test checks that these
+#: tie-break, is :data:`hha_experiments.claims.DEFAULT_RULE`; a test checks that these
 #: two names are the scorecard's choice). Until that scorecard it was ``tens``/``neighbour``.
 DEFAULT_READING = "split-m2"
 DEFAULT_SHAPE = "equal"

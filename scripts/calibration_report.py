@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from fmu.select import resolve_fmu
-from hha_ctrl.experiments.cosim import CosimConfig, simulate
 from hha_ctrl.trajectory import paper_trajectory
+from hha_experiments.cosim import CosimConfig, simulate
 from hha_plant import ArmParams, inverse_dynamics
 
 #: Fig. 9's thrust peaks as read off the plot, N (M1, M2, M3).

@@ -22,8 +22,8 @@ import timeit
 from fmu.select import resolve_fmu
 from hha_ctrl.config import CONTROLLER_NAMES
 from hha_ctrl.controllers import make_controller
-from hha_ctrl.experiments.cosim import CosimConfig, simulate
 from hha_ctrl.native import CORE_ENVIRONMENT_VARIABLE
+from hha_experiments.cosim import CosimConfig, simulate
 
 CORES = ("python", "c")
 FMUS = ("native", "python")

@@ -24,9 +24,9 @@ from fmu.select import resolve_fmu
 from hha_ctrl.config import ControllerConfig, default_config
 from hha_ctrl.controllers import make_controller
 from hha_ctrl.eso import EsoConfig
-from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
-from hha_ctrl.experiments.metrics import joint_metrics, metrics_markdown
 from hha_ctrl.fuzzy import SHAPES, FuzzyScheduler, FuzzySchedulerConfig, reading_names
+from hha_experiments.cosim import CosimConfig, run_cosimulation
+from hha_experiments.metrics import joint_metrics, metrics_markdown
 
 
 def speed(repeats: int = 5, n: int = 3000) -> None:

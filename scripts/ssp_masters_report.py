@@ -21,7 +21,7 @@ def main() -> None:
     from fmpy.ssp.ssd import read_ssd
 
     from fmu.ssp import build_ssp
-    from hha_ctrl.experiments.ssp_master import KIND_NUMBERS, SspRun, run_ssp
+    from hha_experiments.ssp_master import KIND_NUMBERS, SspRun, run_ssp
 
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--controller", choices=tuple(KIND_NUMBERS), default="fsmc-eso")

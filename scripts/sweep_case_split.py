@@ -26,17 +26,17 @@ PARTS = ("construction", "initialization", "steps", "terminate and reset", "metr
 def split(fmu: Path, samples: int) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
     """(part -> CPU s per case, controller -> CPU s of a whole ``run_case``)."""
     from hha_ctrl.controllers import SlidingModeController
-    from hha_ctrl.experiments.cosim import CoSimulation, FmuInstance
-    from hha_ctrl.experiments.metrics import joint_metrics
-    from hha_ctrl.experiments.sweep.run import run_case
-    from hha_ctrl.experiments.sweep.spec import (
+    from hha_experiments.cosim import CoSimulation, FmuInstance
+    from hha_experiments.metrics import joint_metrics
+    from hha_experiments.sweep.run import run_case
+    from hha_experiments.sweep.spec import (
         SweepSpec,
         controller_config,
         cosim_config,
         expand_cases,
     )
-    from hha_ctrl.experiments.sweep.table import result_row
-    from hha_ctrl.experiments.sweep.throughput import VARIED
+    from hha_experiments.sweep.table import result_row
+    from hha_experiments.sweep.throughput import VARIED
 
     cases = expand_cases(SweepSpec(random=(VARIED,), samples=samples, seed=12))
     parts: dict[str, list[float]] = {p: [] for p in PARTS}

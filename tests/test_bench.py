@@ -65,8 +65,8 @@ def test_bench_fuzzy_times_python_floats_on_distinct_points(monkeypatch) -> None
     numpy scalars, whose arithmetic is about twice as slow), a new point per call."""
     import numpy as np
 
-    from hha_ctrl.experiments.bench import BenchSettings, bench_fuzzy, fuzzy_inputs
     from hha_ctrl.fuzzy import FuzzyScheduler
+    from hha_experiments.bench import BenchSettings, bench_fuzzy, fuzzy_inputs
 
     seen: list[tuple[tuple[float, ...], tuple[float, ...]]] = []
     original = FuzzyScheduler.evaluate

@@ -13,17 +13,17 @@ import numpy as np
 import pytest
 
 from hha_cli import main
-from hha_ctrl.experiments import claims
-from hha_ctrl.experiments.claims import (
+from hha_ctrl.fuzzy import DEFAULT_READING, DEFAULT_SHAPE, READINGS, SHAPES
+from hha_ctrl.fuzzy import reading_output as _reading_output
+from hha_experiments import claims
+from hha_experiments.claims import (
     CLAIMS,
     choose_default,
     score_claims,
     select_presets,
 )
-from hha_ctrl.experiments.claims_report import read_block, readme_block, replace_block
-from hha_ctrl.experiments.metrics import chattering_amplitude
-from hha_ctrl.fuzzy import DEFAULT_READING, DEFAULT_SHAPE, READINGS, SHAPES
-from hha_ctrl.fuzzy import reading_output as _reading_output
+from hha_experiments.claims_report import read_block, readme_block, replace_block
+from hha_experiments.metrics import chattering_amplitude
 
 ROOT = Path(__file__).resolve().parent.parent
 COMMITTED = ROOT / "hha_ctrl" / "results" / "claims.json"
@@ -148,7 +148,7 @@ def test_reading_selection_and_one_line_errors():
     [
         (["--reading", "tenths"], "error: unknown reading 'tenths'; allowed: all, tens,"),
         (["--step", "0.0015"], "error: --step: each step must be a number > 0 s that divides"),
-        # refused while parsing (hha_plant.cli_args): "hha claims: error: argument ..."
+        # refused while parsing (hha_cli.args): "hha claims: error: argument ..."
         (["--step=-1e-3"], "error: argument --step: must be > 0"),
         (["--boundary-layer", "-0.1"], "error: argument --boundary-layer: must be >= 0"),
         (["--jobs", "0"], "error: argument --jobs: must be >= 1"),
@@ -280,7 +280,7 @@ def test_a_live_run_reproduces_the_committed_default_entry(committed, tmp_path, 
 
 
 def test_sampling_figure_from_the_committed_json(committed, tmp_path):
-    from hha_ctrl.experiments.claims_report import plot_sampling, sampling_markdown
+    from hha_experiments.claims_report import plot_sampling, sampling_markdown
 
     path = plot_sampling(committed, tmp_path / "s.png")
     assert path.stat().st_size > 10_000
@@ -291,9 +291,9 @@ def test_sampling_figure_from_the_committed_json(committed, tmp_path):
 def test_figures_take_a_reading(capsys, tmp_path):
     """``hha figures --reading``: FSMC-ESO's first gain is the preset's lambda(e(0), e'(0))."""
     from fmu.select import resolve_fmu
-    from hha_ctrl.experiments.cosim import CosimConfig
-    from hha_ctrl.experiments.figures import run_paper_scenario
     from hha_ctrl.fuzzy import FuzzyScheduler, FuzzySchedulerConfig, parse_preset
+    from hha_experiments.cosim import CosimConfig
+    from hha_experiments.figures import run_paper_scenario
 
     assert main(["figures", "--reading", "tens/round", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err

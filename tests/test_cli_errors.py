@@ -2,7 +2,7 @@
 
 The options come from the real parsers (:func:`hha_cli.build_parser`), so a new option
 is covered as soon as it exists; an option whose value is not checked by one of the
-argument types of :mod:`hha_plant.cli_args` (or ``--fmu``'s, or a choice list) fails
+argument types of :mod:`hha_cli.args` (or ``--fmu``'s, or a choice list) fails
 here. Runs in process (fast): every bad value must be refused before any work starts.
 """
 
@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from fmu.select import fmu_argument
+from hha_cli import args as cli_args
 from hha_cli import build_parser, main
-from hha_plant import cli_args
+from hha_cli.args import fmu_argument
 
 NUMBER_TYPES = (
     cli_args.positive_float, cli_args.stroke_position, cli_args.nonnegative_int, cli_args.port,
@@ -140,7 +140,7 @@ def test_missing_output_folders_are_created(tmp_path: Path, capsys) -> None:
 def test_reading_help_names_the_presets_that_exist() -> None:
     """``--reading``'s help (typed in the command module so ``hha --help`` needs no numpy)
     lists exactly hha_ctrl.fuzzy's readings, shapes and defaults."""
-    from hha_ctrl.experiments.commands import READINGS_HELP
+    from hha_cli.commands.simulate import READINGS_HELP
     from hha_ctrl.fuzzy import DEFAULT_READING, DEFAULT_SHAPE, SHAPES, reading_names
 
     expected = (

@@ -16,7 +16,7 @@ OUTPUTS = [f"{p}{j}" for p in ("tau", "S", "z3", "lambda", "e", "qref") for j in
 @pytest.fixture(scope="module")
 def measured(hha_fmu_path: Path) -> np.ndarray:
     """Plant states of a closed-loop run (from the Python master), to feed the controller."""
-    from hha_ctrl.experiments.cosim import CosimConfig, simulate
+    from hha_experiments.cosim import CosimConfig, simulate
 
     return simulate("fsmc-eso", hha_fmu_path, CosimConfig(t_end=0.3)).data
 
@@ -283,7 +283,7 @@ def test_c_master_runs_the_closed_loop_of_both_fmus(
     import sysconfig
     import zipfile
 
-    from hha_ctrl.experiments.cosim import CosimConfig, simulate
+    from hha_experiments.cosim import CosimConfig, simulate
 
     gcc = shutil.which("gcc")
     assert gcc is not None, "the C-host test needs gcc on PATH"

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from hha_ctrl.controllers import make_controller
-from hha_ctrl.experiments.cosim import CosimConfig, CoSimulation, FmuInstance
-from hha_ctrl.experiments.results import COLUMNS
+from hha_experiments.cosim import CosimConfig, CoSimulation, FmuInstance
+from hha_experiments.results import COLUMNS
 from hha_plant import PAPER_INITIAL_POSITION
 
 CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")
@@ -144,7 +144,7 @@ def test_an_endless_recorded_run_grows_without_losing_a_row(native_fmu_path: Pat
 def test_profile_counts_the_fmu_calls_of_the_steps_only(native_fmu_path: Path) -> None:
     """The start values of every run go through fmi2SetReal too; the profile's FMU
     value exchange is what the steps called (so the parts add up to the run)."""
-    from hha_ctrl.experiments.profile import _cumulative, loop_parts, profiled
+    from hha_experiments.profile import _cumulative, loop_parts, profiled
 
     def many_starts() -> None:
         with CoSimulation(native_fmu_path, make_controller("smc"), CosimConfig()) as sim:

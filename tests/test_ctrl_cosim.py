@@ -22,10 +22,10 @@ import numpy as np
 import pytest
 
 from hha_ctrl.controllers import make_controller
-from hha_ctrl.experiments.cosim import CosimConfig, CoSimulation, PlantSettings, run_cosimulation
-from hha_ctrl.experiments.metrics import estimated_disturbance, joint_metrics
-from hha_ctrl.experiments.results import COLUMNS, read_csv
 from hha_ctrl.trajectory import CallableTrajectory
+from hha_experiments.cosim import CosimConfig, CoSimulation, PlantSettings, run_cosimulation
+from hha_experiments.metrics import estimated_disturbance, joint_metrics
+from hha_experiments.results import COLUMNS, read_csv
 
 
 @pytest.fixture(scope="module")
@@ -238,9 +238,9 @@ def test_claim_fuzzy_gain_starts_near_the_top_of_fig_8_and_settles_lower(paper_r
     """Holds under the default preset split-m2/equal (not under tens/neighbour: its start
     47.0/37.0/40.0 m/s^2). Fig. 8's axis is 0..60 m/s^2 with ticks every 20: the start (max
     over the first 0.2 s) must lie in the top tick interval (40, 60], the mean over 1..4 s
-    below it (the scorecard's rule, ``hha_ctrl.experiments.claims``). Measured: start
+    below it (the scorecard's rule, ``hha_experiments.claims``). Measured: start
     55.7/50.8/54.0, settles at 17.1/17.1/17.1 m/s^2 (test_measured_fuzzy_gains)."""
-    from hha_ctrl.experiments.claims import FIG8_AXIS, START_WINDOW
+    from hha_experiments.claims import FIG8_AXIS, START_WINDOW
 
     _, top, tick = FIG8_AXIS
     data = paper_runs["fsmc-eso"].data
@@ -258,7 +258,7 @@ def test_claim_fuzzy_gain_starts_near_the_top_of_fig_8_and_settles_lower(paper_r
     "(FSMC-ESO's on every joint), above Fig. 9's axis tops 1000 / 800 / 200 N",
 )
 def test_claim_peak_thrusts_fit_fig_9s_axes(paper_runs):
-    from hha_ctrl.experiments.claims import FIG9_AXES
+    from hha_experiments.claims import FIG9_AXES
 
     for i, (top, tick) in enumerate(FIG9_AXES, start=1):
         peak = max(float(r.data[f"tau{i}"].max()) for r in paper_runs.values())

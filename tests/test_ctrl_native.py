@@ -188,7 +188,7 @@ def test_the_c_struct_matches_the_library() -> None:
 
 
 def _paper_runs(fmu: Path) -> dict[str, np.ndarray]:
-    from hha_ctrl.experiments.cosim import CosimConfig, simulate
+    from hha_experiments.cosim import CosimConfig, simulate
 
     return {name: simulate(name, fmu, CosimConfig(t_end=4.0)).data for name in CONTROLLER_NAMES}
 
@@ -308,7 +308,7 @@ def test_hha_simulate_prints_the_controller_core(
 
 
 def test_the_loop_profile_counts_the_compiled_nominal_model(native_fmu_path: Path) -> None:
-    from hha_ctrl.experiments.profile import loop_profile
+    from hha_experiments.profile import loop_profile
 
     assert make_controller("smc").cores == {"nominal": "c"}
     parts = dict(loop_profile(native_fmu_path, "smc", 0.2).parts)

@@ -25,9 +25,9 @@ from scipy.linalg import expm
 from hha_ctrl.config import ControllerConfig, FixedGain
 from hha_ctrl.controllers import make_controller
 from hha_ctrl.eso import EsoConfig
-from hha_ctrl.experiments.metrics import joint_metrics
-from hha_ctrl.experiments.results import RESULT_DTYPE
 from hha_ctrl.fuzzy import FuzzySchedulerConfig
+from hha_experiments.metrics import joint_metrics
+from hha_experiments.results import RESULT_DTYPE
 from hha_plant import ArmParams, coriolis_matrix, gravity_vector, mass_matrix
 
 H = 1e-3
@@ -262,7 +262,7 @@ def test_metrics_without_observer_have_no_estimate_error() -> None:
 
 
 def test_metrics_table_and_csv_of_hand_series() -> None:
-    from hha_ctrl.experiments.metrics import metrics_csv, metrics_markdown
+    from hha_experiments.metrics import metrics_csv, metrics_markdown
 
     rows = list(joint_metrics(_series(), "hand"))
     assert metrics_markdown(rows).splitlines() == [
@@ -294,7 +294,7 @@ def test_metrics_table_and_csv_of_hand_series() -> None:
 
 
 def test_estimated_disturbance_uses_the_given_nominal_model() -> None:
-    from hha_ctrl.experiments.metrics import estimated_disturbance
+    from hha_experiments.metrics import estimated_disturbance
 
     data = _series()
     data["z31"][3] = np.nan  # a row without an estimate stays nan
@@ -338,7 +338,7 @@ def test_metric_edges() -> None:
 
 
 def test_csv_of_one_row() -> None:
-    from hha_ctrl.experiments.metrics import metrics_csv
+    from hha_experiments.metrics import metrics_csv
 
     rows = joint_metrics(_series(), "hand")[:1]
     assert metrics_csv(list(rows)).splitlines()[1].startswith("hand,1,0.0025,")

@@ -299,7 +299,7 @@ def test_thrust_trace_is_a_min_max_envelope(page: Page, dashboard: Dashboard) ->
 
 
 def test_save_and_load_settings(page: Page, dashboard: Dashboard, tmp_path: Path) -> None:
-    from hha_ctrl.experiments.settings import parse_settings
+    from hha_experiments.settings import parse_settings
 
     store = dashboard.store
     choose(page, "Controller", "smc-eso")

@@ -20,8 +20,8 @@ from dashboard.settings import (
 )
 from dashboard.sim_thread import History, Pacer, RateMeter, SimulationConfig
 from hha_ctrl.config import CONTROLLER_NAMES, default_config
-from hha_ctrl.experiments.cosim import PlantSettings
-from hha_ctrl.experiments.results import COLUMNS
+from hha_experiments.cosim import PlantSettings
+from hha_experiments.results import COLUMNS
 from hha_plant import ArmParams
 
 

@@ -20,8 +20,8 @@ from dashboard.observer_report import analysis_markdown
 from dashboard.plots import TRACES, sampled, trace_arrays, window_metrics
 from dashboard.settings import DashboardSettings, RunState, SettingsStore
 from dashboard.sim_thread import SimulationConfig, SimulationThread
-from hha_ctrl.experiments.metrics import estimated_disturbance
-from hha_ctrl.experiments.results import COLUMNS, read_csv
+from hha_experiments.metrics import estimated_disturbance
+from hha_experiments.results import COLUMNS, read_csv
 
 H = 1e-3
 

@@ -23,8 +23,8 @@ from dashboard.settings import (
 )
 from dashboard.sim_thread import SimulationConfig, SimulationThread
 from hha_cli import main
-from hha_ctrl.experiments.results import RESULT_DTYPE, read_csv
-from hha_ctrl.experiments.settings import parse_settings
+from hha_experiments.results import RESULT_DTYPE, read_csv
+from hha_experiments.settings import parse_settings
 
 H = 1e-3
 

@@ -71,3 +71,10 @@ def test_simulate_says_which_fmu_it_used(native_fmu_path: Path, capsys) -> None:
     out = capsys.readouterr().out
     assert f"plant FMU: HHA_native (native C plant) at {native_fmu_path}" in out
     assert "smc: completed" in out
+
+
+def test_the_command_lines_fmu_choices_are_those_of_select() -> None:
+    """``hha_cli.args`` types the choices (``hha --help`` imports no FMU code): the same."""
+    from hha_cli.args import FMU_CHOICES
+
+    assert FMU_CHOICES == select.FMU_CHOICES

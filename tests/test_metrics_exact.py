@@ -13,8 +13,8 @@ import warnings
 import numpy as np
 import pytest
 
-from hha_ctrl.experiments.metrics import chattering_amplitude, joint_metrics
-from hha_ctrl.experiments.results import RESULT_DTYPE
+from hha_experiments.metrics import chattering_amplitude, joint_metrics
+from hha_experiments.results import RESULT_DTYPE
 
 H = 1e-3  # s
 

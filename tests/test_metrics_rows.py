@@ -8,8 +8,8 @@ import warnings
 
 import numpy as np
 
-from hha_ctrl.experiments.metrics import estimated_disturbance, joint_metrics
-from hha_ctrl.experiments.results import RESULT_DTYPE
+from hha_experiments.metrics import estimated_disturbance, joint_metrics
+from hha_experiments.results import RESULT_DTYPE
 from hha_plant import ArmParams, mass_matrix
 
 

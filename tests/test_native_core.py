@@ -105,7 +105,7 @@ def paper_runs(hha_fmu_path: Path) -> dict[str, dict[str, np.ndarray]]:
     import os
 
     from hha_ctrl.controllers import CONTROLLER_NAMES, make_controller
-    from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
+    from hha_experiments.cosim import CosimConfig, run_cosimulation
 
     runs: dict[str, dict[str, np.ndarray]] = {"c": {}, "python": {}}
     for core_name in runs:

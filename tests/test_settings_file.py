@@ -11,8 +11,9 @@ import pytest
 
 from hha_cli import main
 from hha_ctrl.config import apply_overrides, default_config
-from hha_ctrl.experiments.results import read_csv
-from hha_ctrl.experiments.settings import (
+from hha_ctrl.fuzzy import READINGS, reading_names
+from hha_experiments.results import read_csv
+from hha_experiments.settings import (
     SETTINGS_KEYS,
     RunSettings,
     load_settings,
@@ -20,9 +21,8 @@ from hha_ctrl.experiments.settings import (
     parse_settings,
     settings_from_mapping,
 )
-from hha_ctrl.experiments.sweep import SweepSpec, expand_cases
-from hha_ctrl.experiments.sweep.spec import PARAMETERS, cosim_config
-from hha_ctrl.fuzzy import READINGS, reading_names
+from hha_experiments.sweep import SweepSpec, expand_cases
+from hha_experiments.sweep.spec import PARAMETERS, cosim_config
 from hha_plant import ArmParams
 from hha_plant.validators import ParameterError
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import psutil
 import pytest
 
-from hha_ctrl.experiments.sweep import read_results
+from hha_experiments.sweep import read_results
 
 HHA = [sys.executable, "-c", "import sys, hha_cli; sys.exit(hha_cli.main())"]
 STOP_WITHIN = 5.0  # s, the bound

@@ -2,8 +2,8 @@
 
 (a) fmpy's ``fmpy.ssp.simulate_ssp`` (Jacobi: every component steps, then the
 connections are applied, so the plant gets the thrust one step late); (b) our SSP
-master ``hha_ctrl.experiments.ssp_master.run_ssp`` (Gauss-Seidel, controller first); (c) the Python
-master ``hha_ctrl.experiments.cosim.run_cosimulation`` with the in-process controller.
+master ``hha_experiments.ssp_master.run_ssp`` (Gauss-Seidel, controller first); (c) the Python
+master ``hha_experiments.cosim.run_cosimulation`` with the in-process controller.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ def ssp_path(tmp_path_factory, controller_fmu_path: Path, hha_fmu_path: Path) ->
 def python_master(hha_fmu_path: Path) -> np.ndarray:
     """(c): the paper scenario, FSMC-ESO, with today's Python master."""
     from hha_ctrl.controllers import make_controller
-    from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
+    from hha_experiments.cosim import CosimConfig, run_cosimulation
 
     result = run_cosimulation(hha_fmu_path, make_controller("fsmc-eso"), CosimConfig())
     assert result.completed
@@ -68,7 +68,7 @@ def test_ssd_validates_against_the_ssp_schema(ssp_path: Path) -> None:
 
 def test_our_ssp_master_equals_the_python_master(ssp_path: Path, python_master) -> None:
     """(b) == (c) at every communication point (same arithmetic: bit for bit)."""
-    from hha_ctrl.experiments.ssp_master import run_ssp
+    from hha_experiments.ssp_master import run_ssp
 
     result = run_ssp(ssp_path)
     assert result.completed, result.message
@@ -118,7 +118,7 @@ def test_fmpy_simulate_ssp_is_the_python_master_one_step_late(
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssd
 
-    from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
+    from hha_experiments.cosim import CosimConfig, run_cosimulation
 
     parameters = read_ssd(str(ssp_path)).system.parameterBindings[0].parameterValues[0]
     # 2 s of the paper scenario (the delay's largest effect is in the first 0.3 s)
@@ -144,7 +144,7 @@ def test_demo_plant_converges_under_the_controller_fmu(
     tmp_path: Path, controller_fmu_path: Path, demo_plant_fmu_path: Path
 ) -> None:
     from fmu.ssp import build_ssp
-    from hha_ctrl.experiments.ssp_master import SspRun, run_ssp
+    from hha_experiments.ssp_master import SspRun, run_ssp
 
     path = build_ssp(tmp_path / "demo.ssp", "demo", fmus=(controller_fmu_path, demo_plant_fmu_path))
     result = run_ssp(path, SspRun(t_end=3.0))
@@ -160,7 +160,7 @@ def test_demo_plant_converges_under_the_controller_fmu(
 def test_hha_simulate_ssp_writes_the_csv_of_hha_simulate(
     ssp_path: Path, tmp_path: Path, hha_fmu_path: Path, capsys
 ) -> None:
-    from hha_ctrl.experiments.results import read_csv
+    from hha_experiments.results import read_csv
 
     out_ssp, out_py = tmp_path / "ssp.csv", tmp_path / "py.csv"
     args = ["--controller", "smc", "--t-end", "0.3"]
@@ -178,7 +178,7 @@ def test_hha_simulate_ssp_writes_the_csv_of_hha_simulate(
 
 
 def test_cli_errors_are_one_line(tmp_path: Path, capsys) -> None:
-    with pytest.raises(SystemExit) as refused:  # refused while parsing (hha_plant.cli_args)
+    with pytest.raises(SystemExit) as refused:  # refused while parsing (hha_cli.args)
         main(["simulate", "--ssp", str(tmp_path / "missing.ssp")])
     assert refused.value.code == 2
     err = capsys.readouterr().err
@@ -224,7 +224,7 @@ def test_build_ssp_is_reproducible_and_the_cli_writes_it(
 
 
 def test_a_refused_parameter_ends_the_ssp_run_with_the_fmu_message(ssp_path: Path) -> None:
-    from hha_ctrl.experiments.ssp_master import SspRun, run_ssp
+    from hha_experiments.ssp_master import SspRun, run_ssp
 
     result = run_ssp(ssp_path, SspRun(parameters={"controller.surface_gain1": -1.0}))
     assert not result.completed and len(result.data) == 0
@@ -243,8 +243,8 @@ def test_the_native_plant_fmu_drops_into_the_ssp(
 
     from fmu.ssp import SSD_NAME, build_ssp
     from hha_ctrl.controllers import make_controller
-    from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
-    from hha_ctrl.experiments.ssp_master import SspRun, run_ssp
+    from hha_experiments.cosim import CosimConfig, run_cosimulation
+    from hha_experiments.ssp_master import SspRun, run_ssp
 
     identifier = read_model_description(str(native_fmu_path)).coSimulation.modelIdentifier
     path = build_ssp(tmp_path / "native.ssp", "hha", fmus=(controller_fmu_path, native_fmu_path))

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hha_ctrl.experiments.sweep import (
+from hha_experiments.sweep import (
     METRIC_COLUMNS,
     METRIC_FIELDS,
     PARAMETERS,
@@ -96,7 +96,7 @@ def test_existing_scheduler_and_workers_that_join_later_get_the_fmu(
 ) -> None:
     from distributed import Client, LocalCluster
 
-    import hha_ctrl.experiments.sweep.run as sweep
+    import hha_experiments.sweep.run as sweep
 
     spec = SweepSpec(controllers=("smc",), grid=(GridAxis("K", (25.0, 35.0)),), t_end=0.1)
     with LocalCluster(
@@ -216,7 +216,7 @@ def test_spec_file_and_command_line_forms(tmp_path: Path) -> None:
         ({"grid": {"K": [30.0]}, "colour": 1}, "unknown key"),
     ):
         with pytest.raises(ValueError, match=match):
-            from hha_ctrl.experiments.sweep import spec_from_mapping
+            from hha_experiments.sweep import spec_from_mapping
 
             spec_from_mapping(bad)
 
@@ -276,7 +276,7 @@ class _Worker:
 def test_a_worker_reuses_one_instance_and_each_case_matches_a_fresh_run(
     hha_fmu_path: Path, tmp_path: Path
 ) -> None:
-    from hha_ctrl.experiments.sweep import run as sweep_run
+    from hha_experiments.sweep import run as sweep_run
 
     plugin = FmuPlugin(hha_fmu_path.read_bytes())
     plugin.setup(_Worker(tmp_path))
@@ -341,7 +341,7 @@ def _metrics(result) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def shared_instance(hha_fmu_path: Path):
-    from hha_ctrl.experiments.cosim import FmuInstance
+    from hha_experiments.cosim import FmuInstance
 
     instance = FmuInstance(hha_fmu_path)
     yield instance
@@ -378,7 +378,7 @@ def _table(rms: list[tuple[float, float, float]], statuses: list[str]):
             for j in (1, 2, 3):
                 row[f"{m}_{j}"] = values[j - 1] if status == "completed" else math.nan
         rows.append(row)
-    from hha_ctrl.experiments.sweep import ResultTable, table_columns
+    from hha_experiments.sweep import ResultTable, table_columns
 
     return ResultTable(table_columns(["payload_mass"]), tuple(rows))
 
@@ -421,7 +421,7 @@ def test_an_instance_closes_cleanly_unused_or_after_a_run(hha_fmu_path: Path, ru
     code = (
         "import sys\n"
         "from hha_ctrl.controllers import make_controller\n"
-        "from hha_ctrl.experiments.cosim import CoSimulation, CosimConfig, FmuInstance\n"
+        "from hha_experiments.cosim import CoSimulation, CosimConfig, FmuInstance\n"
         "fmu = sys.argv[1]\n"
         "instance = FmuInstance(fmu)\n"
         f"for _ in range({runs}):\n"

@@ -21,8 +21,9 @@ import numpy as np
 import pytest
 
 from hha_ctrl.config import default_config
-from hha_ctrl.experiments.cosim import CosimConfig, PlantSettings
-from hha_ctrl.experiments.sweep.spec import (
+from hha_ctrl.fuzzy import reading_output
+from hha_experiments.cosim import CosimConfig, PlantSettings
+from hha_experiments.sweep.spec import (
     PARAMETERS,
     GridAxis,
     RandomAxis,
@@ -39,7 +40,6 @@ from hha_ctrl.experiments.sweep.spec import (
     scenario_config,
     spec_from_mapping,
 )
-from hha_ctrl.fuzzy import reading_output
 from hha_plant.validators import ParameterError
 
 ALLOWED = (
@@ -395,7 +395,7 @@ def test_spec_files_are_read_as_utf8_whatever_the_locale(tmp_path: Path) -> None
     with pytest.raises(ValueError, match="unknown parameter '\u03bb'"):
         load_spec(js)
     code = (
-        "import sys\nfrom hha_ctrl.experiments.sweep.spec import load_spec\n"
+        "import sys\nfrom hha_experiments.sweep.spec import load_spec\n"
         "print(load_spec(sys.argv[1]).t_end)\n"
         "try:\n    load_spec(sys.argv[2])\n"
         "except ValueError as exc:\n    print(type(exc).__name__, '\\u03bb' in str(exc))\n"

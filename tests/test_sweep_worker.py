@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hha_ctrl.experiments.sweep import run as sweep_run
-from hha_ctrl.experiments.sweep.run import FmuPlugin, run_case_on_worker
-from hha_ctrl.experiments.sweep.spec import SweepSpec, expand_cases
+from hha_experiments.sweep import run as sweep_run
+from hha_experiments.sweep.run import FmuPlugin, run_case_on_worker
+from hha_experiments.sweep.spec import SweepSpec, expand_cases
 
 
 class _Worker:
@@ -47,7 +47,7 @@ def test_an_fmu_that_cannot_be_instantiated_is_reported_by_each_case(tmp_path: P
 def test_a_task_without_a_result_becomes_an_error_row() -> None:
     """What Dask yields for a task that raised (type, exception, traceback), or a bare
     exception, becomes the case's error result with the exception's message."""
-    from hha_ctrl.experiments.sweep.run import _lost
+    from hha_experiments.sweep.run import _lost
 
     (case,) = expand_cases(SweepSpec(controllers=("smc",), t_end=0.05))
     try:

@@ -13,11 +13,11 @@ controller first, then the plant**, as ``hha simulate`` does:
 2. set the plant's inputs (``tau``) from the controller's outputs, ``doStep(t, h)``.
 
 So the thrust over [t, t + h] depends on the state at t, with no delay; with the same
-FMUs and parameters the rows equal :func:`hha_ctrl.experiments.cosim.run_cosimulation`'s. The
+FMUs and parameters the rows equal :func:`hha_experiments.cosim.run_cosimulation`'s. The
 controller component is the one whose FMU has the model identifier ``HHAController``;
 the others follow in SSD order. The step h is the controller's ``sample_period``.
 
-The result is a :class:`hha_ctrl.experiments.cosim.CosimResult` with the columns of ``hha
+The result is a :class:`hha_experiments.cosim.CosimResult` with the columns of ``hha
 simulate`` (``qd`` is the controller's ``qref``, ``D`` the plant's ``D`` outputs or NaN
 if it has none). A refused step ends the run with ``completed=False`` and the FMU's
 log message; the FMUs are terminated, freed and their files removed in ``finally``.
@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from hha_ctrl.experiments.cosim import CosimConfig, CosimResult, StepObserver
-from hha_ctrl.experiments.results import RESULT_DTYPE
+from hha_experiments.cosim import CosimConfig, CosimResult, StepObserver
+from hha_experiments.results import RESULT_DTYPE
 from hha_plant import Vector3
 
 CONTROLLER_IDENTIFIER = "HHAController"

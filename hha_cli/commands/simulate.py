@@ -14,9 +14,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from fmu import FMU_HELP
-from fmu.select import fmu_argument
-from hha_plant.cli_args import (
+from hha_cli.args import (
+    FMU_HELP,
+    fmu_argument,
     input_file,
     nonempty,
     output_dir,
@@ -152,7 +152,7 @@ def _config(args: argparse.Namespace):
 
 def _simulate_settings(args: argparse.Namespace):
     """The run's settings: the file, then the options, then the ``--set`` pairs."""
-    from hha_ctrl.experiments.settings import load_settings, merged_settings, parse_set_option
+    from hha_experiments.settings import load_settings, merged_settings, parse_set_option
 
     base = load_settings(args.settings) if args.settings is not None else None
     pairs: list[tuple[str, object]] = [
@@ -173,9 +173,9 @@ def _run_simulate(args: argparse.Namespace) -> int:
     from fmu.select import describe_fmu, resolve_fmu
     from hha_ctrl.config import apply_overrides
     from hha_ctrl.controllers import SlidingModeController
-    from hha_ctrl.experiments.cosim import run_cosimulation
-    from hha_ctrl.experiments.progress import ProgressBar
     from hha_ctrl.native import describe_cores
+    from hha_experiments.cosim import run_cosimulation
+    from hha_experiments.progress import ProgressBar
 
     try:
         settings = _simulate_settings(args)
@@ -200,8 +200,8 @@ def _run_simulate(args: argparse.Namespace) -> int:
 
 
 def _run_simulate_ssp(args: argparse.Namespace) -> int:
-    from hha_ctrl.experiments.progress import ProgressBar
-    from hha_ctrl.experiments.ssp_master import SspRun, run_ssp
+    from hha_experiments.progress import ProgressBar
+    from hha_experiments.ssp_master import SspRun, run_ssp
 
     unsupported = [flag for flag, value in (("--fmu", args.fmu), ("--eso-bandwidths",
                    args.eso_bandwidths), ("--settings", args.settings), ("--reading",
@@ -230,8 +230,8 @@ def _run_simulate_ssp(args: argparse.Namespace) -> int:
 
 def _report_run(result: Any, label: str, controller: str, out: Path | None) -> int:
     """Write the run's CSV (when asked), print its outcome and metrics; the exit status."""
-    from hha_ctrl.experiments.figures import summary_lines
-    from hha_ctrl.experiments.metrics import joint_metrics
+    from hha_experiments.figures import summary_lines
+    from hha_experiments.metrics import joint_metrics
 
     if out is not None:
         print(f"wrote {result.to_csv(out)}")
@@ -271,10 +271,10 @@ def _run_analyze(args: argparse.Namespace) -> int:
 
 def _run_figures(args: argparse.Namespace) -> int:
     from fmu.select import describe_fmu, resolve_fmu
-    from hha_ctrl.experiments.cosim import CosimConfig
-    from hha_ctrl.experiments.figures import make_figures, run_paper_scenario
-    from hha_ctrl.experiments.progress import ProgressBar
     from hha_ctrl.fuzzy import FuzzySchedulerConfig, parse_preset
+    from hha_experiments.cosim import CosimConfig
+    from hha_experiments.figures import make_figures, run_paper_scenario
+    from hha_experiments.progress import ProgressBar
 
     try:
         cosim = CosimConfig(t_end=args.t_end, step=args.step)
@@ -309,7 +309,7 @@ def _run_figures(args: argparse.Namespace) -> int:
 
 def _run_bench(args: argparse.Namespace) -> int:
     from fmu.select import resolve_fmu
-    from hha_ctrl.experiments.bench import BenchSettings, format_report, run_benchmark, write_json
+    from hha_experiments.bench import BenchSettings, format_report, run_benchmark, write_json
 
     try:
         fmu_path = resolve_fmu(args.fmu)

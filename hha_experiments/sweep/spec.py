@@ -30,7 +30,7 @@ from hha_ctrl.config import (
     canonical_preset,
     default_config,
 )
-from hha_ctrl.experiments.cosim import CosimConfig, PlantSettings
+from hha_experiments.cosim import CosimConfig, PlantSettings
 from hha_plant import ArmParams
 from hha_plant.validators import ParameterError, is_number
 
@@ -218,7 +218,7 @@ class SweepSpec:
     seed: int = 0
     """Seed of the random draws (integer >= 0)."""
     t_end: float = 4.0
-    """End time of each co-simulation, s (metrics windows: see hha_ctrl.experiments.metrics)."""
+    """End time of each co-simulation, s (metrics windows: see hha_experiments.metrics)."""
     step: float = 1e-3
     """Communication = controller step, s."""
     base: tuple[tuple[str, float], ...] = ()
@@ -474,7 +474,7 @@ def controller_config(
 def scenario_config(
     values: Mapping[str, float], t_end: float, step: float, record: bool = True
 ) -> CosimConfig:
-    """The :class:`hha_ctrl.experiments.cosim.CosimConfig` of the plant parameters and
+    """The :class:`hha_experiments.cosim.CosimConfig` of the plant parameters and
     initial state in ``values`` (others ignored; missing ones keep their defaults)."""
     v = values
     defaults = CosimConfig()
@@ -490,5 +490,5 @@ def scenario_config(
 
 
 def cosim_config(case: SweepCase) -> CosimConfig:
-    """The :class:`hha_ctrl.experiments.cosim.CosimConfig` of ``case``."""
+    """The :class:`hha_experiments.cosim.CosimConfig` of ``case``."""
     return scenario_config(case.values, case.t_end, case.step)

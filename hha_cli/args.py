@@ -126,14 +126,25 @@ def output_dir(text: str) -> Path:
     return path
 
 
-def fmu_choice(names: tuple[str, ...]):
-    """A type for ``--fmu``: one of ``names`` or an existing FMU file."""
+#: Named plant FMU choices of ``--fmu`` (:data:`fmu.select.FMU_CHOICES`; a test holds the
+#: two together; typed here so that ``hha --help`` does not import the FMU package).
+FMU_CHOICES: tuple[str, ...] = ("native", "python")
+#: The --fmu help text of every command that runs the plant.
+FMU_HELP = (
+    "'native' (build/HHA_native.fmu, the plant in C), 'python' (build/HHA.fmu, pythonfmu) "
+    "or an FMU file with the plant's interface (default: the fastest available: native "
+    "when it is built or a C compiler is found, else python)"
+)
 
-    def convert(text: str) -> str:
-        if text in names:
-            return text
-        input_file(text)
+
+def fmu_argument(text: str) -> str:
+    """``argparse`` type of ``--fmu``: a name of :data:`FMU_CHOICES` or an existing file
+    (refused while parsing, with a one-line reason)."""
+    if text in FMU_CHOICES:
         return text
-
-    convert.__name__ = "fmu"
-    return convert
+    path = Path(text)
+    if not text.strip() or not path.is_file():
+        raise argparse.ArgumentTypeError(
+            f"no FMU file at {text!r} (give a .fmu file or one of {', '.join(FMU_CHOICES)})"
+        )
+    return text

@@ -29,7 +29,7 @@ reported figure is the median over repeats, with min and max as the spread. Item
    the same FMI plumbing and 3 in / 9 out, an empty plant) and ``HHA_native`` as in
    items 1 and 2, one ``fmi2DoStep`` of each called straight through ctypes (no fmpy
    wrapper), and the full loops of item 5 through ``HHA_native``;
-10. a sweep of the paper scenario (:mod:`hha_ctrl.experiments.sweep.throughput`) on a
+10. a sweep of the paper scenario (:mod:`hha_experiments.sweep.throughput`) on a
    local 2-worker Dask cluster, through ``HHA_native`` when it was built (else the FMU of
    items 2 and 5): cases per second, the scheduling overhead per case, and the machine's
    1-minute load average beside them.
@@ -42,7 +42,7 @@ changes between items 1, 2 and 8 does not skew them. Issue #12: each controller'
 loop through the FMU of item 5 at most 6x the floor and at least 20x real time, through
 ``HHA_native`` at most 35 us per step; the sweep of item 10 at least 10 cases/s. For
 every missed target of a loop or of the sweep the report carries a profile of that loop
-or of one sweep case (:mod:`hha_ctrl.experiments.profile`): where the time went.
+or of one sweep case (:mod:`hha_experiments.profile`): where the time went.
 """
 
 from __future__ import annotations
@@ -63,10 +63,10 @@ import numpy as np
 
 from hha_ctrl.config import CONTROLLER_NAMES
 from hha_ctrl.controllers import make_controller
-from hha_ctrl.experiments.cosim import CosimConfig, simulate
-from hha_ctrl.experiments.profile import Profile, case_profile, loop_profile
-from hha_ctrl.experiments.sweep.throughput import SweepThroughput, measure_throughput
 from hha_ctrl.fuzzy import DEFAULT_READING, DEFAULT_SHAPE
+from hha_experiments.cosim import CosimConfig, simulate
+from hha_experiments.profile import Profile, case_profile, loop_profile
+from hha_experiments.sweep.throughput import SweepThroughput, measure_throughput
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams, gravity_vector, rk4_step
 
 #: The trivial slave of item 1, a test fixture shipped inside this package.
@@ -380,7 +380,7 @@ def build_floor_fmu(dest_dir: Path) -> Path:
 
     from pythonfmu.builder import FmuBuilder
 
-    source = files("hha_ctrl.experiments.fixtures") / FLOOR_SLAVE
+    source = files("hha_experiments.fixtures") / FLOOR_SLAVE
     with as_file(source) as script:
         return Path(FmuBuilder.build_FMU(script, dest=dest_dir))
 

@@ -16,7 +16,7 @@ at ``t = t0 + n h`` (never accumulated), :meth:`CoSimulation.step`:
 1. reads ``q1..q3`` (m), ``dq1..dq3`` (m/s), ``D1..D3`` (N) from the FMU;
 2. stops with a message if the state is not finite or a slip tube left its stroke;
 3. computes the controller's :class:`hha_ctrl.controllers.ControlSignals` and records
-   one row (:mod:`hha_ctrl.experiments.results`);
+   one row (:mod:`hha_experiments.results`);
 4. at ``n = n_steps`` stops as completed; else sets ``tau1..tau3`` and does
    ``doStep(t, h)`` (a refused step stops the run with the FMU's log message);
 5. calls the optional ``observer(n, t)`` (progress bars).
@@ -51,7 +51,7 @@ from typing import Any
 import numpy as np
 
 from hha_ctrl.controllers import SlidingModeController, make_controller
-from hha_ctrl.experiments.results import COLUMNS, RESULT_DTYPE, column, write_csv
+from hha_experiments.results import COLUMNS, RESULT_DTYPE, column, write_csv
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams, Vector3
 from hha_plant.validators import ParameterError, finite_number, integer, outside_stroke, vector3
 
@@ -163,7 +163,7 @@ class CosimResult:
     """The scenario that was run."""
 
     def to_csv(self, path: Path | str) -> Path:
-        """Write ``data`` with :func:`hha_ctrl.experiments.results.write_csv`."""
+        """Write ``data`` with :func:`hha_experiments.results.write_csv`."""
         return write_csv(self.data, path)
 
     def column(self, prefix: str) -> np.ndarray:
@@ -568,7 +568,7 @@ class CoSimulation:
 
     def _record(self, t: float, s: Any) -> None:
         """Row ``t``, q, dq (the FMU's ``out``), the signals, D, into the next slot
-        (in the order of :data:`~hha_ctrl.experiments.results.COLUMNS`)."""
+        (in the order of :data:`~hha_experiments.results.COLUMNS`)."""
         k = self._count if self.config.record else 0
         if k == len(self._rows):
             self._grow()

@@ -30,8 +30,8 @@ from typing import Any
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from hha_ctrl.experiments.cosim import FmuInstance
-from hha_ctrl.experiments.sweep.spec import (
+from hha_experiments.cosim import FmuInstance
+from hha_experiments.sweep.spec import (
     PARAMETERS,
     SweepCase,
     SweepSpec,
@@ -39,7 +39,7 @@ from hha_ctrl.experiments.sweep.spec import (
     cosim_config,
     expand_cases,
 )
-from hha_ctrl.experiments.sweep.table import (
+from hha_experiments.sweep.table import (
     CaseResult,
     ResultTable,
     _cell,
@@ -54,7 +54,7 @@ from hha_ctrl.experiments.sweep.table import (
 def run_case(case: SweepCase, fmu_path: Path, instance: FmuInstance | None = None) -> CaseResult:
     """Co-simulate one case with the FMU at ``fmu_path`` and compute its metrics.
 
-    instance: an :class:`~hha_ctrl.experiments.cosim.FmuInstance` of that FMU to use
+    instance: an :class:`~hha_experiments.cosim.FmuInstance` of that FMU to use
     (initialized for this case, reset after it), or None to extract and instantiate the
     FMU for this case alone. Never raises for a bad case: exceptions become
     ``status = "error"``.
@@ -62,8 +62,8 @@ def run_case(case: SweepCase, fmu_path: Path, instance: FmuInstance | None = Non
     start = time.perf_counter()
     try:
         from hha_ctrl.controllers import SlidingModeController
-        from hha_ctrl.experiments.cosim import CoSimulation
-        from hha_ctrl.experiments.metrics import joint_metrics
+        from hha_experiments.cosim import CoSimulation
+        from hha_experiments.metrics import joint_metrics
 
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -157,7 +157,7 @@ def prepare_worker(digest: str, path: Path) -> None:
     start-up, not of its first case): the modules a case imports and this process's
     FMU instance (:func:`worker_instance`). A failure here is left to the cases, which
     try again and report it."""
-    for module in ("hha_ctrl.controllers", "hha_ctrl.experiments.metrics"):
+    for module in ("hha_ctrl.controllers", "hha_experiments.metrics"):
         importlib.import_module(module)
     with contextlib.suppress(Exception):
         worker_instance(digest, path)
@@ -272,6 +272,25 @@ ProgressCallback = Callable[[CaseResult, int, int], None]
 
 
 
+def _existing_rows(
+    out: Path, resume: bool, digest: str
+) -> tuple[tuple[str, ...], tuple[dict[str, str | float], ...]]:
+    """The columns and rows of the table ``out`` that a resumed sweep continues (none for a
+    new table); refuses a table with rows without ``resume`` and one of another FMU."""
+    if not out.exists():
+        return (), ()
+    table = read_results(out)
+    if table.rows and not resume:
+        raise ValueError(f"{out} exists; pass resume (--resume) to continue it")
+    other = sorted({str(r.get("fmu_sha256")) for r in table.rows} - {digest})
+    if other:
+        raise ValueError(
+            f"{out} holds results of another FMU (sha256 {', '.join(o[:16] for o in other)}, "
+            f"now {digest[:16]}); write the new sweep to another table"
+        )
+    return table.columns, table.rows
+
+
 def run_sweep(
     spec: SweepSpec, run: SweepRunConfig, progress: ProgressCallback | None = None
 ) -> SweepOutcome:
@@ -288,19 +307,7 @@ def run_sweep(
     content = fmu_path.read_bytes()
     digest = fmu_digest(content)
     cases = expand_cases(spec)
-    existing: tuple[dict[str, str | float], ...] = ()
-    old_columns: tuple[str, ...] = ()
-    if out.exists():
-        table = read_results(out)
-        if table.rows and not run.resume:
-            raise ValueError(f"{out} exists; pass resume (--resume) to continue it")
-        old_columns, existing = table.columns, table.rows
-        other = sorted({str(r.get("fmu_sha256")) for r in existing} - {digest})
-        if other:
-            raise ValueError(
-                f"{out} holds results of another FMU (sha256 {', '.join(o[:16] for o in other)}, "
-                f"now {digest[:16]}); write the new sweep to another table"
-            )
+    old_columns, existing = _existing_rows(out, run.resume, digest)
     todo = pending_cases(cases, existing, run.retry_errors)
     columns = table_columns(
         {*spec.parameter_names, *(c for c in old_columns if c in PARAMETERS)}

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hha_plant.cli_args import output_file, stroke_position
+from hha_cli.args import output_file, stroke_position
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -10,10 +10,9 @@ import sys
 import time
 from pathlib import Path
 
-from fmu import FMU_HELP
-from fmu.select import fmu_argument
-from hha_ctrl.experiments.commands import READINGS_HELP
-from hha_plant.cli_args import (
+from hha_cli.args import (
+    FMU_HELP,
+    fmu_argument,
     input_file,
     nonempty,
     nonnegative_int,
@@ -21,6 +20,7 @@ from hha_plant.cli_args import (
     output_file,
     positive_float,
 )
+from hha_cli.commands.simulate import READINGS_HELP
 
 CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")  # hha_ctrl.config.CONTROLLER_NAMES (not imported:
 # this module imports only the standard library at import time, so `hha --help` is fast)
@@ -37,6 +37,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     commands = sweep.add_subparsers(dest="sweep_command", metavar="SUBCOMMAND")
     sweep.set_defaults(func=lambda _args: _help(sweep))
 
+    _register_run(commands)
+    report = commands.add_parser("report", help="summary (and plots) of a results table")
+    report.add_argument("table", type=input_file, help="results table written by `hha sweep run`")
+    report.add_argument("--plots", type=output_dir, default=None, help="write the plots here")
+    report.set_defaults(func=_report)
+
+    params = commands.add_parser("params", help="list the parameters a sweep can vary")
+    params.set_defaults(func=_params)
+
+
+def _register_run(commands: argparse._SubParsersAction) -> None:
     run = commands.add_parser(
         "run", help="run a sweep and write its results table (CSV)",
         description="Cases = controllers x grid points x random samples. Grid: NAME=V1,V2,... "
@@ -71,6 +82,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument(
         "--seed", type=nonnegative_int, default=None, help="seed of the random draws (0)"
     )
+    _add_run_options(run)
+    run.set_defaults(func=_run)
+
+
+def _add_run_options(run: argparse.ArgumentParser) -> None:
+    """The case, output and cluster options of ``hha sweep run``."""
     run.add_argument("--t-end", type=positive_float, default=None, help="end time per case, s (4)")
     run.add_argument(
         "--step", type=positive_float, default=None, help="communication step, s (0.001)"
@@ -102,15 +119,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument(
         "--dry-run", action="store_true", help="list the cases still to run and stop"
     )
-    run.set_defaults(func=_run)
-
-    report = commands.add_parser("report", help="summary (and plots) of a results table")
-    report.add_argument("table", type=input_file, help="results table written by `hha sweep run`")
-    report.add_argument("--plots", type=output_dir, default=None, help="write the plots here")
-    report.set_defaults(func=_report)
-
-    params = commands.add_parser("params", help="list the parameters a sweep can vary")
-    params.set_defaults(func=_params)
 
 
 def _help(parser: argparse.ArgumentParser) -> int:
@@ -121,7 +129,7 @@ def _help(parser: argparse.ArgumentParser) -> int:
 def _spec(args: argparse.Namespace):
     import dataclasses
 
-    from hha_ctrl.experiments.sweep.spec import (
+    from hha_experiments.sweep.spec import (
         SweepSpec,
         load_spec,
         parse_grid_option,
@@ -147,7 +155,7 @@ def _spec(args: argparse.Namespace):
 def _settings_changes(path: Path) -> dict[str, object]:
     """The spec fields a settings file sets: its values as the base case, its controller,
     reading, t_end and step."""
-    from hha_ctrl.experiments.settings import load_settings
+    from hha_experiments.settings import load_settings
 
     settings = load_settings(path)
     changes: dict[str, object] = {
@@ -160,8 +168,8 @@ def _settings_changes(path: Path) -> dict[str, object]:
 
 
 def _dry_run(args: argparse.Namespace, spec: object) -> int:
-    from hha_ctrl.experiments.sweep.spec import expand_cases
-    from hha_ctrl.experiments.sweep.table import pending_cases, read_results
+    from hha_experiments.sweep.spec import expand_cases
+    from hha_experiments.sweep.table import pending_cases, read_results
 
     cases = expand_cases(spec)  # type: ignore[arg-type]
     rows = read_results(args.out).rows if args.resume and args.out.exists() else ()
@@ -181,7 +189,7 @@ class _SweepProgress:
         self.counts = {"completed": 0, "diverged": 0, "error": 0}
 
     def __call__(self, result: object, done: int, total: int) -> None:
-        from hha_ctrl.experiments.progress import ProgressBar
+        from hha_experiments.progress import ProgressBar
 
         if self.bar is None:
             self.bar = ProgressBar("sweep", total, delay=0.0)
@@ -200,7 +208,7 @@ class _SweepProgress:
 
 def _run(args: argparse.Namespace) -> int:
     from fmu.select import describe_fmu, resolve_fmu
-    from hha_ctrl.experiments.sweep.run import ClusterConfig, SweepRunConfig
+    from hha_experiments.sweep.run import ClusterConfig, SweepRunConfig
 
     try:
         if args.retry_errors and not args.resume:
@@ -221,8 +229,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _run_sweep(args: argparse.Namespace, spec: object, run: object) -> int:
-    from hha_ctrl.experiments.sweep.report import format_summary, summarize
-    from hha_ctrl.experiments.sweep.run import run_sweep
+    from hha_experiments.sweep.report import format_summary, summarize
+    from hha_experiments.sweep.run import run_sweep
 
     bar = _SweepProgress()
     try:
@@ -258,8 +266,8 @@ def _run_sweep(args: argparse.Namespace, spec: object, run: object) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from hha_ctrl.experiments.sweep.report import format_summary, summarize
-    from hha_ctrl.experiments.sweep.table import read_results
+    from hha_experiments.sweep.report import format_summary, summarize
+    from hha_experiments.sweep.table import read_results
 
     try:
         table = read_results(args.table)
@@ -273,7 +281,7 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _write_plots(table: object, directory: Path) -> None:
-    from hha_ctrl.experiments.sweep.plots import save_sweep_plots
+    from hha_experiments.sweep.plots import save_sweep_plots
 
     for path in save_sweep_plots(table, directory):  # type: ignore[arg-type]
         print(f"wrote {path}")
@@ -281,7 +289,7 @@ def _write_plots(table: object, directory: Path) -> None:
 
 def _params(_args: argparse.Namespace) -> int:
     from hha_ctrl.config import preset_names
-    from hha_ctrl.experiments.sweep.spec import PARAMETERS
+    from hha_experiments.sweep.spec import PARAMETERS
 
     print(f"{'name':16s} {'unit':6s} {'range':16s} description [controllers]")
     for p in PARAMETERS.values():

@@ -1,4 +1,4 @@
-"""Tables and figures of the claims scorecard (:mod:`hha_ctrl.experiments.claims`).
+"""Tables and figures of the claims scorecard (:mod:`hha_experiments.claims`).
 
 The tables are made from the scorecard's JSON alone (:func:`scorecard_markdown`,
 :func:`sampling_markdown`), so a committed table can be checked against the committed JSON;
@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from hha_ctrl.experiments.claims import CLAIMS, FIG8_AXIS
+from hha_experiments.claims import CLAIMS, FIG8_AXIS
 
 #: Short column heads of the claims, in :data:`CLAIMS` order.
 HEADS: dict[str, str] = {

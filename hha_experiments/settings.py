@@ -1,11 +1,11 @@
 """One settings file (TOML) for ``hha simulate``, ``hha sweep run`` and the dashboard.
 
-Its keys are the sweep parameter names (:data:`hha_ctrl.experiments.sweep.spec.PARAMETERS`,
+Its keys are the sweep parameter names (:data:`hha_experiments.sweep.spec.PARAMETERS`,
 listed with unit and range by ``hha sweep params``) plus ``controller``, ``reading``,
 ``t_end`` and ``step``. It is a thin layer over the one override helper: the controller
-comes from :func:`hha_ctrl.experiments.sweep.spec.controller_config` (that is,
+comes from :func:`hha_experiments.sweep.spec.controller_config` (that is,
 :func:`hha_ctrl.config.apply_overrides` on the paper's configuration), the plant and the
-initial state from :func:`hha_ctrl.experiments.sweep.spec.scenario_config`, exactly as a
+initial state from :func:`hha_experiments.sweep.spec.scenario_config`, exactly as a
 sweep case. Every error is a :class:`hha_plant.validators.ParameterError` whose
 ``field`` is the key and whose one-line message names the allowed values or range.
 
@@ -30,8 +30,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hha_ctrl.config import CONTROLLER_NAMES, ControllerConfig, canonical_preset
-from hha_ctrl.experiments.cosim import CosimConfig
-from hha_ctrl.experiments.sweep.spec import PARAMETERS, controller_config, scenario_config
+from hha_experiments.cosim import CosimConfig
+from hha_experiments.sweep.spec import PARAMETERS, controller_config, scenario_config
 from hha_plant.validators import ParameterError, is_number
 
 #: Keys that are not sweep parameters.
@@ -227,9 +227,3 @@ def merged_settings(
     data.update(dict(pairs))
     return settings_from_mapping(data)
 
-
-def write_settings(settings: RunSettings, path: Path | str) -> Path:
-    """Write ``settings`` to ``path`` (TOML); returns the path."""
-    path = Path(path)
-    path.write_text(settings.to_toml(), encoding="utf-8")
-    return path

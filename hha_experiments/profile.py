@@ -130,7 +130,7 @@ def profiled(run: Callable[[], object]) -> tuple[pstats.Stats, float]:
 def loop_profile(fmu_path: Path, controller: str, t_end: float = 1.0) -> Profile:
     """One co-simulation of ``controller`` (paper's gains and scenario, to ``t_end`` s)
     through the FMU at ``fmu_path``, by part (:func:`loop_parts`)."""
-    from hha_ctrl.experiments.cosim import CosimConfig, simulate
+    from hha_experiments.cosim import CosimConfig, simulate
 
     stats, total = profiled(lambda: simulate(controller, fmu_path, CosimConfig(t_end=t_end)))
     return Profile(f"{controller} loop, {t_end:g} s", total, loop_parts(stats, total))
@@ -138,8 +138,8 @@ def loop_profile(fmu_path: Path, controller: str, t_end: float = 1.0) -> Profile
 
 def case_profile(fmu_path: Path, controller: str = "fsmc-eso", t_end: float = 4.0) -> Profile:
     """One sweep case of the paper scenario in this process, by part (:func:`case_parts`)."""
-    from hha_ctrl.experiments.sweep.run import run_case
-    from hha_ctrl.experiments.sweep.spec import SweepSpec, expand_cases
+    from hha_experiments.sweep.run import run_case
+    from hha_experiments.sweep.spec import SweepSpec, expand_cases
 
     (case,) = expand_cases(SweepSpec(controllers=(controller,), t_end=t_end))
     stats, total = profiled(lambda: run_case(case, fmu_path))

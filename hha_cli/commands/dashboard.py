@@ -6,9 +6,7 @@ import argparse
 import sys
 import time
 
-from fmu import FMU_HELP
-from fmu.select import fmu_argument
-from hha_plant.cli_args import input_file, nonempty, port, positive_float
+from hha_cli.args import FMU_HELP, fmu_argument, input_file, nonempty, port, positive_float
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -45,7 +43,7 @@ def _run_dashboard(args: argparse.Namespace) -> int:
     from dashboard.app import Dashboard, DashboardConfig
     from dashboard.settings import DashboardSettings, from_run_settings
     from dashboard.sim_thread import SimulationConfig
-    from hha_ctrl.experiments.settings import RunSettings, load_settings
+    from hha_experiments.settings import RunSettings, load_settings
 
     run = load_settings(args.settings) if args.settings is not None else RunSettings()
     initial = DashboardSettings(**from_run_settings(run)) if args.settings else DashboardSettings()

@@ -7,7 +7,7 @@ once per fuzzy preset (a reading of Fig. 5(c) crossed with a set shape,
 number behind the verdict (:func:`score_claims`). The same runs, repeated at finer steps,
 are the sampling study, and once more with a boundary layer they are the boundary-layer
 column. Everything the scorecard says is in the returned JSON-ready dict; the tables are
-made from it (:mod:`hha_ctrl.experiments.claims_report`).
+made from it (:mod:`hha_experiments.claims_report`).
 
 The thresholds are constants below, each with the reason it has that value. They are read
 off the paper's figures and text, fixed before any reading was scored, and are the same for
@@ -27,8 +27,9 @@ import numpy as np
 from hha_ctrl.config import ControllerConfig, default_config
 from hha_ctrl.controllers import SlidingModeController
 from hha_ctrl.eso import EsoConfig
-from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
-from hha_ctrl.experiments.metrics import (
+from hha_ctrl.fuzzy import READINGS, SHAPES, FuzzySchedulerConfig
+from hha_experiments.cosim import CosimConfig, run_cosimulation
+from hha_experiments.metrics import (
     PEAK_AFTER,
     SETTLING_BAND,
     WINDOW,
@@ -36,7 +37,6 @@ from hha_ctrl.experiments.metrics import (
     estimated_disturbance,
     joint_metrics,
 )
-from hha_ctrl.fuzzy import READINGS, SHAPES, FuzzySchedulerConfig
 
 # --- thresholds (read off the paper; the same for every reading) ---------------------------
 

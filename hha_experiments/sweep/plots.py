@@ -1,4 +1,4 @@
-"""Plots of a sweep's results table (:mod:`hha_ctrl.experiments.sweep`): one panel per controller.
+"""Plots of a sweep's results table (:mod:`hha_experiments.sweep`): one panel per controller.
 
 * :func:`plot_metric_vs_parameter`: the worst joint's RMS error (or chattering index)
   of every completed case against one swept parameter; where the parameter takes few
@@ -9,7 +9,7 @@
   over two grid parameters; cells where a case diverged or failed are hatched and say
   how many.
 
-Metrics (definitions in :mod:`hha_ctrl.experiments.metrics`) need runs longer than 1 s (their window
+Metrics (definitions in :mod:`hha_experiments.metrics`) need runs longer than 1 s (their window
 starts at 1 s). Figures are ``matplotlib.figure.Figure`` objects (no pyplot state);
 :func:`save_sweep_plots` writes the standard set.
 """
@@ -23,9 +23,9 @@ import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
-from hha_ctrl.experiments.sweep.report import worst_joint
-from hha_ctrl.experiments.sweep.spec import PARAMETERS
-from hha_ctrl.experiments.sweep.table import ResultTable
+from hha_experiments.sweep.report import worst_joint
+from hha_experiments.sweep.spec import PARAMETERS
+from hha_experiments.sweep.table import ResultTable
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import argparse
 
-from fmu.select import fmu_argument
-from hha_plant.cli_args import output_file
+from hha_cli.args import fmu_argument, output_file
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

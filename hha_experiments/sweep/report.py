@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hha_ctrl.config import CONTROLLER_NAMES
-from hha_ctrl.experiments.sweep.table import ResultTable
+from hha_experiments.sweep.table import ResultTable
 
 
 @dataclass(frozen=True)

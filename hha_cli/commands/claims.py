@@ -11,8 +11,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from fmu.select import fmu_argument
-from hha_plant.cli_args import (
+from hha_cli.args import (
+    fmu_argument,
     input_file,
     nonempty,
     nonnegative_float,
@@ -59,7 +59,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _settings(args: argparse.Namespace):
-    from hha_ctrl.experiments.claims import BOUNDARY_LAYER, StudySettings, select_presets
+    from hha_experiments.claims import BOUNDARY_LAYER, StudySettings, select_presets
 
     phi = BOUNDARY_LAYER if args.boundary_layer is None else args.boundary_layer
     return StudySettings(presets=select_presets(args.reading), steps=tuple(args.step),
@@ -78,8 +78,8 @@ def _load(path: Path) -> dict[str, Any]:
 
 def _run(args: argparse.Namespace) -> tuple[dict[str, Any], dict[str, Any]]:
     from fmu.select import resolve_fmu
-    from hha_ctrl.experiments.claims import run_study
-    from hha_ctrl.experiments.progress import ProgressBar
+    from hha_experiments.claims import run_study
+    from hha_experiments.progress import ProgressBar
 
     settings = _settings(args)
     fmu_path = resolve_fmu(args.fmu)
@@ -103,7 +103,7 @@ def _summary(study: dict[str, Any]) -> list[str]:
 
 
 def _write(args: argparse.Namespace, study: dict[str, Any], series: dict[str, Any]) -> None:
-    from hha_ctrl.experiments.claims_report import (
+    from hha_experiments.claims_report import (
         plot_gains,
         plot_sampling,
         readme_block,

@@ -4,7 +4,7 @@ One co-simulation step is one row of :data:`RESULT_DTYPE` (``time`` first, then 
 columns of :data:`COLUMNS`). The co-simulation master, the dashboard's history and CSV
 export, and the figures use these definitions; :func:`write_csv` / :func:`read_csv` are
 the only CSV writer and reader of runs (the sweep's case table is another format, see
-:mod:`hha_ctrl.experiments.sweep.table`).
+:mod:`hha_experiments.sweep.table`).
 """
 
 from __future__ import annotations

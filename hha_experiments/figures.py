@@ -8,7 +8,7 @@
   ESO's force-equivalent estimate ``-(M0 z3)_i`` for SMC-ESO and FSMC-ESO;
 * ``fig8_fuzzy_gains.png``: lambda_i of FSMC-ESO;
 * ``fig9_thrusts.png``: thrusts tau_i of M1..M3, three controllers;
-* ``metrics.md`` and ``metrics.csv`` (:mod:`hha_ctrl.experiments.metrics`).
+* ``metrics.md`` and ``metrics.csv`` (:mod:`hha_experiments.metrics`).
 """
 
 from __future__ import annotations
@@ -22,21 +22,21 @@ import numpy as np
 
 from hha_ctrl.config import CONTROLLER_NAMES, default_config
 from hha_ctrl.controllers import SlidingModeController
-from hha_ctrl.experiments.cosim import (
+from hha_ctrl.fuzzy import FuzzySchedulerConfig
+from hha_experiments.cosim import (
     CosimConfig,
     CosimResult,
     StepObserver,
     run_cosimulation,
     simulate,
 )
-from hha_ctrl.experiments.metrics import (
+from hha_experiments.metrics import (
     JointMetrics,
     estimated_disturbance,
     joint_metrics,
     metrics_csv,
     metrics_markdown,
 )
-from hha_ctrl.fuzzy import FuzzySchedulerConfig
 
 LABELS = {"smc": "SMC", "smc-eso": "SMC-ESO", "fsmc-eso": "FSMC-ESO"}
 STYLES = {"smc": ("tab:red", "-"), "smc-eso": ("tab:blue", "-"), "fsmc-eso": ("tab:green", "-")}

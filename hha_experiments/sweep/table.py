@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from hha_ctrl.experiments.sweep.spec import PARAMETERS, SweepCase
+from hha_experiments.sweep.spec import PARAMETERS, SweepCase
 
 
 @dataclass(frozen=True)
@@ -33,7 +33,7 @@ class CaseResult:
     t_reached: float
     """Time of the last recorded step, s (nan if the run never started)."""
     metrics: tuple[Any, ...] | None
-    """Per joint :class:`hha_ctrl.experiments.metrics.JointMetrics` (completed runs only)."""
+    """Per joint :class:`hha_experiments.metrics.JointMetrics` (completed runs only)."""
     elapsed: float
     """Wall time of the case, s."""
 
@@ -44,7 +44,7 @@ FIXED_COLUMNS: tuple[str, ...] = (
     "case_id", "controller", "reading", "status", "message", "t_end", "step", "t_reached",
     "elapsed_s", "fmu_sha256",
 )  # fmt: skip
-#: Per-joint metric fields (columns ``<field>_<joint>``), see hha_ctrl.experiments.metrics.
+#: Per-joint metric fields (columns ``<field>_<joint>``), see hha_experiments.metrics.
 METRIC_FIELDS: tuple[str, ...] = (
     "peak_error", "rms_error", "overshoot", "settling_time", "peak_thrust",
     "control_energy", "chattering", "estimate_rms_error",

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hha_ctrl.config import CONTROLLER_NAMES
-from hha_ctrl.experiments.sweep.run import ClusterConfig, SweepRunConfig, run_sweep
-from hha_ctrl.experiments.sweep.spec import RandomAxis, SweepSpec
+from hha_experiments.sweep.run import ClusterConfig, SweepRunConfig, run_sweep
+from hha_experiments.sweep.spec import RandomAxis, SweepSpec
 
 #: The varied parameter and its range (see the module docstring).
 VARIED = RandomAxis("disturbance_gain", "uniform", (0.5, 1.5))

@@ -5,8 +5,8 @@ of their values) and random axes (``samples`` draws from a seeded generator), ov
 parameters of :data:`PARAMETERS` (plant: payload, mass scale, disturbance gain, initial
 state; controller: K, Lambda, k, ESO bandwidth, fuzzy output scale). Cases are the
 product controllers x grid points x samples. Each case is one run of
-:func:`hha_ctrl.experiments.cosim.run_cosimulation` followed by
-:func:`hha_ctrl.experiments.metrics.joint_metrics`;
+:func:`hha_experiments.cosim.run_cosimulation` followed by
+:func:`hha_experiments.metrics.joint_metrics`;
 its outcome is one row of the results table (CSV, :data:`FIXED_COLUMNS`, the parameter
 columns, then the per-joint metrics ``<metric>_<joint>``).
 
@@ -29,11 +29,11 @@ Choices written down here (the issue is silent on them):
   rejects for the step, or a lost worker), with the message in ``message``. No case is
   dropped and none stops the sweep. Resume skips ``completed`` and ``diverged`` cases
   (deterministic outcomes) and, with ``retry_errors``, reruns ``error`` ones.
-Modules: :mod:`~hha_ctrl.experiments.sweep.spec` (parameters, axes, spec, cases,
-parsing), :mod:`~hha_ctrl.experiments.sweep.table` (the results table and
-:func:`pending_cases`), :mod:`~hha_ctrl.experiments.sweep.run` (one case, Dask,
-:func:`run_sweep`), :mod:`~hha_ctrl.experiments.sweep.report` (summary),
-:mod:`~hha_ctrl.experiments.sweep.plots` and :mod:`~hha_ctrl.experiments.sweep.commands`.
+Modules: :mod:`~hha_experiments.sweep.spec` (parameters, axes, spec, cases,
+parsing), :mod:`~hha_experiments.sweep.table` (the results table and
+:func:`pending_cases`), :mod:`~hha_experiments.sweep.run` (one case, Dask,
+:func:`run_sweep`), :mod:`~hha_experiments.sweep.report` (summary),
+:mod:`~hha_experiments.sweep.plots` and :mod:`~hha_cli.commands.sweep`.
 
 * Execution: :class:`distributed.LocalCluster` with one worker process per core and
   ``threads_per_worker=1`` (a pythonfmu FMU runs Python code: threads would only share
@@ -50,13 +50,13 @@ parsing), :mod:`~hha_ctrl.experiments.sweep.table` (the results table and
   latest), spec order first, then rows of cases the spec no longer names.
 """
 
-from hha_ctrl.experiments.sweep.report import (
+from hha_experiments.sweep.report import (
     ControllerSummary,
     format_summary,
     summarize,
     worst_joint,
 )
-from hha_ctrl.experiments.sweep.run import (
+from hha_experiments.sweep.run import (
     ClusterConfig,
     FmuPlugin,
     ProgressCallback,
@@ -67,7 +67,7 @@ from hha_ctrl.experiments.sweep.run import (
     run_case_on_worker,
     run_sweep,
 )
-from hha_ctrl.experiments.sweep.spec import (
+from hha_experiments.sweep.spec import (
     DISTRIBUTIONS,
     PARAMETERS,
     GridAxis,
@@ -85,7 +85,7 @@ from hha_ctrl.experiments.sweep.spec import (
     parse_random_option,
     spec_from_mapping,
 )
-from hha_ctrl.experiments.sweep.table import (
+from hha_experiments.sweep.table import (
     FIXED_COLUMNS,
     METRIC_COLUMNS,
     METRIC_FIELDS,

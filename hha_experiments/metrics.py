@@ -98,7 +98,7 @@ def _window(t: np.ndarray, lo: float, hi: float) -> np.ndarray:
 def joint_metrics(
     data: np.ndarray, controller: str, nominal: ArmParams | None = None
 ) -> tuple[JointMetrics, ...]:
-    """Metrics of joints 1..3 from a result array (see :mod:`hha_ctrl.experiments.results`)."""
+    """Metrics of joints 1..3 from a result array (see :mod:`hha_experiments.results`)."""
     t = data["time"]
     if len(t) < 2:
         raise ValueError("metrics need a run of at least two rows")
