@@ -65,6 +65,7 @@ from hha_ctrl.config import CONTROLLER_NAMES
 from hha_ctrl.controllers import make_controller
 from hha_ctrl.fuzzy import DEFAULT_READING, DEFAULT_SHAPE
 from hha_experiments.cosim import CosimConfig, simulate
+from hha_experiments.fmu_session import FmuSession
 from hha_experiments.profile import Profile, case_profile, loop_profile
 from hha_experiments.sweep.throughput import SweepThroughput, measure_throughput
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams, gravity_vector, rk4_step
@@ -336,41 +337,16 @@ def machine_info() -> dict[str, str]:
     }
 
 
-class _Slave:
-    """An fmpy FMU2Slave with the lifecycle in one place: use as a context manager."""
-
-    def __init__(self, fmu_path: Path, start: dict[str, float] | None = None) -> None:
-        from fmpy import extract, read_model_description
-
-        self._md = read_model_description(str(fmu_path))
-        self._dir = extract(str(fmu_path))
-        self.vr = {v.name: v.valueReference for v in self._md.modelVariables}
-        self._start = start or {}
-
-    def __enter__(self):
-        import shutil
-
-        from fmpy.fmi2 import FMU2Slave
-
-        self.slave = FMU2Slave(
-            guid=self._md.guid, unzipDirectory=self._dir,
-            modelIdentifier=self._md.coSimulation.modelIdentifier, instanceName="bench",
-        )  # fmt: skip
-        self._cleanup = shutil.rmtree
-        self.slave.instantiate()
-        self.slave.setupExperiment(startTime=0.0)
-        self.slave.enterInitializationMode()
-        if self._start:
-            self.slave.setReal([self.vr[k] for k in self._start], list(self._start.values()))
-        self.slave.exitInitializationMode()
-        return self
-
-    def __exit__(self, *_exc: object) -> None:
-        try:
-            self.slave.terminate()
-        finally:
-            self.slave.freeInstance()
-            self._cleanup(self._dir, ignore_errors=True)
+def _session(fmu_path: Path, start: dict[str, float] | None = None) -> FmuSession:
+    """An initialized session of ``fmu_path`` with the ``start`` values, logging off (the
+    benchmark times the FMU, not the logger)."""
+    session = FmuSession(fmu_path, instance_name="bench", logging_on=False)
+    try:
+        session.initialize(0.0, start or {})
+    except BaseException:
+        session.close()
+        raise
+    return session
 
 
 def build_floor_fmu(dest_dir: Path) -> Path:
@@ -385,7 +361,7 @@ def build_floor_fmu(dest_dir: Path) -> Path:
         return Path(FmuBuilder.build_FMU(script, dest=dest_dir))
 
 
-def _fmu_steps(slave: _Slave, u_names: list[str], u: list[float], y_names: list[str],
+def _fmu_steps(slave: FmuSession, u_names: list[str], u: list[float], y_names: list[str],
                n: int, h: float) -> float:  # fmt: skip
     s = slave.slave
     vr_u = [slave.vr[k] for k in u_names]
@@ -400,7 +376,7 @@ def _fmu_steps(slave: _Slave, u_names: list[str], u: list[float], y_names: list[
 
 def bench_floor(cfg: BenchSettings, path: Path) -> Timing:
     """Item 1: the pythonfmu floor FMU at ``path``, set 3 inputs, doStep, get 9 outputs."""
-    with _Slave(path) as slave:
+    with _session(path) as slave:
         return _repeat(
             lambda: _fmu_steps(slave, INPUTS, [0.0, 0.0, 0.0], OUTPUTS, cfg.steps, 1e-3),
             cfg.repeats,
@@ -423,7 +399,7 @@ def bench_hha_fmu(path: Path, cfg: BenchSettings) -> Timing:
     steps = min(cfg.steps, MAX_HOLD_STEPS)
 
     def batch() -> float:
-        with _Slave(path, {"disturbance_gain": 0.0}) as slave:
+        with _session(path, {"disturbance_gain": 0.0}) as slave:
             return _fmu_steps(slave, INPUTS, tau, OUTPUTS, steps, 1e-3)
 
     return _repeat(batch, cfg.repeats)
@@ -438,7 +414,7 @@ def bench_dostep(path: Path, cfg: BenchSettings) -> Timing:
     steps = min(cfg.steps, MAX_HOLD_STEPS)
 
     def batch() -> float:
-        with _Slave(path, {"disturbance_gain": 0.0}) as slave:
+        with _session(path, {"disturbance_gain": 0.0}) as slave:
             slave.slave.setReal([slave.vr[k] for k in INPUTS], tau)
             do_step = slave.slave.dll.fmi2DoStep
             do_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
@@ -454,7 +430,7 @@ def bench_dostep(path: Path, cfg: BenchSettings) -> Timing:
 
 def plant_core(path: Path) -> str:
     """``plant_core`` of a fresh instance of the FMU at ``path`` (``c`` or ``python``)."""
-    with _Slave(path) as slave:
+    with _session(path) as slave:
         return slave.slave.getString([slave.vr["plant_core"]])[0].decode()
 
 
@@ -465,9 +441,9 @@ def bench_paired_ratio(floor: Path, fmu: Path, cfg: BenchSettings) -> float:
     steps = min(cfg.steps, MAX_HOLD_STEPS)
 
     def batch(path: Path) -> float:
-        with _Slave(path) as probe:
+        with _session(path) as probe:
             start = {"disturbance_gain": 0.0} if "disturbance_gain" in probe.vr else None
-        with _Slave(path, start) as slave:
+        with _session(path, start) as slave:
             return _fmu_steps(slave, INPUTS, tau, OUTPUTS, steps, 1e-3)
 
     ratios = []

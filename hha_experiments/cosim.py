@@ -7,11 +7,12 @@
             ...                     # sim.time, sim.last_row, sim.set_plant(...), ...
     result = sim.result()
 
-Entering extracts the FMU (or uses ``unzip_dir``), instantiates it (or uses
-``instance``, FMPy style), sets the start values and initializes; leaving terminates,
-frees the instance and removes the extracted files, in ``finally`` (an instance or a
-directory the caller passed in is reset, not freed, and kept). Per communication step n,
-at ``t = t0 + n h`` (never accumulated), :meth:`CoSimulation.step`:
+Entering opens an :class:`~hha_experiments.fmu_session.FmuSession` (extract, instantiate;
+or uses the ``session`` a caller passes, FMPy style), sets the start values and
+initializes; leaving terminates, frees the instance and removes the extracted files, in
+``finally`` (a session the caller passed in is terminated and reset, not freed, and
+kept). Per communication step n, at ``t = t0 + n h`` (never accumulated),
+:meth:`CoSimulation.step`:
 
 1. reads ``q1..q3`` (m), ``dq1..dq3`` (m/s), ``D1..D3`` (N) from the FMU;
 2. stops with a message if the state is not finite or a slip tube left its stroke;
@@ -40,10 +41,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
-import shutil
-import struct
 from collections.abc import Callable
-from ctypes import byref
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -51,19 +49,14 @@ from typing import Any
 import numpy as np
 
 from hha_ctrl.controllers import SlidingModeController, make_controller
-from hha_experiments.results import COLUMNS, RESULT_DTYPE, column, write_csv
+from hha_experiments.fmu_session import WARNING, FmuCallError, FmuSession
+from hha_experiments.results import RESULT_DTYPE, column, pack_row, write_csv
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams, Vector3
 from hha_plant.validators import ParameterError, finite_number, integer, outside_stroke, vector3
 
 #: ``observer(n, t)``: called after step n (at time t, s) has been done.
 StepObserver = Callable[[int, float], None]
 _PLANT_REALS = ("payload_mass", "mass_scale", "disturbance_gain")
-_NCOL = len(COLUMNS)
-#: One row of RESULT_DTYPE as raw native doubles: ``pack_into`` writes a step's 28 values
-#: straight into the preallocated array's memory (about a third of the time of assigning
-#: a tuple to a numpy row; the same float64 bits either way).
-_ROW = struct.Struct(f"={_NCOL}d")
-assert _ROW.size == RESULT_DTYPE.itemsize
 
 
 @dataclass(frozen=True)
@@ -208,212 +201,99 @@ def _check_state(t: float, q: Vector3, dq: Vector3, p: ArmParams) -> str | None:
     return None
 
 
-def _logging_callbacks(log: list[str]) -> Any:
-    """FMI callbacks whose logger appends each message to ``log``."""
-    from fmpy.fmi2 import defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-
-    def logger(_env, _name, status, _category, message) -> None:
-        if status > 0:  # warnings and errors explain a refusal; OK-status news does not
-            log.append(message.decode("utf-8", "replace") if message else "")
-
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-    callbacks.allocateMemory = defaultCallbacks.allocateMemory
-    callbacks.freeMemory = defaultCallbacks.freeMemory
-    with contextlib.suppress(Exception):
-        from fmpy.logging import addLoggerProxy
-
-        addLoggerProxy(byref(callbacks))
-    return callbacks
-
-
-def _instantiate(slave: Any, log: list[str]) -> Any:
-    """Instantiate ``slave`` with logging on (else the FMU drops the messages that explain
-    a refused step) into ``log``; returns the callbacks, which must be kept alive (the
-    FMU holds pointers into them)."""
-    callbacks = _logging_callbacks(log)
-    slave.instantiate(callbacks=callbacks, loggingOn=True)
-    return callbacks
-
-
-class FmuInstance:
-    """One extracted, instantiated HHA FMU that co-simulations use one after another.
-
-    ``CoSimulation(path, controller, config, instance=fmu_instance)`` initializes it
-    (setup, every start value of the run, initialization mode) and, on leaving, resets
-    it (``fmi2Reset``: the state right after instantiation, all start values back to
-    the FMU's defaults) instead of freeing it, so a sweep worker extracts and
-    instantiates once for all its cases. The FMU's log messages reach each run's
-    messages as with a fresh instance. A reset that fails marks it unusable
-    (:attr:`usable`): make a new one. :meth:`close` frees it and removes its files.
-    """
-
-    def __init__(self, fmu_path: Path | str, unzip_dir: Path | str | None = None) -> None:
-        """fmu_path: the FMU file; unzip_dir: an empty directory to extract it into (kept
-        on close: e.g. a worker's own directory), or None for a temporary one (removed)."""
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
-
-        self.path = Path(fmu_path)
-        self.md = md = read_model_description(str(self.path))
-        """The model description, read once for every run on this instance."""
-        self._own_dir = unzip_dir is None
-        target = None if unzip_dir is None else str(unzip_dir)
-        self.unzip_dir = Path(extract(str(self.path), target))
-        self.log: list[str] = []
-        """The FMU's messages (cleared at each run's initialization)."""
-        self.slave = FMU2Slave(
-            guid=md.guid, unzipDirectory=str(self.unzip_dir),
-            modelIdentifier=md.coSimulation.modelIdentifier, instanceName="hha",
-        )  # fmt: skip
-        self._keep = _instantiate(self.slave, self.log)
-        self.usable = True
-        """False once a reset failed (the instance may be in any state)."""
-        self.runs = 0
-        """Co-simulations that used it."""
-
-    def reset(self) -> None:
-        """``fmi2Reset``; on failure :attr:`usable` becomes False."""
-        try:
-            self.slave.reset()
-        except Exception:
-            self.usable = False
-
-    def close(self) -> None:
-        """Free the instance and remove the files it extracted (idempotent).
-
-        It is freed from the terminated state: a pythonfmu FMU instantiated with logging
-        on crashes the process in ``fmi2FreeInstance`` right after instantiation or
-        ``fmi2Reset`` (pythonfmu 0.7.0), and that is the state every run leaves it in; so
-        it is initialized with its defaults and terminated first.
-        """
-        try:
-            if self.slave is not None:
-                with contextlib.suppress(Exception):
-                    self.slave.setupExperiment(startTime=0.0)
-                    self.slave.enterInitializationMode()
-                    self.slave.exitInitializationMode()
-                    self.slave.terminate()
-                with contextlib.suppress(Exception):
-                    self.slave.freeInstance()
-        finally:
-            self.slave, self.usable = None, False
-            if self._own_dir:
-                shutil.rmtree(self.unzip_dir, ignore_errors=True)
-
-
 class _Fmu:
-    """The fmpy side: model description, value references, ctypes arrays, lifecycle."""
+    """The fmpy side of a run: a :class:`~hha_experiments.fmu_session.FmuSession` (its own
+    or a caller's), the value references and ctypes arrays of the hot path."""
 
-    def __init__(self, fmu_path: Path, unzip_dir: Path | None, instance: Any) -> None:
-        from fmpy import read_model_description
-
-        if not fmu_path.is_file():
+    def __init__(self, fmu_path: Path, session: FmuSession | None) -> None:
+        if session is None and not fmu_path.is_file():
             raise ParameterError("fmu_path", f"no FMU file at {fmu_path}")
-        shared = instance if isinstance(instance, FmuInstance) else None
-        # a reused instance brings its model description (parsing it costs ~2 ms a run)
-        md = shared.md if shared is not None else read_model_description(str(fmu_path))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        missing = [n for n in ("tau1", "q1", "dq1", "D1", "q1_0", "dq1_0") if n not in self.vr]
+        self.path, self.given, self.session = fmu_path, session, session
+        if session is not None:
+            self._check(session)
+
+    def _check(self, session: FmuSession) -> None:
+        missing = session.missing(("tau1", "q1", "dq1", "D1", "q1_0", "dq1_0"))
         if missing:
             raise ParameterError(
-                "fmu_path", f"{fmu_path} is not the HHA FMU: no variable(s) {missing}"
+                "fmu_path", f"{self.path} is not the HHA FMU: no variable(s) {missing}"
             )
-        self.md, self.path = md, fmu_path
-        self.log: list[str] = []
-        self.shared = shared
-        if shared is not None:  # its directory, slave and log, cleared for this run
-            unzip_dir, instance, self.log = shared.unzip_dir, shared.slave, shared.log
-            self.log.clear()
-            shared.runs += 1
-        self.own_dir, self.own_instance = unzip_dir is None, instance is None
-        self.unzip_dir = unzip_dir
-        self.slave = instance
-        self.instantiated = instance is not None
-        self.initialized = False
-        self._arrays()
 
     def _arrays(self) -> None:
         from fmpy.fmi2 import fmi2Real, fmi2ValueReference
 
-        out = [self.vr[f"{p}{i}"] for p in ("q", "dq", "D") for i in (1, 2, 3)]
+        vr = self.session.vr
+        out = [vr[f"{p}{i}"] for p in ("q", "dq", "D") for i in (1, 2, 3)]
         self.vr_out = (fmi2ValueReference * 9)(*out)
         self.out = (fmi2Real * 9)()
-        self.vr_tau = (fmi2ValueReference * 3)(*(self.vr[f"tau{i}"] for i in (1, 2, 3)))
+        self.vr_tau = (fmi2ValueReference * 3)(*(vr[f"tau{i}"] for i in (1, 2, 3)))
         self.tau = (fmi2Real * 3)()
 
     def open(self) -> None:
-        """Extract (unless given) and instantiate (unless given)."""
-        from fmpy import extract
+        """Open a session of our own (unless one was given); the hot path's handles."""
         from fmpy.fmi1 import FMICallException
-        from fmpy.fmi2 import FMU2Slave
 
+        if self.session is None:
+            self.session = FmuSession(self.path)
+            try:
+                self._check(self.session)
+            except BaseException:
+                self.session.close()
+                raise
+        else:
+            self.session.records.clear()  # this run's messages only
+            self.session.runs += 1
+        self._arrays()
         self.call_error = FMICallException
-
-        if self.unzip_dir is None:
-            self.unzip_dir = Path(extract(str(self.path)))
-        if self.slave is None:
-            self.slave = FMU2Slave(
-                guid=self.md.guid, unzipDirectory=str(self.unzip_dir),
-                modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="hha",
-            )  # fmt: skip
-            self._keep = _instantiate(self.slave, self.log)
-            self.instantiated = True
-        s = self.slave
+        s = self.session.slave
         self.component = s.component
         self.get_real, self.set_real, self.do_step = s.fmi2GetReal, s.fmi2SetReal, s.fmi2DoStep
 
+    @property
+    def log(self) -> list[str]:
+        """The FMU's warning-or-worse messages of this run."""
+        return [r.message for r in self.session.records if r.status >= WARNING]
+
     def initialize(self, config: CosimConfig, plant: PlantSettings) -> None:
         """Start values, initialization mode and out of it (ValueError if refused)."""
-        from fmpy.fmi1 import FMICallException
-
-        s, vr = self.slave, self.vr
+        values: dict[str, float | int] = {
+            **{f"q{i}_0": float(config.initial_position[i - 1]) for i in (1, 2, 3)},
+            **{f"dq{i}_0": float(config.initial_velocity[i - 1]) for i in (1, 2, 3)},
+            **plant.reals(),
+        }
+        if plant.substeps is not None:
+            values["substeps"] = plant.substeps
         try:
-            s.setupExperiment(startTime=config.t_start)
-            s.setReal([vr[f"q{i}_0"] for i in (1, 2, 3)], list(config.initial_position))
-            s.setReal([vr[f"dq{i}_0"] for i in (1, 2, 3)], list(config.initial_velocity))
-            self.set_plant(plant, initial=True)
-            s.enterInitializationMode()
-            s.exitInitializationMode()
-        except FMICallException as exc:
+            self.session.initialize(config.t_start, values)
+        except FmuCallError as exc:
             raise ParameterError(
                 "plant", f"the FMU refused the start values: {exc}; {' '.join(self.log)}"
             ) from exc
-        self.initialized = True
 
-    def set_plant(self, plant: PlantSettings, initial: bool) -> None:
-        reals = plant.reals()
-        if reals:
-            self.slave.setReal([self.vr[k] for k in reals], list(reals.values()))
-        if initial and plant.substeps is not None:
-            self.slave.setInteger([self.vr["substeps"]], [plant.substeps])
+    def set_plant(self, plant: PlantSettings) -> None:
+        """The tunable plant parameters that are set, from the next step on."""
+        self.session.set(plant.reals())
 
     def read(self) -> None:
         """Outputs q, dq, D into ``self.out`` (one low-level call, no allocation)."""
         self.get_real(self.component, self.vr_out, 9, self.out)
 
     def reset(self) -> None:
-        self.slave.reset()
-        self.initialized = False
+        self.session.reset()
 
     def close(self) -> None:
-        """Terminate; free the instance and remove the files we made (reset given ones)."""
-        try:
-            if self.initialized:
-                with contextlib.suppress(Exception):  # already failing: free anyway
-                    self.slave.terminate()
-                self.initialized = False
-        finally:
-            if self.instantiated and self.own_instance:
-                self.slave.freeInstance()
-            elif self.shared is not None:
-                self.shared.reset()  # back to instantiated for the next run
-            elif self.instantiated:
-                with contextlib.suppress(Exception):
-                    self.slave.reset()  # back to instantiated: the caller may reuse it
-            self.instantiated = False
-            if self.own_dir and self.unzip_dir is not None:
-                shutil.rmtree(self.unzip_dir, ignore_errors=True)
+        """Our own session: terminate, free, remove its files; a given one: terminate and
+        reset it (back to instantiated for the caller's next run)."""
+        session = self.session
+        if session is None:
+            return
+        if session is not self.given:
+            self.session = None
+            session.close()
+            return
+        with contextlib.suppress(Exception):  # already failing: reset anyway
+            session.terminate()
+        session.reset()
 
 
 class CoSimulation:
@@ -425,27 +305,25 @@ class CoSimulation:
         controller: SlidingModeController,
         config: CosimConfig | None = None,
         *,
-        unzip_dir: Path | str | None = None,
-        instance: Any = None,
+        session: FmuSession | None = None,
         observer: StepObserver | None = None,
     ) -> None:
         """fmu_path: the HHA FMU file (see :func:`fmu.select.resolve_fmu`); controller:
-        built with the config's step; config: scenario (paper's by default); unzip_dir: an
-        extracted copy of the FMU to use (kept); instance: an instantiated, not yet
-        initialized ``fmpy.fmi2.FMU2Slave`` on it (reset and kept on close), or an
-        :class:`FmuInstance` (which brings its directory and log); observer:
-        ``observer(n, t)`` after every step."""
+        built with the config's step; config: scenario (paper's by default); session: an
+        open, not yet initialized :class:`~hha_experiments.fmu_session.FmuSession` of that
+        FMU to use (terminated and reset, not freed, on close: a sweep worker opens one for
+        all its cases); observer: ``observer(n, t)`` after every step."""
         self.config = cfg = config or CosimConfig()
         self._check_step(controller)
         self.controller = controller
         self.observer = observer
-        self._fmu = _Fmu(Path(fmu_path), Path(unzip_dir) if unzip_dir else None, instance)
+        self._fmu = _Fmu(Path(fmu_path), session)
         self._plant = cfg.plant
         self._stroke = _stroke_model(controller)
         self._n_steps = cfg.n_steps
         capacity = (self._n_steps + 1) if cfg.record and self._n_steps is not None else 1024
         self._rows = np.zeros(capacity if cfg.record else 1, dtype=RESULT_DTYPE)
-        self._memory = memoryview(self._rows).cast("B")  # the rows' bytes, for _ROW
+        self._memory = memoryview(self._rows).cast("B")  # the rows' bytes, for pack_row
         self._t0, self._h = cfg.t_start, cfg.step
         self._bounds = _stroke_bounds(self._stroke)
         self._count = 0
@@ -573,13 +451,8 @@ class CoSimulation:
         if k == len(self._rows):
             self._grow()
         o = self._fmu.out
-        qd, e, tau, sv, z3, lam = (s.desired, s.error, s.thrust, s.surface,
-                                   s.disturbance_estimate, s.switching_gain)  # fmt: skip
-        _ROW.pack_into(
-            self._memory, k * _ROW.size, t, o[0], o[1], o[2], o[3], o[4], o[5],
-            qd[0], qd[1], qd[2], e[0], e[1], e[2], tau[0], tau[1], tau[2],
-            sv[0], sv[1], sv[2], z3[0], z3[1], z3[2], o[6], o[7], o[8], lam[0], lam[1], lam[2],
-        )  # fmt: skip
+        pack_row(self._memory, k, t, o[0:3], o[3:6], s.desired, s.error, s.thrust, s.surface,
+                 s.disturbance_estimate, o[6:9], s.switching_gain)  # fmt: skip
         self._count += 1
 
     def _grow(self) -> None:
@@ -637,7 +510,7 @@ class CoSimulation:
         """Tunable plant parameters from the next step on (``substeps`` is fixed at start)."""
         if plant.substeps is not None and plant.substeps != self._plant.substeps:
             raise ParameterError("substeps", "substeps is fixed after initialization; reset")
-        self._fmu.set_plant(plant, initial=False)
+        self._fmu.set_plant(plant)
         changed = {k: v for k, v in dataclasses.asdict(plant).items() if v is not None}
         self._plant = dataclasses.replace(self._plant, **changed)
 

@@ -9,6 +9,8 @@ the only CSV writer and reader of runs (the sweep's case table is another format
 
 from __future__ import annotations
 
+import struct
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +39,28 @@ SIGNAL_COLUMNS: dict[str, str] = {
     "qd": "desired", "e": "error", "tau": "thrust", "S": "surface",
     "z3": "disturbance_estimate", "lambda": "switching_gain",
 }  # fmt: skip
+
+
+#: One row of RESULT_DTYPE as raw native doubles (:func:`pack_row` writes it).
+ROW = struct.Struct(f"={len(COLUMNS)}d")
+assert ROW.size == RESULT_DTYPE.itemsize
+
+Triple = Sequence[float]
+
+
+def pack_row(
+    buffer: memoryview, index: int, t: float, q: Triple, dq: Triple, qd: Triple, e: Triple,
+    tau: Triple, s: Triple, z3: Triple, d: Triple, lam: Triple,
+) -> None:  # fmt: skip
+    """Write one row into row ``index`` of ``buffer`` (the bytes of a RESULT_DTYPE array):
+    the one place that spells out the order of :data:`COLUMNS`. Every master records
+    through it (``struct.pack_into``: a third of the time of assigning a tuple to a numpy
+    row, the same float64 bits)."""
+    ROW.pack_into(
+        buffer, index * ROW.size, t, q[0], q[1], q[2], dq[0], dq[1], dq[2],
+        qd[0], qd[1], qd[2], e[0], e[1], e[2], tau[0], tau[1], tau[2],
+        s[0], s[1], s[2], z3[0], z3[1], z3[2], d[0], d[1], d[2], lam[0], lam[1], lam[2],
+    )  # fmt: skip
 
 
 def column(data: np.ndarray, prefix: str) -> np.ndarray:

@@ -1,9 +1,10 @@
 """Running an SSP system (``hha build-ssp``) with this project's fixed-step master.
 
 :func:`run_ssp` reads the SSD with fmpy's reader (``fmpy.ssp.ssd.read_ssd``, which also
-validates it against the SSP 1.0 schema), instantiates every component FMU with
-fmpy's ``FMU2Slave``, applies the SSD's parameter bindings (inline parameter sets on
-the system, names ``component.variable``, and on components, names ``variable``),
+validates it against the SSP 1.0 schema), opens every component FMU as an
+:class:`~hha_experiments.fmu_session.FmuSession`, applies the SSD's parameter bindings
+(inline parameter sets on the system, names ``component.variable``, and on components,
+names ``variable``),
 then steps the loop at ``t = t0 + n h`` (never accumulated) in **Gauss-Seidel order,
 controller first, then the plant**, as ``hha simulate`` does:
 
@@ -25,7 +26,6 @@ log message; the FMUs are terminated, freed and their files removed in ``finally
 
 from __future__ import annotations
 
-import contextlib
 import math
 import shutil
 from dataclasses import dataclass, field
@@ -35,7 +35,8 @@ from typing import Any
 import numpy as np
 
 from hha_experiments.cosim import CosimConfig, CosimResult, StepObserver
-from hha_experiments.results import RESULT_DTYPE
+from hha_experiments.fmu_session import FmuCallError, FmuSession
+from hha_experiments.results import RESULT_DTYPE, pack_row
 from hha_plant import Vector3
 
 CONTROLLER_IDENTIFIER = "HHAController"
@@ -46,56 +47,21 @@ KIND_NUMBERS: dict[str, int] = {"smc": 1, "smc-eso": 2, "fsmc-eso": 3}
 
 @dataclass
 class _Component:
-    """One instantiated component FMU of the system."""
+    """One component FMU of the system, opened as an :class:`FmuSession`."""
 
     name: str
     """Element name in the SSD."""
-    fmu: Any
-    """The ``fmpy.fmi2.FMU2Slave``."""
-    variables: dict[str, Any]
-    """Model variables by name (fmpy's ``ScalarVariable``)."""
-    unzipdir: str
-    """Where the FMU was extracted (removed at the end)."""
-    model_identifier: str
-    """The FMU's co-simulation model identifier."""
+    session: FmuSession
+    """The extracted, instantiated FMU."""
     inputs: list[tuple[str, str, str]] = field(default_factory=list)
     """(input name, source component, source output) per connected input."""
     batches: list[tuple[str, list[int], list[int]]] = field(default_factory=list)
     """(source component, its output references, this FMU's input references)."""
-    log: list[str] = field(default_factory=list)
-    """The FMU's log messages."""
-    callbacks: Any = None
-    """The FMI callbacks (kept alive as long as the instance)."""
-    initialized: bool = False
-    """True between initialization and terminate."""
 
-
-def _typed(variable: Any, value: Any) -> Any:
-    """``value`` (SSV text or a number) as the Python value of ``variable``'s FMI type."""
-    if variable.type == "Real":
-        return float(value)
-    if variable.type in ("Integer", "Enumeration"):
-        return int(value)
-    if variable.type != "Boolean":
-        raise ValueError(f"{variable.name}: unsupported variable type {variable.type}")
-    if not isinstance(value, str):
-        return bool(value)
-    if value not in ("true", "false", "1", "0"):
-        raise ValueError(f"{variable.name}: not a Boolean value: {value!r}")
-    return value in ("true", "1")
-
-
-def _set(component: _Component, name: str, value: Any) -> None:
-    variable = component.variables.get(name)
-    if variable is None:
-        raise ValueError(f"component {component.name!r} has no variable {name!r}")
-    vr, v = [variable.valueReference], _typed(variable, value)
-    if variable.type == "Real":
-        component.fmu.setReal(vr, [v])
-    elif variable.type == "Boolean":
-        component.fmu.setBoolean(vr, [v])
-    else:
-        component.fmu.setInteger(vr, [v])
+    @property
+    def variables(self) -> dict[str, Any]:
+        """Model variables by name (fmpy's ``ScalarVariable``)."""
+        return self.session.variables
 
 
 def ssd_parameters(ssd: Any) -> dict[str, Any]:
@@ -172,11 +138,10 @@ def run_ssp(
         config = CosimConfig(t_end=t_end, step=step, record=True)
         _initialize(components, values, config.t_start)
         order = [controller, *(c for c in components if c is not controller)]
-        rows, completed, message = _loop(order, config, hook)
+        data, completed, message = _loop(order, config, hook)
     finally:
         _free(components)
         shutil.rmtree(ssp_dir, ignore_errors=True)
-    data = np.array(rows, dtype=RESULT_DTYPE) if rows else np.zeros(0, dtype=RESULT_DTYPE)
     name = {v: k for k, v in KIND_NUMBERS.items()}.get(int(values.get(
         f"{controller.name}.kind", 3)), "controller")  # fmt: skip
     return CosimResult(data, completed, message, name, config)
@@ -189,33 +154,12 @@ def _stop_time(ssd: Any) -> float:
 
 
 def _instantiate(ssd: Any, ssp_dir: str, components: list[_Component]) -> None:
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-
     for element in ssd.system.elements:
         if not hasattr(element, "source"):
             raise ValueError(f"SSD element {element.name!r} is not a component (nested "
                              "systems are not supported)")  # fmt: skip
-        fmu_file = str(Path(ssp_dir) / element.source)
-        md = read_model_description(fmu_file)
-        unzipdir = extract(fmu_file)
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, instanceName=element.name,
-                        modelIdentifier=md.coSimulation.modelIdentifier)  # fmt: skip
-        component = _Component(element.name, fmu, {v.name: v for v in md.modelVariables},
-                               unzipdir, md.coSimulation.modelIdentifier)  # fmt: skip
-        components.append(component)
-        log = component.log
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(
-            lambda _env, _name, _status, _category, message, log=log: log.append(
-                message.decode("utf-8", "replace") if message else "")
-        )  # fmt: skip
-        callbacks.allocateMemory, callbacks.freeMemory = (
-            defaultCallbacks.allocateMemory,
-            defaultCallbacks.freeMemory,
-        )
-        component.callbacks = callbacks  # keep alive
-        fmu.instantiate(callbacks=callbacks, loggingOn=True)  # else the FMUs drop messages
+        session = FmuSession(Path(ssp_dir) / element.source, instance_name=element.name)
+        components.append(_Component(element.name, session))
     by_name = {c.name: c for c in components}
     for connection in ssd.system.connections:
         end = by_name.get(connection.endElement)
@@ -234,44 +178,38 @@ def _instantiate(ssd: Any, ssp_dir: str, components: list[_Component]) -> None:
 
 def _controller_of(components: list[_Component]) -> _Component:
     for c in components:
-        if c.model_identifier == CONTROLLER_IDENTIFIER:
+        if c.session.model_identifier == CONTROLLER_IDENTIFIER:
             return c
     raise ValueError(f"the SSP has no component with the FMU {CONTROLLER_IDENTIFIER}")
 
 
 def _initialize(components: list[_Component], values: dict[str, Any], t0: float) -> None:
     by_name = {c.name: c for c in components}
-    for c in components:
-        c.fmu.setupExperiment(startTime=t0)
+    start: dict[str, dict[str, Any]] = {c.name: {} for c in components}
     for full_name, value in values.items():
         comp, _, var = full_name.partition(".")
         if comp not in by_name:
             raise ValueError(f"parameter {full_name!r}: no component {comp!r} in the SSP")
-        _set(by_name[comp], var, value)
-    from fmpy.fmi1 import FMICallException
-
+        if var not in by_name[comp].variables:
+            raise ValueError(f"component {comp!r} has no variable {var!r}")
+        start[comp][var] = value
     for c in components:
         try:
-            c.fmu.enterInitializationMode()
-            c.fmu.exitInitializationMode()
-        except FMICallException as exc:
-            detail = " ".join(m for m in c.log[-3:] if m) or str(exc)
-            raise ValueError(f"{c.name} failed to initialize: {detail}") from exc
-        c.initialized = True
+            c.session.initialize(t0, start[c.name])
+        except FmuCallError as exc:
+            raise ValueError(f"{c.name} failed to initialize: {exc}") from exc
 
 
 def _reals(component: _Component, names: list[str]) -> list[float]:
-    vrs = [component.variables[n].valueReference for n in names]
-    return component.fmu.getReal(vrs)
+    return component.session.get_real(names)
 
 
-def _loop(order: list[_Component], cfg: CosimConfig, hook: Any) -> tuple[list, bool, str]:
-    from fmpy.fmi1 import FMICallException
-
+def _loop(order: list[_Component], cfg: CosimConfig, hook: Any) -> tuple[np.ndarray, bool, str]:
     controller, plant = order[0], order[-1]
     has_d = "D1" in plant.variables
     by_name = {c.name: c for c in order}
-    rows: list[tuple[float, ...]] = []
+    rows = np.zeros(cfg.n_steps + 1, dtype=RESULT_DTYPE)  # type: ignore[operator]
+    k = 0
     h, t0, n_steps = cfg.step, cfg.t_start, cfg.n_steps
     for n in range(n_steps + 1):  # type: ignore[operator]
         t = t0 + n * h
@@ -280,37 +218,36 @@ def _loop(order: list[_Component], cfg: CosimConfig, hook: Any) -> tuple[list, b
                 break  # the last row needs the controller's output only
             _set_inputs(component, by_name)
             try:
-                component.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-            except FMICallException as exc:
-                detail = " ".join(m for m in component.log[-3:] if m) or str(exc)
-                return rows, False, f"stopped: {component.name} refused the step at " \
+                component.session.do_step(t, h)
+            except FmuCallError:
+                detail = component.session.problems(at_least=0) or "no message"
+                return rows[:k], False, f"stopped: {component.name} refused the step at " \
                                     f"t = {t:.6f} s ({detail})"  # fmt: skip
             if component is controller:
-                rows.append(_row(t, controller, plant, has_d))
+                _row(rows, k, t, controller, plant, has_d)
+                k += 1
         if hook is not None:
             hook(n, t)
-    return rows, True, "completed"
+    return rows[:k], True, "completed"
 
 
 def _set_inputs(component: _Component, by_name: dict[str, _Component]) -> None:
     """Copy the connected outputs to ``component``'s inputs (one get/set per source)."""
     for source, src_vrs, dst_vrs in component.batches:
-        component.fmu.setReal(dst_vrs, by_name[source].fmu.getReal(src_vrs))
+        component.session.slave.setReal(dst_vrs, by_name[source].session.slave.getReal(src_vrs))
 
 
-def _row(t: float, controller: _Component, plant: _Component, has_d: bool) -> tuple[float, ...]:
+def _row(rows: np.ndarray, k: int, t: float, controller: _Component, plant: _Component,
+         has_d: bool) -> None:  # fmt: skip
+    """Row ``k`` of ``rows`` from the plant's q, dq (and D) and the controller's outputs."""
     q_dq = _reals(plant, [f"{p}{j}" for p in ("q", "dq") for j in _J])
     d: list[float] | Vector3 = _reals(plant, [f"D{j}" for j in _J]) if has_d else (math.nan,) * 3
     c = _reals(controller, [f"{p}{j}" for p in ("qref", "e", "tau", "S", "z3", "lambda")
                             for j in _J])  # fmt: skip
-    return (t, *q_dq, *c[0:3], *c[3:6], *c[6:9], *c[9:12], *c[12:15], *d, *c[15:18])
+    pack_row(memoryview(rows).cast("B"), k, t, q_dq[0:3], q_dq[3:6], c[0:3], c[3:6], c[6:9],
+             c[9:12], c[12:15], d, c[15:18])  # fmt: skip
 
 
 def _free(components: list[_Component]) -> None:
     for c in components:
-        if c.initialized:
-            with contextlib.suppress(Exception):
-                c.fmu.terminate()
-        with contextlib.suppress(Exception):
-            c.fmu.freeInstance()
-        shutil.rmtree(c.unzipdir, ignore_errors=True)
+        c.session.close()

@@ -26,7 +26,8 @@ PARTS = ("construction", "initialization", "steps", "terminate and reset", "metr
 def split(fmu: Path, samples: int) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
     """(part -> CPU s per case, controller -> CPU s of a whole ``run_case``)."""
     from hha_ctrl.controllers import SlidingModeController
-    from hha_experiments.cosim import CoSimulation, FmuInstance
+    from hha_experiments.cosim import CoSimulation
+    from hha_experiments.fmu_session import FmuSession
     from hha_experiments.metrics import joint_metrics
     from hha_experiments.sweep.run import run_case
     from hha_experiments.sweep.spec import (
@@ -42,7 +43,7 @@ def split(fmu: Path, samples: int) -> tuple[dict[str, list[float]], dict[str, li
     parts: dict[str, list[float]] = {p: [] for p in PARTS}
     whole: dict[str, list[float]] = {}
     clock = time.process_time
-    instance = FmuInstance(fmu)
+    instance = FmuSession(fmu)
     try:
         run_case(cases[0], fmu, instance)  # imports and first-call costs out of the way
         for case in cases:
@@ -51,7 +52,7 @@ def split(fmu: Path, samples: int) -> tuple[dict[str, list[float]], dict[str, li
             cfg = controller_config(case.controller, case.values, case.reading)
             controller = SlidingModeController(cfg, step=case.step)
             t.append(clock())
-            sim = CoSimulation(fmu, controller, config, instance=instance).__enter__()
+            sim = CoSimulation(fmu, controller, config, session=instance).__enter__()
             t.append(clock())
             result = sim.run()
             t.append(clock())

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from hha_experiments.fmu_session import INITIALIZED
+
 #: The plant FMUs the shared FMU tests run on: the pythonfmu FMU on its compiled core
 #: (the default), the same FMU forced onto its pure-Python core, and the native FMU.
 FMU_KINDS = ("pythonfmu-c", "pythonfmu-python", "native")
@@ -54,51 +56,30 @@ def native_fmu_dir(native_fmu_path: Path, tmp_path_factory: pytest.TempPathFacto
 
 
 class HHAInstance:
-    """One instance of the HHA FMU through fmpy's low-level ``FMU2Slave``, FMI log captured.
+    """One instance of an FMU (an :class:`~hha_experiments.fmu_session.FmuSession` on an
+    extracted directory), with by-name helpers for the tests.
 
     ``log`` holds ``(status, message)`` of every FMI log call (instantiated with
     ``loggingOn=True``; pythonfmu forwards messages only then).
     """
 
     def __init__(self, unzip_dir: Path, instance_name: str, kind: str = "pythonfmu-c") -> None:
-        from fmpy import read_model_description
-        from fmpy.fmi2 import (
-            FMU2Slave,
-            defaultCallbacks,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-        )
+        from hha_experiments.fmu_session import FmuSession
 
         self.kind = kind
-        md = read_model_description(str(unzip_dir))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.integers = {v.name for v in md.modelVariables if v.type == "Integer"}
-        self.booleans = {v.name for v in md.modelVariables if v.type == "Boolean"}
-        self.log: list[tuple[int, str]] = []
-
-        def logger(env: object, name: bytes, status: int, category: bytes, message: bytes) -> None:
-            self.log.append((status, message.decode()))
-
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
-        self._callbacks.freeMemory = defaultCallbacks.freeMemory
-        self.slave = FMU2Slave(
-            guid=md.guid,
-            unzipDirectory=str(unzip_dir),
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=instance_name,
-        )
         saved = os.environ.get("HHA_FMU_CORE")
         os.environ["HHA_FMU_CORE"] = "python" if kind == "pythonfmu-python" else ""
         try:
-            self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+            self.session = FmuSession(unzip_dir, instance_name=instance_name)
         finally:
             if saved is None:
                 del os.environ["HHA_FMU_CORE"]
             else:
                 os.environ["HHA_FMU_CORE"] = saved
-        self._freed = False
+        self.slave, self.vr, self.log = self.session.slave, self.session.vr, self.session.records
+        types = {n: v.type for n, v in self.session.variables.items()}
+        self.integers = {n for n, t in types.items() if t == "Integer"}
+        self.booleans = {n for n, t in types.items() if t == "Boolean"}
         self.core = None  # plant FMUs: which plant step runs, "c" or "python"
         if "plant_core" in self.vr:
             self.core = self.slave.getString([self.vr["plant_core"]])[0].decode()
@@ -124,6 +105,7 @@ class HHAInstance:
         self.set(**start_values)
         self.slave.enterInitializationMode()
         self.slave.exitInitializationMode()
+        self.session.state = INITIALIZED  # so that free() terminates it first
 
     def step(self, t: float, h: float) -> int:
         """fmi2DoStep; returns the FMI status (0 = OK, 2 = discard, ...)."""
@@ -137,9 +119,7 @@ class HHAInstance:
 
     def free(self) -> None:
         """fmi2FreeInstance (and unload the library); idempotent."""
-        if not self._freed:
-            self._freed = True
-            self.slave.freeInstance()
+        self.session.close()
 
 
 def _instances(unzip_dir: Path, kind: str = "pythonfmu-c"):

@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 from hha_ctrl.controllers import make_controller
-from hha_experiments.cosim import CosimConfig, CoSimulation, FmuInstance
+from hha_experiments.cosim import CosimConfig, CoSimulation
+from hha_experiments.fmu_session import FmuSession
 from hha_experiments.results import COLUMNS
 from hha_plant import PAPER_INITIAL_POSITION
 
@@ -94,11 +95,11 @@ def test_pythonfmu_run_on_a_reused_instance_is_the_plain_loop(
     hha_fmu_path: Path, name: str, tmp_path: Path
 ) -> None:
     reference = plain_loop(hha_fmu_path, tmp_path, name, 0.3)
-    instance = FmuInstance(hha_fmu_path)
+    instance = FmuSession(hha_fmu_path)
     try:
         for _ in range(2):  # the second run on the reset instance too
             cfg = CosimConfig(t_end=0.3)
-            with CoSimulation(hha_fmu_path, make_controller(name), cfg, instance=instance) as sim:
+            with CoSimulation(hha_fmu_path, make_controller(name), cfg, session=instance) as sim:
                 result = sim.run()
             assert_bit_identical(result.data, reference)
     finally:

@@ -332,27 +332,19 @@ def test_endless_driven_run_keeps_the_latest_row(fmu_path):
 
 def test_reuse_an_extracted_fmu_and_an_instance(fmu_path, tmp_path):
     """FMPy style: the caller's unzipped directory and instance are used and kept."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
+    from fmpy import extract
+
+    from hha_experiments.fmu_session import INSTANTIATED, FmuSession
 
     cfg = CosimConfig(t_end=0.02)
     full = run_cosimulation(fmu_path, make_controller("smc"), cfg)
     unzipped = extract(str(fmu_path), unzipdir=str(tmp_path / "x"))
-    md = read_model_description(str(fmu_path))
-    slave = FMU2Slave(
-        guid=md.guid, unzipDirectory=unzipped,
-        modelIdentifier=md.coSimulation.modelIdentifier, instanceName="mine",
-    )  # fmt: skip
-    slave.instantiate()
-    try:
-        for _ in range(2):  # the instance is reset on close, so it can run again
-            with CoSimulation(
-                fmu_path, make_controller("smc"), cfg, unzip_dir=unzipped, instance=slave
-            ) as sim:
+    with FmuSession(unzipped, instance_name="mine") as session:
+        for run in (1, 2):  # the instance is reset on close, so it can run again
+            with CoSimulation(fmu_path, make_controller("smc"), cfg, session=session) as sim:
                 r = sim.run()
             np.testing.assert_array_equal(r.data["q1"], full.data["q1"])
-    finally:
-        slave.freeInstance()
+            assert session.state == INSTANTIATED and session.runs == run
     assert (tmp_path / "x" / "modelDescription.xml").is_file()
 
 

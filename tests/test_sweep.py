@@ -341,9 +341,9 @@ def _metrics(result) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def shared_instance(hha_fmu_path: Path):
-    from hha_experiments.cosim import FmuInstance
+    from hha_experiments.fmu_session import FmuSession
 
-    instance = FmuInstance(hha_fmu_path)
+    instance = FmuSession(hha_fmu_path)
     yield instance
     instance.close()
 
@@ -421,12 +421,13 @@ def test_an_instance_closes_cleanly_unused_or_after_a_run(hha_fmu_path: Path, ru
     code = (
         "import sys\n"
         "from hha_ctrl.controllers import make_controller\n"
-        "from hha_experiments.cosim import CoSimulation, CosimConfig, FmuInstance\n"
+        "from hha_experiments.cosim import CoSimulation, CosimConfig\n"
+        "from hha_experiments.fmu_session import FmuSession\n"
         "fmu = sys.argv[1]\n"
-        "instance = FmuInstance(fmu)\n"
+        "instance = FmuSession(fmu)\n"
         f"for _ in range({runs}):\n"
         "    with CoSimulation(fmu, make_controller('smc'), CosimConfig(t_end=0.01),\n"
-        "                      instance=instance) as sim:\n"
+        "                      session=instance) as sim:\n"
         "        sim.run()\n"
         "instance.close()\n"
         "print('closed')\n"

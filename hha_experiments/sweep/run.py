@@ -30,7 +30,7 @@ from typing import Any
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from hha_experiments.cosim import FmuInstance
+from hha_experiments.fmu_session import FmuSession
 from hha_experiments.sweep.spec import (
     PARAMETERS,
     SweepCase,
@@ -51,10 +51,10 @@ from hha_experiments.sweep.table import (
 )
 
 
-def run_case(case: SweepCase, fmu_path: Path, instance: FmuInstance | None = None) -> CaseResult:
+def run_case(case: SweepCase, fmu_path: Path, instance: FmuSession | None = None) -> CaseResult:
     """Co-simulate one case with the FMU at ``fmu_path`` and compute its metrics.
 
-    instance: an :class:`~hha_experiments.cosim.FmuInstance` of that FMU to use
+    instance: an :class:`~hha_experiments.fmu_session.FmuSession` of that FMU to use
     (initialized for this case, reset after it), or None to extract and instantiate the
     FMU for this case alone. Never raises for a bad case: exceptions become
     ``status = "error"``.
@@ -71,7 +71,7 @@ def run_case(case: SweepCase, fmu_path: Path, instance: FmuInstance | None = Non
             controller = SlidingModeController(
                 controller_config(case.controller, case.values, case.reading), step=case.step
             )
-            with CoSimulation(Path(fmu_path), controller, config, instance=instance) as sim:
+            with CoSimulation(Path(fmu_path), controller, config, session=instance) as sim:
                 result = sim.run()
         notes = "; ".join(f"{w.category.__name__}: {w.message}" for w in caught)
         message = result.message + (f" [{notes}]" if notes else "")
@@ -94,7 +94,7 @@ def run_case(case: SweepCase, fmu_path: Path, instance: FmuInstance | None = Non
 #: FMU files written by :class:`FmuPlugin` in this (worker) process: SHA-256 -> path.
 _WORKER_FMUS: dict[str, Path] = {}
 #: The one instance of each FMU that this (worker) process reuses: SHA-256 -> instance.
-_WORKER_INSTANCES: dict[str, FmuInstance] = {}
+_WORKER_INSTANCES: dict[str, FmuSession] = {}
 
 
 def fmu_digest(content: bytes) -> str:
@@ -137,7 +137,7 @@ class FmuPlugin(WorkerPlugin):
             instance.close()
 
 
-def worker_instance(digest: str, path: Path) -> FmuInstance:
+def worker_instance(digest: str, path: Path) -> FmuSession:
     """This process's instance of the FMU ``digest`` (at ``path``): extracted next to the
     file and instantiated on first use, then reused by every case; a new one when the last
     reset failed."""
@@ -148,7 +148,7 @@ def worker_instance(digest: str, path: Path) -> FmuInstance:
         instance.close()
     directory = path.parent / f"{digest}-{os.getpid()}-{time.monotonic_ns()}"
     directory.mkdir(parents=True)
-    _WORKER_INSTANCES[digest] = instance = FmuInstance(path, directory)
+    _WORKER_INSTANCES[digest] = instance = FmuSession(path, directory)
     return instance
 
 
@@ -354,12 +354,12 @@ def _run_here(
     todo: Sequence[SweepCase], fmu_path: Path, record: Callable[[CaseResult, int], None]
 ) -> None:
     """Run ``todo`` one after another in this process on one reused FMU instance."""
-    instance = FmuInstance(fmu_path)
+    instance = FmuSession(fmu_path)
     try:
         for n, case in enumerate(todo, start=1):
             if not instance.usable:
                 instance.close()
-                instance = FmuInstance(fmu_path)
+                instance = FmuSession(fmu_path)
             record(run_case(case, fmu_path, instance), n)
     finally:
         instance.close()
