@@ -44,7 +44,7 @@ def test_an_extracted_directory_is_used_and_kept(native_fmu_dir: Path) -> None:
 def test_refusals_carry_the_fmus_message(native_fmu_path: Path) -> None:
     with FmuSession(native_fmu_path) as session:
         session.initialize(0.0, {"mass_scale": -1.0})  # refused at the first step
-        with pytest.raises(FmuCallError, match="refused to step at t = 0.000000 s: .*mass_scale"
+        with pytest.raises(FmuCallError, match=r"refused to step at t = 0\.000000 s: .*mass_scale"
                            ) as err:  # fmt: skip
             session.do_step(0.0, 1e-3)
         assert err.value.status == 2  # fmi2Discard
