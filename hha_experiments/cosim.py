@@ -53,10 +53,10 @@ from hha_experiments.fmu_session import WARNING, FmuCallError, FmuSession
 from hha_experiments.results import RESULT_DTYPE, column, pack_row, write_csv
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams, Vector3
 from hha_plant.validators import ParameterError, finite_number, integer, outside_stroke, vector3
+from hha_vocabulary import PAPER_STEP, PAPER_T_END, PLANT_TUNABLES
 
 #: ``observer(n, t)``: called after step n (at time t, s) has been done.
 StepObserver = Callable[[int, float], None]
-_PLANT_REALS = ("payload_mass", "mass_scale", "disturbance_gain")
 
 
 @dataclass(frozen=True)
@@ -85,16 +85,16 @@ class PlantSettings:
 
     def reals(self) -> dict[str, float]:
         """The Real parameters that are set (name -> value)."""
-        return {n: float(getattr(self, n)) for n in _PLANT_REALS if getattr(self, n) is not None}
+        return {n: float(getattr(self, n)) for n in PLANT_TUNABLES if getattr(self, n) is not None}
 
 
 @dataclass(frozen=True)
 class CosimConfig:
     """Scenario and step of one co-simulation; defaults: the paper's Section 4."""
 
-    t_end: float = 4.0
+    t_end: float = PAPER_T_END
     """End time, s (a multiple of ``step`` after ``t_start``; inf = until the caller stops)."""
-    step: float = 1e-3
+    step: float = PAPER_STEP
     """Communication step = controller step h, s."""
     t_start: float = 0.0
     """Start time, s."""
