@@ -1,9 +1,11 @@
-"""Finding the C compiler and compiling the C sources: the plant's (for both FMUs) and the
-controllers' compiled cores inside the packages (``hha build-core``).
+"""Finding the C compilers and compiling the C sources: the plant's (for both FMUs) and the
+controllers' compiled cores inside the packages (``hha build-core``), for this host or, with
+a cross compiler, for another FMI platform (``win64`` with mingw-w64).
 
-The compiler is ``$CC`` if set, else the first of ``gcc``, ``cc``, ``clang`` on PATH.
-Every C file is compiled as C99 with ``-Wall -Wextra -Werror`` and ``-ffp-contract=off``
-(no fused multiply-add, so the C core rounds exactly like the Python one).
+The host's compiler is ``$CC`` if set, else the first of ``gcc``, ``cc``, ``clang`` on PATH;
+a cross compiler is the first of its :data:`PLATFORMS` entry's names on PATH. Every C file is
+compiled as C99 with ``-Wall -Wextra -Werror`` and ``-ffp-contract=off`` (no fused
+multiply-add, so the C core rounds exactly like the Python one), for every platform.
 """
 
 from __future__ import annotations
@@ -14,13 +16,52 @@ import shutil
 import subprocess
 import tempfile
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 #: The plant's C sources: generated dynamics and the hand-written step.
 PLANT_C_DIR = Path(__file__).resolve().parent.parent / "hha_plant" / "c"
 PLANT_C_SOURCES = ("hha_dynamics.c", "hha_step.c")
 PLANT_C_HEADERS = ("hha_dynamics.h", "hha_step.h")
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off")
+CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off")
+_HOST_COMPILERS = ("gcc", "cc", "clang")
+
+
+@dataclass(frozen=True)
+class Platform:
+    """How to compile a shared library for one FMI 2.0 platform (``binaries/<name>/``)."""
+
+    name: str
+    """FMI platform folder name: ``linux64``, ``win64``, ``darwin64``."""
+    suffix: str
+    """File name suffix of a shared library there: ``.so``, ``.dll``, ``.dylib``."""
+    flags: tuple[str, ...]
+    """Compiler and linker flags beyond :data:`CFLAGS` and ``-shared``."""
+    libraries: tuple[str, ...]
+    """Libraries linked after the sources (``-lm``)."""
+    cross: tuple[str, ...] = ()
+    """Cross compilers tried in order on PATH when this is not the host's platform; none:
+    its binaries are built on such a host only."""
+    install: str = ""
+    """What to install for the cross compiler, one sentence."""
+
+
+#: The platforms a native FMU can carry. win64: mingw-w64, libgcc linked statically and
+#: mingw's own C99 printf family, so that the DLL imports only KERNEL32 and msvcrt (the
+#: system's C runtime) and writes numbers as on Linux; no link timestamp and a fixed image
+#: base, so that the same sources give the same bytes.
+PLATFORMS: dict[str, Platform] = {
+    "linux64": Platform("linux64", ".so", ("-fPIC",), ("-lm",)),
+    "darwin64": Platform("darwin64", ".dylib", ("-fPIC",), ("-lm",)),
+    "win64": Platform(
+        "win64", ".dll",
+        ("-D__USE_MINGW_ANSI_STDIO=1", "-static-libgcc", "-Wl,--no-insert-timestamp",
+         "-Wl,--disable-auto-image-base"), (),
+        cross=("x86_64-w64-mingw32-gcc", "x86_64-w64-mingw32-gcc-win32"),
+        install="install mingw-w64 (Debian/Ubuntu: sudo apt-get install "
+        "gcc-mingw-w64-x86-64-win32; Fedora: sudo dnf install mingw64-gcc)",
+    ),
+}  # fmt: skip
 
 
 class CompilerNotFoundError(RuntimeError):
@@ -31,13 +72,20 @@ class CompileError(RuntimeError):
     """The compiler rejected the sources; the message holds its output."""
 
 
+def host_platform() -> str:
+    """FMI platform folder name of this host (``linux64``, ``win64``, ``darwin64``)."""
+    from hha_plant.native_core import platform_tag
+
+    return platform_tag()
+
+
 def find_compiler() -> list[str]:
-    """The compiler command (``$CC`` split like a shell would, or gcc / cc / clang)."""
+    """The host's compiler command (``$CC`` split like a shell would, or gcc / cc / clang)."""
     if os.environ.get("CC"):
         command = shlex.split(os.environ["CC"])
         if shutil.which(command[0]):
             return command
-    for name in ("gcc", "cc", "clang"):
+    for name in _HOST_COMPILERS:
         path = shutil.which(name)
         if path:
             return [path]
@@ -48,27 +96,80 @@ def find_compiler() -> list[str]:
     )
 
 
-def compile_shared(sources: Sequence[Path], dest: Path, include: Sequence[Path] = ()) -> Path:
-    """Compile ``sources`` into the shared library ``dest`` (``-shared -lm``). The file
-    is written under a temporary name and renamed into place, so a process loading
-    ``dest`` meanwhile sees the old library or the new one, never half of one."""
+def platform_spec(platform: str) -> Platform:
+    """The :data:`PLATFORMS` entry of ``platform`` (the host's platform is always known:
+    one not in the table builds like linux64). Raises ``ValueError`` for another name."""
+    if platform in PLATFORMS:
+        return PLATFORMS[platform]
+    if platform == host_platform():
+        return Platform(platform, ".so", ("-fPIC",), ("-lm",))
+    raise ValueError(f"unknown platform {platform!r} (known: {', '.join(PLATFORMS)})")
+
+
+def platform_compiler(platform: str) -> list[str]:
+    """The compiler command that builds for ``platform``: the host's for the host's
+    platform, else the platform's cross compiler. Raises ``ValueError`` for an unknown
+    platform (:func:`platform_spec`) and :class:`CompilerNotFoundError` (one line: what to install)
+    when no compiler for it is found."""
+    target = platform_spec(platform)
+    if platform == host_platform():
+        return find_compiler()
+    for name in target.cross:
+        path = shutil.which(name)
+        if path:
+            return [path]
+    if not target.cross:
+        raise CompilerNotFoundError(
+            f"no cross compiler for {platform} is known on {host_platform()}: build its "
+            f"binary on {platform} (from the FMU's sources/)"
+        )
+    raise CompilerNotFoundError(
+        f"no cross compiler for {platform} found (looked for {', '.join(target.cross)}): "
+        f"{target.install}"
+    )
+
+
+def available_platforms() -> tuple[str, ...]:
+    """The platforms this machine can compile for: the host's first (when a compiler is
+    found), then each other platform of :data:`PLATFORMS` whose cross compiler is on PATH."""
+    found = []
+    for name in sorted(PLATFORMS, key=lambda n: n != host_platform()):
+        try:
+            platform_compiler(name)
+        except CompilerNotFoundError:
+            continue
+        found.append(name)
+    return tuple(found)
+
+
+def compile_for_platform(sources: Sequence[Path], dest: Path, include: Sequence[Path] = (),
+                         platform: str | None = None) -> Path:  # fmt: skip
+    """Compile ``sources`` into the shared library ``dest`` for ``platform`` (default: the
+    host's) with :data:`CFLAGS`, the platform's flags and ``-shared``. The library is
+    linked under its final file name (a DLL records it) in a temporary folder beside
+    ``dest`` and renamed into place, so a process loading ``dest`` meanwhile sees the old
+    library or the new one, never half of one."""
+    target = platform_spec(platform or host_platform())
+    compiler = platform_compiler(target.name)
     dest.parent.mkdir(parents=True, exist_ok=True)
-    fd, partial = tempfile.mkstemp(prefix=f".{dest.name}.", dir=dest.parent)
-    os.close(fd)
-    command = [
-        *find_compiler(), *CFLAGS, "-shared", *(f"-I{d}" for d in include),
-        "-o", partial, *(str(s) for s in sources), "-lm",
-    ]  # fmt: skip
-    try:
+    with tempfile.TemporaryDirectory(prefix=f".{dest.name}.", dir=dest.parent) as tmp:
+        partial = Path(tmp) / dest.name
+        command = [
+            *compiler, *CFLAGS, *target.flags, "-shared", *(f"-I{d}" for d in include),
+            "-o", str(partial), *(str(s) for s in sources), *target.libraries,
+        ]  # fmt: skip
         run = subprocess.run(command, capture_output=True, text=True)
         if run.returncode != 0:
             raise CompileError(f"{shlex.join(command)} failed:\n{run.stdout}{run.stderr}")
         os.chmod(partial, 0o755)
         os.replace(partial, dest)
-    finally:
-        if os.path.exists(partial):
-            os.remove(partial)
     return dest
+
+
+def compile_shared(sources: Sequence[Path], dest: Path, include: Sequence[Path] = ()) -> Path:
+    """Compile ``sources`` into the shared library ``dest`` for this host
+    (:func:`compile_for_platform`)."""
+    return compile_for_platform(sources, dest, include)
 
 
 def build_core_library(dest: Path) -> Path:

@@ -8,11 +8,15 @@ come from ``fmu.hha_slave.VARIABLES``. The C side reads them from
 ``fmu/c/hha_model.h``, which ``python -m fmu.native`` generates from that table and
 ``hha_plant.ArmParams`` (``--check`` compares; a test regenerates it byte for byte).
 
-``build_native_fmu(dest)`` writes the FMU: ``binaries/<platform>/HHA_native.<so|dll|
-dylib>`` for this host, ``sources/`` with every C file (listed in ``<SourceFiles>`` so
-an importer can rebuild the binary), ``modelDescription.xml`` and the documentation.
-Default path ``build/HHA_native.fmu``, next to ``build/HHA.fmu``: the two model
-identifiers differ, so both FMUs can be loaded side by side.
+``build_native_fmu(dest, platforms=None)`` writes the FMU: ``binaries/<platform>/
+HHA_native.<so|dll|dylib>`` for each platform (default :func:`default_platforms`: this
+host's and every one a cross compiler is found for, e.g. ``win64`` with mingw-w64),
+``sources/`` with every C file (listed in ``<SourceFiles>`` so an importer can rebuild
+the binary), ``modelDescription.xml`` and the documentation. Default path
+``build/HHA_native.fmu``, next to ``build/HHA.fmu``: the two model identifiers differ, so
+both FMUs can be loaded side by side. Every native FMU is written by one function,
+:func:`package_native_fmu`, so each carries the same platforms; :data:`NATIVE_FMUS` lists
+them (for the tests that run every native FMU on every platform).
 """
 
 from __future__ import annotations
@@ -25,10 +29,22 @@ import sys
 import tempfile
 import uuid
 import xml.etree.ElementTree as ET
-from dataclasses import asdict, fields
+import zipfile
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, fields
+from functools import partial
 from pathlib import Path
 
-from fmu.compiler import PLANT_C_DIR, PLANT_C_HEADERS, PLANT_C_SOURCES, compile_shared
+from fmu.compiler import (
+    PLANT_C_DIR,
+    PLANT_C_HEADERS,
+    PLANT_C_SOURCES,
+    available_platforms,
+    compile_for_platform,
+    host_platform,
+    platform_compiler,
+    platform_spec,
+)
 
 #: Model identifier (and file stem) of the native FMU.
 NATIVE_MODEL_IDENTIFIER = "HHA_native"
@@ -67,13 +83,56 @@ def native_source_files() -> list[Path]:
 
 def ensure_native_fmu(path: Path | None = None) -> Path:
     """The path of an up-to-date native FMU (default ``default_native_fmu_path()``),
-    built if missing or older than its sources."""
+    built if missing, older than its sources or without a binary for one of
+    :func:`default_platforms` (a cross compiler installed since)."""
     path = default_native_fmu_path() if path is None else Path(path)
     if path.is_file():
         newest = max(f.stat().st_mtime for f in native_source_files() if f.is_file())
-        if path.stat().st_mtime >= newest:
+        if path.stat().st_mtime >= newest and set(default_platforms()) <= set(
+                fmu_platforms(path)):  # fmt: skip
             return path
     return build_native_fmu(path)
+
+
+def default_platforms() -> tuple[str, ...]:
+    """The platforms a native FMU is built for by default: this host's, then every other
+    one a cross compiler is found for (``fmu.compiler.available_platforms``)."""
+    host = host_platform()
+    return (host, *(p for p in available_platforms() if p != host))
+
+
+def missing_platforms() -> dict[str, str]:
+    """The platforms with a known cross compiler (``fmu.compiler.PLATFORMS``) that
+    :func:`default_platforms` leaves out, each with the one-line reason (what to install)."""
+    from fmu.compiler import PLATFORMS, CompilerNotFoundError
+
+    out = {}
+    for name in (n for n, p in PLATFORMS.items() if p.cross and n != host_platform()):
+        try:
+            platform_compiler(name)
+        except CompilerNotFoundError as exc:
+            out[name] = str(exc)
+    return out
+
+
+def check_platforms(platforms: Sequence[str]) -> tuple[str, ...]:
+    """``platforms`` without repeats, in order, each known and compilable here: raises
+    ``ValueError`` for an empty list or an unknown name and
+    ``fmu.compiler.CompilerNotFoundError`` for a platform without a compiler."""
+    chosen = tuple(dict.fromkeys(platforms))
+    if not chosen:
+        raise ValueError("no platform given")
+    for name in chosen:
+        platform_compiler(name)
+    return chosen
+
+
+def fmu_platforms(path: Path) -> tuple[str, ...]:
+    """The platforms the FMU at ``path`` carries a binary for (``binaries/<platform>/``)."""
+    with zipfile.ZipFile(path) as zf:
+        names = zf.namelist()
+    return tuple(sorted({n.split("/")[1] for n in names
+                         if n.startswith("binaries/") and n.count("/") == 2}))  # fmt: skip
 
 
 def interface_guid() -> str:
@@ -192,11 +251,9 @@ def native_model_description(guid: str, floor: bool = False) -> bytes:
                                       version=_project_version())  # fmt: skip
 
 
-def _binary_name(identifier: str) -> tuple[str, str]:
-    from hha_plant.native_core import platform_tag
-
-    suffix = {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
-    return platform_tag(), identifier + suffix
+def binary_path(identifier: str, platform: str) -> str:
+    """Where an FMU keeps its binary for ``platform``: ``binaries/win64/<id>.dll``, ..."""
+    return f"binaries/{platform}/{identifier}{platform_spec(platform).suffix}"
 
 
 def fmi_headers_dir() -> Path:
@@ -209,37 +266,76 @@ def fmi_headers_dir() -> Path:
     return path
 
 
-def build_native_fmu(dest: Path, floor: bool = False) -> Path:
-    """Compile and package the native FMU at ``dest`` (must end in ``.fmu``); ``floor``:
-    the floor FMU ``HHA_native_floor`` instead (``fmu/c/hha_floor_step.c`` in place of the
-    plant). Raises ``fmu.compiler.CompilerNotFoundError`` (one line: what to install)
-    without a C compiler."""
+def package_native_fmu(dest: Path, identifier: str, sources: Mapping[str, bytes],
+                       compiled: Sequence[str], model_description: bytes,
+                       platforms: Sequence[str] | None = None) -> Path:  # fmt: skip
+    """Write a native FMU at ``dest`` (must end in ``.fmu``): ``sources`` (file name: text)
+    into ``sources/``, the C files named in ``compiled`` compiled against them and fmpy's
+    FMI headers into ``binaries/<platform>/<identifier>.<so|dll|dylib>`` for each of
+    ``platforms`` (default :func:`default_platforms`), ``model_description`` and the
+    documentation. Raises ``ValueError`` (bad path or platform) and
+    ``fmu.compiler.CompilerNotFoundError`` (one line: what to install) when a platform has
+    no compiler; nothing is written then."""
     from fmu.build import _PACKAGE_DIR, write_zip
 
     dest = Path(dest)
     if dest.suffix != ".fmu":
         raise ValueError(f"dest must be a path ending in .fmu, got {str(dest)!r}")
+    chosen = default_platforms() if platforms is None else check_platforms(platforms)
     dest.parent.mkdir(parents=True, exist_ok=True)
+    entries = {f"sources/{name}": content for name, content in sources.items()}
+    with tempfile.TemporaryDirectory(prefix="hha_native_build_") as tmp:
+        src = Path(tmp) / "sources"
+        src.mkdir()
+        for name, content in sources.items():
+            (src / name).write_bytes(content)
+        for platform in chosen:
+            binary = binary_path(identifier, platform)
+            library = compile_for_platform([src / n for n in compiled], Path(tmp) / binary,
+                                           [src, fmi_headers_dir()], platform)  # fmt: skip
+            entries[binary] = library.read_bytes()
+    entries["modelDescription.xml"] = model_description
+    entries["documentation/README.md"] = (_PACKAGE_DIR / "README.md").read_bytes()
+    write_zip(entries, dest)
+    return dest
+
+
+def build_native_fmu(dest: Path, floor: bool = False,
+                     platforms: Sequence[str] | None = None) -> Path:  # fmt: skip
+    """Compile and package the native FMU at ``dest`` (must end in ``.fmu``) for
+    ``platforms`` (default :func:`default_platforms`); ``floor``: the floor FMU
+    ``HHA_native_floor`` instead (``fmu/c/hha_floor_step.c`` in place of the plant).
+    Raises ``fmu.compiler.CompilerNotFoundError`` (one line: what to install) without a
+    C compiler."""
     plant = [FLOOR_SOURCE] if floor else list(PLANT_C_SOURCES)
     sources = {name: (PLANT_C_DIR / name).read_bytes()
                for name in [*PLANT_C_SOURCES, *PLANT_C_HEADERS] if name not in (
                    PLANT_C_SOURCES if floor else ())}  # fmt: skip
     for name in [*([FLOOR_SOURCE] if floor else []), FMI_SOURCE, MODEL_HEADER.name]:
         sources[name] = (_NATIVE_DIR / name).read_bytes()
-    platform, binary = _binary_name(FLOOR_MODEL_IDENTIFIER if floor else NATIVE_MODEL_IDENTIFIER)
-    with tempfile.TemporaryDirectory(prefix="hha_native_build_") as tmp:
-        src = Path(tmp) / "sources"
-        src.mkdir()
-        for name, content in sources.items():
-            (src / name).write_bytes(content)
-        c_files = [src / n for n in [*plant, FMI_SOURCE]]
-        library = compile_shared(c_files, Path(tmp) / binary, [src, fmi_headers_dir()])
-        entries = {f"sources/{name}": content for name, content in sources.items()}
-        entries[f"binaries/{platform}/{binary}"] = library.read_bytes()
-        entries["modelDescription.xml"] = native_model_description(interface_guid(), floor)
-        entries["documentation/README.md"] = (_PACKAGE_DIR / "README.md").read_bytes()
-        write_zip(entries, dest)
-    return dest
+    identifier = FLOOR_MODEL_IDENTIFIER if floor else NATIVE_MODEL_IDENTIFIER
+    return package_native_fmu(dest, identifier, sources, [*plant, FMI_SOURCE],
+                              native_model_description(interface_guid(), floor), platforms)
+
+
+@dataclass(frozen=True)
+class NativeFmu:
+    """One native FMU this project builds."""
+
+    identifier: str
+    """Its model identifier (and file stem)."""
+    role: str
+    """``plant`` (inputs tau1..3 in N, outputs q1..3 in m, dq1..3 in m/s), ``floor`` (the
+    same interface on an empty plant) or ``controller`` (inputs q, dq; outputs tau)."""
+    build: Callable[..., Path]
+    """``build(dest, platforms=None)`` writes it at ``dest`` and returns the path."""
+
+
+#: Every native FMU, each built through :func:`package_native_fmu`.
+NATIVE_FMUS: tuple[NativeFmu, ...] = (
+    NativeFmu(NATIVE_MODEL_IDENTIFIER, "plant", build_native_fmu),
+    NativeFmu(FLOOR_MODEL_IDENTIFIER, "floor", partial(build_native_fmu, floor=True)),
+)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -4,8 +4,9 @@ the closed loop as an SSP archive.
 ``hha build-fmu`` writes the pythonfmu plant FMU ``build/HHA.fmu`` (model identifier
 ``HHA``, with the compiled plant step in its resources when a C compiler is found);
 ``hha build-fmu --native`` writes the native plant FMU ``build/HHA_native.fmu`` (model
-identifier ``HHA_native``, no Python needed to run it). Different identifiers and file
-names, so both can sit side by side and be loaded in one process.
+identifier ``HHA_native``, no Python needed to run it), with a binary for this host and
+for each platform a cross compiler is found for (``--platforms`` chooses). Different
+identifiers and file names, so both can sit side by side and be loaded in one process.
 """
 
 from __future__ import annotations
@@ -38,6 +39,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "-o", "--output", type=output_file, default=None, metavar="PATH",
         help="FMU file to write, must end in .fmu (default: build/<model identifier>.fmu "
         "in the project)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--platforms", type=platform_list, default=None, metavar="LIST",
+        help="with --native: the FMI platforms to carry binaries for, comma-separated "
+        "(linux64, win64, darwin64; each needs its compiler here: win64 the mingw-w64 "
+        "cross compiler). Default: this host's and every one whose cross compiler is found",
     )  # fmt: skip
     parser.set_defaults(func=_run_build_fmu)
 
@@ -74,15 +81,50 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     core.set_defaults(func=_run_build_core)
 
 
+def platform_list(text: str) -> tuple[str, ...]:
+    """``--platforms``: comma-separated FMI platform names of ``fmu.compiler.PLATFORMS``."""
+    from fmu.compiler import PLATFORMS
+
+    names = tuple(n.strip() for n in text.split(","))
+    for name in names:
+        if name not in PLATFORMS:
+            raise argparse.ArgumentTypeError(
+                f"unknown platform {name!r} (known: {', '.join(PLATFORMS)})")  # fmt: skip
+    return names
+
+
+def _native_platforms(args: argparse.Namespace) -> tuple[str, ...] | None:
+    """The platforms to build the native FMU for (``None``: the defaults, after one line
+    per platform left out for want of its cross compiler); ``ValueError`` or
+    ``CompilerNotFoundError`` for a ``--platforms`` that cannot be built here."""
+    from fmu import native
+
+    if args.platforms is not None:
+        return native.check_platforms(args.platforms)
+    for name, why in native.missing_platforms().items():
+        print(f"note: {name} left out: {why}")
+    return None
+
+
 def _run_build_fmu(args: argparse.Namespace) -> int:
     import time
     import warnings
+    from functools import partial
 
     from fmu import build, native
     from fmu.compiler import CompileError, CompilerNotFoundError
 
+    if args.platforms is not None and not args.native:
+        print("hha build-fmu: --platforms applies to --native only")
+        return 2
     if args.native:
-        default, builder = native.default_native_fmu_path(), native.build_native_fmu
+        try:
+            platforms = _native_platforms(args)
+        except CompilerNotFoundError as exc:
+            print(f"hha build-fmu: --platforms: {exc}")
+            return 2
+        default = native.default_native_fmu_path()
+        builder = partial(native.build_native_fmu, platforms=platforms)
     elif args.controller:
         default, builder = build.default_controller_fmu_path(), build.build_controller_fmu
     elif args.demo_plant:
@@ -109,6 +151,8 @@ def _run_build_fmu(args: argparse.Namespace) -> int:
     core = ""
     if builder is build.build_fmu:
         core = " (pure-Python plant)" if caught else " (with the compiled plant step)"
+    elif args.native:
+        core = f" ({', '.join(native.fmu_platforms(path))})"
     print(f"wrote {path}{core} ({size_kb:.0f} kB) in {time.perf_counter() - start:.1f} s")
     return 0
 

@@ -1,28 +1,29 @@
 /*
  * A minimal FMI 2.0 co-simulation master in C, with no knowledge of Python.
  *
- * Usage: fmi2_host FMU_DIR STOP_TIME STEP_SIZE TAU1 TAU2 TAU3 [--bad-inputs]
+ * Usage: fmi2_host FMU_DIR STOP_TIME STEP_SIZE TAU1 TAU2 TAU3 [--bad-inputs | --thrusts FILE]
  *
  * FMU_DIR is an extracted FMU with variables tau1..tau3 (inputs, N) and
  * q1..q3, dq1..dq3, D1..D3 (outputs). The master reads the value references and
- * the GUID from FMU_DIR/modelDescription.xml, dlopens
- * FMU_DIR/binaries/linux64/<modelIdentifier>.so, instantiates, initializes, steps
- * from 0 to STOP_TIME at t = n * STEP_SIZE with constant thrust (N), prints the
- * outputs as "RESULT name=value" lines (%.17g, exact for doubles), terminates and
- * frees. Log messages are printed as "LOG status=<s> category=<c>: <message>".
+ * the GUID from FMU_DIR/modelDescription.xml, loads the binary of its own platform
+ * (FMU_DIR/binaries/linux64/<modelIdentifier>.so, binaries/win64/<...>.dll: see
+ * fmi2_platform.h), instantiates, initializes, steps from 0 to STOP_TIME at
+ * t = n * STEP_SIZE with constant thrust (N), prints the outputs as "RESULT name=value"
+ * lines (%.17g, exact for doubles), terminates and frees. Log messages are printed as
+ * "LOG status=<s> category=<c>: <message>".
  * With --bad-inputs, before the run it first tries NaN and infinite thrust, a zero
  * and a negative step and a thrust that drives q1 out of its stroke, printing
  * "CASE name status=<s> lastSuccessfulTime=<t> unchanged=<0|1>" for each.
+ * With --thrusts FILE the thrust of step n is line n of FILE instead (three doubles as the
+ * 16 hex digits of their IEEE 754 bits, exact on every C runtime; TAU1..TAU3 unused), and
+ * before each step and after the last one it prints "ROW t q1 q2 q3 dq1 dq2 dq3" (%.17g).
  * Exit code 0 only if every call behaved as an FMI master expects.
  */
-#define _XOPEN_SOURCE 700
-#include <dlfcn.h>
-#include <limits.h>
+#include "fmi2_platform.h"
+
 #include <math.h>
 #include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
+#include <stdint.h>
 
 /* ---- FMI 2.0 types (fmi2TypesPlatform.h / fmi2FunctionTypes.h) ---- */
 typedef void *fmi2Component;
@@ -126,26 +127,48 @@ static int value_reference(const char *xml, const char *variable, fmi2ValueRefer
 }
 
 static void *symbol(void *library, const char *name) {
-    void *f = dlsym(library, name);
+    void *f = library_symbol(library, name);
     if (!f) fprintf(stderr, "missing FMI function %s\n", name);
     return f;
+}
+
+/* Read the next line of `file`: three doubles as hex bit patterns; 0 at the end. */
+static int read_thrust(FILE *file, double tau[3]) {
+    for (int i = 0; i < 3; i++) {
+        unsigned long long bits;
+        if (fscanf(file, "%llx", &bits) != 1) return 0;
+        uint64_t word = (uint64_t)bits;
+        memcpy(&tau[i], &word, sizeof tau[i]);
+    }
+    return 1;
+}
+
+static void print_row(double t, const double out[9]) {
+    printf("ROW %.17g", t);
+    for (int i = 0; i < 6; i++) printf(" %.17g", out[i]);
+    printf("\n");
 }
 
 static const char *OUTPUT_NAMES[9] = {"q1", "q2", "q3", "dq1", "dq2", "dq3", "D1", "D2", "D3"};
 
 int main(int argc, char **argv) {
     if (argc < 7) {
-        fprintf(stderr, "usage: %s FMU_DIR STOP_TIME STEP_SIZE TAU1 TAU2 TAU3 [--bad-inputs]\n",
-                argv[0]);
+        fprintf(stderr, "usage: %s FMU_DIR STOP_TIME STEP_SIZE TAU1 TAU2 TAU3 "
+                "[--bad-inputs | --thrusts FILE]\n", argv[0]);
         return 2;
     }
     const char *fmu_dir = argv[1];
     const double stop_time = atof(argv[2]), step = atof(argv[3]);
     double tau[3] = {atof(argv[4]), atof(argv[5]), atof(argv[6])};
     const int bad_inputs = argc > 7 && strcmp(argv[7], "--bad-inputs") == 0;
+    FILE *thrusts = NULL;
+    if (argc > 8 && strcmp(argv[7], "--thrusts") == 0 && !(thrusts = fopen(argv[8], "r"))) {
+        perror(argv[8]);
+        return 2;
+    }
 
     char path[PATH_MAX + 256], dir[PATH_MAX];
-    if (!realpath(fmu_dir, dir)) {
+    if (!absolute_path(fmu_dir, dir)) {
         perror(fmu_dir);
         return 2;
     }
@@ -170,10 +193,10 @@ int main(int argc, char **argv) {
         if (!value_reference(xml, OUTPUT_NAMES[i], &vr_out[i])) return 2;
     free(xml);
 
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, identifier);
-    void *library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    snprintf(path, sizeof path, "%s/binaries/" FMI2_PLATFORM "/%s" FMI2_SUFFIX, dir, identifier);
+    void *library = library_open(path);
     if (!library) {
-        fprintf(stderr, "dlopen failed: %s\n", dlerror());
+        fprintf(stderr, "cannot load %s: %s\n", path, library_error());
         return 3;
     }
     if (!(fmi.instantiate = (fmi2InstantiateTYPE)symbol(library, "fmi2Instantiate")) ||
@@ -190,14 +213,8 @@ int main(int argc, char **argv) {
         !(fmi.getRealStatus = (fmi2GetRealStatusTYPE)symbol(library, "fmi2GetRealStatus")))
         return 3;
 
-    char resources[PATH_MAX + 16] = "file://";
-    size_t n = strlen(resources);
-    for (const char *c = dir; *c && n + 4 < sizeof resources; c++) {
-        if (*c == ' ') n += (size_t)snprintf(resources + n, 4, "%%20");
-        else resources[n++] = *c;
-    }
-    resources[n] = '\0';
-    strncat(resources, "/resources", sizeof resources - strlen(resources) - 1);
+    char resources[3 * PATH_MAX + 32];
+    resources_uri(dir, resources, sizeof resources);
 
     fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
     fmi2Component c = fmi.instantiate("c_host", fmi2CoSimulation, guid, resources, &callbacks, 0, 1);
@@ -231,6 +248,15 @@ int main(int argc, char **argv) {
     }
     long steps = lround(stop_time / step);
     for (long k = 0; k < steps && !failed; k++) {
+        if (thrusts) {
+            failed |= fmi.getReal(c, vr_out, 9, after) != fmi2OK;
+            print_row((double)k * step, after);
+            if (!read_thrust(thrusts, tau)) {
+                fprintf(stderr, "%s has no thrust for step %ld\n", argv[8], k);
+                failed = 1;
+                break;
+            }
+        }
         failed |= fmi.setReal(c, vr_tau, 3, tau) != fmi2OK;
         fmi2Status status = fmi.doStep(c, (double)k * step, step, 1);
         if (status != fmi2OK) {
@@ -239,10 +265,14 @@ int main(int argc, char **argv) {
         }
     }
     failed |= fmi.getReal(c, vr_out, 9, after) != fmi2OK;
+    if (thrusts) {
+        print_row((double)steps * step, after);
+        fclose(thrusts);
+    }
     printf("RESULT time=%.17g\n", (double)steps * step);
     for (int i = 0; i < 9; i++) printf("RESULT %s=%.17g\n", OUTPUT_NAMES[i], after[i]);
     failed |= fmi.terminate(c) != fmi2OK;
     fmi.freeInstance(c);
-    dlclose(library);
+    library_close(library);
     return failed ? 1 : 0;
 }

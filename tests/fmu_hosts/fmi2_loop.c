@@ -12,15 +12,13 @@
  * "ROW t q1 q2 q3 tau1 tau2 tau3 lambda1 lambda2 lambda3" (%.17g, exact for doubles); the
  * last point's row comes from a controller step only. Log messages are printed as
  * "LOG <instance> status=<s>: <message>". Exit code 0 only if every call returned fmi2OK.
+ * Each FMU's binary is the one for the master's own platform (binaries/linux64/<id>.so,
+ * binaries/win64/<id>.dll: see fmi2_platform.h).
  */
-#define _XOPEN_SOURCE 700
-#include <dlfcn.h>
-#include <limits.h>
+#include "fmi2_platform.h"
+
 #include <math.h>
 #include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
 
 /* ---- FMI 2.0 types (fmi2TypesPlatform.h / fmi2FunctionTypes.h) ---- */
 typedef void *fmi2Component;
@@ -125,7 +123,7 @@ static int references(const Fmu *fmu, const char *prefix, int count, fmi2ValueRe
 }
 
 static void *symbol(void *library, const char *name, int *missing) {
-    void *f = dlsym(library, name);
+    void *f = library_symbol(library, name);
     if (!f) {
         fprintf(stderr, "missing FMI function %s\n", name);
         *missing = 1;
@@ -136,16 +134,16 @@ static void *symbol(void *library, const char *name, int *missing) {
 /* Load the FMU extracted in `fmu_dir` and instantiate it as `name`; 0 on failure. */
 static int load(Fmu *fmu, const char *fmu_dir, const char *name, fmi2CallbackFunctions *cb) {
     char path[PATH_MAX + 256], dir[PATH_MAX], guid[128], identifier[128];
-    if (!realpath(fmu_dir, dir)) return 0;
+    if (!absolute_path(fmu_dir, dir)) return 0;
     snprintf(path, sizeof path, "%s/modelDescription.xml", dir);
     if (!(fmu->xml = read_file(path))) return 0;
     if (!attribute(strstr(fmu->xml, "<fmiModelDescription"), "guid", guid, sizeof guid) ||
         !attribute(strstr(fmu->xml, "<CoSimulation"), "modelIdentifier", identifier,
                    sizeof identifier))
         return 0;
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, identifier);
-    if (!(fmu->library = dlopen(path, RTLD_NOW | RTLD_LOCAL))) {
-        fprintf(stderr, "dlopen failed: %s\n", dlerror());
+    snprintf(path, sizeof path, "%s/binaries/" FMI2_PLATFORM "/%s" FMI2_SUFFIX, dir, identifier);
+    if (!(fmu->library = library_open(path))) {
+        fprintf(stderr, "cannot load %s: %s\n", path, library_error());
         return 0;
     }
     int missing = 0;
@@ -162,9 +160,8 @@ static int load(Fmu *fmu, const char *fmu_dir, const char *name, fmi2CallbackFun
     fmu->setReal = (fmi2GetSetRealTYPE)symbol(lib, "fmi2SetReal", &missing);
     fmu->doStep = (fmi2DoStepTYPE)symbol(lib, "fmi2DoStep", &missing);
     if (missing) return 0;
-    char resources[PATH_MAX + 16] = "file://";
-    strncat(resources, dir, sizeof resources - strlen(resources) - 12);
-    strcat(resources, "/resources");
+    char resources[3 * PATH_MAX + 32];
+    resources_uri(dir, resources, sizeof resources);
     fmu->instance = fmu->instantiate(name, fmi2CoSimulation, guid, resources, cb, 0, 1);
     return fmu->instance != NULL;
 }
@@ -215,6 +212,8 @@ int main(int argc, char **argv) {
     failed |= plant.terminate(plant.instance) != fmi2OK;
     ctrl.freeInstance(ctrl.instance);
     plant.freeInstance(plant.instance);
+    library_close(ctrl.library);
+    library_close(plant.library);
     free(ctrl.xml);
     free(plant.xml);
     return failed ? 1 : 0;
