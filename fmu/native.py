@@ -314,8 +314,9 @@ def build_native_fmu(dest: Path, floor: bool = False,
     for name in [*([FLOOR_SOURCE] if floor else []), FMI_SOURCE, MODEL_HEADER.name]:
         sources[name] = (_NATIVE_DIR / name).read_bytes()
     identifier = FLOOR_MODEL_IDENTIFIER if floor else NATIVE_MODEL_IDENTIFIER
-    return package_native_fmu(dest, identifier, sources, [*plant, FMI_SOURCE],
-                              native_model_description(interface_guid(), floor), platforms)
+    description = native_model_description(interface_guid(), floor)
+    return package_native_fmu(dest, identifier, sources, [*plant, FMI_SOURCE], description,
+                              platforms)  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -106,31 +106,41 @@ def _native_platforms(args: argparse.Namespace) -> tuple[str, ...] | None:
     return None
 
 
+def _fmu_builder(args: argparse.Namespace):
+    """``(default path, builder(dest))`` of the FMU ``args`` ask for; ``ValueError`` or
+    ``CompilerNotFoundError`` for ``--platforms`` that cannot be built here."""
+    from functools import partial
+
+    from fmu import build, native
+
+    if args.platforms is not None and not args.native:
+        raise ValueError("--platforms applies to --native only")
+    if args.native:
+        platforms = _native_platforms(args)
+        return native.default_native_fmu_path(), partial(native.build_native_fmu,
+                                                         platforms=platforms)  # fmt: skip
+    if args.controller:
+        return build.default_controller_fmu_path(), build.build_controller_fmu
+    if args.demo_plant:
+        return build.default_demo_plant_fmu_path(), build.build_demo_plant_fmu
+    return build.default_fmu_path(), build.build_fmu
+
+
 def _run_build_fmu(args: argparse.Namespace) -> int:
     import time
     import warnings
-    from functools import partial
 
     from fmu import build, native
     from fmu.compiler import CompileError, CompilerNotFoundError
 
-    if args.platforms is not None and not args.native:
-        print("hha build-fmu: --platforms applies to --native only")
+    try:
+        default, builder = _fmu_builder(args)
+    except ValueError as exc:
+        print(f"hha build-fmu: {exc}")
         return 2
-    if args.native:
-        try:
-            platforms = _native_platforms(args)
-        except CompilerNotFoundError as exc:
-            print(f"hha build-fmu: --platforms: {exc}")
-            return 2
-        default = native.default_native_fmu_path()
-        builder = partial(native.build_native_fmu, platforms=platforms)
-    elif args.controller:
-        default, builder = build.default_controller_fmu_path(), build.build_controller_fmu
-    elif args.demo_plant:
-        default, builder = build.default_demo_plant_fmu_path(), build.build_demo_plant_fmu
-    else:
-        default, builder = build.default_fmu_path(), build.build_fmu
+    except CompilerNotFoundError as exc:
+        print(f"hha build-fmu: --platforms: {exc}")
+        return 2
     dest = default if args.output is None else args.output
     if dest.suffix != ".fmu":
         print(f"hha build-fmu: -o/--output must end in .fmu, got {str(dest)!r}")
