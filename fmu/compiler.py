@@ -59,7 +59,7 @@ PLATFORMS: dict[str, Platform] = {
          "-Wl,--disable-auto-image-base"), (),
         cross=("x86_64-w64-mingw32-gcc", "x86_64-w64-mingw32-gcc-win32"),
         install="install mingw-w64 (Debian/Ubuntu: sudo apt-get install "
-        "gcc-mingw-w64-x86-64-win32; Fedora: sudo dnf install mingw64-gcc)",
+        "gcc-mingw-w64-x86-64; Fedora: sudo dnf install mingw64-gcc)",
     ),
 }  # fmt: skip
 

@@ -240,6 +240,36 @@ def test_messages_and_refused_steps_are_the_same_under_wine(built, hosts, wine) 
     assert win.stdout == linux.stdout
 
 
+#: (controller, plant) pairs of native FMUs for the closed loop under Wine.
+LOOPS = [(c, p) for c in NATIVE_FMUS if c.role == "controller" for p in NATIVE_FMUS
+         if p.role == "plant"]  # fmt: skip
+
+
+@pytest.mark.parametrize(("controller", "plant"), LOOPS,
+                         ids=[f"{c.identifier}-{p.identifier}" for c, p in LOOPS])  # fmt: skip
+def test_closed_loop_of_native_fmus_under_wine(controller: NativeFmu, plant: NativeFmu, built,
+                                               tmp_path: Path, wine) -> None:  # fmt: skip
+    """The closed-loop C master (fmi2_loop.c) on each platform couples a native controller
+    FMU with a native plant FMU over the paper's 4 s at 1 ms: every call returns fmi2OK
+    under Wine and q stays within Q_BOUND of the linux64 loop's."""
+    exe = {"linux64": tmp_path / "fmi2_loop", "win64": tmp_path / "fmi2_loop.exe"}
+    for platform, compiler, extra in (("linux64", "gcc", ("-ldl", "-lm")),
+                                      ("win64", CROSS, ("-static-libgcc",))):  # fmt: skip
+        subprocess.run([_need(compiler), *HOST_FLAGS, "-o", str(exe[platform]),
+                        str(HOSTS / "fmi2_loop.c"), *extra], check=True, timeout=120)  # fmt: skip
+    dirs = [built[f.identifier][1] for f in (controller, plant)]
+    linux = subprocess.run(["env", "-i", str(exe["linux64"]), *map(str, dirs), "4.0", "0.001"],
+                           capture_output=True, text=True, timeout=300)  # fmt: skip
+    win = wine([str(exe["win64"]), *map(_windows_path, dirs), "4.0", "0.001"])
+    assert linux.returncode == 0 and win.returncode == 0, win.stdout[-2000:] + win.stderr
+    a, b = _rows(linux.stdout), _rows(win.stdout)
+    assert a.shape == b.shape == (4001, 10)
+    difference = np.abs(a - b)[:, 1:4].max()
+    print(f"{controller.identifier} + {plant.identifier}: max |q_win64 - q_linux64| = "
+          f"{difference:.3g} m")
+    assert difference < Q_BOUND
+
+
 def test_loop_host_compiles_warning_free_for_win64(tmp_path: Path) -> None:
     """The closed-loop C master builds for win64 too (it runs a native controller FMU with
     a native plant FMU; on linux64 test_controller_fmu.py runs it)."""
@@ -250,3 +280,38 @@ def test_loop_host_compiles_warning_free_for_win64(tmp_path: Path) -> None:
     imported = {n.lower() for n in re.findall(r"DLL Name: (\S+)",
                                               _objdump(tmp_path / "fmi2_loop.exe"))}  # fmt: skip
     assert imported <= SYSTEM_DLLS
+
+
+def test_build_fmu_platforms(tmp_path: Path, monkeypatch, capsys) -> None:
+    """``hha build-fmu --native``: win64 is added when the cross compiler is found and left
+    out with one line when not; ``--platforms`` refuses unknown and unavailable platforms
+    in one line (exit 2), and applies to --native only."""
+    import dataclasses
+
+    from fmu import compiler
+    from fmu.native import default_platforms, fmu_platforms
+    from hha_cli import main
+
+    _need(CROSS)
+    assert default_platforms() == PLATFORMS
+    with pytest.raises(SystemExit) as exited:
+        main(["build-fmu", "--native", "--platforms", "linux64,mac", "-o", str(tmp_path / "x")])
+    assert exited.value.code == 2
+    assert "argument --platforms: unknown platform 'mac' (known: linux64, darwin64, win64)" in (
+        capsys.readouterr().err)  # fmt: skip
+    assert main(["build-fmu", "--platforms", "win64"]) == 2
+    assert capsys.readouterr().out == "hha build-fmu: --platforms applies to --native only\n"
+    no_cross = dataclasses.replace(compiler.PLATFORMS["win64"], cross=("no-such-mingw-gcc",))
+    monkeypatch.setitem(compiler.PLATFORMS, "win64", no_cross)
+    assert main(["build-fmu", "--native", "--platforms", "win64", "-o",
+                 str(tmp_path / "w.fmu")]) == 2  # fmt: skip
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 1 and out[0].startswith("hha build-fmu: --platforms: no cross compiler "
+                                               "for win64 found (looked for no-such-mingw-gcc)")
+    assert not (tmp_path / "w.fmu").exists()
+    assert main(["build-fmu", "--native", "-o", str(tmp_path / "n.fmu")]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("note: win64 left out: no cross compiler for win64 found")
+    assert "apt-get install gcc-mingw-w64-x86-64" in out[0]
+    assert out[-1].startswith(f"wrote {tmp_path / 'n.fmu'} (linux64) (")
+    assert fmu_platforms(tmp_path / "n.fmu") == ("linux64",)
