@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Create or refresh the project's virtual environment in .venv.
 #   scripts/setup.sh           runtime dependencies (enough for the dashboard and the CLI)
-#   scripts/setup.sh --test    plus the test extra and Debian's chromium for the browser tests
+#   scripts/setup.sh --test    plus the test extra, Debian's chromium for the browser tests,
+#                              and the mingw-w64 cross compiler and Wine for the native FMUs'
+#                              win64 binaries (built beside linux64, run under Wine)
 # Both install Debian's gcc if no C compiler is there: it compiles the plant's C step (the
 # native FMU, and the compiled core inside the pythonfmu FMU; without it that FMU runs
 # the pure-Python plant and the native FMU cannot be built) and the controllers' C cores
@@ -43,15 +45,28 @@ fi
 if [ "$want_test" = 1 ] && [ ! -x /usr/bin/chromium ]; then
     debian_packages+=(chromium)
 fi
-if [ "${#debian_packages[@]}" -gt 0 ]; then
+# The win64 toolchain, without recommends (Wine's fonts, 32-bit Wine, Mono, Gecko): the
+# compiler's win32-threads variant and the 64-bit Wine loader are all the tests need.
+windows_packages=()
+if [ "$want_test" = 1 ]; then
+    command -v x86_64-w64-mingw32-gcc >/dev/null || windows_packages+=(gcc-mingw-w64-x86-64-win32)
+    command -v wine >/dev/null || windows_packages+=(wine64 wine)
+fi
+if [ "${#debian_packages[@]}" -gt 0 ] || [ "${#windows_packages[@]}" -gt 0 ]; then
     if command -v apt-get >/dev/null; then
-        echo "[setup] installing Debian's ${debian_packages[*]}"
+        echo "[setup] installing Debian's ${debian_packages[*]} ${windows_packages[*]}"
         sudo_cmd=""
         [ "$(id -u)" != 0 ] && sudo_cmd="sudo"
         $sudo_cmd apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq "${debian_packages[@]}" >/dev/null
+        install=($sudo_cmd env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq)
+        if [ "${#debian_packages[@]}" -gt 0 ]; then
+            "${install[@]}" "${debian_packages[@]}" >/dev/null
+        fi
+        if [ "${#windows_packages[@]}" -gt 0 ]; then
+            "${install[@]}" --no-install-recommends "${windows_packages[@]}" >/dev/null
+        fi
     else
-        echo "[setup] warning: not Debian; install ${debian_packages[*]} yourself" >&2
+        echo "[setup] warning: not Debian; install ${debian_packages[*]} ${windows_packages[*]} yourself" >&2
     fi
 fi
 
