@@ -55,7 +55,7 @@ PLATFORMS: dict[str, Platform] = {
     "darwin64": Platform("darwin64", ".dylib", ("-fPIC",), ("-lm",)),
     "win64": Platform(
         "win64", ".dll",
-        ("-D__USE_MINGW_ANSI_STDIO=1", "-static-libgcc", "-Wl,--no-insert-timestamp",
+        ("-D__USE_MINGW_ANSI_STDIO=1", "-static-libgcc", "-s", "-Wl,--no-insert-timestamp",
          "-Wl,--disable-auto-image-base"), (),
         cross=("x86_64-w64-mingw32-gcc", "x86_64-w64-mingw32-gcc-win32"),
         install="install mingw-w64 (Debian/Ubuntu: sudo apt-get install "

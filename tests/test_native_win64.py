@@ -8,9 +8,9 @@ The paper scenario reaches the plant FMUs as the thrust each controller applied 
 linux64 closed loop (``run_cosimulation`` through ``HHA_native``), replayed step by step
 by the C host on both platforms. On linux64 the replay gives the closed loop's q bit for
 bit. The win64 binary's q differs from the linux64 one's by as much as the linux64 binary's
-own q moves when every thrust is raised by one unit in the last place: the two C
-runtimes' sin, cos, acos, atan2 and pow differ in the last bit for a fraction of their
-arguments (Wine's msvcrt against glibc), and the open-loop replay of a sliding-mode
+own q moves when every thrust is raised by one unit in the last place: the math functions
+(mingw-w64's sin, cos, atan2, pow linked into the DLL and msvcrt's acos, against glibc's)
+differ in the last bit for some arguments, and the open-loop replay of a sliding-mode
 thrust through the stick-slip friction amplifies any last-bit difference the same way.
 The test holds the win64 difference to at most 3 times that one-ulp spread (measured
 0.85 to 1.44 times) and below 0.2 mm.
