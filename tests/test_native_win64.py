@@ -125,7 +125,7 @@ def _windows_path(path: Path) -> str:
 def paper_thrusts(native_fmu_path: Path, tmp_path_factory: pytest.TempPathFactory):
     """Per controller: (thrust file, q of the linux64 closed loop, shape (steps + 1, 3))."""
     from hha_ctrl.controllers import make_controller
-    from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
+    from hha_experiments.cosim import CosimConfig, run_cosimulation
 
     out_dir = tmp_path_factory.mktemp("paper_thrusts")
     out = {}

@@ -18,35 +18,7 @@ from hha_cli.args import fmu_argument, output_file
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the FMU subcommands to the ``hha`` parser."""
-    parser = subparsers.add_parser(
-        "build-fmu",
-        help="build an FMU (FMI 2.0 co-simulation): the plant HHA (default), the native "
-        "plant HHA_native, the controller HHAController or the demo plant MassDamper3",
-        description="Build HHA.fmu from fmu/hha_slave.py and hha_plant with pythonfmu, with "
-        "the compiled plant step in its resources if a C compiler is found (always "
-        "rebuilds; commands that need the FMU build it only when it is stale). --native "
-        "builds HHA_native.fmu: the plant and the FMI functions in C, no Python needed. "
-        "--controller builds the controller FMU, --demo-plant the mass-damper demo plant.",
-    )
-    which = parser.add_mutually_exclusive_group()
-    which.add_argument("--native", action="store_true",
-                       help="build the native plant FMU HHA_native.fmu (needs gcc)")  # fmt: skip
-    which.add_argument("--controller", action="store_true",
-                       help="build HHAController.fmu (SMC, SMC-ESO, FSMC-ESO)")  # fmt: skip
-    which.add_argument("--demo-plant", action="store_true",
-                       help="build MassDamper3.fmu (3 mass-damper joints with a load)")  # fmt: skip
-    parser.add_argument(
-        "-o", "--output", type=output_file, default=None, metavar="PATH",
-        help="FMU file to write, must end in .fmu (default: build/<model identifier>.fmu "
-        "in the project)",
-    )  # fmt: skip
-    parser.add_argument(
-        "--platforms", type=platform_list, default=None, metavar="LIST",
-        help="with --native: the FMI platforms to carry binaries for, comma-separated "
-        "(linux64, win64, darwin64; each needs its compiler here: win64 the mingw-w64 "
-        "cross compiler). Default: this host's and every one whose cross compiler is found",
-    )  # fmt: skip
-    parser.set_defaults(func=_run_build_fmu)
+    _register_build_fmu(subparsers)
 
     ssp = subparsers.add_parser(
         "build-ssp",
@@ -79,6 +51,39 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     core.add_argument("--force", action="store_true", help="rebuild even if up to date")
     core.set_defaults(func=_run_build_core)
+
+
+def _register_build_fmu(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``hha build-fmu``."""
+    parser = subparsers.add_parser(
+        "build-fmu",
+        help="build an FMU (FMI 2.0 co-simulation): the plant HHA (default), the native "
+        "plant HHA_native, the controller HHAController or the demo plant MassDamper3",
+        description="Build HHA.fmu from fmu/hha_slave.py and hha_plant with pythonfmu, with "
+        "the compiled plant step in its resources if a C compiler is found (always "
+        "rebuilds; commands that need the FMU build it only when it is stale). --native "
+        "builds HHA_native.fmu: the plant and the FMI functions in C, no Python needed. "
+        "--controller builds the controller FMU, --demo-plant the mass-damper demo plant.",
+    )
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--native", action="store_true",
+                       help="build the native plant FMU HHA_native.fmu (needs gcc)")  # fmt: skip
+    which.add_argument("--controller", action="store_true",
+                       help="build HHAController.fmu (SMC, SMC-ESO, FSMC-ESO)")  # fmt: skip
+    which.add_argument("--demo-plant", action="store_true",
+                       help="build MassDamper3.fmu (3 mass-damper joints with a load)")  # fmt: skip
+    parser.add_argument(
+        "-o", "--output", type=output_file, default=None, metavar="PATH",
+        help="FMU file to write, must end in .fmu (default: build/<model identifier>.fmu "
+        "in the project)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--platforms", type=platform_list, default=None, metavar="LIST",
+        help="with --native: the FMI platforms to carry binaries for, comma-separated "
+        "(linux64, win64, darwin64; each needs its compiler here: win64 the mingw-w64 "
+        "cross compiler). Default: this host's and every one whose cross compiler is found",
+    )  # fmt: skip
+    parser.set_defaults(func=_run_build_fmu)
 
 
 def platform_list(text: str) -> tuple[str, ...]:
