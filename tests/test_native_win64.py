@@ -60,13 +60,21 @@ def _need(tool: str) -> str:
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, Path]]:
-    """Every native FMU built for linux64 and win64: identifier -> (FMU file, extracted)."""
+def built(tmp_path_factory: pytest.TempPathFactory, native_fmu_path: Path,
+          ) -> dict[str, tuple[Path, Path]]:  # fmt: skip
+    """Every native FMU built for linux64 and win64: identifier -> (FMU file, extracted).
+    HHA_native is the session's build (default platforms: both, with the cross compiler)."""
+    from fmu.native import fmu_platforms
+
     _need(CROSS)
     root = tmp_path_factory.mktemp("native_win64")
     out = {}
     for fmu in NATIVE_FMUS:
-        path = fmu.build(root / f"{fmu.identifier}.fmu", platforms=PLATFORMS)
+        if fmu.identifier == NATIVE_MODEL_IDENTIFIER and fmu_platforms(native_fmu_path) == (
+                PLATFORMS):  # fmt: skip
+            path = native_fmu_path
+        else:
+            path = fmu.build(root / f"{fmu.identifier}.fmu", platforms=PLATFORMS)
         with zipfile.ZipFile(path) as zf:
             zf.extractall(root / fmu.identifier)
         out[fmu.identifier] = (path, root / fmu.identifier)
@@ -315,3 +323,20 @@ def test_build_fmu_platforms(tmp_path: Path, monkeypatch, capsys) -> None:
     assert "apt-get install gcc-mingw-w64-x86-64" in out[0]
     assert out[-1].startswith(f"wrote {tmp_path / 'n.fmu'} (linux64) (")
     assert fmu_platforms(tmp_path / "n.fmu") == ("linux64",)
+
+
+def test_ensure_native_fmu_rebuilds_one_without_a_platform(tmp_path: Path, monkeypatch) -> None:
+    """A native FMU newer than its sources but built before the cross compiler was
+    installed (no binaries/win64/) is rebuilt; one with both platforms is kept."""
+    from fmu import native
+
+    _need(CROSS)
+    calls = []
+    monkeypatch.setattr(native, "build_native_fmu", lambda path: calls.append(path) or path)
+    path = tmp_path / "HHA_native.fmu"
+    for platforms in (("linux64",), PLATFORMS):
+        with zipfile.ZipFile(path, "w") as zf:
+            for platform in platforms:
+                zf.writestr(native.binary_path("HHA_native", platform), b"")
+        assert native.ensure_native_fmu(path) == path
+    assert calls == [path]
