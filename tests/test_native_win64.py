@@ -340,3 +340,20 @@ def test_ensure_native_fmu_rebuilds_one_without_a_platform(tmp_path: Path, monke
                 zf.writestr(native.binary_path("HHA_native", platform), b"")
         assert native.ensure_native_fmu(path) == path
     assert calls == [path]
+
+
+@pytest.mark.parametrize("fmu", NATIVE_FMUS, ids=_ids(NATIVE_FMUS))
+def test_sources_compile_pedantic_for_win64(fmu: NativeFmu, built, tmp_path: Path) -> None:
+    """Each FMU's sources/ as the win64 build sees them: C99 under -pedantic -Wall -Wextra
+    -Werror (tests/test_plant_generated.py does the same with the host's gcc)."""
+    from fmu.compiler import PLATFORMS
+    from fmu.native import fmi_headers_dir
+
+    sources = built[fmu.identifier][1] / "sources"
+    defines = [f for f in PLATFORMS["win64"].flags if f.startswith("-D")]
+    for source in sorted(sources.glob("*.c")):
+        command = [_need(CROSS), "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2",
+                   *defines, "-c", f"-I{sources}", f"-I{fmi_headers_dir()}", "-o",
+                   str(tmp_path / "x.o"), str(source)]  # fmt: skip
+        run = subprocess.run(command, capture_output=True, text=True, timeout=120)
+        assert run.returncode == 0, run.stderr
