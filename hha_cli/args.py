@@ -148,3 +148,17 @@ def fmu_argument(text: str) -> str:
             f"no FMU file at {text!r} (give a .fmu file or one of {', '.join(FMU_CHOICES)})"
         )
     return text
+
+
+def platform_list(text: str) -> tuple[str, ...]:
+    """``argparse`` type of ``--platforms``: comma-separated FMI platform names of
+    ``fmu.compiler.PLATFORMS`` (refused while parsing, with a one-line reason; whether
+    each has a compiler here is checked by the command)."""
+    from fmu.compiler import PLATFORMS
+
+    names = tuple(n.strip() for n in text.split(","))
+    for name in names:
+        if name not in PLATFORMS:
+            raise argparse.ArgumentTypeError(
+                f"unknown platform {name!r} (known: {', '.join(PLATFORMS)})")  # fmt: skip
+    return names

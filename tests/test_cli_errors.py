@@ -50,6 +50,8 @@ def _bad_values(action: argparse.Action, tmp: Path) -> list[str]:
         return ["", unwritable]
     if action.type is cli_args.nonempty:
         return ["", "   "]
+    if action.type is cli_args.platform_list:
+        return ["", "win32", "linux64,,win64"]
     raise AssertionError(f"option {action.option_strings or action.dest} has an unchecked type")
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import argparse
 
-from hha_cli.args import fmu_argument, output_file
+from hha_cli.args import fmu_argument, output_file, platform_list
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -84,18 +84,6 @@ def _register_build_fmu(subparsers: argparse._SubParsersAction) -> None:
         "cross compiler). Default: this host's and every one whose cross compiler is found",
     )  # fmt: skip
     parser.set_defaults(func=_run_build_fmu)
-
-
-def platform_list(text: str) -> tuple[str, ...]:
-    """``--platforms``: comma-separated FMI platform names of ``fmu.compiler.PLATFORMS``."""
-    from fmu.compiler import PLATFORMS
-
-    names = tuple(n.strip() for n in text.split(","))
-    for name in names:
-        if name not in PLATFORMS:
-            raise argparse.ArgumentTypeError(
-                f"unknown platform {name!r} (known: {', '.join(PLATFORMS)})")  # fmt: skip
-    return names
 
 
 def _native_platforms(args: argparse.Namespace) -> tuple[str, ...] | None:
