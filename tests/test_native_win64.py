@@ -248,6 +248,8 @@ def test_messages_and_refused_steps_are_the_same_under_wine(built, hosts, wine) 
     assert win.stdout == linux.stdout
 
 
+#: win64 q against linux64 q in the closed loop of two native FMUs, m.
+LOOP_Q_BOUND = 1e-12
 #: (controller, plant) pairs of native FMUs for the closed loop under Wine.
 LOOPS = [(c, p) for c in NATIVE_FMUS if c.role == "controller" for p in NATIVE_FMUS
          if p.role == "plant"]  # fmt: skip
@@ -258,8 +260,10 @@ LOOPS = [(c, p) for c in NATIVE_FMUS if c.role == "controller" for p in NATIVE_F
 def test_closed_loop_of_native_fmus_under_wine(controller: NativeFmu, plant: NativeFmu, built,
                                                tmp_path: Path, wine) -> None:  # fmt: skip
     """The closed-loop C master (fmi2_loop.c) on each platform couples a native controller
-    FMU with a native plant FMU over the paper's 4 s at 1 ms: every call returns fmi2OK
-    under Wine and q stays within Q_BOUND of the linux64 loop's."""
+    FMU (its default controller) with a native plant FMU over the paper's 4 s at 1 ms:
+    every call returns fmi2OK under Wine and q stays within LOOP_Q_BOUND of the linux64
+    loop's. Closed, the loop pulls the arm back onto the trajectory, so last-bit
+    differences of the math functions stay last-bit (unlike the open-loop replay)."""
     exe = {"linux64": tmp_path / "fmi2_loop", "win64": tmp_path / "fmi2_loop.exe"}
     for platform, compiler, extra in (("linux64", "gcc", ("-ldl", "-lm")),
                                       ("win64", CROSS, ("-static-libgcc",))):  # fmt: skip
@@ -275,7 +279,7 @@ def test_closed_loop_of_native_fmus_under_wine(controller: NativeFmu, plant: Nat
     difference = np.abs(a - b)[:, 1:4].max()
     print(f"{controller.identifier} + {plant.identifier}: max |q_win64 - q_linux64| = "
           f"{difference:.3g} m")
-    assert difference < Q_BOUND
+    assert difference < LOOP_Q_BOUND
 
 
 def test_loop_host_compiles_warning_free_for_win64(tmp_path: Path) -> None:
