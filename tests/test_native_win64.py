@@ -201,11 +201,11 @@ def test_win64_dll_imports_only_system_dlls(fmu: NativeFmu, built) -> None:
     text = _objdump(fmu_dir / "binaries" / "win64" / f"{fmu.identifier}.dll")
     imported = {name.lower() for name in re.findall(r"DLL Name: (\S+)", text)}
     assert imported and imported <= SYSTEM_DLLS, imported
-    exported = set(re.findall(r"\]\s+(fmi2\w+)", text))
+    exported = set(re.findall(r"\]\s+(fmi2[A-Z]\w+)", text))
     nm = subprocess.run([_need("nm"), "-D", "--defined-only", str(fmu_dir / "binaries" /
                          "linux64" / f"{fmu.identifier}.so")], capture_output=True,
                         text=True, check=True, timeout=60)  # fmt: skip
-    assert exported == set(re.findall(r" T (fmi2\w+)", nm.stdout))
+    assert exported == set(re.findall(r" T (fmi2[A-Z]\w+)", nm.stdout))
     assert len(exported) == 34  # every FMI 2.0 co-simulation and common function
 
 
