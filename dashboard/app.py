@@ -19,8 +19,13 @@ simulation; a tab that closes leaves nothing behind (no per-client state is kept
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
+import dataclasses
+import functools
+import html
 import math
 import multiprocessing
+import shlex
 import tempfile
 import threading
 import time
@@ -30,18 +35,21 @@ from pathlib import Path
 import numpy as np
 import viser
 
+from dashboard.controls import Note, NumberControl, Range
 from dashboard.observer_report import analysis_markdown
 from dashboard.plots import PlotConfig, TracePanel, sampled, window_metrics
-from dashboard.scene import ArmScene, WristTrails
+from dashboard.scene import ArmScene, Body, WristTrails
 from dashboard.settings import (
     DashboardSettings,
     RunState,
     SettingsStore,
+    build_controller,
     from_run_settings,
     run_settings,
     settings_file_text,
 )
 from dashboard.sim_thread import SimulationConfig, SimulationThread
+from dashboard.startup import PortBusyError
 from hha_ctrl.config import CONTROLLER_NAMES, preset_names
 from hha_experiments.results import write_csv
 from hha_experiments.settings import parse_settings
@@ -64,6 +72,70 @@ SLIDER_RANGES: dict[str, tuple[float, float, float]] = {
     "boundary_layer": (0.0, 0.2, 0.001),
 }
 
+#: The panel (its note) of each slider's settings field.
+_FOLDER_OF: dict[str, str] = {
+    "surface_gain": "controller", "switching_gain": "controller", "reaching_gain": "controller",
+    "boundary_layer": "controller", "observer_bandwidth": "eso", "disturbance_gain": "plant",
+    "payload_mass": "plant",
+}  # fmt: skip
+
+
+def _shown_vector(settings: DashboardSettings, name: str) -> tuple[float, ...]:
+    """What the three sliders of field ``name`` show at start (Lambda: the chosen
+    controller's, or the SMC-ESO's while the FSMC-ESO's live values are not in yet)."""
+    if name == "switching_gain":
+        return settings.switching_gain or settings.eso_switching_gain
+    return getattr(settings, name)
+
+
+class _LateNote(Note):
+    """The note ``notes[key]``, looked up when used (a panel's note is made after its
+    controls, so that it shows under them)."""
+
+    def __init__(self, notes: dict[str, Note], key: str) -> None:
+        self._notes, self._key = notes, key
+
+    def show(self, owner: str, text: str) -> None:
+        self._notes[self._key].show(owner, text)
+
+    def clear(self, owner: str | None = None) -> None:
+        self._notes[self._key].clear(owner)
+
+    @property
+    def text(self) -> str:
+        return self._notes[self._key].text
+
+
+def command_html(command: str) -> str:
+    """The equivalent command as HTML: wrapped one option per line (shell line
+    continuations, so the copied text runs as it is) with a copy button."""
+    words = shlex.split(command)
+    lines, line, stem = [words[:2]], [], None
+    for option, value in zip(words[2::2], words[3::2], strict=True):
+        key = value.split("=", 1)[0].rstrip("0123456789")  # K1, K2, K3 share a line
+        if line and key != stem:
+            lines.append(line)
+            line = []
+        line += [option, value]
+        stem = key
+    lines.append(line)
+    text = " \\\n  ".join(shlex.join(words) for words in lines)
+    shown = html.escape(text)
+    return (
+        "<div style='font-size:0.8em'>Same run from the command line:</div>"
+        "<pre class='hha-command' style='white-space:pre-wrap;overflow-wrap:anywhere;"
+        "font-size:0.75em;margin:0.3em 0;padding:0.4em;background:rgba(128,128,128,0.12);"
+        f"border-radius:4px'>{shown}</pre>"
+        "<button type='button' class='hha-copy' style='font-size:0.8em;padding:0.2em 0.8em' "
+        "onclick=\"const t=this.previousElementSibling.textContent;const b=this;"
+        "const done=()=>{b.textContent='Copied';setTimeout(()=>b.textContent='Copy command',1500)};"
+        "if(navigator.clipboard&&window.isSecureContext){navigator.clipboard.writeText(t)"
+        ".then(done)}else{const a=document.createElement('textarea');a.value=t;"
+        "document.body.appendChild(a);a.select();document.execCommand('copy');a.remove();done()}"
+        "\">Copy command</button>"
+    )
+
+
 #: File name of the settings download.
 SETTINGS_FILE = "hha_settings.toml"
 
@@ -75,7 +147,8 @@ class DashboardConfig:
     host: str = "127.0.0.1"
     """Interface to listen on."""
     port: int = 8080
-    """TCP port (viser picks the next free one if it is taken)."""
+    """TCP port (0: any free one). A taken port is refused (PortBusyError), not replaced
+    by the next free one as viser would."""
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     """Step, history length and pacing of the background co-simulation."""
     plots: PlotConfig = field(default_factory=PlotConfig)
@@ -140,9 +213,15 @@ class Dashboard:
         self.sim = SimulationThread(self.store, cfg.simulation)
         self.params = ArmParams()
         self.server = viser.ViserServer(host=cfg.host, port=cfg.port, label="HHA co-simulation")
+        if cfg.port != 0 and self.server.get_port() != cfg.port:
+            moved = self.server.get_port()
+            self.server.stop()
+            raise PortBusyError(
+                f"port {cfg.port} on {cfg.host} is in use (the next free one would be {moved}); "
+                "stop what listens there or choose another port"
+            )
         self._stop = threading.Event()
         self._lambda_lock = threading.RLock()
-        self._showing_live_lambda = False
         self._analysis_pool: concurrent.futures.ProcessPoolExecutor | None = None
         self._build_scene()
         self._build_gui()
@@ -203,8 +282,11 @@ class Dashboard:
             "/light/key", intensity=2.2, position=(0.2, -1.0, 1.2), cast_shadow=False
         )
         scene.add_light_directional("/light/fill", intensity=0.8, position=(0.6, 1.0, 0.5))
-        scene.add_grid(
-            "/ground", width=1.2, height=1.0, position=(0.3, 0.0, -0.08),
+        self.body = Body(self.server)
+        g = self.body.geometry
+        floor = g.torso_centre[2] - g.torso_size[2] / 2  # the grid at the torso's waist
+        self.grid = scene.add_grid(
+            "/ground", width=1.2, height=1.0, position=(0.3, 0.1, floor),
             cell_size=0.05, section_size=0.25, plane="xy", shadow_opacity=0.0,
         )  # fmt: skip
         q0 = PAPER_INITIAL_POSITION
@@ -212,8 +294,8 @@ class Dashboard:
         self.arm = ArmScene(self.server, self.params, q0, prefix="/arm")
         self.trails = WristTrails(self.server, self.params)
         cam = self.server.initial_camera
-        cam.look_at = (0.33, 0.0, 0.25)
-        cam.position = (0.2, -0.95, 0.48)
+        cam.look_at = (0.22, 0.05, 0.12)
+        cam.position = (0.55, -1.15, 0.55)
         cam.up = (0.0, 0.0, 1.0)
         cam.fov = 50.0 * math.pi / 180.0
 
@@ -223,7 +305,11 @@ class Dashboard:
         from fmu.select import describe_fmu
 
         path = self.config.simulation.fmu_path
-        return "Plant FMU: none" if path is None else f"Plant FMU: `{describe_fmu(path)}`"
+        if path is None:
+            return "Plant FMU: none"
+        with contextlib.suppress(ValueError):  # shown relative to the working folder
+            path = Path(path).resolve().relative_to(Path.cwd())
+        return f"Plant FMU: `{describe_fmu(path)}`"
 
     def _build_gui(self) -> None:
         gui = self.server.gui
@@ -247,28 +333,19 @@ class Dashboard:
         self.speed = gui.add_dropdown("Speed", tuple(speeds), initial_value=label)
         self.speed.on_update(lambda _: self._write(speed=speeds[self.speed.value]))
         self.refused_md = gui.add_markdown("")
-
-        with gui.add_folder("Controller"):
-            self.controller = gui.add_dropdown(
-                "Controller", CONTROLLER_NAMES, initial_value=settings.controller
-            )
-            self.controller.on_update(self._on_controller)
-            self.sliders: dict[str, list[viser.GuiSliderHandle[float]]] = {}
-            self._add_joint_sliders("surface_gain", "K{} (1/s)", settings.surface_gain)
-            lam = settings.switching_gain or settings.eso_switching_gain
-            self._add_joint_sliders("switching_gain", "Lambda{} (m/s^2)", lam)
-            self._add_joint_sliders("reaching_gain", "k{} (1/s)", settings.reaching_gain)
-            self._add_law_controls(settings)
-            self.paper_button = gui.add_button("Paper gains")
-            self.paper_button.on_click(lambda _: self._paper_gains())
+        self.sliders: dict[str, list[viser.GuiSliderHandle[float]]] = {}
+        self.numbers: dict[str, list[NumberControl]] = {}
+        self.notes: dict[str, Note] = {}
+        self._build_controller_gui(settings)
         with gui.add_folder("ESO"):
-            self._add_joint_sliders(
-                "observer_bandwidth", "w0_{} (rad/s)", settings.observer_bandwidth
-            )
+            self.eso_md = gui.add_markdown("")
+            self._add_joint_sliders("observer_bandwidth", "w0_{} (rad/s)", settings)
+            self.notes["eso"] = Note(self.server)
             self.analysis_md = gui.add_markdown("analysis pending")
         with gui.add_folder("Plant"):
             self._add_scalar_slider("disturbance_gain", "disturbance gain (1)", settings)
             self._add_scalar_slider("payload_mass", "payload (kg)", settings)
+            self.notes["plant"] = Note(self.server)
         with gui.add_folder("Readouts (last 3 s)"):
             self.metrics_md = gui.add_markdown("waiting for data")
         self.export_button = gui.add_button("Export run to CSV")
@@ -283,13 +360,26 @@ class Dashboard:
         self.plot_panel.dock_right()
         self.plot_panel.set_width(430)
 
-    def _add_law_controls(self, settings: DashboardSettings) -> None:
-        self._add_scalar_slider("boundary_layer", "boundary layer phi (m/s)", settings)
-        self.reading = self.server.gui.add_dropdown(
-            "Fuzzy reading", preset_names(), initial_value=settings.reading,
-            hint="Fig. 5(c)'s output sets (FSMC-ESO): see hha_ctrl/README.md",
-        )  # fmt: skip
-        self.reading.on_update(lambda _: self._write(reading=self.reading.value))
+    def _build_controller_gui(self, settings: DashboardSettings) -> None:
+        gui = self.server.gui
+        with gui.add_folder("Controller"):
+            self.controller = gui.add_dropdown(
+                "Controller", CONTROLLER_NAMES, initial_value=settings.controller
+            )
+            self.controller.on_update(self._on_controller)
+            self._add_joint_sliders("surface_gain", "K{} (1/s)", settings)
+            self._add_joint_sliders("switching_gain", "Lambda{} (m/s^2)", settings)
+            self._add_joint_sliders("reaching_gain", "k{} (1/s)", settings)
+            self._add_scalar_slider("boundary_layer", "boundary layer phi (m/s)", settings)
+            self.notes["controller"] = Note(self.server)
+            self.reading = gui.add_dropdown(
+                "Fuzzy reading", preset_names(), initial_value=settings.reading,
+                hint="Fig. 5(c)'s output sets (FSMC-ESO): see hha_ctrl/README.md",
+            )  # fmt: skip
+            self.reading.on_update(lambda _: self._write(reading=self.reading.value))
+            self.reading_md = gui.add_markdown("")
+            self.paper_button = gui.add_button("Paper gains")
+            self.paper_button.on_click(lambda _: self._paper_gains())
 
     def _build_settings_file_gui(self) -> None:
         gui = self.server.gui
@@ -302,22 +392,33 @@ class Dashboard:
             )  # fmt: skip
             self.load_button.on_upload(self._on_load_settings)
             self.load_md = gui.add_markdown("")
-            self.command_md = gui.add_markdown("")
+            self.command_html = gui.add_html("")
 
     def _add_scalar_slider(self, name: str, label: str, settings: DashboardSettings) -> None:
-        lo, hi, st = SLIDER_RANGES[name]
-        slider = self.server.gui.add_slider(label, lo, hi, st, float(getattr(settings, name)))
-        slider.on_update(lambda ev, n=name: self._write(**{n: float(ev.target.value)}))
-        self.sliders[name] = [slider]
+        note = _FOLDER_OF[name]
+        control = NumberControl(
+            self.server, label, Range(*SLIDER_RANGES[name]), float(getattr(settings, name)),
+            self._note(note), functools.partial(self._write_field, name),
+        )  # fmt: skip
+        self.numbers[name] = [control]
+        self.sliders[name] = [control.handle]
 
-    def _add_joint_sliders(self, name: str, label: str, values: tuple[float, ...]) -> None:
-        lo, hi, st = SLIDER_RANGES[name]
-        handles = []
+    def _add_joint_sliders(self, name: str, label: str, settings: DashboardSettings) -> None:
+        values = _shown_vector(settings, name)
+        controls = []
         for j in range(3):
-            slider = self.server.gui.add_slider(label.format(j + 1), lo, hi, st, float(values[j]))
-            slider.on_update(lambda ev, n=name, j=j: self._write_joint(n, j, ev.target.value))
-            handles.append(slider)
-        self.sliders[name] = handles
+            write = functools.partial(self._write_joint, name, j)
+            controls.append(NumberControl(
+                self.server, label.format(j + 1), Range(*SLIDER_RANGES[name]), float(values[j]),
+                self._note(_FOLDER_OF[name]), write,
+            ))  # fmt: skip
+        self.numbers[name] = controls
+        self.sliders[name] = [c.handle for c in controls]
+
+    def _note(self, folder: str) -> Note:
+        """The note of ``folder`` (made when its controls are complete; until then the
+        controls get a proxy that finds it)."""
+        return _LateNote(self.notes, folder)
 
     # -- GUI callbacks (write the store only) ---------------------------------------------
     def _write(self, **changes: object) -> None:
@@ -326,18 +427,34 @@ class Dashboard:
         except ValueError as exc:
             self.refused_md.content = f"**Not accepted:** {exc}"
 
-    def _write_joint(self, name: str, joint: int, value: float) -> None:
-        if name == "switching_gain" and self._showing_live_lambda:
-            return  # the display of the live fuzzy lambda, not a user's change
-        if name == "switching_gain":
-            _, s = self.store.snapshot()
-            if s.controller == "fsmc-eso":
-                return
-            name = "smc_switching_gain" if s.controller == "smc" else "eso_switching_gain"
+    def _propose(self, **changes: object) -> str:
+        """Store ``changes`` if the settings and the library accept them; "" or the reason."""
+        _, current = self.store.snapshot()
         try:
-            self.store.set_joint(name, joint, float(value))
+            new = dataclasses.replace(current, **changes)
         except ValueError as exc:
-            self.refused_md.content = f"**Not accepted:** {exc}"
+            return str(exc)
+        if new.control_fields() != current.control_fields():
+            _, reason = build_controller(new, self.config.simulation.step)
+            if reason:
+                return reason
+        self.store.update(**changes)
+        return ""
+
+    def _write_field(self, name: str, value: float) -> str:
+        return self._propose(**{name: float(value)})
+
+    def _write_joint(self, name: str, joint: int, value: float) -> str:
+        _, s = self.store.snapshot()
+        if name == "observer_bandwidth" and s.controller == "smc":
+            return "the SMC has no observer (the ESO panel is off)"
+        if name == "switching_gain":
+            if s.controller == "fsmc-eso":
+                return "the FSMC-ESO schedules its switching gain itself (shown, read-only)"
+            name = "smc_switching_gain" if s.controller == "smc" else "eso_switching_gain"
+        vector = list(getattr(s, name))
+        vector[joint] = float(value)
+        return self._propose(**{name: tuple(vector)})
 
     def _on_controller(self, _event: object) -> None:
         with self._lambda_lock:
@@ -346,15 +463,31 @@ class Dashboard:
 
     def _sync_switching_sliders(self, settings: DashboardSettings) -> None:
         lam = settings.switching_gain
-        for j, slider in enumerate(self.sliders["switching_gain"]):
-            slider.disabled = lam is None
-            slider.hint = (
+        for j, control in enumerate(self.numbers["switching_gain"]):
+            control.handle.disabled = lam is None
+            control.handle.hint = (
                 "FSMC-ESO: the live fuzzy lambda (read-only)" if lam is None
                 else f"fixed switching gain of the {settings.controller}"
             )  # fmt: skip
             if lam is not None:
-                slider.value = float(lam[j])
-        self.reading.disabled = settings.controller != "fsmc-eso"
+                control.show(float(lam[j]))
+        self._sync_applicability(settings)
+
+    def _sync_applicability(self, settings: DashboardSettings) -> None:
+        """Controls that do not apply to the chosen controller are off, and say why."""
+        fuzzy = settings.controller == "fsmc-eso"
+        self.reading.disabled = not fuzzy
+        self.reading_md.content = (
+            "" if fuzzy else f"*Fuzzy reading: FSMC-ESO only; off for the {settings.controller}.*"
+        )
+        no_eso = settings.controller == "smc"
+        for handle in self.sliders["observer_bandwidth"]:
+            handle.disabled = no_eso
+        self.eso_md.content = (
+            "*Off: the SMC has no observer. These bandwidths apply to SMC-ESO and FSMC-ESO.*"
+            if no_eso else ""
+        )  # fmt: skip
+        self.analysis_md.visible = not no_eso
 
     def show_live_lambda(self) -> tuple[float, ...] | None:
         """While FSMC-ESO runs: the Lambda controls show its latest fuzzy lambda per joint
@@ -367,12 +500,8 @@ class Dashboard:
             if self.store.status().controller != "fsmc-eso":
                 return None
             values = tuple(float(row[f"lambda{j}"]) for j in (1, 2, 3))
-            self._showing_live_lambda = True
-            try:
-                for slider, value in zip(self.sliders["switching_gain"], values, strict=True):
-                    slider.value = round(value, 3)
-            finally:
-                self._showing_live_lambda = False
+            for control, value in zip(self.numbers["switching_gain"], values, strict=True):
+                control.show(round(value, 3))
             return values
 
     def _paper_gains(self) -> None:
@@ -383,8 +512,8 @@ class Dashboard:
             observer_bandwidth=base.observer_bandwidth,
         )  # fmt: skip
         for name in ("surface_gain", "reaching_gain", "observer_bandwidth"):
-            for j, slider in enumerate(self.sliders[name]):
-                slider.value = float(getattr(settings, name)[j])
+            for j, control in enumerate(self.numbers[name]):
+                control.show(float(getattr(settings, name)[j]))
         self._sync_switching_sliders(settings)
 
     def _on_run_button(self, event: viser.GuiEvent) -> None:
@@ -451,21 +580,21 @@ class Dashboard:
         self.controller.value = settings.controller
         self.reading.value = settings.reading
         for name in ("surface_gain", "reaching_gain", "observer_bandwidth"):
-            for j, slider in enumerate(self.sliders[name]):
-                slider.value = float(getattr(settings, name)[j])
+            for j, control in enumerate(self.numbers[name]):
+                control.show(float(getattr(settings, name)[j]))
         for name in ("boundary_layer", "disturbance_gain", "payload_mass"):
-            self.sliders[name][0].value = float(getattr(settings, name))
+            self.numbers[name][0].show(float(getattr(settings, name)))
         self._sync_switching_sliders(settings)
 
     def _sync_command(self, settings: DashboardSettings) -> None:
         try:
             run = run_settings(settings, step=self.config.simulation.step)
         except ValueError as exc:
-            text = f"(no equivalent command: {exc})"
+            text = f"<p>(no equivalent command: {html.escape(str(exc))})</p>"
         else:
-            text = f"Same run from the command line:\n\n```\n{run.command_line()}\n```"
-        if self.command_md.content != text:
-            self.command_md.content = text
+            text = command_html(run.command_line())
+        if self.command_html.content != text:
+            self.command_html.content = text
 
     # -- drawing -------------------------------------------------------------------------
     def _publish_loop(self) -> None:

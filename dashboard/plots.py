@@ -20,10 +20,12 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
+from dashboard.colours import JOINT_RGB, css
 from hha_experiments.metrics import WINDOW, JointMetrics, estimated_disturbance, joint_metrics
 
-JOINT_COLOURS: tuple[str, str, str] = ("#1f77b4", "#d62728", "#2ca02c")
-"""Trace colour of joints 1, 2, 3 (CSS)."""
+BAND_ALPHA = 0.3
+"""Opacity of a joint's min/max band (its edges are drawn opaque): where joints overlap,
+each stays visible through the others."""
 
 
 @dataclass(frozen=True)
@@ -96,26 +98,22 @@ def sampled(rows: np.ndarray, every: int, step: float) -> np.ndarray:
 def minmax_decimate(
     index: np.ndarray, time: np.ndarray, series: list[np.ndarray], width: int
 ) -> tuple[np.ndarray, ...]:
-    """(time, series...) with two points per column of ``width`` steps: each column's
-    lowest then highest value, at its first and last time.
+    """(time, low1, high1, low2, high2, ...): one point per column of ``width`` steps at
+    the column's middle time, with each series' lowest and highest value in it.
 
     ``index`` are the rows' step numbers (columns are ``index // width``, fixed as the
     window moves, so the picture does not flicker); ``width`` >= 1. Every value's column
     keeps its extremes: a band (chattering) stays a band, a spike stays visible.
     """
     if len(index) == 0:
-        return (time, *series)
+        return (time, *(v for values in series for v in (values, values)))
     column = index // max(int(width), 1)
     starts = np.flatnonzero(np.r_[True, column[1:] != column[:-1]])
     ends = np.r_[starts[1:], len(index)] - 1
-    t = np.empty(2 * len(starts))
-    t[0::2], t[1::2] = time[starts], time[ends]
-    out = [t]
+    out = [(time[starts] + time[ends]) / 2]
     for values in series:
-        v = np.empty(2 * len(starts))
-        v[0::2] = np.minimum.reduceat(values, starts)
-        v[1::2] = np.maximum.reduceat(values, starts)
-        out.append(v)
+        out.append(np.minimum.reduceat(values, starts))
+        out.append(np.maximum.reduceat(values, starts))
     return tuple(out)
 
 
@@ -176,14 +174,49 @@ def window_metrics(rows: np.ndarray, controller: str) -> tuple[JointMetrics, ...
 
 
 def _series(spec: TraceSpec) -> tuple[uplot.Series, ...]:
+    """uPlot series of chart ``spec``: an envelope chart has a low and a high series per
+    joint (its band, :func:`_bands`), the disturbance chart one line per series."""
     out: list[uplot.Series] = [uplot.Series(label="t (s)")]
     for n, label in enumerate(spec.labels):
-        colour = JOINT_COLOURS[n % 3]
-        if n >= 3:  # the ESO estimates of the disturbance chart
+        colour = css(JOINT_RGB[n % 3])
+        if spec.envelope:
+            for side in ("min", "max"):
+                out.append(uplot.Series(label=f"{label} {side}", stroke=colour, width=1.0))
+        elif n >= 3:  # the ESO estimates of the disturbance chart
             out.append(uplot.Series(label=label, stroke=colour, width=1.5, dash=(6.0, 4.0)))
         else:
             out.append(uplot.Series(label=label, stroke=colour, width=1.5))
     return tuple(out)
+
+
+def _bands(spec: TraceSpec) -> tuple[uplot.Band, ...] | None:
+    """The translucent fill between each joint's low and high series (envelope charts)."""
+    if not spec.envelope:
+        return None
+    return tuple(
+        uplot.Band(series=(2 * n + 2, 2 * n + 1), fill=css(JOINT_RGB[n % 3], BAND_ALPHA))
+        for n in range(len(spec.labels))
+    )
+
+
+def _columns(spec: TraceSpec) -> int:
+    """Data arrays of chart ``spec``: time and its series."""
+    return 1 + len(spec.labels) * (2 if spec.envelope else 1)
+
+
+def joint_key_html(column: float) -> str:
+    """The colour key of the joints (HTML), shown once above the charts: the same
+    colours as the slip tubes in the 3D view; ``column``: a plot column's span, s."""
+    swatches = "".join(
+        f"<span style='display:inline-block;width:1.6em;height:0.7em;margin:0 0.3em 0 0.8em;"
+        f"background:{css(rgb)}'></span>joint {j + 1} (S{j + 1})"
+        for j, rgb in enumerate(JOINT_RGB)
+    )
+    return (
+        f"<div style='font-size:0.85em'>{swatches}</div><div style='font-size:0.75em;"
+        "opacity:0.8;margin:0.2em 0 0 0.8em'>bands: each joint's lowest to highest value per "
+        f"plot column ({column * 1e3:g} ms)</div>"
+    )
 
 
 class TracePanel:
@@ -199,15 +232,23 @@ class TracePanel:
         self._estimates: dict[int, np.ndarray] = {}
         self.handles: dict[str, viser.GuiUplotHandle] = {}
         empty = np.zeros(2)
+        column = max(1, math.ceil(self.config.window / step / self.config.columns)) * step
+        self.key = server.gui.add_html(joint_key_html(column))
         for spec in TRACES:
             self.handles[spec.key] = server.gui.add_uplot(
                 data=tuple(np.array([0.0, self.config.window]) if k == 0 else empty
-                           for k in range(len(spec.labels) + 1)),
+                           for k in range(_columns(spec))),
                 series=_series(spec),
+                bands=_bands(spec),
                 title=spec.title,
                 scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=True)},
-                legend=uplot.Legend(show=True),
-                axes=(uplot.Axis(), uplot.Axis(size=56)),
+                # the joint colours are keyed once above the charts (joint_key_html);
+                # the disturbance chart names its solid and dashed series
+                legend=uplot.Legend(show=not spec.envelope),
+                # room above the plot for the top tick label, and a y axis wide enough
+                # for labels such as "-1,000" and "21.75"
+                axes=(uplot.Axis(), uplot.Axis(size=64)),
+                padding=(14, 8, 0, 0),
                 height=self.config.height,
                 aspect=2.0,
             )  # fmt: skip

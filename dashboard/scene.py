@@ -4,7 +4,9 @@ The mechanism is planar (y0 = 0); each rigid member is a cylinder between two na
 points of the kinematics (the same members as ``hha_plant.figures``), the motors are
 boxes, the hand carries a sphere whose size grows with the payload. :class:`ArmScene`
 draws one pose (the measured one, or a translucent ghost of the desired one);
-:class:`WristTrails` draws the hand point's actual and desired paths.
+:class:`WristTrails` draws the hand point's actual and desired paths; :class:`Body` the
+torso, head and shoulder mount the arm hangs from. Each component keeps the handles of
+the nodes it adds and removes them with ``remove()``.
 Units: metres in the fixed frame {O0} (x0 forward, z0 up), which is viser's z-up world.
 """
 
@@ -17,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from dashboard.colours import JOINT_RGB
 from hha_plant import ArmParams, drawing_points, forward_kinematics
 
 Point = tuple[float, float, float]
@@ -40,18 +43,23 @@ class Member:
 
 
 MEMBERS: tuple[Member, ...] = (
-    Member("N", "A+", "slip tube S2", (31, 119, 180), 0.011),
-    Member("C+", "M", "slip tube S1", (255, 127, 14), 0.011),
+    Member("N", "A+", "slip tube S2", JOINT_RGB[1], 0.011),
+    Member("C+", "M", "slip tube S1", JOINT_RGB[0], 0.011),
     Member("A", "B", "leg AB", (110, 110, 110), 0.005),
     Member("C", "B", "elbow handspike", (44, 160, 44), 0.007),
     Member("B", "R", "elbow handspike", (44, 160, 44), 0.007),
     Member("C", "D", "forearm C-D", (140, 86, 75), 0.008),
-    Member("H", "F", "slip tube S3", (148, 103, 189), 0.009),
+    Member("H", "F", "slip tube S3", JOINT_RGB[2], 0.009),
     Member("E", "F", "rod EF", (110, 110, 110), 0.004),
-    Member("D", "E", "wrist crank DE", (214, 39, 40), 0.007),
-    Member("D", "I", "hand DI", (214, 39, 40), 0.006),
+    Member("D", "E", "wrist crank DE", (140, 86, 75), 0.006),
+    Member("D", "I", "hand DI", (150, 150, 160), 0.0035),
 )
-"""The drawn members, as in ``hha_plant.figures``."""
+"""The drawn members, as in ``hha_plant.figures``; the slip tubes in their joint's colour
+(``dashboard.colours.JOINT_RGB``, as in the traces), the hand a thin light rod (the
+payload sphere at its end marks the hand point I)."""
+
+LABEL_SCALE = 1.6
+"""Screen scale of the scene's labels (viser's default text is about 8 px at 1.0)."""
 
 MOTORS: tuple[tuple[str, str, str], ...] = (("Q", "M1", "O"), ("O", "M2", "Q"), ("G", "M3", "D"))
 """(point, motor name, point that gives the motor's axis direction)."""
@@ -114,6 +122,7 @@ class ArmScene:
         self._motors: list[tuple[str, str, viser.BoxHandle]] = []
         self._hand: viser.IcosphereHandle | None = None
         self._labels: dict[str, viser.LabelHandle] = {}
+        self._fixed = []
         if ghost:
             return
         for point, name, towards in MOTORS:
@@ -125,7 +134,7 @@ class ArmScene:
             self._motors.append((point, towards, box))
             self._labels[name] = scene.add_label(
                 f"{prefix}/{name}_label", name, position=_above(pts[point], 0.045),
-                font_size_mode="screen", font_screen_scale=0.8,
+                font_size_mode="screen", font_screen_scale=LABEL_SCALE,
             )  # fmt: skip
         self._hand = scene.add_icosphere(
             f"{prefix}/payload", radius=payload_radius(params.payload_mass),
@@ -133,20 +142,21 @@ class ArmScene:
         )  # fmt: skip
         self._labels["hand"] = scene.add_label(
             f"{prefix}/hand_label", "hand I", position=_above(pts["I"], 0.04),
-            font_size_mode="screen", font_screen_scale=0.8,
+            font_size_mode="screen", font_screen_scale=LABEL_SCALE,
         )  # fmt: skip
         # the upper-arm orbits (fixed rails along x1 through O and through Q)
         ci, si = math.cos(params.incline), math.sin(params.incline)
+        self._fixed: list[viser.SceneNodeHandle] = []
         for n, y1 in enumerate((0.0, -params.orbit_spacing)):
             xs = (-0.03, params.l0 + 0.03)
             a = (xs[0] * ci - y1 * si, 0.02, xs[0] * si + y1 * ci)
             b = (xs[1] * ci - y1 * si, 0.02, xs[1] * si + y1 * ci)
             mid, quat, length = segment_pose(a, b)
-            scene.add_cylinder(
+            self._fixed.append(scene.add_cylinder(
                 f"{prefix}/orbit{n}", radius=0.004, height=length, color=(150, 150, 150),
                 position=mid, wxyz=quat, radial_segments=12, cast_shadow=False,
                 receive_shadow=False,
-            )  # fmt: skip
+            ))  # fmt: skip
 
     def update(self, q: Sequence[float], payload_mass: float | None = None) -> None:
         """Move every node to pose q (m); resize the payload sphere if given (kg)."""
@@ -166,6 +176,69 @@ class ArmScene:
             self._labels["hand"].position = _above(pts["I"], 0.04)
             if payload_mass is not None:
                 self._hand.radius = payload_radius(payload_mass)
+
+
+    def remove(self) -> None:
+        """Remove every node this arm added."""
+        nodes: list[viser.SceneNodeHandle] = [h for _, h in self._members]
+        nodes += [box for _, _, box in self._motors] + list(self._labels.values()) + self._fixed
+        if self._hand is not None:
+            nodes.append(self._hand)
+        for node in nodes:
+            node.remove()
+        self._members, self._motors, self._labels, self._fixed = [], [], {}, []
+        self._hand = None
+
+
+@dataclass(frozen=True)
+class BodyGeometry:
+    """Where the drawn torso stands beside the arm (the arm's plane is y = 0; the shoulder
+    joint is the upper arm's origin O)."""
+
+    torso_size: Point = (0.16, 0.26, 0.42)
+    """Depth (x), width (y) and height (z) of the torso box, m."""
+    torso_centre: Point = (-0.07, 0.17, -0.17)
+    """Centre of the torso box, m: behind the arm as seen by the camera (y > 0), its top
+    at the shoulder's height."""
+    head_radius: float = 0.075
+    """Radius of the head sphere, m."""
+    mount_radius: float = 0.028
+    """Radius of the shoulder mount (a cylinder from the torso's side to O), m."""
+
+
+class Body:
+    """The humanoid torso, head and shoulder mount the arm hangs from (fixed nodes)."""
+
+    def __init__(
+        self, server: viser.ViserServer, geometry: BodyGeometry | None = None,
+        prefix: str = "/body",
+    ) -> None:  # fmt: skip
+        """geometry: sizes and placement (default: :class:`BodyGeometry`)."""
+        g = self.geometry = geometry or BodyGeometry()
+        scene = server.scene
+        cx, cy, cz = g.torso_centre
+        _, dy, dz = g.torso_size
+        common = {"cast_shadow": False, "receive_shadow": False}
+        self.torso = scene.add_box(
+            f"{prefix}/torso", dimensions=g.torso_size, color=(200, 196, 188),
+            position=g.torso_centre, **common,
+        )  # fmt: skip
+        top = cz + dz / 2
+        self.head = scene.add_icosphere(
+            f"{prefix}/head", radius=g.head_radius, color=(206, 202, 194),
+            position=(cx, cy, top + 0.03 + g.head_radius), **common,
+        )  # fmt: skip
+        side = cy - dy / 2  # the torso's side facing the arm
+        mid, quat, length = segment_pose((0.0, side, 0.0), (0.0, 0.0, 0.0))
+        self.mount = scene.add_cylinder(
+            f"{prefix}/shoulder_mount", radius=g.mount_radius, height=length,
+            color=(90, 90, 100), position=mid, wxyz=quat, radial_segments=16, **common,
+        )  # fmt: skip
+
+    def remove(self) -> None:
+        """Remove every node the body added."""
+        for node in (self.torso, self.head, self.mount):
+            node.remove()
 
 
 def _above(p: Point, dz: float) -> Point:
@@ -189,6 +262,11 @@ class WristTrails:
         self.desired = server.scene.add_line_segments(
             f"{prefix}/desired", zero, (120, 120, 140), thickness=2.0, thickness_units="screen"
         )
+
+    def remove(self) -> None:
+        """Remove both trails."""
+        self.actual.remove()
+        self.desired.remove()
 
     def update(self, q_path: np.ndarray, qd_path: np.ndarray) -> None:
         """Draw the hand paths of positions (n, 3) m and desired positions (n, 3) m."""

@@ -18,6 +18,7 @@ import dataclasses
 import math
 import threading
 import time
+import warnings
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -28,6 +29,7 @@ from hha_ctrl.config import (
     canonical_preset,
     default_config,
 )
+from hha_ctrl.controllers import SlidingModeController, make_controller
 from hha_ctrl.eso import EsoConfig
 from hha_experiments.cosim import PlantSettings
 from hha_experiments.settings import RunSettings, settings_from_mapping
@@ -197,6 +199,22 @@ def controller_config(settings: DashboardSettings, name: str | None = None) -> C
     """The ``hha_ctrl`` configuration of controller ``name`` (default: the chosen one):
     the paper's, with the settings applied as overrides (:func:`run_settings`)."""
     return run_settings(settings, name).controller_config()
+
+
+def build_controller(
+    settings: DashboardSettings, step: float
+) -> tuple[SlidingModeController | None, str]:
+    """The controller for ``settings`` at step ``step`` (s), or (None, the library's reason
+    for refusing it): the library's ``ValueError``, and its warnings (e.g. an observer
+    unstable at the step) taken as refusals. The one check that both the simulation thread
+    (before applying) and the GUI (before accepting a typed value) use."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            config = controller_config(settings)
+            return make_controller(settings.controller, step, config), ""
+    except (ValueError, Warning) as exc:
+        return None, str(exc)
 
 
 def plant_settings(settings: DashboardSettings) -> PlantSettings:

@@ -31,7 +31,6 @@ import collections
 import math
 import threading
 import time
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,11 +41,11 @@ from dashboard.settings import (
     DashboardSettings,
     RunState,
     SettingsStore,
-    controller_config,
+    build_controller,
     plant_settings,
     run_settings,
 )
-from hha_ctrl.controllers import SlidingModeController, make_controller
+from hha_ctrl.controllers import SlidingModeController
 from hha_experiments.cosim import CoSimulation, PlantSettings
 from hha_experiments.results import COLUMNS, RESULT_DTYPE
 
@@ -277,17 +276,7 @@ class SimulationThread(threading.Thread):
 
     def _build(self, settings: DashboardSettings) -> tuple[SlidingModeController | None, str]:
         """A controller for ``settings``, or (None, why the library refused it)."""
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("error")  # an unstable observer warning refuses too
-                return (
-                    make_controller(
-                        settings.controller, self.config.step, controller_config(settings)
-                    ),
-                    "",
-                )
-        except (ValueError, Warning) as exc:
-            return None, str(exc)
+        return build_controller(settings, self.config.step)
 
     # -- per step ----------------------------------------------------------------------
     def _after_step(self, sim: CoSimulation) -> bool:

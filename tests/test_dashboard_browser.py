@@ -144,9 +144,13 @@ def test_slider_drag_changes_the_running_gain_and_the_trace(
     lam = dashboard.plots.handles["lambda"]
 
     def trace_shows_new_value() -> bool:
-        t, lam1 = lam.data[0], lam.data[1]
-        after, before = lam1[t >= t_applied - 1e-9], lam1[t < t_applied - 1e-9]
-        return len(after) > 5 and bool(np.all(after == wanted)) and bool(np.any(before != wanted))
+        t, low, high = lam.data[0], lam.data[1], lam.data[2]  # lambda1's band per column
+        margin = 0.02  # a column is 10 ms wide: these columns lie wholly after / before
+        after, before = t >= t_applied + margin, t < t_applied - margin
+        return (
+            after.sum() > 5 and bool(np.all(low[after] == wanted))
+            and bool(np.all(high[after] == wanted)) and bool(np.any(low[before] != wanted))
+        )  # fmt: skip
 
     wait_until(trace_shows_new_value, what="the lambda1 trace stepping to the new value")
 
@@ -286,12 +290,13 @@ def test_thrust_trace_is_a_min_max_envelope(page: Page, dashboard: Dashboard) ->
     wait_until(lambda: store.status().time > t0 + 1.5, timeout=60, what="1.5 s of SMC")
     data = dashboard.plots.handles["tau"].data
     rows = dashboard.sim.history.last(round(dashboard.config.plots.window / 1e-3))
-    starts, ends = data[0][0::2], data[0][1::2]  # two points per column
-    recent = starts >= starts[-1] - 1.0
-    lows, highs = data[1][0::2][recent], data[1][1::2][recent]
+    mid = data[0]  # one point per column (its middle time): tau1's low and high there
+    recent = mid >= mid[-1] - 1.0
+    lows, highs = data[1][recent], data[2][recent]
     band = highs - lows
     t = rows["time"]
-    tail = rows[(t >= starts[recent][0] - 1e-9) & (t <= ends[-1] + 1e-9)]["tau1"]
+    half = (mid[1] - mid[0]) / 2
+    tail = rows[(t >= mid[recent][0] - half - 1e-9) & (t <= mid[-1] + half + 1e-9)]["tau1"]
     assert np.max(highs) == pytest.approx(np.max(tail), abs=1e-9)
     assert np.min(lows) == pytest.approx(np.min(tail), abs=1e-9)
     assert np.median(band) > 0.5 * (np.max(tail) - np.min(tail))  # the band, not a line

@@ -120,9 +120,9 @@ def test_the_envelope_keeps_a_1khz_square_wave_at_full_amplitude() -> None:
     rows = _square_wave(amplitude, config.window)
     tau = next(spec for spec in TRACES if spec.key == "tau")
     data = envelope_data(rows, tau, config, H)
-    assert len(data[0]) <= 2 * config.columns + 2  # bounded by the columns, not the rows
-    for series in data[1:]:
-        lows, highs = series[0::2], series[1::2]
+    assert len(data[0]) <= config.columns + 1  # bounded by the columns, not the rows
+    assert len(data) == 1 + 2 * 3  # time, then a low and a high series per joint
+    for lows, highs in zip(data[1::2], data[2::2], strict=True):
         assert np.all(lows == -amplitude) and np.all(highs == amplitude)  # in every column
     # what sampling every 10th step drew: only one side of the band (aliasing)
     aliased = sampled(rows, config.sample_every, H)["tau1"]

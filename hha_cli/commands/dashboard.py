@@ -39,6 +39,12 @@ def _run_dashboard(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    from dashboard.startup import PortBusyError, exposure_warning, fmu_problem
+
+    problem = fmu_problem(fmu_path)
+    if problem is not None:
+        print(f"error: --fmu: {problem}", file=sys.stderr)
+        return 2
     print(f"plant FMU: {describe_fmu(fmu_path)}", flush=True)
     from dashboard.app import Dashboard, DashboardConfig
     from dashboard.settings import DashboardSettings, from_run_settings
@@ -51,7 +57,15 @@ def _run_dashboard(args: argparse.Namespace) -> int:
         host=args.host, port=args.port, initial=initial,
         simulation=SimulationConfig(fmu_path=fmu_path, step=run.step),
     )  # fmt: skip
-    dashboard = Dashboard(config).start()
+    warning = exposure_warning(args.host, args.port)
+    if warning is not None:
+        print(warning, file=sys.stderr, flush=True)
+    try:
+        dashboard = Dashboard(config)
+    except PortBusyError as exc:
+        print(f"error: --port {args.port}: {exc}", file=sys.stderr)
+        return 2
+    dashboard.start()
     print(f"HHA dashboard running at {dashboard.url} (Ctrl-C to stop)", flush=True)
     try:
         deadline = None if args.duration is None else time.monotonic() + args.duration
