@@ -122,7 +122,7 @@ class ArmScene:
         self._motors: list[tuple[str, str, viser.BoxHandle]] = []
         self._hand: viser.IcosphereHandle | None = None
         self._labels: dict[str, viser.LabelHandle] = {}
-        self._fixed = []
+        self._fixed: list[viser.SceneNodeHandle] = []
         if ghost:
             return
         for point, name, towards in MOTORS:
@@ -132,8 +132,10 @@ class ArmScene:
                 position=pts[point], wxyz=quat, cast_shadow=False, receive_shadow=False,
             )  # fmt: skip
             self._motors.append((point, towards, box))
+            # a child of its box (moves with it: no message per frame), above it at the
+            # start pose
             self._labels[name] = scene.add_label(
-                f"{prefix}/{name}_label", name, position=_above(pts[point], 0.045),
+                f"{prefix}/{name}/label", name, position=_unrotate(quat, (0.0, 0.0, 0.045)),
                 font_size_mode="screen", font_screen_scale=LABEL_SCALE,
             )  # fmt: skip
         self._hand = scene.add_icosphere(
@@ -141,22 +143,10 @@ class ArmScene:
             color=(214, 39, 40), position=pts["I"], cast_shadow=False, receive_shadow=False,
         )  # fmt: skip
         self._labels["hand"] = scene.add_label(
-            f"{prefix}/hand_label", "hand I", position=_above(pts["I"], 0.04),
+            f"{prefix}/payload/label", "hand I", position=(0.0, 0.0, 0.04),
             font_size_mode="screen", font_screen_scale=LABEL_SCALE,
         )  # fmt: skip
-        # the upper-arm orbits (fixed rails along x1 through O and through Q)
-        ci, si = math.cos(params.incline), math.sin(params.incline)
-        self._fixed: list[viser.SceneNodeHandle] = []
-        for n, y1 in enumerate((0.0, -params.orbit_spacing)):
-            xs = (-0.03, params.l0 + 0.03)
-            a = (xs[0] * ci - y1 * si, 0.02, xs[0] * si + y1 * ci)
-            b = (xs[1] * ci - y1 * si, 0.02, xs[1] * si + y1 * ci)
-            mid, quat, length = segment_pose(a, b)
-            self._fixed.append(scene.add_cylinder(
-                f"{prefix}/orbit{n}", radius=0.004, height=length, color=(150, 150, 150),
-                position=mid, wxyz=quat, radial_segments=12, cast_shadow=False,
-                receive_shadow=False,
-            ))  # fmt: skip
+        self._fixed = _add_rails(scene, params, prefix)
 
     def update(self, q: Sequence[float], payload_mass: float | None = None) -> None:
         """Move every node to pose q (m); resize the payload sphere if given (kg)."""
@@ -169,19 +159,16 @@ class ArmScene:
             _, quat, _ = segment_pose(pts[point], pts[towards])
             box.position = pts[point]
             box.wxyz = quat
-        if "M3" in self._labels:
-            self._labels["M3"].position = _above(pts["G"], 0.045)
         if self._hand is not None:
             self._hand.position = pts["I"]
-            self._labels["hand"].position = _above(pts["I"], 0.04)
             if payload_mass is not None:
                 self._hand.radius = payload_radius(payload_mass)
 
 
     def remove(self) -> None:
         """Remove every node this arm added."""
-        nodes: list[viser.SceneNodeHandle] = [h for _, h in self._members]
-        nodes += [box for _, _, box in self._motors] + list(self._labels.values()) + self._fixed
+        nodes: list[viser.SceneNodeHandle] = list(self._labels.values())  # children first
+        nodes += [h for _, h in self._members] + [box for _, _, box in self._motors] + self._fixed
         if self._hand is not None:
             nodes.append(self._hand)
         for node in nodes:
@@ -241,8 +228,37 @@ class Body:
             node.remove()
 
 
-def _above(p: Point, dz: float) -> Point:
-    return (p[0], p[1], p[2] + dz)
+def _add_rails(
+    scene: viser.SceneApi, params: ArmParams, prefix: str
+) -> list[viser.SceneNodeHandle]:
+    """The upper-arm orbits: fixed rails along x1 through O and through Q (their handles)."""
+    ci, si = math.cos(params.incline), math.sin(params.incline)
+    rails: list[viser.SceneNodeHandle] = []
+    for n, y1 in enumerate((0.0, -params.orbit_spacing)):
+        xs = (-0.03, params.l0 + 0.03)
+        a = (xs[0] * ci - y1 * si, 0.02, xs[0] * si + y1 * ci)
+        b = (xs[1] * ci - y1 * si, 0.02, xs[1] * si + y1 * ci)
+        mid, quat, length = segment_pose(a, b)
+        rails.append(scene.add_cylinder(
+            f"{prefix}/orbit{n}", radius=0.004, height=length, color=(150, 150, 150),
+            position=mid, wxyz=quat, radial_segments=12, cast_shadow=False,
+            receive_shadow=False,
+        ))  # fmt: skip
+    return rails
+
+
+def _unrotate(q: Quaternion, v: Point) -> Point:
+    """``v`` turned by the inverse of the unit quaternion ``q`` (wxyz): a world offset
+    expressed in the frame that ``q`` orients."""
+    w, x, y, z = q[0], -q[1], -q[2], -q[3]  # the conjugate
+    vx, vy, vz = v
+    # t = 2 (q_vec x v); v' = v + w t + q_vec x t
+    tx, ty, tz = 2 * (y * vz - z * vy), 2 * (z * vx - x * vz), 2 * (x * vy - y * vx)
+    return (
+        vx + w * tx + (y * tz - z * ty),
+        vy + w * ty + (z * tx - x * tz),
+        vz + w * tz + (x * ty - y * tx),
+    )
 
 
 class WristTrails:

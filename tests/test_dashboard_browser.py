@@ -316,7 +316,7 @@ def test_save_and_load_settings(page: Page, dashboard: Dashboard, tmp_path: Path
     assert saved.controller == "smc-eso"
     assert saved.parameters["Lambda1"] == current.eso_switching_gain[0]
     assert saved.parameters["K1"] == current.surface_gain[0]
-    assert "hha simulate --set controller=smc-eso" in status_text(page)
+    assert "--set controller=smc-eso" in page.locator("pre.hha-command").inner_text()
     changed = saved.replace({"K2": 27.0, "payload_mass": 0.4, "boundary_layer": 0.01})
     path = tmp_path / "case.toml"
     path.write_text(changed.to_toml())
@@ -332,3 +332,93 @@ def test_save_and_load_settings(page: Page, dashboard: Dashboard, tmp_path: Path
     page.locator("input[type=file]").set_input_files(str(bad))
     wait_until(lambda: "Not loaded" in status_text(page), what="the refusal in the page")
     assert "K2" in status_text(page) and store.snapshot()[1].surface_gain[1] == 27.0
+
+
+def number_box(page: Page, label: str):  # type: ignore[no-untyped-def]
+    """The number box beside the slider labelled ``label``."""
+    return page.locator(f"[id='{control_id(page, label)}']").locator("..").locator(
+        "input[type=text]"
+    )
+
+
+def test_typed_values_are_refused_reverted_and_explained(page: Page, dashboard: Dashboard) -> None:
+    """A refused, an empty and an out-of-range value typed into K2's box: afterwards the
+    box (or, for the empty box, which the browser does not send, the thumb) and the run
+    agree, and the reason shows in the Controller panel beside the box."""
+    store = dashboard.store
+    choose(page, "Controller", "smc")
+    wait_until(lambda: store.status().controller == "smc", what="smc in use")
+    running = store.snapshot()[1].surface_gain[1]
+    box = number_box(page, "K2 (1/s)")
+
+    def agree() -> bool:
+        run = store.status().controller_config.surface_gain[1]
+        return box.input_value() == f"{run:g}" and slider_shows(page, "K2 (1/s)") == run
+
+    note = page.get_by_text("Not applied:").first
+    for text, reason in (("-7", "K2 (1/s) = -7"), ("5000", "K2 (1/s) = 5000")):
+        box.fill(text)
+        box.press("Tab")
+        wait_until(lambda r=reason: r in status_text(page), what=f"the reason for {text}")
+        wait_until(agree, what=f"the box back at the running K2 after {text}")
+        assert store.snapshot()[1].surface_gain[1] == running
+        note.wait_for(timeout=10000)
+        near = note.bounding_box()
+        at = box.bounding_box()
+        # in view while the box is: under it, in the same (Controller) panel, on screen
+        assert near is not None and 0 < near["y"] - at["y"] < 400
+        assert near["y"] + near["height"] <= VIEWPORT["height"]
+    box.fill("")
+    box.press("Tab")
+    time.sleep(1.0)  # nothing is sent for an empty box: the run must not change
+    assert store.snapshot()[1].surface_gain[1] == running
+    assert slider_shows(page, "K2 (1/s)") == running
+    assert store.status().controller_config.surface_gain[1] == running
+    box.fill("45")
+    box.press("Tab")
+    wait_until(lambda: store.status().controller_config.surface_gain[1] == 45.0, what="K2 = 45")
+    wait_until(agree, what="the box and the run at 45")
+    wait_until(lambda: "Not applied:" not in status_text(page), what="the note cleared")
+
+
+def test_eso_panel_is_off_for_smc_and_its_note_shows_there(
+    page: Page, dashboard: Dashboard
+) -> None:
+    choose(page, "Controller", "smc")
+    wait_until(lambda: dashboard.store.status().controller == "smc", what="smc in use")
+    page.get_by_text("the SMC has no observer. These bandwidths").wait_for(timeout=20000)
+    w1 = page.locator(f"[id='{control_id(page, 'w0_1 (rad/s)')}']")
+    wait_until(lambda: w1.evaluate("e => e.outerHTML.includes('disabled')"), what="w0_1 off")
+    page.get_by_text("Fuzzy reading: FSMC-ESO only").wait_for(timeout=20000)
+    choose(page, "Controller", "smc-eso")
+    wait_until(lambda: dashboard.store.status().controller == "smc-eso", what="smc-eso in use")
+    box = number_box(page, "w0_1 (rad/s)")
+    box.fill("2000")  # the euler observer is unstable there: refused by the library
+    box.press("Tab")
+    wait_until(lambda: "unstable" in status_text(page), what="the library's reason")
+    note = page.get_by_text("Not applied:").first
+    near, at = note.bounding_box(), box.bounding_box()
+    assert 0 < near["y"] - at["y"] < 200  # under the w0 boxes, in the ESO panel
+    wait_until(lambda: box.input_value() == "80", what="w0_1 back at 80")
+    assert dashboard.store.status().controller_config.observer.bandwidths[0] == 80.0
+
+
+def test_copy_button_copies_the_command(browser: Browser, dashboard: Dashboard) -> None:
+    context = browser.new_context(viewport=VIEWPORT)
+    context.grant_permissions(["clipboard-read", "clipboard-write"], origin=dashboard.url)
+    pg = context.new_page()
+    try:
+        pg.goto(dashboard.url)
+        button = pg.get_by_role("button", name="Copy command")
+        button.wait_for(timeout=30000)
+        button.scroll_into_view_if_needed()
+        shown = pg.locator("pre.hha-command").inner_text()
+        pg.evaluate("navigator.clipboard.writeText('')")
+        button.click()
+        wait_until(lambda: pg.evaluate("navigator.clipboard.readText()") != "", what="a copy")
+        copied = pg.evaluate("navigator.clipboard.readText()")
+        assert copied == shown and copied.startswith("hha simulate \\\n  --set controller=")
+        pre = pg.locator("pre.hha-command").bounding_box()
+        assert pre["width"] < 300  # wrapped inside the panel, not one long line
+    finally:
+        context.close()
