@@ -222,6 +222,7 @@ class Dashboard:
             )
         self._stop = threading.Event()
         self._lambda_lock = threading.RLock()
+        self._last_payload = math.nan
         self._analysis_pool: concurrent.futures.ProcessPoolExecutor | None = None
         self._build_scene()
         self._build_gui()
@@ -602,42 +603,52 @@ class Dashboard:
         frame_dt = 1.0 / cfg.frame_rate
         next_plot = next_readout = 0.0
         last_time = math.nan
-        last_payload = math.nan
-        h = cfg.simulation.step
         while not self._stop.is_set():
             start = time.monotonic()
             try:
                 row = self.sim.history.latest()
                 if row is not None and row["time"] != last_time:
                     last_time = float(row["time"])
-                    payload = self.store.status().plant
-                    m = payload.payload_mass if payload is not None else None
-                    with self.server.atomic():
-                        self.arm.update(
-                            (row["q1"], row["q2"], row["q3"]),
-                            m if m is not None and m != last_payload else None,
-                        )
-                        self.ghost.update((row["qd1"], row["qd2"], row["qd3"]))
-                    last_payload = m if m is not None else last_payload
+                    self._draw_arm(row)
                 if start >= next_plot:
                     next_plot = start + 1.0 / cfg.plot_rate
-                    rows = self.sim.history.last(round(cfg.plots.window / h))
-                    if len(rows) >= 2:
-                        trail = rows[rows["time"] >= rows["time"][-1] - cfg.trail_length]
-                        # on a fixed grid of steps (not from the slice's start), so that
-                        # consecutive updates share their poses (WristTrails keeps them)
-                        trail = sampled(trail, max(1, round(0.02 / h)), h)
-                        q = np.column_stack([trail[f"q{i}"] for i in (1, 2, 3)])
-                        qd = np.column_stack([trail[f"qd{i}"] for i in (1, 2, 3)])
-                        with self.server.atomic():
-                            self.plots.update(rows)
-                            self.trails.update(q, qd)
+                    self._draw_traces(row)
                 if start >= next_readout:
                     next_readout = start + 1.0 / cfg.readout_rate
                     self._update_readouts()
             except Exception as exc:  # drawing must never stop; show what went wrong
                 self.refused_md.content = f"**Drawing error:** {type(exc).__name__}: {exc}"
             self._stop.wait(max(0.0, frame_dt - (time.monotonic() - start)))
+
+    def _draw_arm(self, row: np.void) -> None:
+        """The measured pose (at ``frame_rate``), and the payload sphere if it changed."""
+        payload = self.store.status().plant
+        m = payload.payload_mass if payload is not None else None
+        with self.server.atomic():
+            self.arm.update(
+                (row["q1"], row["q2"], row["q3"]),
+                m if m is not None and m != self._last_payload else None,
+            )
+        self._last_payload = m if m is not None else self._last_payload
+
+    def _draw_traces(self, row: np.void | None) -> None:
+        """The charts, the hand's trails and the desired pose's ghost (at ``plot_rate``:
+        the ghost moves slowly, and each pose update costs every tab a 3D frame)."""
+        cfg = self.config
+        h = cfg.simulation.step
+        rows = self.sim.history.last(round(cfg.plots.window / h))
+        if len(rows) < 2 or row is None:
+            return
+        trail = rows[rows["time"] >= rows["time"][-1] - cfg.trail_length]
+        # on a fixed grid of steps (not from the slice's start), so that consecutive
+        # updates share their poses (WristTrails keeps them)
+        trail = sampled(trail, max(1, round(0.02 / h)), h)
+        q = np.column_stack([trail[f"q{i}"] for i in (1, 2, 3)])
+        qd = np.column_stack([trail[f"qd{i}"] for i in (1, 2, 3)])
+        with self.server.atomic():
+            self.plots.update(rows)
+            self.trails.update(q, qd)
+            self.ghost.update((row["qd1"], row["qd2"], row["qd3"]))
 
     def _update_readouts(self) -> None:
         _, settings = self.store.snapshot()
