@@ -6,8 +6,9 @@ Data flow (one direction each way):
   (validated settings, pause / single-step / reset requests);
 * the :class:`dashboard.sim_thread.SimulationThread` reads the store every step and
   appends rows to its history ring;
-* a publisher thread reads the ring and draws: the arm at ``frame_rate`` (30 Hz), the
-  traces and wrist trails at ``plot_rate`` (10 Hz), the readouts at ``readout_rate``;
+* a publisher thread reads the ring and draws: the arm at ``frame_rate`` (15 Hz), the
+  traces, wrist trails and the desired pose's ghost at ``plot_rate`` (5 Hz), the
+  readouts at ``readout_rate``;
 * an analysis thread has ``hha_ctrl.analysis.analyze`` (python-control, about 0.2 s)
   run in a worker process (:mod:`dashboard.observer_report`) for the observer settings
   once they have been still for ``analysis_delay`` s.
@@ -153,10 +154,11 @@ class DashboardConfig:
     """Step, history length and pacing of the background co-simulation."""
     plots: PlotConfig = field(default_factory=PlotConfig)
     """Rolling window and sampling of the traces."""
-    frame_rate: float = 30.0
-    """3D pose updates per wall-clock s."""
-    plot_rate: float = 10.0
-    """Trace and trail updates per wall-clock s."""
+    frame_rate: float = 15.0
+    """3D pose updates per wall-clock s (every update makes each tab render 3D frames
+    for a while: the drawing budget, see the README's frame rates)."""
+    plot_rate: float = 5.0
+    """Trace, trail and desired-pose (ghost) updates per wall-clock s."""
     readout_rate: float = 2.0
     """Status and metrics updates per wall-clock s."""
     analysis_delay: float = 0.4
