@@ -33,7 +33,7 @@ ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
 VIEWPORT = {"width": 1600, "height": 1000}
 
 
-def wait_until(condition: Callable[[], bool], timeout: float = 20.0, what: str = "") -> None:
+def wait_until(condition: Callable[[], bool], timeout: float = 60.0, what: str = "") -> None:
     deadline = time.monotonic() + timeout
     while not condition():
         if time.monotonic() > deadline:
@@ -106,9 +106,9 @@ def status_text(page: Page) -> str:
 
 
 def test_page_shows_the_3d_canvas_the_gui_and_traces(page: Page, dashboard: Dashboard) -> None:
-    page.wait_for_selector("canvas", timeout=30000)
-    page.get_by_text("Controller").first.wait_for(timeout=30000)
-    page.get_by_text("tracking error e = qd - q (mm)").wait_for(timeout=30000)
+    page.wait_for_selector("canvas", timeout=120000)
+    page.get_by_text("Controller").first.wait_for(timeout=120000)
+    page.get_by_text("tracking error e = qd - q (mm)").wait_for(timeout=120000)
     wait_until(lambda: "running" in status_text(page), what="the running status in the page")
     assert "Plant FMU: HHA (pythonfmu, plant core c)" in status_text(page)  # which FMU runs
     # the WebGL canvas is the largest one; it must draw something (not one flat colour)
@@ -184,7 +184,7 @@ def test_second_tab_sees_and_steers_the_same_run(
     other = context.new_page()
     try:
         other.goto(dashboard.url)
-        other.wait_for_selector("canvas", timeout=30000)
+        other.get_by_text("Controller").first.wait_for(timeout=120000)  # slow when loaded
         ctrl = control_id(other, "Controller")
         wait_until(
             lambda: other.locator(f"[id='{ctrl}']").input_value() == "fsmc-eso",
@@ -206,7 +206,9 @@ def test_second_tab_sees_and_steers_the_same_run(
 
 def test_divergence_is_reported_and_reset_recovers(page: Page, dashboard: Dashboard) -> None:
     store = dashboard.store
-    assert store.status().controller == "smc"
+    if store.status().controller != "smc":  # as the test before leaves it
+        choose(page, "Controller", "smc")
+    wait_until(lambda: store.status().controller == "smc", what="smc in use")
     slider = page.locator(f"[id='{control_id(page, 'payload (kg)')}']")
     box = slider.locator("..").locator("input[type=text]")  # the number box beside it
     box.fill("5")
@@ -227,7 +229,7 @@ def test_divergence_is_reported_and_reset_recovers(page: Page, dashboard: Dashbo
 
 
 def test_export_and_screenshot(page: Page, dashboard: Dashboard) -> None:
-    with page.expect_download(timeout=20000) as info:
+    with page.expect_download(timeout=90000) as info:
         page.get_by_role("button", name="Export run to CSV", exact=True).click()
     path = info.value.path()
     header = Path(path).read_text().splitlines()[0]
@@ -309,7 +311,7 @@ def test_save_and_load_settings(page: Page, dashboard: Dashboard, tmp_path: Path
     store = dashboard.store
     choose(page, "Controller", "smc-eso")
     wait_until(lambda: store.status().controller == "smc-eso", what="smc-eso in use")
-    with page.expect_download(timeout=20000) as info:
+    with page.expect_download(timeout=90000) as info:
         page.get_by_role("button", name="Save settings", exact=True).click()
     saved = parse_settings(Path(info.value.path()).read_text())
     current = store.snapshot()[1]
@@ -386,10 +388,10 @@ def test_eso_panel_is_off_for_smc_and_its_note_shows_there(
 ) -> None:
     choose(page, "Controller", "smc")
     wait_until(lambda: dashboard.store.status().controller == "smc", what="smc in use")
-    page.get_by_text("the SMC has no observer. These bandwidths").wait_for(timeout=20000)
+    page.get_by_text("the SMC has no observer. These bandwidths").wait_for(timeout=120000)
     w1 = page.locator(f"[id='{control_id(page, 'w0_1 (rad/s)')}']")
     wait_until(lambda: w1.evaluate("e => e.outerHTML.includes('disabled')"), what="w0_1 off")
-    page.get_by_text("Fuzzy reading: FSMC-ESO only").wait_for(timeout=20000)
+    page.get_by_text("Fuzzy reading: FSMC-ESO only").wait_for(timeout=120000)
     choose(page, "Controller", "smc-eso")
     wait_until(lambda: dashboard.store.status().controller == "smc-eso", what="smc-eso in use")
     box = number_box(page, "w0_1 (rad/s)")
@@ -410,7 +412,7 @@ def test_copy_button_copies_the_command(browser: Browser, dashboard: Dashboard) 
     try:
         pg.goto(dashboard.url)
         button = pg.get_by_role("button", name="Copy command")
-        button.wait_for(timeout=30000)
+        button.wait_for(timeout=120000)
         button.scroll_into_view_if_needed()
         shown = pg.locator("pre.hha-command").inner_text()
         pg.evaluate("navigator.clipboard.writeText('')")

@@ -178,16 +178,16 @@ def test_observer_report_warns_when_the_discrete_observer_is_unstable() -> None:
 def test_a_slider_drag_does_not_rebuild_the_controller_per_update(
     sim: SimulationThread, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import dashboard.sim_thread as sim_thread
+    import dashboard.settings as settings_module  # the thread builds through build_controller
 
     builds: list[float] = []
-    real = sim_thread.make_controller
+    real = settings_module.make_controller
 
     def counting(*args: object, **kwargs: object) -> object:
         builds.append(time.monotonic())
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(sim_thread, "make_controller", counting)
+    monkeypatch.setattr(settings_module, "make_controller", counting)
     store = sim.store
     t0 = time.monotonic()
     for k in range(200):  # a drag: 200 values in about 0.6 s

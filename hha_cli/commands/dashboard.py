@@ -15,8 +15,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "dashboard",
         help="live 3D view, traces and gain tuning of the co-simulated arm in the browser",
     )
-    dash.add_argument("--host", type=nonempty, default="127.0.0.1", help="interface to listen on")
-    dash.add_argument("--port", type=port, default=8080, help="TCP port (default 8080)")
+    dash.add_argument(
+        "--host", type=nonempty, default="127.0.0.1",
+        help="interface to listen on (default 127.0.0.1: this machine only; any other "
+        "address is warned about, the dashboard has no authentication: use an SSH tunnel)",
+    )  # fmt: skip
+    dash.add_argument(
+        "--port", type=port, default=8080,
+        help="TCP port (default 8080); a port in use is refused, not replaced",
+    )  # fmt: skip
     dash.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=FMU_HELP)
     dash.add_argument(
         "--duration", type=positive_float, default=None,
