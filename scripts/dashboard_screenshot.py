@@ -78,7 +78,10 @@ def take(out: Path, fmu: Path, controller: str, seconds: float) -> None:
             _wait(lambda: "analysis pending" not in page.locator("body").inner_text(), 60,
                   "the observer analysis")  # fmt: skip
             _close_notices(page)
-            page.wait_for_timeout(1500)  # the notice fades out, the charts catch up
+            # viser's notice about the headless browser's software WebGL is about this
+            # browser, not the dashboard: kept out of the picture if it is still fading
+            page.add_style_tag(content=".mantine-Notification-root { display: none !important; }")
+            page.wait_for_timeout(1500)  # the charts catch up
             out.parent.mkdir(parents=True, exist_ok=True)
             page.screenshot(path=str(out))
         finally:
