@@ -6,13 +6,15 @@ missing or older than its sources (``fmu/*.py``, ``fmu/README.md``, ``hha_plant/
 Steps: compile the plant's C step (``hha_plant/c``) for this platform into
 ``resources/binaries/<platform>/`` (the slave calls it through ctypes; without a C
 compiler the FMU is built without it, runs the pure-Python plant, and a
-``CoreWarning`` says so), stage the slave script (``fmu/hha_slave.py``) and the modules of the
-``hha_plant`` package that the slave's import of it reaches (``plant_runtime_modules``;
-CLI and plotting modules stay out) in a temporary directory, let pythonfmu's
-``FmuBuilder`` package them (it adds its own Python sources and the FMI shared
-libraries), complete the modelDescription.xml (``fmu.model_description``), and write
-the final zip with sorted entries, fixed timestamps and a GUID derived from the
-content, so the same sources always give the same bytes. The file is written to a
+``CoreWarning`` says so), stage the slave script (``fmu/hha_slave.py``) and the project
+modules its imports reach (``runtime_modules``: ``fmu/table_slave.py`` and the plant
+modules of ``hha_plant``; CLI and plotting modules stay out) in a temporary directory,
+let pythonfmu's ``FmuBuilder`` package them (it adds its own Python sources and the FMI
+shared libraries), put the Python code under names of its own (``private_names``: the
+FMU then runs only what it carries, next to any other FMU in one process), complete the
+modelDescription.xml (``fmu.model_description``), and write the final zip with sorted
+entries, fixed timestamps and a GUID derived from the content, so the same sources
+always give the same bytes. The file is written to a
 temporary name and renamed, so a reader never sees half an FMU.
 """
 
@@ -21,6 +23,7 @@ from __future__ import annotations
 import ast
 import hashlib
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -65,40 +68,6 @@ def source_files() -> list[Path]:
     return [*files, readme] if readme.is_file() else files
 
 
-def plant_runtime_modules() -> list[Path]:
-    """The ``hha_plant/*.py`` files reached from ``hha_plant/__init__.py`` by imports
-    (anywhere in a module, also inside functions), sorted: what the FMU must carry."""
-    reached: set[str] = set()
-    todo = ["__init__", "native_core"]  # the slave imports both
-    while todo:
-        name = todo.pop()
-        if name in reached:
-            continue
-        reached.add(name)
-        tree = ast.parse((_PLANT_DIR / f"{name}.py").read_text(encoding="utf-8"))
-        for node in ast.walk(tree):
-            for target in _plant_imports(node):
-                if (_PLANT_DIR / f"{target}.py").is_file():
-                    todo.append(target)
-    return sorted(_PLANT_DIR / f"{name}.py" for name in reached)
-
-
-def _plant_imports(node: ast.AST) -> list[str]:
-    """Submodule names of hha_plant that an import statement may load."""
-    if isinstance(node, ast.Import):
-        return [a.name.split(".")[1] for a in node.names if a.name.startswith("hha_plant.")]
-    if not isinstance(node, ast.ImportFrom):
-        return []
-    module = node.module or ""
-    if node.level == 1:  # relative: from . import x / from .x import y
-        return [module.split(".")[0]] if module else [a.name for a in node.names]
-    if module == "hha_plant":
-        return [a.name for a in node.names]
-    if module.startswith("hha_plant."):
-        return [module.split(".")[1]]
-    return []
-
-
 def ensure_fmu(path: Path | None = None) -> Path:
     """Return the path of an up-to-date FMU, building it if missing or older than its
     sources. ``path`` defaults to ``default_fmu_path()``."""
@@ -139,7 +108,7 @@ def build_fmu(dest: Path, with_core: bool = True) -> Path:
     with tempfile.TemporaryDirectory(prefix="hha_core_build_") as tmp:
         core = _stage_core(Path(tmp), with_core)
         return build_python_fmu(
-            _SLAVE_SCRIPT, VARIABLES, {"hha_plant": plant_runtime_modules()}, Path(dest),
+            _SLAVE_SCRIPT, VARIABLES, runtime_modules(_SLAVE_SCRIPT), Path(dest),
             canHandleVariableCommunicationStepSize=True,
             resource_folders=[core] if core else [],
         )  # fmt: skip
@@ -193,16 +162,19 @@ def build_python_fmu(
             )  # fmt: skip
         finally:
             _forget_staged_modules(stage)
-        _finalize(raw, variables, dest)
+        _finalize(raw, variables, dest, script.stem, [*packages, "pythonfmu"])
     return dest
 
 
-def _finalize(raw: Path, variables: Sequence[Any], dest: Path) -> None:
-    """Complete pythonfmu's FMU ``raw`` (modelDescription.xml, content GUID) into ``dest``."""
+def _finalize(raw: Path, variables: Sequence[Any], dest: Path, script: str,
+              bundled: Sequence[str]) -> None:  # fmt: skip
+    """Complete pythonfmu's FMU ``raw`` (modelDescription.xml, content GUID, the modules
+    under a name of their own, ``private_names``) into ``dest``."""
     from fmu.model_description import complete_model_description
 
     with zipfile.ZipFile(raw) as zf:
         entries = {name: zf.read(name) for name in zf.namelist() if not name.endswith("/")}
+    entries = private_names(entries, script, bundled)
     xml_name = "modelDescription.xml"
     placeholder = "{00000000-0000-0000-0000-000000000000}"
     draft = complete_model_description(
@@ -216,6 +188,69 @@ def _finalize(raw: Path, variables: Sequence[Any], dest: Path) -> None:
     guid = "{" + str(uuid.uuid5(_GUID_NAMESPACE, digest.hexdigest())) + "}"
     entries[xml_name] = draft.replace(placeholder.encode(), guid.encode())
     write_zip(entries, dest)
+
+
+def private_names(
+    entries: dict[str, bytes], script: str, bundled: Sequence[str]
+) -> dict[str, bytes]:
+    """The FMU's ``entries`` (zip name -> bytes) with its Python code under names no other
+    FMU (nor this project's installation) uses, so that any number of FMUs load in one
+    Python process in any order, each running the modules it carries.
+
+    pythonfmu imports the slave module ``resources/<script>.py`` by its name
+    (``resources/slavemodule.txt``) with ``resources`` at the front of ``sys.path``, and
+    Python keeps one module per name per process: two FMUs carrying ``hha_plant`` would
+    share the first one imported. So the slave module becomes ``<script>_<digest>`` and
+    the ``bundled`` packages (the project's and pythonfmu) move into the package
+    ``<script>_<digest>_modules``, every absolute import of them rewritten to it (relative
+    imports stay); ``digest`` hashes the code, so two builds of different code differ too.
+    """
+    digest = hashlib.sha256()
+    for name in sorted(entries):
+        if name.endswith(".py") and name.startswith("resources/"):
+            digest.update(name.encode() + b"\0" + hashlib.sha256(entries[name]).digest())
+    module = f"{script}_{digest.hexdigest()[:12]}"
+    package = f"{module}_modules"
+    tops = set(bundled)
+    out: dict[str, bytes] = {}
+    for name, data in entries.items():
+        parts = name.split("/")
+        if name == f"resources/{script}.py":
+            name = f"resources/{module}.py"
+        elif name == "resources/slavemodule.txt":
+            data = module.encode()
+        elif len(parts) > 2 and parts[0] == "resources" and parts[1] in tops:
+            name = "/".join(["resources", package, *parts[1:]])
+        if name.endswith(".py") and name.startswith("resources/"):
+            data = rewrite_imports(data, tops, package, name)
+        out[name] = data
+    out[f"resources/{package}/__init__.py"] = (
+        b'"""The modules of one FMU, under a name of its own (fmu.build.private_names)."""\n'
+    )
+    return out
+
+
+def rewrite_imports(source: bytes, tops: set[str], package: str, name: str = "?") -> bytes:
+    """``source`` with each ``from <top>... import`` of a package in ``tops`` turned into
+    ``from <package>.<top>... import``, nothing else changed. Raises ValueError for a
+    plain ``import <top>`` (it binds the top-level name; use a from-import)."""
+    lines = source.decode("utf-8").splitlines(keepends=True)
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import) and any(a.name.split(".")[0] in tops for a in node.names):
+            raise ValueError(f"{name}:{node.lineno}: 'import {node.names[0].name}' of a bundled "
+                             "package: write 'from ... import ...'")  # fmt: skip
+        if not (isinstance(node, ast.ImportFrom) and node.level == 0 and node.module):
+            continue
+        if node.module.split(".")[0] not in tops:
+            continue
+        i, col = node.lineno - 1, node.col_offset
+        line = lines[i]
+        head = re.match(r"from\s+", line[col:])
+        if head is None or not line[col + head.end():].startswith(node.module):
+            raise ValueError(f"{name}:{node.lineno}: cannot rewrite this import")
+        at = col + head.end()
+        lines[i] = f"{line[:at]}{package}.{line[at:]}"
+    return "".join(lines).encode("utf-8")
 
 
 def _forget_staged_modules(stage: Path) -> None:

@@ -26,6 +26,12 @@ from typing import Any
 from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
+try:  # the one host dependency the FMU does not carry: one line saying so, not a traceback
+    import numpy  # noqa: F401
+except ImportError as exc:
+    raise ImportError(f"HHAController.fmu needs numpy in the host's Python ({exc}): install "
+                      "it there, or use a native controller FMU") from None
+
 from fmu.table_slave import TableSlave, Variable
 from hha_ctrl.config import ControllerConfig, FixedGain, default_config
 from hha_ctrl.controllers import SlidingModeController
@@ -284,7 +290,7 @@ class HHAController(TableSlave):
         self._nominal: NominalModel | None = None
         self._observer_state: Any = None  # restored by set-state, applied on rebuild
 
-    def _parameters_changed(self) -> None:
+    def _parameter_changed(self, var: Variable) -> None:
         self._controller = None
 
     def _parameter_values(self) -> dict[str, Any]:

@@ -20,7 +20,6 @@ error): with u = tau - f and a = c / m,
 from __future__ import annotations
 
 import math
-from typing import Any
 
 from pythonfmu import DefaultExperiment
 
@@ -105,11 +104,7 @@ class MassDamper3(TableSlave):
     )
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=4.0, step_size=0.001)
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self._parameters_changed()
-
-    def _parameters_changed(self) -> None:
+    def _show_initial_state(self) -> None:
         """Before the first step the outputs show the initial state and the load."""
         self.write(_STATE, self.values(tuple(f"{n}_0" for n in _STATE)))
         self.write(("D1", "D2", "D3"), self.values(("load1", "load2", "load3")))
@@ -128,7 +123,6 @@ class MassDamper3(TableSlave):
                     " >= 0" if var.min is not None else "")  # fmt: skip
                 return f"{var.name} = {x!r} {var.unit} is not allowed: it must be a finite " \
                        f"number{bound}"  # fmt: skip
-        self._parameters_changed()
         return None
 
     def _compute(self, t: float, h: float) -> str | None:

@@ -4,9 +4,9 @@ pythonfmu writes the variables, the CoSimulation capabilities, LogCategories and
 DefaultExperiment, but no ``unit`` attributes, no ``UnitDefinitions``, no ``min``/
 ``max``, an empty ``ModelStructure/InitialUnknowns`` (wrong for outputs with
 ``initial="calculated"``) and ``Outputs`` without ``dependencies``. It also writes a
-random GUID and the build time. This module rewrites those parts from
-``fmu.hha_slave.VARIABLES`` so the file describes the FMU completely and the build is
-reproducible.
+random GUID and the build time. This module rewrites those parts from the slave's
+variable table (``fmu.table_slave.Variable``) so the file describes the FMU completely
+and the build is reproducible.
 """
 
 from __future__ import annotations
@@ -14,10 +14,9 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 
-from fmu.hha_slave import FmuVariable
 from fmu.table_slave import Variable
 
-AnyVariable = FmuVariable | Variable
+AnyVariable = Variable
 
 #: SI base-unit exponents of every unit the FMU uses (FMI 2.0 ``BaseUnit`` attributes).
 UNIT_EXPONENTS: dict[str, dict[str, int]] = {
@@ -81,8 +80,6 @@ def complete_model_description(
 
 
 def _complete_type_element(sv: ET.Element, var: AnyVariable) -> None:
-    # Both tables name the FMI type of a variable (Real, Integer, Boolean, String) in
-    # ``type_name``.
     type_name = var.type_name
     type_element = sv.find(type_name)
     if type_element is None:

@@ -31,7 +31,7 @@ import uuid
 import xml.etree.ElementTree as ET
 import zipfile
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from functools import partial
 from pathlib import Path
 
@@ -63,6 +63,12 @@ _PARAM_FIELDS = (
     "motor3_mass", "motor3_inertia", "hand_crank_angle",
 )  # fmt: skip
 _KINDS = ("input", "output", "fixed", "tunable", "calculated")
+#: The variable fields the interface GUID hashes (the table's type and discreteness are
+#: implied by its kind and unit here; a new field changes the GUID only when added).
+_GUID_FIELDS = ("name", "kind", "unit", "description", "start", "min", "max",
+                "initial_dependencies")  # fmt: skip
+#: Tag of the native FMU's serialized state (its own layout, a C struct).
+NATIVE_STATE_FORMAT = "hha-native-fmu-state/1"
 
 
 def default_native_fmu_path() -> Path:
@@ -142,7 +148,7 @@ def interface_guid() -> str:
     from hha_plant import ArmParams
 
     text = json.dumps(
-        {"variables": [asdict(v) for v in VARIABLES],
+        {"variables": [{k: getattr(v, k) for k in _GUID_FIELDS} for v in VARIABLES],
          "params": {f.name: getattr(ArmParams(), f.name) for f in fields(ArmParams) if f.init}},
         sort_keys=True,
     )  # fmt: skip
@@ -156,7 +162,7 @@ def _c_double(value: float) -> str:
 
 def model_header() -> str:
     """The text of ``fmu/c/hha_model.h``."""
-    from fmu.hha_slave import DEFAULT_SUBSTEPS, STATE_FORMAT, VARIABLES
+    from fmu.hha_slave import DEFAULT_SUBSTEPS, VARIABLES
     from hha_plant import ArmParams
 
     p = ArmParams()
@@ -169,7 +175,7 @@ def model_header() -> str:
         "",
         f'#define HHA_MODEL_IDENTIFIER "{NATIVE_MODEL_IDENTIFIER}"',
         f'#define HHA_GUID "{interface_guid()}"',
-        f'#define HHA_STATE_FORMAT "{STATE_FORMAT.replace("hha-fmu", "hha-native-fmu")}"',
+        f'#define HHA_STATE_FORMAT "{NATIVE_STATE_FORMAT}"',
         f"#define HHA_DEFAULT_SUBSTEPS {DEFAULT_SUBSTEPS}",
         f"#define HHA_N_VARIABLES {len(VARIABLES)}",
         f"#define HHA_N_REAL {sum(v.type_name == 'Real' for v in VARIABLES)}",

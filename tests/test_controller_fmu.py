@@ -237,12 +237,14 @@ def test_controller_fmu_bundles_the_control_law_only(controller_fmu_path: Path) 
     import sys
     import zipfile
 
-    allowed = set(sys.stdlib_module_names) | {"__future__", "pythonfmu", "numpy", "scipy",
-                                              "fmu", "hha_ctrl", "hha_plant"}  # fmt: skip
     with zipfile.ZipFile(controller_fmu_path) as zf:
         names = set(zf.namelist())
+        module = zf.read("resources/slavemodule.txt").decode()
+        package = f"{module}_modules"
+        allowed = set(sys.stdlib_module_names) | {"__future__", "numpy", "scipy", package}
         sources = [n for n in names if n.startswith("resources/") and n.endswith(".py")]
-        bundled = {n.split("/", 1)[1] for n in sources if n.count("/") == 2}
+        prefix = f"resources/{package}/"
+        bundled = {n[len(prefix):] for n in sources if n.startswith(prefix) and n.count("/") == 3}
         for name in sources:
             for node in ast.walk(ast.parse(zf.read(name))):
                 if isinstance(node, ast.Import):
@@ -256,7 +258,7 @@ def test_controller_fmu_bundles_the_control_law_only(controller_fmu_path: Path) 
             "hha_ctrl/fuzzy.py", "hha_plant/dynamics.py"} <= bundled  # fmt: skip
     assert not {"hha_ctrl/cosim.py", "hha_ctrl/ssp_master.py", "fmu/hha_slave.py",
                 "fmu/build.py", "hha_ctrl/commands.py"} & bundled  # fmt: skip
-    assert "resources/controller_slave.py" in names
+    assert module.startswith("controller_slave_") and f"resources/{module}.py" in names
     assert "binaries/linux64/HHAController.so" in names
 
 

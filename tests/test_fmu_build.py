@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from fmu.build import build_fmu, ensure_fmu, plant_runtime_modules, source_files
+from fmu.build import build_fmu, ensure_fmu, rewrite_imports, runtime_modules, source_files
 from fmu.hha_slave import VARIABLES
 
 EXPECTED = {
@@ -109,27 +109,41 @@ def test_stroke_limits_are_min_max(model_description) -> None:
 
 
 def test_fmu_carries_the_plant_and_slave_sources(hha_fmu_path: Path) -> None:
+    """The slave and every project module its imports reach, under the FMU's own names
+    (``fmu.build.private_names``), the imports of them rewritten and nothing else."""
     root = Path(__file__).resolve().parents[1]
-    runtime = plant_runtime_modules()
-    assert {"__init__.py", "integrator.py", "dynamics.py", "params.py"} <= {f.name for f in runtime}
+    runtime = runtime_modules(root / "fmu" / "hha_slave.py")
+    assert {"__init__.py", "integrator.py", "dynamics.py", "params.py", "native_core.py"} <= {
+        f.name for f in runtime["hha_plant"]}  # fmt: skip
+    assert {f.name for f in runtime["fmu"]} == {"__init__.py", "table_slave.py"}
+    tops = {"fmu", "hha_plant", "pythonfmu"}
     with zipfile.ZipFile(hha_fmu_path) as zf:
         names = set(zf.namelist())
-        for source in runtime:
-            assert zf.read(f"resources/hha_plant/{source.name}") == source.read_bytes()
-        assert zf.read("resources/hha_slave.py") == (root / "fmu" / "hha_slave.py").read_bytes()
-        assert zf.read("resources/slavemodule.txt") == b"hha_slave"
-    bundled = {n.split("/")[-1] for n in names if n.startswith("resources/hha_plant/")}
-    assert bundled == {f.name for f in runtime}
+        module = zf.read("resources/slavemodule.txt").decode()
+        package = f"{module}_modules"
+        assert module.startswith("hha_slave_")
+        for pkg, files in runtime.items():
+            for source in files:
+                carried = zf.read(f"resources/{package}/{pkg}/{source.name}")
+                assert carried == rewrite_imports(source.read_bytes(), tops, package)
+        slave = (root / "fmu" / "hha_slave.py").read_bytes()
+        assert zf.read(f"resources/{module}.py") == rewrite_imports(slave, tops, package)
+    bundled = {n.split("/")[-1] for n in names if n.startswith(f"resources/{package}/hha_plant/")}
+    assert bundled == {f.name for f in runtime["hha_plant"]}
     assert "commands.py" not in bundled  # the CLI module is not runtime code
+    assert not any(n.startswith(("resources/hha_plant/", "resources/pythonfmu/")) for n in names)
+    assert f"resources/{package}/pythonfmu/fmi2slave.py" in names
     assert "binaries/linux64/HHA.so" in names
     assert not any("__pycache__" in n for n in names)
 
 
 def test_fmu_runtime_code_imports_only_the_standard_library(hha_fmu_path: Path) -> None:
-    """Every import statement (also inside functions) of the slave and the bundled plant
-    names a standard-library module, hha_plant or pythonfmu (itself stdlib-only)."""
-    allowed = set(sys.stdlib_module_names) | {"__future__", "hha_plant", "pythonfmu"}
+    """Every import statement (also inside functions) of the slave and the bundled code
+    names a standard-library module or the FMU's own package of modules (the plant,
+    the slave base and pythonfmu: stdlib-only)."""
     with zipfile.ZipFile(hha_fmu_path) as zf:
+        package = zf.read("resources/slavemodule.txt").decode() + "_modules"
+        allowed = set(sys.stdlib_module_names) | {"__future__", package}
         sources = [n for n in zf.namelist() if n.startswith("resources/") and n.endswith(".py")]
         for name in sources:
             for node in ast.walk(ast.parse(zf.read(name))):
@@ -140,6 +154,17 @@ def test_fmu_runtime_code_imports_only_the_standard_library(hha_fmu_path: Path) 
                 else:
                     continue
                 assert set(tops) <= allowed, (name, tops)
+
+
+def test_rewrite_imports_touches_only_imports_of_the_bundled_packages() -> None:
+    source = (b"from __future__ import annotations\nimport json\nfrom fmu.table_slave import (\n"
+              b"    TableSlave,\n)\nfrom . import x\ntext = 'from fmu import y'\n"
+              b"def f():\n    from hha_plant import rk4_step\n")  # fmt: skip
+    out = rewrite_imports(source, {"fmu", "hha_plant"}, "p_modules")
+    assert out == source.replace(b"from fmu.table", b"from p_modules.fmu.table").replace(
+        b"from hha_plant", b"from p_modules.hha_plant")  # fmt: skip
+    with pytest.raises(ValueError, match="import hha_plant"):
+        rewrite_imports(b"import hha_plant.params\n", {"hha_plant"}, "p_modules")
 
 
 def test_build_is_reproducible(tmp_path: Path, hha_fmu_path: Path) -> None:

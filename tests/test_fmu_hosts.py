@@ -130,6 +130,7 @@ def test_stdlib_host_runs_the_fmu_without_numpy(hha_fmu_dir: Path, tmp_path: Pat
     assert report["numpy_importable"] is False  # the environment has no numpy at all
     assert report["numpy_imported"] is False
     assert Path(report["plant_module"]).is_relative_to(hha_fmu_dir / "resources")
+    assert report["plain_hha_plant_imported"] is False  # the FMU's copy has its own name
     assert report["worst_status"] == 0
     assert len(report["messages"]) == 1 and report["messages"][0].startswith("plant core: c (")
     assert math.isclose(report["time"], STOP)

@@ -123,7 +123,9 @@ def main(argv: list[str]) -> int:
         "messages": messages,
         "numpy_importable": importlib.util.find_spec("numpy") is not None,
         "numpy_imported": "numpy" in sys.modules,
-        "plant_module": getattr(sys.modules.get("hha_plant"), "__file__", None),
+        "plant_module": next((getattr(m, "__file__", None) for n, m in sys.modules.items()
+                              if n.endswith("_modules.hha_plant")), None),  # the FMU's own
+        "plain_hha_plant_imported": "hha_plant" in sys.modules,
         "python": sys.executable,
         "prefix": sys.prefix,
     }))  # fmt: skip
