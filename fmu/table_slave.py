@@ -148,6 +148,7 @@ class TableSlave(Fmi2Slave):
         cls._HOT_INPUTS = frozenset(vr for vr, v in enumerate(table) if v.kind == "input")
 
     def __init__(self, **kwargs: Any) -> None:
+        self._held: list[tuple[str, Fmi2Status, str | None]] | None = []
         super().__init__(**kwargs)
         table = type(self).VARIABLES
         self._index = type(self)._INDEX
@@ -207,6 +208,32 @@ class TableSlave(Fmi2Slave):
     def _restore_extra(self, extra: dict[str, Any]) -> str | None:
         """Restore ``_extra_state`` output after the values; return a problem or None."""
         return None
+
+    # ------------------------------------------------------------------------ logging
+
+    def log(
+        self,
+        msg: str,
+        status: Fmi2Status = Fmi2Status.ok,
+        category: str | None = None,
+        debug: bool | None = None,
+    ) -> None:
+        """Queue ``msg`` for the FMI logger; pythonfmu passes the queue on after each FMI
+        call. Messages logged while the object is made (``fmi2Instantiate``,
+        ``fmi2Reset``) are held until the next FMI call: pythonfmu 0.7 frees its logger
+        before the slave, so a message still queued when the host frees the instance is
+        sent through freed memory and crashes the host (``fmu/README.md``). The host
+        sees the same messages as without the hold, at the same call."""
+        if self._held is not None:
+            self._held.append((msg, status, category))
+        else:
+            super().log(msg, status, category)
+
+    def _release(self) -> None:
+        """Queue the messages held since ``__init__`` (at the first FMI call after it)."""
+        held, self._held = self._held, None
+        for msg, status, category in held or ():
+            super().log(msg, status, category)
 
     # ----------------------------------------------------------------- value plumbing
 
@@ -272,6 +299,8 @@ class TableSlave(Fmi2Slave):
                     f"{type_name} variable")  # fmt: skip
 
     def _get(self, vrs: list[int], type_name: str) -> list[Value]:
+        if self._held is not None:
+            self._release()
         typed, values, out = type(self)._TYPED[type_name], self._values, []
         cast = None if type_name == "Real" else _PY_TYPE[type_name]
         for vr in vrs:
@@ -289,6 +318,8 @@ class TableSlave(Fmi2Slave):
         return isinstance(vr, int) and 0 <= vr < len(table) and table[vr].kind == "calculated"
 
     def _set(self, vrs: list[int], values: list[Value], type_name: str) -> None:
+        if self._held is not None:
+            self._release()
         typed, hot = type(self)._TYPED[type_name], type(self)._HOT_INPUTS
         stepping = self._mode == STEPPING
         for vr, value in zip(vrs, values, strict=False):
@@ -340,10 +371,12 @@ class TableSlave(Fmi2Slave):
         self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
     ) -> None:
         """fmi2SetupExperiment: remember the start time, s."""
+        self._release()
         self._time = float(start_time)
 
     def enter_initialization_mode(self) -> None:
         """fmi2EnterInitializationMode."""
+        self._release()
         self._mode = INITIALIZATION
         self._show_initial_state()
 
@@ -351,6 +384,7 @@ class TableSlave(Fmi2Slave):
         """fmi2ExitInitializationMode: check the parameters; a failure is logged and makes
         every fmi2DoStep return fmi2Discard until fmi2Reset (pythonfmu cannot return
         fmi2Error here without destroying the instance)."""
+        self._release()
         try:
             self._init_error = self._initialize()
             if self._init_error is None:
@@ -363,10 +397,13 @@ class TableSlave(Fmi2Slave):
 
     def terminate(self) -> None:
         """fmi2Terminate."""
+        self._release()
         self._mode = TERMINATED
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """fmi2DoStep; a problem is logged and returns False (fmi2Discard), state unchanged."""
+        if self._held is not None:
+            self._release()
         try:
             problem = self._step(current_time, step_size)
         except Exception as exc:  # nothing may escape into pythonfmu
@@ -407,6 +444,7 @@ class TableSlave(Fmi2Slave):
 
     def _get_fmu_state(self) -> dict[str, Any]:
         """fmi2GetFMUstate: the whole internal state as a JSON-compatible dict."""
+        self._release()
         return {
             "format": type(self).STATE_FORMAT,
             "mode": self._mode,
@@ -425,6 +463,7 @@ class TableSlave(Fmi2Slave):
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         """fmi2SetFMUstate: restore a state of this FMU (any instance); a malformed state
         is logged and leaves the instance unchanged."""
+        self._release()
         problem = self._state_problem(state)
         if problem is not None:
             self._error(f"fmi2SetFMUstate: {problem}; state unchanged")

@@ -210,3 +210,25 @@ def compiled_cores() -> list[Path]:
     if any(rebuilt for _, rebuilt in built):
         compiled.load_library.cache_clear()
     return [library for library, _ in built]
+
+
+_ROOM_TIMES: list[float] = []
+
+
+@pytest.fixture(scope="session")
+def clean_room(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
+    """A virtual environment with fmpy and numpy but not this project (tests/cleanroom.py),
+    made once and kept in pytest's cache directory between sessions."""
+    from cleanroom import make_room
+
+    cache = request.config.cache
+    folder = cache.mkdir("cleanroom") if cache is not None else tmp_path_factory.mktemp("room")
+    room = make_room(Path(folder), tmp_path_factory.mktemp("room_work"))
+    _ROOM_TIMES.append(room.setup_seconds)
+    return room
+
+
+def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
+    """Say how long the clean room took to make (0 s: reused from the cache)."""
+    for seconds in _ROOM_TIMES:
+        terminalreporter.write_line(f"clean room: set up in {seconds:.1f} s")
