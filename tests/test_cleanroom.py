@@ -28,6 +28,7 @@ import json, sys
 import numpy as np
 from fmpy import simulate_fmu
 path, stop, tau1 = sys.argv[1], float(sys.argv[2]), sys.argv[3]
+step = float(sys.argv[4]) if len(sys.argv) > 4 else 1e-3
 extra = {}
 if tau1 != "none":
     dtype = [("time", float), ("tau1", float), ("tau2", float), ("tau3", float)]
@@ -36,7 +37,7 @@ count, last = [0], []
 def logger(env, name, status, category, message):
     count[0] += 1
     last[:] = (last + [message.decode("utf-8", "replace")])[-3:]
-r = simulate_fmu(path, stop_time=stop, step_size=1e-3, debug_logging=True, logger=logger,
+r = simulate_fmu(path, stop_time=stop, output_interval=step, debug_logging=True, logger=logger,
                  **extra)
 print(json.dumps({"time": float(r["time"][-1]), "messages": count[0], "last": last}))
 """
@@ -190,6 +191,64 @@ def test_simulate_fmu_with_a_thrust_that_leaves_the_stroke(
     result = run.json()
     assert any("q1 = " in m and "left the stroke range" in m for m in result["last"])
     assert result["time"] == _discarded_step_start(result["last"]) < 0.1
+
+
+def test_controller_with_a_step_that_is_not_its_sample_period_ends_by_itself(
+    clean_room: CleanRoom, controller_fmu_path: Path
+) -> None:
+    """A communication step the controller cannot take (it declares
+    canHandleVariableCommunicationStepSize = false): fmpy ends the run at once."""
+    run = clean_room.python_snippet(SIMULATE, str(controller_fmu_path), "1.0", "none", "0.0015",
+                                    timeout=STOP_SECONDS)  # fmt: skip
+    _clean(run)
+    result = run.json()
+    assert result["time"] == _discarded_step_start(result["last"]) == 0.0
+
+
+STATUS = r"""
+import json, math, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime, fmi2Terminated
+md = read_model_description(sys.argv[1])
+s = FMU2Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1]), instanceName="s",
+              modelIdentifier=md.coSimulation.modelIdentifier)
+s.instantiate()
+vr = {v.name: v.valueReference for v in md.modelVariables}
+seen = []
+def status(when):
+    seen.append([when, bool(s.getBooleanStatus(fmi2Terminated)),
+                 s.getRealStatus(fmi2LastSuccessfulTime)])
+s.setupExperiment(startTime=0.0)
+s.enterInitializationMode()
+s.exitInitializationMode()
+s.doStep(0.0, 1e-3)
+status("ok step")
+s.setReal([vr["tau1"]], [math.nan])
+try:
+    s.doStep(1e-3, 1e-3)
+except Exception:
+    pass
+status("NaN thrust")
+s.setReal([vr["tau1"]], [0.0])
+s.doStep(1e-3, 1e-3)
+status("good step again")
+s.reset()
+status("fmi2Reset")
+print(json.dumps(seen))
+"""
+
+
+def test_pythonfmu_answers_terminated_after_every_discard(
+    clean_room: CleanRoom, hha_fmu_path: Path
+) -> None:
+    """What pythonfmu 0.7's C wrapper answers, the Python slave having no say: after any
+    discard (here a NaN thrust, which another thrust cures) fmi2Terminated is true and
+    stays true, also after a good step and after fmi2Reset; fmi2LastSuccessfulTime is the
+    end of the last good step. If this changes, fmu/README.md must say so."""
+    run = clean_room.python_snippet(STATUS, str(hha_fmu_path), timeout=60)
+    _clean(run)
+    assert run.json() == [["ok step", False, 0.001], ["NaN thrust", True, 0.001],
+                          ["good step again", True, 0.002], ["fmi2Reset", True, 0.002]]
 
 
 def _discarded_step_start(messages: list[str]) -> float:
