@@ -1,18 +1,19 @@
-"""The HHA plant as an FMI 2.0 co-simulation slave: FMI plumbing over ``hha_plant``.
+"""The HHA plant as an FMI 2.0 co-simulation slave: its model over ``hha_plant``.
 
-This file is the pythonfmu script of the FMU (``resources/hha_slave.py`` inside
-``HHA.fmu``). The model math lives in ``hha_plant``; this module only maps FMI
-variables onto it, keeps the slave's state and turns bad input into FMI status and
-log messages. At run time it imports nothing but the Python standard library,
-``pythonfmu`` (bundled in the FMU by pythonfmu) and ``hha_plant`` (bundled by
-``fmu.build``; numpy-free).
+This file is the pythonfmu script of the FMU (``resources/hha_slave_<digest>.py`` inside
+``HHA.fmu``). The FMI plumbing (values by value reference, the checks of every get, set
+and step, the life cycle, the FMU state) is the slave base ``fmu/table_slave.py``; the
+model math lives in ``hha_plant``. This module gives the variable table, the initial
+state, the parameter checks and the step (the compiled C core through ctypes, writing the
+values in place, or ``hha_plant.rk4_step``). At run time it imports nothing but the
+Python standard library and what the FMU carries: ``pythonfmu``, ``fmu.table_slave`` and
+``hha_plant`` (numpy-free), under the FMU's own names (``fmu.build.private_names``).
 
 FMI status with pythonfmu 0.7: a Python exception escaping a callback becomes
 ``fmi2Fatal`` *and* frees the Python object behind the instance, after which the host
-can crash. So no callback here lets an exception escape. ``do_step`` returning
-``False`` becomes ``fmi2Discard`` (with ``fmi2LastSuccessfulTime`` = the step's start
-time); that is how every bad input is reported, with an ``fmi2Error``-status log
-message naming the variable and its value. See ``fmu/README.md``.
+can crash, so no callback lets an exception escape. ``do_step`` returning ``False``
+becomes ``fmi2Discard``; that is how every bad input is reported, with a log message
+naming the variable and its value. See ``fmu/README.md``.
 """
 
 from __future__ import annotations
