@@ -133,6 +133,11 @@ print(json.dumps({"rows": len(r), "time": float(r["time"][-1]), "q3": float(r["p
 """
 
 
+def _stop_timeout(request: pytest.FixtureRequest) -> float:
+    """STOP_SECONDS; 3 s for a case expected to fail (to run on without waiting it out)."""
+    return 3.0 if request.node.get_closest_marker("xfail") else STOP_SECONDS
+
+
 def _fmu(request: pytest.FixtureRequest, fmu: RoomFmu) -> Path:
     return request.getfixturevalue(fmu.fixture)
 
@@ -170,7 +175,7 @@ def test_simulate_fmu_with_zero_inputs_ends_by_itself(
     the arm leaves its stroke it ends at the last successful time (the start of the
     discarded step, which the discard message names)."""
     run = clean_room.python_snippet(SIMULATE, str(_fmu(request, fmu)), "1.0", "none",
-                                    timeout=STOP_SECONDS)  # fmt: skip
+                                    timeout=_stop_timeout(request))  # fmt: skip
     _clean(run)
     result = run.json()
     if fmu.leaves_stroke_at is None:
@@ -186,7 +191,7 @@ def test_simulate_fmu_with_a_thrust_that_leaves_the_stroke(
     fmu: RoomFmu, clean_room: CleanRoom, request: pytest.FixtureRequest
 ) -> None:
     run = clean_room.python_snippet(SIMULATE, str(_fmu(request, fmu)), "1.0", "3000",
-                                    timeout=STOP_SECONDS)  # fmt: skip
+                                    timeout=_stop_timeout(request))  # fmt: skip
     _clean(run)
     result = run.json()
     assert any("q1 = " in m and "left the stroke range" in m for m in result["last"])
@@ -265,7 +270,7 @@ def test_fmpy_command_line_with_zero_inputs(
     and its result ends at the last successful time."""
     out = clean_room.workdir / f"{fmu.name}_cli.csv"
     run = clean_room.fmpy("simulate", str(_fmu(request, fmu)), "--stop-time", "1",
-                          "--output-file", str(out), timeout=STOP_SECONDS)  # fmt: skip
+                          "--output-file", str(out), timeout=_stop_timeout(request))  # fmt: skip
     _clean(run)
     assert len(run.stdout) + len(run.stderr) < STOP_BYTES
     with out.open() as f:
