@@ -127,8 +127,10 @@ print(json.dumps({"outcome": outcome, "log": log}))
 
 SSP = r"""
 import json, sys
+from fmpy.ssp.ssd import read_ssd
 from fmpy.ssp.simulation import simulate_ssp
-r = simulate_ssp(sys.argv[1], stop_time=1.0, step_size=1e-3)
+values = read_ssd(sys.argv[1]).system.parameterBindings[0].parameterValues[0]
+r = simulate_ssp(sys.argv[1], stop_time=1.0, step_size=1e-3, parameter_set=values)
 print(json.dumps({"rows": len(r), "time": float(r["time"][-1]), "q3": float(r["plant.q3"][-1])}))
 """
 
@@ -322,12 +324,17 @@ def test_controller_fmu_without_numpy_says_so_in_one_line(
     assert "HHAController.fmu needs numpy in the host's Python" in result["log"][0]
 
 
-def test_the_ssp_through_fmpy_simulate_ssp(
-    clean_room: CleanRoom, hha_fmu_path: Path, controller_fmu_path: Path, tmp_path: Path
+@pytest.mark.parametrize("plant", ["hha", "demo"])
+def test_the_ssps_through_fmpy_simulate_ssp(
+    plant: str, clean_room: CleanRoom, request: pytest.FixtureRequest, tmp_path: Path
 ) -> None:
+    """``hha build-ssp``'s two closed loops (the HHA plant, the demo plant), each with
+    two pythonfmu FMUs, through fmpy's simulate_ssp for 1 s."""
     from fmu.ssp import build_ssp
 
-    ssp = build_ssp(tmp_path / "closed_loop.ssp", fmus=(controller_fmu_path, hha_fmu_path))
+    fixture = "hha_fmu_path" if plant == "hha" else "demo_plant_fmu_path"
+    fmus = (request.getfixturevalue("controller_fmu_path"), request.getfixturevalue(fixture))
+    ssp = build_ssp(tmp_path / f"{plant}_loop.ssp", plant=plant, fmus=fmus)
     run = clean_room.python_snippet(SSP, str(ssp), timeout=120)
     _clean(run)
     result = run.json()
