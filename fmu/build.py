@@ -305,15 +305,16 @@ def write_zip(entries: dict[str, bytes], dest: Path) -> None:
 CONTROLLER_IDENTIFIER = "HHAController"
 #: Model identifier (and file stem) of the demo plant FMU.
 DEMO_PLANT_IDENTIFIER = "MassDamper3"
-_PROJECT_PACKAGES = ("fmu", "hha_ctrl", "hha_plant")
+_PROJECT_PACKAGES = ("fmu", "hha_ctrl", "hha_plant", "hha_vocabulary")
 _CONTROLLER_SCRIPT = _PACKAGE_DIR / "controller_slave.py"
 _DEMO_PLANT_SCRIPT = _PACKAGE_DIR / "demo_plant_slave.py"
 
 
 def runtime_modules(script: Path) -> dict[str, list[Path]]:
-    """The project modules (of ``fmu``, ``hha_ctrl``, ``hha_plant``) that ``script``'s
-    imports reach, transitively and with each package's ``__init__.py``: package name
-    -> sorted files. What an FMU built from ``script`` must carry."""
+    """The project modules (of ``fmu``, ``hha_ctrl``, ``hha_plant``, ``hha_vocabulary``)
+    that ``script``'s imports reach, transitively and with each package's
+    ``__init__.py``: package name -> sorted files. What an FMU built from ``script``
+    must carry."""
     root = _PACKAGE_DIR.parent
     reached: set[Path] = set()
     todo = [Path(script)]
