@@ -150,7 +150,6 @@ _Q0 = (_VR["q1_0"], _VR["q2_0"], _VR["q3_0"])
 _DQ0 = (_VR["dq1_0"], _VR["dq2_0"], _VR["dq3_0"])
 _PLANT_FIELDS = ("payload_mass", "mass_scale", "disturbance_gain")
 _SUBSTEPS = _VR["substeps"]
-_N_REAL = _SUBSTEPS  # every variable before substeps is Real
 _N_STORED = _VR["plant_core"]  # the values the compiled step's array holds (all but plant_core)
 
 
