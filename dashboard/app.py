@@ -562,12 +562,14 @@ class Dashboard:
         except (ValueError, UnicodeDecodeError) as exc:
             self.load_md.content = f"**Not loaded:** {exc}"
         else:
-            self.load_md.content = f"Loaded {upload.name}; the run restarted from it."
+            note = f" {self.load_note}" if self.load_note else ""
+            self.load_md.content = f"Loaded {upload.name}; the run restarted from it.{note}"
 
     def load_settings(self, text: str, source: str = "settings") -> DashboardSettings:
         """Apply a settings file's text and restart the run from it (ParameterError if
         the file is refused; nothing changes then)."""
-        run = parse_settings(text, source)
+        run = parse_settings(text, source)  # keys for another controller: left out
+        self.load_note = run.left_out_note(source)
         if run.step != self.config.simulation.step:
             raise ValueError(
                 f"{source}: step = {run.step:g} s, but this dashboard runs at "

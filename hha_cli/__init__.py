@@ -102,5 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("interrupted", file=sys.stderr)
         return 130
     except (ValueError, OSError) as exc:
-        print(f"hha {args.command}: error: {one_line(exc)}", file=sys.stderr)
+        from hha_cli.messages import user_words
+
+        print(f"hha {args.command}: error: {one_line(user_words(exc))}", file=sys.stderr)
         return 2

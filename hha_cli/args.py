@@ -14,6 +14,8 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import tempfile
+import zipfile
 from pathlib import Path
 
 
@@ -95,6 +97,9 @@ def input_file(text: str) -> Path:
 
 
 def _check_writable_ancestor(path: Path, text: str) -> None:
+    """The nearest existing folder of ``path`` takes a new file (tried: a temporary file
+    made and removed there, so that a folder which only looks writable, like ``/proc``
+    to root, is refused too)."""
     ancestor = path.absolute().parent
     while not ancestor.exists():
         ancestor = ancestor.parent
@@ -102,6 +107,13 @@ def _check_writable_ancestor(path: Path, text: str) -> None:
         raise argparse.ArgumentTypeError(
             f"cannot write {text!r}: {ancestor} is not a writable folder"
         )
+    try:
+        with tempfile.TemporaryFile(dir=ancestor):
+            pass
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(
+            f"cannot write {text!r}: {ancestor} takes no new files ({exc.strerror})"
+        ) from None
 
 
 def output_file(text: str) -> Path:
@@ -147,7 +159,24 @@ def fmu_argument(text: str) -> str:
         raise argparse.ArgumentTypeError(
             f"no FMU file at {text!r} (give a .fmu file or one of {', '.join(FMU_CHOICES)})"
         )
+    reason = _unreadable_fmu(path)
+    if reason:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an FMU: {reason}")
     return text
+
+
+def _unreadable_fmu(path: Path) -> str:
+    """Why ``path`` cannot be an FMU (not a zip archive, no ``modelDescription.xml``),
+    or "" when it can."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            if "modelDescription.xml" not in zf.namelist():
+                return "the archive has no modelDescription.xml"
+    except zipfile.BadZipFile:
+        return "not a zip archive"
+    except OSError as exc:
+        return f"cannot read it ({exc.strerror})"
+    return ""
 
 
 def platform_list(text: str) -> tuple[str, ...]:

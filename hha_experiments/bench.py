@@ -93,6 +93,17 @@ TARGETS = (
     ("sweep_cases_per_s", "paper-scenario sweep on 2 workers, cases/s", 10.0, ">="),
 )
 
+#: The settings a target's value depends on (beyond repeats and calls per repeat): a
+#: per-step loop time counts the loop's set-up over its length, a sweep's rate its cases.
+TARGET_SETTINGS: dict[str, tuple[str, ...]] = {
+    "loop_over_floor": ("loop_t_end",),
+    "real_time_factor": ("loop_t_end",),
+    "native_loop_us": ("loop_t_end",),
+    "sweep_cases_per_s": ("sweep_cases", "sweep_t_end"),
+}
+#: What a target the run does not measure as the full run does prints instead of a verdict.
+NOT_JUDGED = "quick: not judged"
+
 
 @dataclass(frozen=True)
 class Timing:
@@ -138,11 +149,22 @@ class BenchSettings:
 
     @classmethod
     def quick(cls) -> BenchSettings:
+        """Fewer repeats and calls, the same loops: the loop targets keep their meaning
+        (a 4 s loop, set-up spread over 4000 steps as in the full run); the sweep's
+        target is not judged (3 short cases; :meth:`judges`)."""
         return cls(
-            steps=500, repeats=2, loop_t_end=0.2, fuzzy_evaluations=100, fuzzy_points=100,
+            steps=500, repeats=2, fuzzy_evaluations=30, fuzzy_points=100,
             fuzzy_check_points=5, accuracy_t_end=0.2, sweep_cases=3, sweep_t_end=0.2,
             profile_t_end=0.1,
         )  # fmt: skip
+
+    def judges(self, target: str) -> bool:
+        """Whether this run measures target ``target`` (a ``TARGETS`` key) as the full run
+        does: the settings its value depends on (:data:`TARGET_SETTINGS`; the number of
+        repeats and calls only changes the noise) are the full run's."""
+        full = BenchSettings()
+        names = TARGET_SETTINGS.get(target.split(".")[0], ())
+        return all(getattr(self, n) == getattr(full, n) for n in names)
 
 
 @dataclass(frozen=True)
@@ -250,7 +272,8 @@ class BenchReport:
         values = self.target_values()
         return {
             key: {"what": what, "value": values[key], "limit": limit, "sense": sense,
-                  "met": values[key] <= limit if sense == "<=" else values[key] >= limit}
+                  "met": values[key] <= limit if sense == "<=" else values[key] >= limit,
+                  "judged": self.settings.judges(key)}
             for key, what, limit, sense in TARGETS if key in values
         }  # fmt: skip
 
@@ -566,7 +589,7 @@ def bench_fuzzy(cfg: BenchSettings) -> tuple[Timing, Timing, float]:
             evaluate(e, de)
         return (time.perf_counter() - t0) / n_ours * 1e6
 
-    n_ref = max(10, cfg.fuzzy_evaluations // 10)
+    n_ref = max(3, cfg.fuzzy_evaluations // 10)
     offset = [0]
 
     def ref_batch() -> float:
@@ -623,7 +646,7 @@ def run_benchmark(
     built here (items 8, 9, 10), then profile what missed its target; ``progress(label)``
     before each."""
     cfg = cfg or BenchSettings()
-    say = progress or (lambda _label: None)
+    say = _InOrder(progress or (lambda _label: None), 10 if cfg.sweep_cases > 0 else 9)
     from fmu.select import describe_fmu
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -669,6 +692,24 @@ def run_benchmark(
     return dataclasses.replace(report, profiles=profiles)
 
 
+class _InOrder:
+    """Progress labels counted in the order the parts run: a label ``"N/M what"`` (N the
+    item's number in the report) becomes ``"k/total item N: what"``; others pass as
+    they are."""
+
+    def __init__(self, say: Callable[[str], None], total: int) -> None:
+        self.say, self.total, self.done = say, total, 0
+
+    def __call__(self, label: str) -> None:
+        number, sep, what = label.partition(" ")
+        item = number.split("/")[0]
+        if not (sep and "/" in number and item.isdigit()):
+            self.say(label)
+            return
+        self.done += 1
+        self.say(f"{self.done}/{self.total} item {item}: {what}")
+
+
 def _controller_core() -> str:
     from hha_ctrl.native import describe_cores
 
@@ -684,7 +725,7 @@ def missed_target_profiles(
 ) -> tuple[Profile, ...]:
     """A profile of every loop (per FMU and controller) and of one sweep case whose target
     ``report`` misses: where the time went."""
-    missed = {k for k, t in report.targets().items() if not t["met"]}
+    missed = {k for k, t in report.targets().items() if t["judged"] and not t["met"]}
     t_end = min(report.settings.profile_t_end, report.settings.loop_t_end)
     out = []
     for name in CONTROLLER_NAMES:
@@ -741,7 +782,7 @@ def format_report(r: BenchReport) -> str:
     lines += _sweep_lines(r)
     lines += ["", "targets (this run; the ratios from item 9: floor and FMU in pairs):"]
     for t in r.targets().values():
-        verdict = "met" if t["met"] else "NOT met"
+        verdict = NOT_JUDGED if not t["judged"] else "met" if t["met"] else "NOT met"
         lines.append(
             f"  {t['what']:<52} {t['value']:8.2f} {t['sense']} {t['limit']:<4} {verdict}"
         )

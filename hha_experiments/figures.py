@@ -31,6 +31,8 @@ from hha_experiments.cosim import (
     simulate,
 )
 from hha_experiments.metrics import (
+    PEAK_AFTER,
+    WINDOW,
     JointMetrics,
     estimated_disturbance,
     joint_metrics,
@@ -174,17 +176,29 @@ def _fig9(runs: dict[str, CosimResult], path: Path) -> Path:
     return _save(plt, fig, axes, path, "tau{i} of M{i} (N)")
 
 
-def summary_lines(rows: tuple[JointMetrics, ...] | list[JointMetrics]) -> list[str]:
-    """One short line per controller and joint (for the CLI)."""
+def summary_lines(
+    rows: tuple[JointMetrics, ...] | list[JointMetrics], t_end: float = WINDOW[1],
+    estimate: bool = True,
+) -> list[str]:  # fmt: skip
+    """One short line per controller and joint (for the CLI), with only the metrics whose
+    windows the run to ``t_end`` (s) covers: the peak error after ``PEAK_AFTER``, the RMS
+    error, the chattering index and (``estimate``: the nominal model is the HHA arm's)
+    the ESO estimate's error over ``WINDOW`` clipped to the run, which must reach past
+    its start."""
+    hi = min(WINDOW[1], t_end)
+    window = f"({WINDOW[0]:g}-{hi:g}s)"
     out = []
     for m in rows:
-        est = "" if not np.isfinite(m.estimate_rms_error) else (
-            f", ESO est. RMS err {m.estimate_rms_error:.2f} N"
-        )
-        out.append(
-            f"{m.controller:9s} joint {m.joint}: peak|e|(t>=0.2s) {m.peak_error * 1e3:.3f} mm, "
-            f"RMS e(1-4s) {m.rms_error * 1e3:.4f} mm, overshoot {m.overshoot * 1e3:.3f} mm, "
-            f"settle(1mm) {m.settling_time:.3f} s, peak|tau| {m.peak_thrust:.1f} N, "
-            f"chattering {m.chattering:.4g} N/s{est}"
-        )
+        parts = [f"{m.controller:9s} joint {m.joint}:"]
+        if t_end > PEAK_AFTER:
+            parts.append(f"peak|e|(t>={PEAK_AFTER:g}s) {m.peak_error * 1e3:.3f} mm,")
+        if t_end > WINDOW[0]:
+            parts.append(f"RMS e{window} {m.rms_error * 1e3:.4f} mm,")
+        parts.append(f"overshoot {m.overshoot * 1e3:.3f} mm, settle(1mm) {m.settling_time:.3f} "
+                     f"s, peak|tau| {m.peak_thrust:.1f} N")  # fmt: skip
+        if t_end > WINDOW[0]:
+            parts[-1] += f", chattering {m.chattering:.4g} N/s"
+            if estimate and np.isfinite(m.estimate_rms_error):
+                parts[-1] += f", ESO est. RMS err{window} {m.estimate_rms_error:.2f} N"
+        out.append(" ".join(parts))
     return out

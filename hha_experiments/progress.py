@@ -12,9 +12,15 @@ class ProgressBar:
     """A plain stderr bar: ``label [####    ] 42.0% 3.1 s`` plus an optional note.
 
     It appears once the work has taken more than ``delay`` s (short runs print nothing)
-    and redraws at most every ``interval`` s (always at the end). :meth:`update` takes
-    the count done; as a step observer (``bar(n, t)``) it counts step n as done.
+    and redraws at most every ``interval`` s (always at the end). On a terminal it
+    redraws one line in place (``\r``); into a pipe or a file it writes plain lines, at
+    most one every ``max(interval, PIPE_INTERVAL)`` s, so a log holds readable lines.
+    :meth:`update` takes the count done; as a step observer (``bar(n, t)``) it counts
+    step n as done.
     """
+
+    PIPE_INTERVAL = 2.0
+    """Least time between two lines into a pipe or a file, s."""
 
     def __init__(
         self, label: str, total: int, delay: float = 1.0, interval: float = 0.2,
@@ -24,6 +30,10 @@ class ProgressBar:
         self.label, self.total = label, max(int(total), 1)
         self.delay, self.interval = delay, interval
         self.stream = stream or sys.stderr
+        isatty = getattr(self.stream, "isatty", None)
+        self.terminal = bool(isatty()) if callable(isatty) else False
+        if not self.terminal:
+            self.interval = max(interval, self.PIPE_INTERVAL) if interval > 0 else 0.0
         self.start = time.monotonic()
         self.last = -math.inf
         self.shown = False
@@ -41,13 +51,12 @@ class ProgressBar:
         self.shown, self.last = True, now
         frac = min(done / self.total, 1.0)
         bar = "#" * int(30 * frac)
-        self.stream.write(
-            f"\r{self.label:9s} [{bar:<30s}] {100 * frac:5.1f}% {elapsed:5.1f} s{note}"
-        )
+        line = f"{self.label:9s} [{bar:<30s}] {100 * frac:5.1f}% {elapsed:5.1f} s{note}"
+        self.stream.write(f"\r{line}" if self.terminal else f"{line}\n")
         self.stream.flush()
 
     def close(self) -> None:
-        """End the bar's line if it was shown."""
-        if self.shown:
+        """End the bar's line if it was shown (on a terminal)."""
+        if self.shown and self.terminal:
             self.stream.write("\n")
             self.stream.flush()

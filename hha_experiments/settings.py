@@ -22,6 +22,7 @@ Example::
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import shlex
 import tomllib
@@ -31,7 +32,13 @@ from pathlib import Path
 
 from hha_ctrl.config import CONTROLLER_NAMES, ControllerConfig, canonical_preset
 from hha_experiments.cosim import CosimConfig
-from hha_experiments.sweep.spec import PARAMETERS, controller_config, scenario_config
+from hha_experiments.sweep.spec import (
+    PARAMETERS,
+    applies_to,
+    controller_config,
+    left_out_note,
+    scenario_config,
+)
 from hha_plant.validators import ParameterError, is_number
 
 #: Keys that are not sweep parameters.
@@ -56,6 +63,10 @@ class RunSettings:
     values: tuple[tuple[str, float], ...] = ()
     """(name, value) of the parameters set, in :data:`PARAMETERS` order; others keep the
     paper's values."""
+    left_out: tuple[tuple[str, object], ...] = ()
+    """(key, value) a settings file gave that do not apply to ``controller`` and were
+    left out (see :meth:`left_out_note`; a later ``--set controller=...`` may take them
+    back); not part of :meth:`mapping`."""
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLER_NAMES:
@@ -85,6 +96,11 @@ class RunSettings:
             PARAMETERS[name].check(value)
         self.cosim_config()  # t_end a multiple of step
         self.controller_config()  # names that do not apply, refused gains
+
+    def left_out_note(self, source: str = "settings") -> str:
+        """One line naming the keys left out for this controller, e.g. ``settings:
+        reading applies to fsmc-eso only; left out for smc`` ("" when none were)."""
+        return left_out_note([k for k, _ in self.left_out], self.controller, source)
 
     @property
     def parameters(self) -> dict[str, float]:
@@ -154,11 +170,17 @@ def _text(key: str, value: object) -> str:
     return value
 
 
-def settings_from_mapping(data: Mapping[str, object], source: str = "settings") -> RunSettings:
+def settings_from_mapping(
+    data: Mapping[str, object], source: str = "settings", fit: bool = False
+) -> RunSettings:
     """:class:`RunSettings` from ``{key: value}`` (a parsed TOML file or ``--set`` pairs).
 
     Unknown keys, wrong types and out-of-range values raise ParameterError naming the key.
+    ``fit`` (a settings file): keys that do not apply to the file's controller are left
+    out and named in :attr:`RunSettings.left_out`, instead of being refused.
     """
+    if fit:
+        return _fitted(data, source)
     kwargs: dict[str, object] = {}
     values: dict[str, float] = {}
     for key, value in data.items():
@@ -177,6 +199,35 @@ def settings_from_mapping(data: Mapping[str, object], source: str = "settings") 
         if source == "settings":
             raise
         raise ParameterError(exc.field, f"{source}: {exc}") from exc
+
+
+def _fitted(data: Mapping[str, object], source: str) -> RunSettings:
+    """:func:`settings_from_mapping` of a file: keys for other controllers left out."""
+    data, dropped = fit_to_controller(data, str(data.get("controller", "fsmc-eso")))
+    settings = settings_from_mapping(data, source)
+    for key, value in dropped:  # left out, but still checked
+        if key == "reading":
+            settings_from_mapping({"reading": value}, source)
+        else:
+            PARAMETERS[key].check(value)
+    return dataclasses.replace(settings, left_out=dropped) if dropped else settings
+
+
+def fit_to_controller(
+    data: Mapping[str, object], controller: str, keep: Iterable[str] = ()
+) -> tuple[dict[str, object], tuple[tuple[str, object], ...]]:
+    """The one rule for settings that do not apply to the chosen controller: ``data``
+    without the keys that do not apply to ``controller`` (except those in ``keep``, which
+    the user typed for this run and are refused later if they do not apply), and the
+    (key, value) pairs left out, in order. ``hha simulate``, ``hha sweep run`` and the
+    dashboard's load use it (through :func:`load_settings`, :func:`parse_settings` and
+    :func:`merged_settings`)."""
+    keep = set(keep)
+    dropped = tuple(
+        (k, v) for k, v in data.items() if k not in keep and not applies_to(k, controller)
+    )
+    names = {k for k, _ in dropped}
+    return {k: v for k, v in data.items() if k not in names}, dropped
 
 
 def load_settings(path: Path | str) -> RunSettings:
@@ -199,7 +250,7 @@ def parse_settings(text: str, source: str = "settings") -> RunSettings:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError("settings", f"{source}: not a valid TOML file ({exc})") from exc
-    return settings_from_mapping(data, source)
+    return settings_from_mapping(data, source, fit=True)
 
 
 def parse_set_option(text: str) -> tuple[str, object]:
@@ -222,8 +273,15 @@ def parse_set_option(text: str) -> tuple[str, object]:
 def merged_settings(
     base: RunSettings | None, pairs: Iterable[tuple[str, object]]
 ) -> RunSettings:
-    """``base`` (default: the paper's FSMC-ESO run) with the ``--set`` pairs applied."""
-    data = base.mapping() if base is not None else {}
-    data.update(dict(pairs))
-    return settings_from_mapping(data)
+    """``base`` (default: the paper's FSMC-ESO run) with the ``--set`` pairs applied.
+
+    Keys of ``base`` that do not apply to the resulting controller are left out (and
+    named in ``left_out``, with those the file itself left out); a pair that does not
+    apply is refused."""
+    data = {**dict(base.left_out), **base.mapping()} if base is not None else {}
+    given = dict(pairs)
+    controller = str(given.get("controller", data.get("controller", "fsmc-eso")))
+    data, dropped = fit_to_controller(data, controller, keep=given)
+    settings = settings_from_mapping({**data, **given})
+    return dataclasses.replace(settings, left_out=dropped) if dropped else settings
 

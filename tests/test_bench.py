@@ -14,7 +14,15 @@ CONTROLLERS = {"smc", "smc-eso", "fsmc-eso"}
 def test_bench_quick_writes_every_documented_figure(tmp_path: Path, capsys) -> None:
     out = tmp_path / "bench.json"
     assert main(["bench", "--quick", "--json", str(out)]) == 0
-    printed = capsys.readouterr().out
+    captured = capsys.readouterr()
+    printed = captured.out
+    # progress counted in the order the parts run (issue #22: it read 1/10, 8/9, 9/10, 2/10)
+    counters = [line.split()[1] for line in captured.err.splitlines()
+                if line.startswith("[bench] ") and "/" in line.split()[1]]  # fmt: skip
+    assert counters == [f"{k}/10" for k in range(1, 11)], captured.err
+    # a quick run judges only what it measures as the full run does; the rest says so
+    assert "NOT met" not in [line for line in printed.splitlines() if "cases/s" in line][-1]
+    assert "quick: not judged" in printed
     assert "trivial FMU floor (3 in, 9 out)" in printed and "machine:" in printed
     assert "native floor (3 in, 9 out)" in printed and "targets" in printed
     data = json.loads(out.read_text())
@@ -52,7 +60,10 @@ def test_bench_quick_writes_every_documented_figure(tmp_path: Path, capsys) -> N
     assert sweep["mean_case_s"] > 0 and math.isfinite(sweep["overhead_per_case_s"])
     # every missed loop or sweep target comes with a profile whose parts add up to its run
     profiled = {"loop_over_floor", "real_time_factor", "native_loop_us", "sweep_cases_per_s"}
-    missed = [k for k, t in data["targets"].items() if not t["met"] and k.split(".")[0] in profiled]
+    missed = [k for k, t in data["targets"].items()
+              if t["judged"] and not t["met"] and k.split(".")[0] in profiled]  # fmt: skip
+    assert not data["targets"]["sweep_cases_per_s"]["judged"]
+    assert all(t["judged"] for k, t in data["targets"].items() if k != "sweep_cases_per_s")
     assert bool(data["profiles"]) == bool(missed)
     for profile in data["profiles"]:
         assert sum(profile["parts_s"].values()) <= profile["total_s"] * 1.001
@@ -90,3 +101,15 @@ def test_bench_fuzzy_times_python_floats_on_distinct_points(monkeypatch) -> None
         (tuple(points[0, :3]), tuple(points[0, 3:])),
         (tuple(points[1, :3]), tuple(points[1, 3:])),
     ]
+
+
+def test_a_quick_bench_measures_its_judged_targets_as_the_full_run() -> None:
+    """Its loops are as long as the full run's (a 0.2 s loop counted its set-up into the
+    per-step time: 177 us/step against 21.6), fewer repeats only."""
+    from hha_experiments.bench import TARGETS, BenchSettings
+
+    quick, full = BenchSettings.quick(), BenchSettings()
+    assert quick.loop_t_end == full.loop_t_end and quick.repeats < full.repeats
+    judged = {key for key, *_ in TARGETS if quick.judges(key)}
+    assert judged == {key for key, *_ in TARGETS} - {"sweep_cases_per_s"}
+    assert all(full.judges(key) for key, *_ in TARGETS)

@@ -255,3 +255,16 @@ def test_the_native_plant_fmu_drops_into_the_ssp(
     ref = run_cosimulation(native_fmu_path, make_controller("fsmc-eso"), CosimConfig(t_end=0.5))
     for name in ("q1", "q2", "q3", "tau1", "tau2", "tau3", "lambda1", "lambda2", "lambda3"):
         assert np.max(np.abs(ours[name] - ref.data[name])) <= 1e-12, name
+
+
+def test_the_demo_plant_run_prints_no_estimate_of_the_arm_disturbance(
+    tmp_path: Path, controller_fmu_path: Path, demo_plant_fmu_path: Path, capsys
+) -> None:
+    """The ESO estimate is compared as ``-M0(q) z3`` with the HHA arm's M0: meaningless for
+    the demo plant's mass-damper nominal model (issue #22), so it is not printed."""
+    from fmu.ssp import build_ssp
+
+    path = build_ssp(tmp_path / "demo.ssp", "demo", fmus=(controller_fmu_path, demo_plant_fmu_path))
+    assert main(["simulate", "--ssp", str(path), "--t-end", "1.5"]) == 0
+    printed = capsys.readouterr().out
+    assert "joint 3:" in printed and "ESO est." not in printed, printed

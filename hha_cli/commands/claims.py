@@ -7,11 +7,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
 from hha_cli.args import (
+    FMU_HELP,
     fmu_argument,
     input_file,
     nonempty,
@@ -21,8 +21,7 @@ from hha_cli.args import (
     positive_float,
     positive_int,
 )
-
-_FMU_HELP = "'python' (the default: the pythonfmu build, build/HHA.fmu) or an FMU file"
+from hha_cli.messages import refuse
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -41,8 +40,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--boundary-layer", type=nonnegative_float, default=None, metavar="PHI",
                    help="phi of the boundary-layer column, m/s (default 0.03 = K x 1 mm; "
                    "0: no column)")  # fmt: skip
-    p.add_argument("--jobs", type=positive_int, default=2, help="worker processes (default 2)")
-    p.add_argument("--fmu", type=fmu_argument, default="python", metavar="FMU", help=_FMU_HELP)
+    p.add_argument("--jobs", type=positive_int, default=2, metavar="N",
+                   help="worker processes (default 2)")  # fmt: skip
+    p.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=FMU_HELP)
     p.add_argument("--json", type=output_file, default=None, metavar="PATH",
                    help="write the scorecard as JSON")  # fmt: skip
     p.add_argument("--markdown", type=output_file, default=None, metavar="PATH",
@@ -77,18 +77,20 @@ def _load(path: Path) -> dict[str, Any]:
 
 
 def _run(args: argparse.Namespace) -> tuple[dict[str, Any], dict[str, Any]]:
-    from fmu.select import resolve_fmu
+    from fmu.select import default_choice, resolve_fmu
+    from hha_experiments.budget import check_run
     from hha_experiments.claims import run_study
     from hha_experiments.progress import ProgressBar
 
     settings = _settings(args)
+    check_run(4.0, min(settings.steps), runs=settings.jobs, option="--step")
     fmu_path = resolve_fmu(args.fmu)
     bar = ProgressBar("claims", len(settings.specs()), delay=0.0)
     def progress(done: int, _total: int, label: str) -> None:
         bar.update(done, f" {label:<32s}")
 
     try:
-        return run_study(fmu_path, settings, str(args.fmu), progress=progress)
+        return run_study(fmu_path, settings, args.fmu or default_choice(), progress=progress)
     finally:
         bar.close()
 
@@ -131,7 +133,7 @@ def _run_options(args: argparse.Namespace) -> list[str]:
     """The run options given with --from-json (which does not run)."""
     given = [("--reading", args.reading != "all"), ("--step", args.step != [0.001]),
              ("--boundary-layer", args.boundary_layer is not None), ("--jobs", args.jobs != 2),
-             ("--fmu", args.fmu != "python")]  # fmt: skip
+             ("--fmu", args.fmu is not None)]  # fmt: skip
     return [name for name, on in given if on]
 
 
@@ -148,6 +150,5 @@ def _run_claims(args: argparse.Namespace) -> int:
             print(line)
         _write(args, study, series)
     except (ValueError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return refuse(exc)
     return 0

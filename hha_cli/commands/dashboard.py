@@ -7,6 +7,7 @@ import sys
 import time
 
 from hha_cli.args import FMU_HELP, fmu_argument, input_file, nonempty, port, positive_float
+from hha_cli.messages import refuse
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -26,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     dash.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=FMU_HELP)
     dash.add_argument(
-        "--duration", type=positive_float, default=None,
+        "--duration", type=positive_float, default=None, metavar="SECONDS",
         help="stop after this many wall-clock seconds (default: until Ctrl-C)",
     )  # fmt: skip
     dash.add_argument(
@@ -44,8 +45,7 @@ def _run_dashboard(args: argparse.Namespace) -> int:
     try:
         fmu_path = resolve_fmu(args.fmu)
     except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return refuse(exc)
     from dashboard.startup import PortBusyError, exposure_warning, fmu_problem
 
     problem = fmu_problem(fmu_path)
@@ -59,6 +59,8 @@ def _run_dashboard(args: argparse.Namespace) -> int:
     from hha_experiments.settings import RunSettings, load_settings
 
     run = load_settings(args.settings) if args.settings is not None else RunSettings()
+    if run.left_out:
+        print(run.left_out_note(), flush=True)
     initial = DashboardSettings(**from_run_settings(run)) if args.settings else DashboardSettings()
     config = DashboardConfig(
         host=args.host, port=args.port, initial=initial,

@@ -13,7 +13,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "geometry", help="draw the arm's geometry (named points) at given slip-tube positions"
     )
-    parser.add_argument("--out", type=output_file, default=Path("hha_plant/geometry.png"))
+    parser.add_argument(
+        "--out", type=output_file, default=Path("hha_geometry.png"), metavar="PNG",
+        help="image file to write (default: hha_geometry.png in the current folder)",
+    )  # fmt: skip
     parser.add_argument(
         "--q", type=stroke_position, nargs=3, metavar=("Q1", "Q2", "Q3"), default=None,
         help="slip-tube positions, m (default: the paper's desired pose at t = 0)",

@@ -23,6 +23,7 @@ from hha_cli.args import (
     output_file,
     positive_float,
 )
+from hha_cli.messages import refuse
 
 CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")  # hha_ctrl.config.CONTROLLER_NAMES
 #: The fuzzy presets for ``--reading`` help texts: typed here, not imported from
@@ -31,6 +32,10 @@ CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")  # hha_ctrl.config.CONTROLLER_NAMES
 READINGS_HELP = (
     "readings tens, literal, split-m2, split-m50; shapes neighbour, equal; "
     "default split-m2/equal"
+)
+_DISCRETIZATION_HELP = (
+    "how the ESO is discretized: euler (forward Euler, the paper's) or zoh (exact "
+    "zero-order hold); default euler"
 )
 _BENCH_FMU_HELP = (
     "the HHA FMU of items 2 and 5: 'python' (default: build/HHA.fmu, whose keys the JSON "
@@ -52,9 +57,9 @@ def _register_simulate(subparsers: argparse._SubParsersAction) -> None:
         "--controller", choices=CONTROLLERS, default=None,
         help="controller (default fsmc-eso; with --ssp: the SSP's kind)",
     )  # fmt: skip
-    sim.add_argument("--t-end", type=positive_float, default=None,
+    sim.add_argument("--t-end", type=positive_float, default=None, metavar="T",
                      help="end time, s (default 4; with --ssp: the SSP's stop time)")  # fmt: skip
-    sim.add_argument("--step", type=positive_float, default=None,
+    sim.add_argument("--step", type=positive_float, default=None, metavar="H",
                      help="communication step, s (default 0.001; with --ssp: the "
                      "controller's sample_period)")  # fmt: skip
     sim.add_argument(
@@ -62,13 +67,15 @@ def _register_simulate(subparsers: argparse._SubParsersAction) -> None:
         help="run this SSP (hha build-ssp) instead: Gauss-Seidel, controller FMU first, "
         "then the plant FMU",
     )  # fmt: skip
-    sim.add_argument("--out", type=output_file, default=None, help="write the run as CSV here")
+    sim.add_argument("--out", type=output_file, default=None, metavar="CSV",
+                     help="write the run as CSV here")  # fmt: skip
     sim.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=FMU_HELP)
     sim.add_argument(
         "--eso-bandwidths", type=positive_float, nargs=3, metavar=("W1", "W2", "W3"),
         default=None, help="ESO bandwidths w0 per joint, rad/s (default: the paper's 80 60 60)",
     )  # fmt: skip
-    sim.add_argument("--eso-discretization", choices=("euler", "zoh"), default="euler")
+    sim.add_argument("--eso-discretization", choices=("euler", "zoh"), default="euler",
+                     help=_DISCRETIZATION_HELP)  # fmt: skip
     sim.add_argument(
         "--settings", type=input_file, default=None, metavar="FILE",
         help="a settings file (TOML; keys: controller, reading, t_end, step and the names of "
@@ -92,14 +99,18 @@ def _register_others(subparsers: argparse._SubParsersAction) -> None:
     ana = subparsers.add_parser(
         "analyze", help="linear analysis of the ESO and the sampled loop (python-control)"
     )
-    ana.add_argument("--controller", choices=CONTROLLERS, default="fsmc-eso")
-    ana.add_argument("--step", type=positive_float, default=0.001, help="controller step, s")
+    ana.add_argument("--controller", choices=CONTROLLERS, default="fsmc-eso",
+                     help="controller to analyse (default fsmc-eso)")  # fmt: skip
+    ana.add_argument("--step", type=positive_float, default=0.001, metavar="H",
+                     help="controller step, s (default 0.001)")  # fmt: skip
     ana.add_argument(
         "--eso-bandwidths", type=positive_float, nargs=3, metavar=("W1", "W2", "W3"),
-        default=None,
-    )
-    ana.add_argument("--eso-discretization", choices=("euler", "zoh"), default="euler")
-    ana.add_argument("--out", type=output_dir, default=None, help="directory for Bode/pole PNGs")
+        default=None, help="ESO bandwidths w0 per joint, rad/s (default: the paper's 80 60 60)",
+    )  # fmt: skip
+    ana.add_argument("--eso-discretization", choices=("euler", "zoh"), default="euler",
+                     help=_DISCRETIZATION_HELP)  # fmt: skip
+    ana.add_argument("--out", type=output_dir, default=None, metavar="DIR",
+                     help="directory for Bode/pole PNGs")  # fmt: skip
     ana.set_defaults(func=_run_analyze)
 
     _register_figures(subparsers)
@@ -111,7 +122,8 @@ def _register_others(subparsers: argparse._SubParsersAction) -> None:
     )
     bench.add_argument("--quick", action="store_true", help="short runs (CI: keeps it alive)")
     bench.add_argument(
-        "--json", type=output_file, default=None, help="also write the figures as JSON"
+        "--json", type=output_file, default=None, metavar="PATH",
+        help="also write the figures as JSON",
     )
     bench.add_argument("--fmu", type=fmu_argument, default="python", metavar="FMU",
                        help=_BENCH_FMU_HELP)  # fmt: skip
@@ -122,9 +134,12 @@ def _register_figures(subparsers: argparse._SubParsersAction) -> None:
     fig = subparsers.add_parser(
         "figures", help="the paper's Figs. 6-9 and the metrics table from FMU co-simulations"
     )
-    fig.add_argument("--out", type=output_dir, default=Path("figures"), help="output directory")
-    fig.add_argument("--t-end", type=positive_float, default=4.0)
-    fig.add_argument("--step", type=positive_float, default=0.001)
+    fig.add_argument("--out", type=output_dir, default=Path("figures"), metavar="DIR",
+                     help="output directory (default figures)")  # fmt: skip
+    fig.add_argument("--t-end", type=positive_float, default=4.0, metavar="T",
+                     help="end time of each run, s (default 4, the paper's)")  # fmt: skip
+    fig.add_argument("--step", type=positive_float, default=0.001, metavar="H",
+                     help="communication = controller step, s (default 0.001)")  # fmt: skip
     fig.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=FMU_HELP)
     fig.add_argument(
         "--reading", type=nonempty, default=None, metavar="READING[/SHAPE]",
@@ -167,6 +182,19 @@ def _simulate_settings(args: argparse.Namespace):
     return merged_settings(base, pairs)
 
 
+def _check_budget(
+    args: argparse.Namespace, t_end: float, step: float, runs: int = 1, csv: bool = True
+) -> None:
+    """Refuse (ValueError naming the option) ``runs`` runs held at once that would not fit
+    in memory or, with ``csv`` and ``--out``, a CSV that would not fit on disk
+    (:func:`hha_experiments.budget.check_run`)."""
+    from hha_experiments.budget import check_run
+
+    option = "--t-end" if getattr(args, "t_end", None) is not None else "t_end"
+    out = args.out if csv else None
+    check_run(t_end, step, runs=runs, out=out, option=option)
+
+
 def _run_simulate(args: argparse.Namespace) -> int:
     if args.ssp is not None:
         return _run_simulate_ssp(args)
@@ -181,14 +209,16 @@ def _run_simulate(args: argparse.Namespace) -> int:
         settings = _simulate_settings(args)
         args.controller, args.step = settings.controller, settings.step
         cosim = settings.cosim_config()
+        _check_budget(args, settings.t_end, settings.step)
         config = settings.controller_config()
         if args.eso_discretization != "euler":
             config = apply_overrides(config, {"eso_discretization": args.eso_discretization})
         controller = SlidingModeController(config, step=args.step)
         fmu_path = resolve_fmu(args.fmu)
     except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return refuse(exc)
+    if settings.left_out:
+        print(settings.left_out_note(), flush=True)
     print(f"plant FMU: {describe_fmu(fmu_path)}", flush=True)
     print(f"controller core: {describe_cores(controller.cores)}", flush=True)
     bar = ProgressBar(args.controller, cosim.n_steps or 0)
@@ -216,6 +246,7 @@ def _run_simulate_ssp(args: argparse.Namespace) -> int:
         return 2
     try:
         run = SspRun(controller=args.controller, t_end=args.t_end, step=args.step)
+        _check_budget(args, args.t_end or 4.0, args.step or 0.001)
         steps = round((args.t_end or 4.0) / (args.step or 0.001))
         bar = ProgressBar(args.controller or "ssp", steps)
         try:
@@ -223,13 +254,16 @@ def _run_simulate_ssp(args: argparse.Namespace) -> int:
         finally:
             bar.close()
     except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    return _report_run(result, f"{result.controller} ({args.ssp})", result.controller, args.out)
+        return refuse(exc)
+    label = f"{result.controller} ({args.ssp})"
+    return _report_run(result, label, result.controller, args.out, _nominal_is_the_arm(args.ssp))
 
 
-def _report_run(result: Any, label: str, controller: str, out: Path | None) -> int:
-    """Write the run's CSV (when asked), print its outcome and metrics; the exit status."""
+def _report_run(
+    result: Any, label: str, controller: str, out: Path | None, arm: bool = True
+) -> int:
+    """Write the run's CSV (when asked), print its outcome and metrics (the ESO estimate's
+    error only when the nominal model is the HHA ``arm``); the exit status."""
     from hha_experiments.figures import summary_lines
     from hha_experiments.metrics import joint_metrics
 
@@ -237,9 +271,21 @@ def _report_run(result: Any, label: str, controller: str, out: Path | None) -> i
         print(f"wrote {result.to_csv(out)}")
     print(f"{label}: {result.message} ({len(result.data)} rows)")
     if len(result.data) >= 2:
-        for line in summary_lines(joint_metrics(result.data, controller)):
+        t_end = float(result.data["time"][-1])
+        for line in summary_lines(joint_metrics(result.data, controller), t_end, arm):
             print(line)
     return 0 if result.completed else 1
+
+
+def _nominal_is_the_arm(ssp: Path) -> bool:
+    """Whether the SSP's controller models the HHA arm (its ``nominal_model`` is not 2,
+    the demo plant's mass-damper-load joints)."""
+    from fmpy.ssp.ssd import read_ssd
+
+    from hha_experiments.ssp_master import ssd_parameters
+
+    values = ssd_parameters(read_ssd(str(ssp)))
+    return all(int(v) != 2 for k, v in values.items() if k.endswith(".nominal_model"))
 
 
 def _run_analyze(args: argparse.Namespace) -> int:
@@ -260,8 +306,7 @@ def _run_analyze(args: argparse.Namespace) -> int:
                 print(f"warning: {exc}", file=sys.stderr)
         results = analyze(cfg, args.step)
     except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return refuse(exc)
     print(format_report(results, args.controller), end="")
     if args.out is not None:
         print(f"wrote {plot_bode(results, args.out / f'{args.controller}_eso_bode.png')}")
@@ -278,12 +323,12 @@ def _run_figures(args: argparse.Namespace) -> int:
 
     try:
         cosim = CosimConfig(t_end=args.t_end, step=args.step)
+        _check_budget(args, args.t_end, args.step, runs=3, csv=False)  # three runs kept
         fuzzy = None if args.reading is None else FuzzySchedulerConfig.from_reading(
             *parse_preset(args.reading))  # fmt: skip
         fmu_path = resolve_fmu(args.fmu)
     except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return refuse(exc)
     print(f"plant FMU: {describe_fmu(fmu_path)}", flush=True)
     bars: list[ProgressBar] = []
 
@@ -314,8 +359,7 @@ def _run_bench(args: argparse.Namespace) -> int:
     try:
         fmu_path = resolve_fmu(args.fmu)
     except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return refuse(exc)
     settings = BenchSettings.quick() if args.quick else BenchSettings()
 
     def say(label: str) -> None:

@@ -9,6 +9,7 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import TextIO
 
 from hha_cli.args import (
     FMU_HELP,
@@ -21,6 +22,7 @@ from hha_cli.args import (
     positive_float,
 )
 from hha_cli.commands.simulate import READINGS_HELP
+from hha_cli.messages import refuse
 
 CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")  # hha_ctrl.config.CONTROLLER_NAMES (not imported:
 # this module imports only the standard library at import time, so `hha --help` is fast)
@@ -39,8 +41,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     _register_run(commands)
     report = commands.add_parser("report", help="summary (and plots) of a results table")
-    report.add_argument("table", type=input_file, help="results table written by `hha sweep run`")
-    report.add_argument("--plots", type=output_dir, default=None, help="write the plots here")
+    report.add_argument("table", type=input_file, metavar="TABLE",
+                        help="results table written by `hha sweep run`")  # fmt: skip
+    report.add_argument("--plots", type=output_dir, default=None, metavar="DIR",
+                        help="write the plots here")  # fmt: skip
     report.set_defaults(func=_report)
 
     params = commands.add_parser("params", help="list the parameters a sweep can vary")
@@ -54,7 +58,8 @@ def _register_run(commands: argparse._SubParsersAction) -> None:
         "or NAME=START:STOP:NUM. Random: NAME=uniform:LOW:HIGH, NAME=loguniform:LOW:HIGH or "
         "NAME=normal:MEAN:STD. Parameter names: `hha sweep params`.",
     )  # fmt: skip
-    run.add_argument("--spec", type=input_file, default=None, help="TOML or JSON spec file")
+    run.add_argument("--spec", type=input_file, default=None, metavar="FILE",
+                     help="TOML or JSON spec file (example: docs/examples/sweep.toml)")  # fmt: skip
     run.add_argument(
         "--settings", type=input_file, default=None, metavar="FILE",
         help="a settings file (as for `hha simulate --settings`): the base case that the grid "
@@ -65,8 +70,9 @@ def _register_run(commands: argparse._SubParsersAction) -> None:
         help=f"fuzzy preset of Fig. 5(c) for the fsmc-eso cases ({READINGS_HELP})",
     )  # fmt: skip
     run.add_argument(
-        "--controllers", nargs="+", choices=CONTROLLERS, default=None,
-        help="controllers to sweep (default: the spec's, else all three)",
+        "--controllers", nargs="+", choices=CONTROLLERS, default=None, metavar="NAME",
+        help=f"controllers to sweep, of {', '.join(CONTROLLERS)} (default: the spec's, else "
+        "all three)",
     )  # fmt: skip
     run.add_argument(
         "--grid", action="append", default=[], metavar="NAME=VALUES", type=nonempty,
@@ -77,10 +83,12 @@ def _register_run(commands: argparse._SubParsersAction) -> None:
         help="a random axis (repeatable; needs --samples)",
     )  # fmt: skip
     run.add_argument(
-        "--samples", type=nonnegative_int, default=None, help="number of random samples"
+        "--samples", type=nonnegative_int, default=None, metavar="N",
+        help="number of random samples",
     )
     run.add_argument(
-        "--seed", type=nonnegative_int, default=None, help="seed of the random draws (0)"
+        "--seed", type=nonnegative_int, default=None, metavar="N",
+        help="seed of the random draws (0)",
     )
     _add_run_options(run)
     run.set_defaults(func=_run)
@@ -88,12 +96,14 @@ def _register_run(commands: argparse._SubParsersAction) -> None:
 
 def _add_run_options(run: argparse.ArgumentParser) -> None:
     """The case, output and cluster options of ``hha sweep run``."""
-    run.add_argument("--t-end", type=positive_float, default=None, help="end time per case, s (4)")
+    run.add_argument("--t-end", type=positive_float, default=None, metavar="T",
+                     help="end time per case, s (4)")  # fmt: skip
     run.add_argument(
-        "--step", type=positive_float, default=None, help="communication step, s (0.001)"
+        "--step", type=positive_float, default=None, metavar="H",
+        help="communication step, s (0.001)",
     )
     run.add_argument(
-        "--out", type=output_file, default=Path("sweep.csv"),
+        "--out", type=output_file, default=Path("sweep.csv"), metavar="CSV",
         help="results table (default sweep.csv)",
     )
     run.add_argument(
@@ -108,13 +118,14 @@ def _add_run_options(run: argparse.ArgumentParser) -> None:
         help="an existing Dask scheduler (e.g. tcp://host:8786) instead of a local cluster",
     )  # fmt: skip
     run.add_argument(
-        "--workers", type=nonnegative_int, default=None,
+        "--workers", type=nonnegative_int, default=None, metavar="N",
         help="local worker processes (default: one per core; 0 = no Dask, in this process)",
     )  # fmt: skip
     run.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU",
                      help=FMU_HELP + "; the file is shipped to the Dask workers")  # fmt: skip
     run.add_argument(
-        "--plots", type=output_dir, default=None, help="write the plots to this directory"
+        "--plots", type=output_dir, default=None, metavar="DIR",
+        help="write the plots to this directory",
     )
     run.add_argument(
         "--dry-run", action="store_true", help="list the cases still to run and stop"
@@ -158,13 +169,31 @@ def _settings_changes(path: Path) -> dict[str, object]:
     from hha_experiments.settings import load_settings
 
     settings = load_settings(path)
+    left_out = dict(settings.left_out)  # the file's keys for other controllers
+    reading = left_out.pop("reading", settings.reading)
     changes: dict[str, object] = {
-        "base": settings.values, "controllers": (settings.controller,),
-        "t_end": settings.t_end, "step": settings.step,
+        "base": settings.values + tuple(left_out.items()),
+        "controllers": (settings.controller,), "t_end": settings.t_end, "step": settings.step,
     }  # fmt: skip
-    if settings.reading:
-        changes["reading"] = settings.reading
+    if reading:
+        changes["reading"] = reading
     return changes
+
+
+def _check_sweep(args: argparse.Namespace, spec: object) -> None:
+    """Refuse a sweep whose cases, one per worker at a time, would not fit in memory;
+    print the settings each controller leaves out (one line per controller)."""
+    import os
+
+    from hha_experiments.budget import check_run
+    from hha_experiments.sweep.spec import left_out_note
+
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    option = "--t-end" if args.t_end is not None else "t_end"
+    check_run(spec.t_end, spec.step, runs=max(1, workers) if args.scheduler is None else 1,
+              option=option)  # type: ignore[attr-defined]  # fmt: skip
+    for controller, keys in spec.left_out().items():  # type: ignore[attr-defined]
+        print(left_out_note(keys, controller, "sweep"), flush=True)
 
 
 def _dry_run(args: argparse.Namespace, spec: object) -> int:
@@ -182,23 +211,38 @@ def _dry_run(args: argparse.Namespace, spec: object) -> int:
 
 
 class _SweepProgress:
-    """The command line's progress bar, counting diverged and failed cases."""
+    """The command line's progress bar, counting diverged and failed cases.
 
-    def __init__(self) -> None:
+    The rate counts the cases finished after the first one over the time since it
+    finished (the first includes the workers' start), shown once that time is at least
+    ``RATE_AFTER`` s: no rate from a single case or a split second.
+    """
+
+    RATE_AFTER = 1.0
+    """Least time after the first finished case before a rate is shown, s."""
+
+    def __init__(self, stream: TextIO | None = None) -> None:
         self.bar = None
+        self.stream = stream
+        self.first: tuple[int, float] | None = None
         self.counts = {"completed": 0, "diverged": 0, "error": 0}
 
     def __call__(self, result: object, done: int, total: int) -> None:
         from hha_experiments.progress import ProgressBar
 
         if self.bar is None:
-            self.bar = ProgressBar("sweep", total, delay=0.0)
+            self.bar = ProgressBar("sweep", total, delay=0.0, stream=self.stream)
         self.counts[result.status] += 1  # type: ignore[attr-defined]
-        elapsed = max(time.monotonic() - self.bar.start, 1e-9)
+        now = time.monotonic()
+        if self.first is None:
+            self.first = (done, now)
         note = (
             f" {done}/{total} cases, {self.counts['diverged']} diverged, "
-            f"{self.counts['error']} errors, {done / elapsed:.2f} cases/s"
+            f"{self.counts['error']} errors"
         )
+        since = now - self.first[1]
+        if since >= self.RATE_AFTER and done > self.first[0]:
+            note += f", {(done - self.first[0]) / since:.2f} cases/s"
         self.bar.update(done, note)
 
     def close(self) -> None:
@@ -214,6 +258,7 @@ def _run(args: argparse.Namespace) -> int:
         if args.retry_errors and not args.resume:
             raise ValueError("--retry-errors needs --resume")
         spec = _spec(args)
+        _check_sweep(args, spec)
         if args.dry_run:
             return _dry_run(args, spec)
         run = SweepRunConfig(
@@ -222,8 +267,7 @@ def _run(args: argparse.Namespace) -> int:
             resume=args.resume, retry_errors=args.retry_errors,
         )  # fmt: skip
     except (ValueError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return refuse(exc)
     print(f"plant FMU: {describe_fmu(run.fmu_path)}", flush=True)
     return _run_sweep(args, spec, run)
 
@@ -237,8 +281,7 @@ def _run_sweep(args: argparse.Namespace, spec: object, run: object) -> int:
         outcome = run_sweep(spec, run, bar)  # type: ignore[arg-type]
     except (ValueError, OSError) as exc:  # bad spec/table; scheduler unreachable (OSError)
         bar.close()
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return refuse(exc)
     except KeyboardInterrupt:
         bar.close()
         print(
@@ -272,8 +315,7 @@ def _report(args: argparse.Namespace) -> int:
     try:
         table = read_results(args.table)
     except (ValueError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return refuse(exc)
     print(format_summary(summarize(table)), end="")
     if args.plots is not None:
         _write_plots(table, args.plots)

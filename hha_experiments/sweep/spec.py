@@ -14,7 +14,7 @@ import itertools
 import json
 import math
 import zlib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -248,6 +248,20 @@ class SweepSpec:
             raise ValueError("SweepSpec.samples > 0 needs at least one random parameter")
         CosimConfig(t_end=self.t_end, step=self.step)  # ValueError for a bad t_end / step
 
+    def left_out(self) -> dict[str, tuple[str, ...]]:
+        """Per controller of the sweep, the keys of the base case and the axes (and the
+        reading) that do not apply to it, so its cases leave them out (only controllers
+        with such keys)."""
+        keys = ["reading"] if self.reading else []
+        keys += [k for k, _ in self.base] + [a.name for a in (*self.grid, *self.random)]
+        keys = list(dict.fromkeys(keys))
+        out = {}
+        for controller in self.controllers:
+            dropped = tuple(k for k in keys if not applies_to(k, controller))
+            if dropped:
+                out[controller] = dropped
+        return out
+
     def _check_controllers(self) -> None:
         if not self.controllers:
             raise ValueError("SweepSpec.controllers: name at least one controller")
@@ -457,6 +471,31 @@ def load_spec(path: Path | str) -> SweepSpec:
         raise ValueError(f"spec file {path}: expected a .toml or .json file")
     return spec_from_mapping(data, source=str(path))
 
+
+
+def applies_to(key: str, controller: str) -> bool:
+    """Whether the settings key ``key`` (a parameter name or ``reading``) applies to
+    ``controller``; other keys (``controller``, ``t_end``, ``step``) always do."""
+    if key == "reading":
+        return controller == "fsmc-eso"
+    return key not in PARAMETERS or controller in PARAMETERS[key].controllers
+
+
+def left_out_note(keys: Sequence[str], controller: str, source: str = "settings") -> str:
+    """The one line naming the settings ``keys`` left out for ``controller`` because they
+    do not apply to it, grouped by the controllers they do apply to, e.g. ``settings:
+    reading applies to fsmc-eso only; left out for smc`` ("" for no keys)."""
+    groups: dict[tuple[str, ...], list[str]] = {}
+    for key in keys:
+        owners = ("fsmc-eso",) if key == "reading" else PARAMETERS[key].controllers
+        groups.setdefault(tuple(owners), []).append(key)
+    if not groups:
+        return ""
+    parts = [
+        f"{', '.join(names)} appl{'ies' if len(names) == 1 else 'y'} to {', '.join(owners)} only"
+        for owners, names in groups.items()
+    ]
+    return f"{source}: {'; '.join(parts)}; left out for {controller}"
 
 
 def controller_config(

@@ -1,0 +1,154 @@
+"""The READMEs say what the commands do: usage lines from the parsers, the shipped example
+spec, and the numbers of the cheap runs, re-run and compared (issue #22).
+
+The paper scenario and the demo plant's loop take well under a second each on the native
+FMU; the dear numbers (the benchmark, the claims study) are checked elsewhere against
+their committed JSON.
+"""
+
+from __future__ import annotations
+
+import re
+import shlex
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from hha_cli import build_parser, main
+
+ROOT = Path(__file__).resolve().parent.parent
+USAGE_FILES = ("README.md", "dashboard/README.md", "hha_ctrl/README.md")
+
+
+def _run(argv: list[str], capsys) -> tuple[int, str]:
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code  # type: ignore[assignment]
+    out = capsys.readouterr()
+    return int(code or 0), out.out + out.err
+
+
+@pytest.mark.parametrize("name", USAGE_FILES)
+def test_the_usage_blocks_are_what_the_parsers_say(name: str) -> None:
+    from hha_cli.usage import BEGIN, update
+
+    text = (ROOT / name).read_text(encoding="utf-8")
+    assert BEGIN.search(text), f"{name} has no usage block"
+    assert update(text) == text, f"stale usage block in {name}: python -m hha_cli.usage {name}"
+
+
+def test_the_readme_usage_block_names_every_command() -> None:
+    from hha_cli.usage import usage_lines
+
+    lines = usage_lines()
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert all(line in text for line in lines)
+    assert {line.split(" [")[0].split(" TABLE")[0] for line in lines} >= {
+        "hha simulate", "hha claims", "hha sweep run", "hha dashboard", "hha geometry",
+    }  # fmt: skip
+
+
+def test_the_example_sweep_spec_ships_and_runs_dry(tmp_path: Path, capsys) -> None:
+    spec = ROOT / "docs" / "examples" / "sweep.toml"
+    body = spec.read_text(encoding="utf-8")
+    assert f"```toml\n{body}```" in (ROOT / "docs" / "sweeps.md").read_text(encoding="utf-8")
+    tomllib.loads(body)
+    code, out = _run(["sweep", "run", "--spec", str(spec), "--dry-run",
+                      "--out", str(tmp_path / "s.csv")], capsys)  # fmt: skip
+    assert code == 0, out
+    assert out.splitlines()[0] == "72 cases, 0 already in " + str(tmp_path / "s.csv"), out
+
+
+def test_the_fastest_fmu_is_the_default_where_the_readme_says_so() -> None:
+    from hha_cli.usage import _leaves
+
+    own_default = {"bench", "build-ssp"}  # the README names these two as exceptions
+    seen = set()
+    for name, parser in _leaves(build_parser()):
+        for action in parser._actions:
+            if "--fmu" in action.option_strings and name not in own_default:
+                seen.add(name)
+                assert action.default is None, f"hha {name} --fmu defaults to {action.default!r}"
+    assert seen == {"simulate", "figures", "claims", "sweep run", "dashboard"}
+    text = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    assert ("The default of `simulate`, `figures`, `claims`, `sweep run` and `dashboard` is "
+            "the fastest available") in text  # fmt: skip
+
+
+def _readme_runs() -> list[tuple[str, str, int]]:
+    """(command, printed outcome, exit status) of the README's ``# ->`` comments."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    runs = []
+    for command, said in re.findall(r"^(hha simulate [^\n]*)\n# -> ([^\n]*)$", text, re.M):
+        status = re.search(r" \(exit (\d+)\)$", said)
+        runs.append((command, said[: status.start()] if status else said,
+                     int(status.group(1)) if status else 0))  # fmt: skip
+    return runs
+
+
+def test_the_readme_settings_examples_print_what_it_says(
+    tmp_path: Path, monkeypatch, capsys, native_fmu_path: Path
+) -> None:
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    toml = re.search(r"cat > case.toml <<'TOML'\n(.*?)\nTOML\n", text, re.S)
+    assert toml, "the README's case.toml example"
+    (tmp_path / "case.toml").write_text(toml.group(1) + "\n", encoding="utf-8")
+    monkeypatch.chdir(tmp_path)
+    runs = _readme_runs()
+    assert len(runs) >= 4
+    for command, said, status in runs:
+        argv = [*shlex.split(command)[1:], "--fmu", str(native_fmu_path)]
+        code, out = _run(argv, capsys)
+        assert code == status and said in out, (command, code, out)
+
+
+def _cells(row: str) -> list[str]:
+    return [c.strip() for c in row.strip().strip("|").split("|")]
+
+
+def test_the_paper_numbers_in_the_readme_and_metrics_md_are_a_rerun(native_fmu_path: Path) -> None:
+    """``hha figures --out hha_ctrl/results`` wrote metrics.md; the README's table rounds it."""
+    from hha_experiments.figures import run_paper_scenario
+    from hha_experiments.metrics import joint_metrics, metrics_markdown
+
+    runs = run_paper_scenario(native_fmu_path)
+    metrics = {name: joint_metrics(r.data, name) for name, r in runs.items()}
+    rows = tuple(m for ms in metrics.values() for m in ms)
+    committed = (ROOT / "hha_ctrl" / "results" / "metrics.md").read_text(encoding="utf-8")
+    assert committed.strip() == metrics_markdown(rows).strip()
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    for name, ms in metrics.items():
+        row = re.search(rf"^\| {name} \|.*$", text, re.M)
+        assert row, name
+        expected = [
+            name,
+            " / ".join(f"{m.rms_error * 1e3:.2f}" for m in ms),
+            " / ".join(f"{m.settling_time:.2f}" for m in ms),
+            " / ".join(f"{m.peak_thrust:.0f}" for m in ms),
+            " / ".join(f"{m.chattering:.1e}".replace("e+0", "e") for m in ms),
+        ]
+        assert _cells(row.group(0)) == expected, name
+    settle = [m.settling_time for ms in metrics.values() for m in ms]
+    est = [m.estimate_rms_error for n in ("smc-eso", "fsmc-eso") for m in metrics[n]]
+    ratio = sum(m.chattering for m in metrics["smc"]) / sum(
+        m.chattering for m in metrics["smc-eso"])  # fmt: skip
+    words = " ".join(text.split())
+    assert f"converge (1 mm in {min(settle):.2f}-{max(settle):.2f} s)" in words
+    assert f"(RMS error {min(est):.1f}-{max(est):.1f} N" in words
+    assert f"SMC-ESO chatters about {ratio:.1f}x less than SMC" in words
+
+
+def test_the_demo_plant_numbers_in_the_fmu_readme_are_what_the_command_prints(
+    tmp_path: Path, controller_fmu_path: Path, demo_plant_fmu_path: Path, capsys
+) -> None:
+    from fmu.ssp import build_ssp
+
+    path = build_ssp(tmp_path / "demo.ssp", "demo", fmus=(controller_fmu_path, demo_plant_fmu_path))
+    code, out = _run(["simulate", "--ssp", str(path)], capsys)
+    assert code == 0, out
+    peaks = re.findall(r"joint \d: peak\|e\|\(t>=0\.2s\) (\S+) mm", out)
+    text = " ".join((ROOT / "fmu" / "README.md").read_text(encoding="utf-8").split())
+    said = re.search(r"peak \|e\| after 0\.2 s (\S+), (\S+), (\S+) mm \(printed by", text)
+    assert said and list(said.groups()) == peaks, (said and said.groups(), peaks)
