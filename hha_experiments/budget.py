@@ -3,15 +3,18 @@
 A recorded co-simulation keeps one row of :data:`hha_experiments.results.RESULT_DTYPE`
 (28 float64, 224 bytes) per communication step, ``t_end / step + 1`` rows. The limits:
 
-* **memory**: a run needs :data:`MEMORY_PER_ROW` bytes per row at its peak: the recorded
-  array, the column copy that :func:`~hha_experiments.results.write_csv` stacks, and the
-  metrics' per-row Python floats of the observer estimate (``tracemalloc`` peak of a
-  recorded 4 s run with metrics and CSV: about 0.9 kB per row). Runs held at the same time
+* **memory**: a run needs at most :data:`MEMORY_PER_ROW` bytes (896) per row at its peak:
+  the recorded array, the column copy that :func:`~hha_experiments.results.write_csv`
+  stacks, and the metrics' per-row Python floats of the observer estimate over 1-4 s
+  (``tracemalloc`` peak of a recorded SMC-ESO run with its metrics and CSV: 830 bytes per
+  row for 4 s, where the estimate's window is most of the run; 455 for 16 s, where the
+  array and its copy dominate). Runs held at the same time
   (the three controllers of ``hha figures``, the workers of a sweep) add up. The total
   must stay within :data:`MEMORY_SHARE` of the memory available now (``MemAvailable`` of
   ``/proc/meminfo``, else ``os.sysconf``'s available physical pages).
 * **disk**: a CSV row is at most :data:`CSV_BYTES_PER_ROW` bytes (28 numbers of up to 24
-  characters, ``%.17g``, and their separators); the file must fit in
+  characters, ``%.17g``, and their separators; measured: 516 bytes per row of the run
+  above); the file must fit in
   :data:`DISK_SHARE` of the free space of its folder.
 
 :func:`check_run` raises :class:`hha_plant.validators.ParameterError` (``field`` =
