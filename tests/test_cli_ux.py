@@ -206,16 +206,20 @@ def test_a_sweep_names_the_settings_it_leaves_out(tmp_path: Path, capsys) -> Non
     ], out + err
 
 
-def test_the_dashboard_load_uses_the_same_rule(tmp_path: Path) -> None:
-    import inspect
+def test_the_dashboard_load_uses_the_same_rule(tmp_path: Path, hha_fmu_path: Path) -> None:
+    from dashboard.app import Dashboard, DashboardConfig
+    from dashboard.sim_thread import SimulationConfig
 
-    import dashboard.app as app
-    from dashboard.settings import from_run_settings
-    from hha_experiments.settings import load_settings
-
-    changes = from_run_settings(load_settings(_case(tmp_path, "smc")))
-    assert changes["controller"] == "smc" and changes["payload_mass"] == 0.5
-    assert "left_out_note" in inspect.getsource(app.Dashboard.load_settings)
+    dash = Dashboard(DashboardConfig(port=0, simulation=SimulationConfig(fmu_path=hha_fmu_path)))
+    try:  # not started: only the settings store and the controls
+        settings = dash.load_settings(_case(tmp_path, "smc").read_text(), "case.toml")
+    finally:
+        dash.server.stop()
+    assert settings.controller == "smc" and settings.payload_mass == 0.5
+    assert dash.load_note == (
+        "case.toml: reading applies to fsmc-eso only; eso_bandwidth1 applies to smc-eso, "
+        "fsmc-eso only; left out for smc"
+    )
 
 
 @pytest.mark.parametrize(
