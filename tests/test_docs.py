@@ -152,3 +152,33 @@ def test_the_demo_plant_numbers_in_the_fmu_readme_are_what_the_command_prints(
     text = " ".join((ROOT / "fmu" / "README.md").read_text(encoding="utf-8").split())
     said = re.search(r"peak \|e\| after 0\.2 s (\S+), (\S+), (\S+) mm \(printed by", text)
     assert said and list(said.groups()) == peaks, (said and said.groups(), peaks)
+
+
+def test_the_bench_numbers_in_the_readme_are_the_committed_run() -> None:
+    """The README's bench tables quote ``hha bench --json docs/bench.json`` (not re-run:
+    timings are the machine's; the JSON is the record)."""
+    import json
+
+    d = json.loads((ROOT / "docs" / "bench.json").read_text(encoding="utf-8"))
+    t = {k: v["value"] for k, v in d["targets"].items()}
+    names = ("smc", "smc-eso", "fsmc-eso")
+
+    def three(key: str, fmt: str) -> str:
+        return " / ".join(format(t[f"{key}.{n}"], fmt) for n in names)
+
+    expected = {
+        "| `HHA.fmu` / pythonfmu floor (pairs) |": f"{t['pythonfmu_over_floor']:.2f}",
+        "| `HHA_native` / native floor (pairs) |": f"{t['native_over_floor']:.2f}",
+        "| one `HHA_native` `fmi2DoStep` |": f"{t['native_dostep_us']:.2f} us",
+        "| loop through `HHA.fmu` / floor: SMC / SMC-ESO / FSMC-ESO |":
+            three("loop_over_floor", ".2f"),
+        "| loop through `HHA.fmu`, x real time |": three("real_time_factor", ".1f"),
+        "| loop through `HHA_native`, us per step |": three("native_loop_us", ".1f"),
+        "| sweep on 2 workers, cases/s |": f"{t['sweep_cases_per_s']:.2f}",
+        "| fuzzy, 3 joints (`fuzzy_us`) |": f"{d['fuzzy_us']:.2f} us",
+    }  # fmt: skip
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    for head, value in expected.items():
+        row = next((line for line in text.splitlines() if line.startswith(head)), None)
+        assert row is not None, head
+        assert _cells(row)[1] == value, (row, value)
