@@ -185,7 +185,9 @@ def _run_build_ssp(args: argparse.Namespace) -> int:
             plant_fmu = resolve_fmu(args.fmu or "python")
         path = build_ssp(dest, plant, fmus=(ensure_controller_fmu(), plant_fmu))
     except ValueError as exc:
-        print(f"hha build-ssp: {exc}")
+        from hha_cli.messages import user_words
+
+        print(f"hha build-ssp: {user_words(exc)}")
         return 2
     size_kb = path.stat().st_size / 1024
     print(f"wrote {path} ({size_kb:.0f} kB) in {time.perf_counter() - start:.1f} s")
