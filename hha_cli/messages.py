@@ -76,8 +76,13 @@ def user_words(message: object) -> str:
 
 
 def refuse(exc: object) -> int:
-    """Print ``error: MESSAGE`` (in the user's words, one line) on stderr; returns 2."""
+    """Print ``error: MESSAGE`` (in the user's words, one line) on stderr; returns 2. A
+    broken pipe on stdout is not the user's error: it is raised again, for
+    :func:`hha_cli.main` to stop quietly."""
     from hha_cli import one_line
+
+    if isinstance(exc, BrokenPipeError):
+        raise exc
 
     print(f"error: {one_line(user_words(exc))}", file=sys.stderr)
     return 2

@@ -256,3 +256,20 @@ def test_a_short_run_prints_only_the_metrics_its_windows_cover(capsys) -> None:
         assert "peak|e|(t>=0.2s)" in line and "settle(1mm)" in line
     code, out, _ = _run(["simulate", "--controller", "smc-eso", "--t-end", "2"], capsys)
     assert code == 0 and "RMS e(1-2s)" in out and "ESO est. RMS err(1-2s)" in out, out
+
+
+def test_a_reader_that_stops_early_ends_the_command_quietly() -> None:
+    """``hha sweep run ... --dry-run | head -1``: no error line, no traceback."""
+    import subprocess
+    import sys
+
+    argv = [sys.executable, "-m", "hha_cli", "sweep", "run", "--random",
+            "payload_mass=uniform:0:1", "--samples", "3000", "--dry-run"]  # fmt: skip
+    with subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE) as proc:
+        assert proc.stdout is not None and proc.stderr is not None
+        first = proc.stdout.readline()
+        proc.stdout.close()
+        err = proc.stderr.read().decode()
+        code = proc.wait(timeout=120)
+    assert first.startswith(b"9000 cases"), first
+    assert code == 141 and err == "", (code, err)
