@@ -104,13 +104,14 @@ def test_a_progress_bar_writes_plain_lines_into_a_pipe() -> None:
     from hha_experiments.progress import ProgressBar
 
     stream = io.StringIO()  # not a terminal
-    bar = ProgressBar("run", 3, delay=0.0, interval=0.0, stream=stream)
-    for done in (1, 2, 3):
+    bar = ProgressBar("run", 100, delay=0.0, stream=stream)  # the default 0.2 s interval
+    for done in range(1, 101):
         bar.update(done)
     bar.close()
     text = stream.getvalue()
     assert "\r" not in text and text.endswith("\n"), repr(text)
-    assert [line.split()[-2] for line in text.splitlines()][-1] == "100.0%" or "100.0%" in text
+    lines = text.splitlines()  # the first and the last: a pipe gets a line every 2 s
+    assert len(lines) == 2 and "  1.0%" in lines[0] and "100.0%" in lines[1], lines
 
 
 def test_the_first_sweep_progress_line_shows_no_rate() -> None:
