@@ -172,7 +172,9 @@ def test_an_unreadable_fmu_is_refused_before_the_server_starts(tmp_path: Path) -
     )  # fmt: skip
     assert run.returncode == 2
     errors = run.stderr.strip().splitlines()
-    assert len(errors) == 1 and errors[0].startswith("error: --fmu: ") and "fake.fmu" in errors[0]
+    # refused while parsing (hha_cli.args.fmu_argument: not a zip archive) before the
+    # start's fmu_problem sees it: one line naming --fmu and the file either way
+    assert len(errors) == 1 and "--fmu" in errors[0] and "fake.fmu" in errors[0], errors
     assert "running at" not in run.stdout and "Traceback" not in run.stderr
 
 
