@@ -179,15 +179,17 @@ def build_core_library(dest: Path) -> Path:
 
 def package_cores() -> list[tuple[Path, list[Path], list[Path]]]:
     """The compiled cores the packages load (library, sources, include folders): the plant
-    step and nominal model (``hha_plant.compiled.CORE_LIBRARY``) and the fuzzy hot path
-    (``hha_ctrl.native.FUZZY_LIBRARY``)."""
-    from hha_ctrl import native
+    step and nominal model (``hha_plant.compiled.CORE_LIBRARY``), the fuzzy hot path
+    (``hha_ctrl.native.FUZZY_LIBRARY``) and the whole control law in C
+    (``hha_ctrl.native_law.CONTROLLER_LIBRARY``)."""
+    from hha_ctrl import native, native_law
     from hha_plant import compiled
 
-    fuzzy_dir = native.SOURCE_DIR
     return [
         (compiled.CORE_LIBRARY, [PLANT_C_DIR / s for s in PLANT_C_SOURCES], [PLANT_C_DIR]),
-        (native.FUZZY_LIBRARY, [fuzzy_dir / "hha_fuzzy.c"], [fuzzy_dir]),
+        (native.FUZZY_LIBRARY, list(native.FUZZY_SOURCES), [native.SOURCE_DIR]),
+        (native_law.CONTROLLER_LIBRARY, list(native_law.LAW_C_FILES),
+         list(native_law.INCLUDE_DIRS)),
     ]
 
 
@@ -195,11 +197,11 @@ def build_package_cores(force: bool = False) -> list[tuple[Path, bool]]:
     """Compile every :func:`package_cores` library that is missing or was built from other
     sources (all of them with ``force``), each with the digest record of its sources
     (``hha_plant.compiled.digest_record``): ``(library, rebuilt)`` per library."""
-    from hha_plant.compiled import digest_record, library_problem, sources_digest
+    from hha_plant.compiled import build_inputs, digest_record, library_problem, sources_digest
 
     out = []
     for library, sources, include in package_cores():
-        every = sorted({*sources, *(h for d in include for h in d.glob("*.h"))})
+        every = build_inputs(sources, include)
         stale = force or library_problem(library, every) is not None
         if stale:
             compile_shared(sources, library, include)

@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from hha_ctrl.fuzzy import _PartitionCentroid, _TranslateCentroid
-from hha_plant.compiled import CORE_CHOICES, compiled_library, load_library
+from hha_plant.compiled import CORE_CHOICES, build_inputs, compiled_library, load_library
 from hha_plant.native_core import library_name
 
 if TYPE_CHECKING:
@@ -44,6 +44,8 @@ SOURCE_DIR = Path(__file__).resolve().parent / "c"
 #: Where ``hha build-core`` puts the compiled fuzzy hot path.
 BUILD_DIR = Path(__file__).resolve().parent / "_build"
 FUZZY_LIBRARY = BUILD_DIR / library_name().replace("hha_step", "hha_fuzzy")
+#: The C sources of :data:`FUZZY_LIBRARY` (with the headers of :data:`SOURCE_DIR`).
+FUZZY_SOURCES = (SOURCE_DIR / "hha_fuzzy.c",)
 #: ``HHA_FUZZY_MAX_SETS`` of hha_fuzzy.h: sets per variable the C struct holds.
 MAX_SETS = 16
 #: ``HHA_FUZZY_PARTITION``, ``HHA_FUZZY_TRANSLATE`` of hha_fuzzy.h.
@@ -107,7 +109,7 @@ class FuzzySpec(ctypes.Structure):
 
 def fuzzy_library() -> ctypes.CDLL | str:
     """The compiled fuzzy hot path (:data:`FUZZY_LIBRARY`), or why it cannot be used."""
-    library = load_library(FUZZY_LIBRARY, tuple(sorted(SOURCE_DIR.glob("*.[ch]"))))
+    library = load_library(FUZZY_LIBRARY, build_inputs(FUZZY_SOURCES, (SOURCE_DIR,)))
     if isinstance(library, str):
         return library
     library.hha_fuzzy_size.restype = ctypes.c_size_t

@@ -56,6 +56,12 @@ def sources_digest(sources: Sequence[Path]) -> str:
     return digest.hexdigest()
 
 
+def build_inputs(sources: Sequence[Path], include: Sequence[Path]) -> tuple[Path, ...]:
+    """What a compiled core is built from, and its digest covers: the C ``sources`` and
+    every header in the ``include`` folders, in name order."""
+    return tuple(sorted({*sources, *(h for d in include for h in d.glob("*.h"))}))
+
+
 def digest_record(library: Path) -> Path:
     """The file beside ``library`` that holds the digest of the sources it was built from."""
     return library.with_name(library.name + ".sha256")

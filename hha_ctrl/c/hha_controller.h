@@ -68,8 +68,8 @@ typedef struct {
     double qref[3];   /* desired position used, m */
     int held_steps;   /* steps whose q was outside the nominal model's domain */
     double de[3];     /* error rate e' = dqref - dq, m/s */
-    double z1[3];     /* ESO position estimate after the step, m (NaN for SMC) */
-    double z2[3];     /* ESO velocity estimate after the step, m/s (NaN for SMC) */
+    double z1[3];     /* ESO position estimate the step used, m (NaN for SMC) */
+    double z2[3];     /* ESO velocity estimate the step used, m/s (NaN for SMC) */
 } hha_controller_output;
 
 /* The controller's state: all that changes from step to step (copy it with memcpy). */
