@@ -188,8 +188,11 @@ def package_cores() -> list[tuple[Path, list[Path], list[Path]]]:
     return [
         (compiled.CORE_LIBRARY, [PLANT_C_DIR / s for s in PLANT_C_SOURCES], [PLANT_C_DIR]),
         (native.FUZZY_LIBRARY, list(native.FUZZY_SOURCES), [native.SOURCE_DIR]),
-        (native_law.CONTROLLER_LIBRARY, list(native_law.LAW_C_FILES),
-         list(native_law.INCLUDE_DIRS)),
+        (
+            native_law.CONTROLLER_LIBRARY,
+            list(native_law.LAW_C_FILES),
+            list(native_law.INCLUDE_DIRS),
+        ),
     ]
 
 

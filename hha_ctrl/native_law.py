@@ -29,8 +29,10 @@ LAW_C_FILES = (
 #: Folders whose headers the sources include.
 INCLUDE_DIRS = (SOURCE_DIR, PLANT_SOURCE_DIR)
 #: Where ``hha build-core`` puts the compiled law.
-CONTROLLER_LIBRARY = Path(__file__).resolve().parent / "_build" / library_name().replace(
-    "hha_step", "hha_controller"
+CONTROLLER_LIBRARY = (
+    Path(__file__).resolve().parent
+    / "_build"
+    / library_name().replace("hha_step", "hha_controller")
 )
 #: Return codes of hha_controller.h.
 OK, ERROR, HELD, WARNING = 0, 1, 2, 3

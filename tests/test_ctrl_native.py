@@ -16,7 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hha_ctrl import native
+from hha_ctrl import native, native_law
 from hha_ctrl.config import CONTROLLER_NAMES
 from hha_ctrl.controllers import make_controller
 from hha_ctrl.fuzzy import READINGS, SHAPES, FuzzyScheduler, FuzzySchedulerConfig
@@ -229,6 +229,7 @@ def _point_libraries_at(folder: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[
     plant, fuzzy = folder / "hha_step.so", folder / "hha_fuzzy.so"
     monkeypatch.setattr(compiled, "CORE_LIBRARY", plant)
     monkeypatch.setattr(native, "FUZZY_LIBRARY", fuzzy)
+    monkeypatch.setattr(native_law, "CONTROLLER_LIBRARY", folder / "hha_controller.so")
     compiled.load_library.cache_clear()
     compiled._warn_once.cache_clear()
     return plant, fuzzy
@@ -279,14 +280,16 @@ def test_build_core_builds_what_is_missing_or_stale(
     from fmu.compiler import build_package_cores
 
     plant, fuzzy = _point_libraries_at(tmp_path, monkeypatch)
-    assert build_package_cores() == [(plant, True), (fuzzy, True)]
-    assert build_package_cores() == [(plant, False), (fuzzy, False)]
+    law = native_law.CONTROLLER_LIBRARY
+    assert build_package_cores() == [(plant, True), (fuzzy, True), (law, True)]
+    assert build_package_cores() == [(plant, False), (fuzzy, False), (law, False)]
     compiled.digest_record(fuzzy).write_text("0" * 64 + "\n")  # built from other sources
-    assert build_package_cores() == [(plant, False), (fuzzy, True)]
+    assert build_package_cores() == [(plant, False), (fuzzy, True), (law, False)]
     for source in sorted(native.SOURCE_DIR.glob("*.[ch]")):
         os.utime(source)  # rewritten unchanged (a checkout): no rebuild
-    assert build_package_cores() == [(plant, False), (fuzzy, False)]
-    assert build_package_cores(force=True) == [(plant, True), (fuzzy, True)]
+    assert build_package_cores() == [(plant, False), (fuzzy, False), (law, False)]
+    assert build_package_cores(force=True) == [(plant, True), (fuzzy, True), (law, True)]
+    assert not isinstance(native_law.controller_library(), str)  # the fresh build loads
     os.environ[native.CORE_ENVIRONMENT_VARIABLE] = "c"
     assert make_controller("fsmc-eso").core == "c"  # the fresh build loads
 
