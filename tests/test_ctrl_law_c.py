@@ -538,12 +538,14 @@ def test_refused_inputs_and_step_sizes_give_the_fmu_messages() -> None:
     assert law.check_step_size(H * (1 + 1e-12)) is None
 
 
-def test_a_non_finite_thrust_is_refused_and_the_state_kept() -> None:
-    values = {"kind": 2, "nominal_model": 2}
+@pytest.mark.parametrize(("model", "speed"), [(2, 1e308), (1, 1e200), (1, 1e154)])
+def test_a_non_finite_thrust_is_refused_and_the_state_kept(model: int, speed: float) -> None:
+    """Huge velocities overflow the nominal model's arithmetic: refused, as Python."""
+    values = {"kind": 2, "nominal_model": model}
     slave, law = _pair(values)
     q = PAPER_INITIAL_POSITION
-    problem, _ = _fmu_step(slave, 0.0, q, (1e308, 0.0, 0.0))
-    code, _, why = law.step(0.0, q, (1e308, 0.0, 0.0))
+    problem, _ = _fmu_step(slave, 0.0, q, (speed, 0.0, 0.0))
+    code, _, why = law.step(0.0, q, (speed, 0.0, 0.0))
     assert problem is not None and problem.startswith("the thrust is not finite")
     assert code == native_law.ERROR and why == problem
     for n in range(3):  # the observer was not started by the refused step: both agree

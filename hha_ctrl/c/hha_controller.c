@@ -618,20 +618,25 @@ static int measurement_problem(const hha_controller *c, const double q[3], char 
 }
 
 /* The thrust of the nominal model: MassDamperLoad.inverse_dynamics or the arm's
- * inverse_dynamics_of (hha_inverse_dynamics). */
-static int nominal_thrust(const hha_controller *c, const double q[3], const double dq[3],
-                          const double a[3], double tau[3], char *why, size_t n) {
+ * inverse_dynamics_of (hha_inverse_dynamics). Where hha_inverse_dynamics hands the call
+ * back (a floating-point exception: with q inside the strokes, an overflow from a huge
+ * dq or a), Python's float arithmetic goes on to an inf or NaN thrust: so does this, with
+ * hha_inverse_dynamics' own sums, and thrust_problem refuses it as Python does. */
+static void nominal_thrust(const hha_controller *c, const double q[3], const double dq[3],
+                           const double a[3], double tau[3]) {
     const hha_controller_params *p = &c->params;
     if (p->nominal_model == HHA_CTRL_MASS_DAMPER_LOAD) {
         for (int i = 0; i < 3; i++)
             tau[i] = p->nominal_mass[i] * a[i] + p->nominal_damping[i] * dq[i] + p->nominal_load[i];
-        return HHA_CTRL_OK;
+        return;
     }
     const double in[9] = {q[0], q[1], q[2], dq[0], dq[1], dq[2], a[0], a[1], a[2]};
-    if (hha_inverse_dynamics(&c->arm, in, tau) == HHA_ID_OK) return HHA_CTRL_OK;
-    say(why, n, "the nominal arm model's arithmetic overflowed or was undefined (where Python "
-                "raises) at q = (%s, %s, %s) m", repr(q[0]).s, repr(q[1]).s, repr(q[2]).s);
-    return HHA_CTRL_ERROR;
+    if (hha_inverse_dynamics(&c->arm, in, tau) == HHA_ID_OK) return;
+    double t[12];
+    hha_dynamics_terms(q[0], q[1], q[2], dq[0], dq[1], dq[2], c->arm.c, c->arm.k, t);
+    const double m[3][3] = {{t[0], t[1], t[2]}, {t[1], t[3], t[4]}, {t[2], t[4], t[5]}};
+    for (int j = 0; j < 3; j++)
+        tau[j] = m[j][0] * a[0] + m[j][1] * a[1] + m[j][2] * a[2] + t[6 + j] + t[9 + j];
 }
 
 static int thrust_problem(const double tau[3], char *why, size_t n) {
@@ -683,7 +688,7 @@ int hha_controller_step(hha_controller *c, double t, const double q[3], const do
         a[i] = ad[i] + p->surface_gain[i] * de[i] + lam[i] * switching_function(s[i], p->boundary_layer) +
                p->reaching_gain[i] * s[i] - z3;
     }
-    if (nominal_thrust(c, q, dq, a, tau, why, why_size)) return HHA_CTRL_ERROR;
+    nominal_thrust(c, q, dq, a, tau);
     if (thrust_problem(tau, why, why_size)) return HHA_CTRL_ERROR;
     hha_controller_output o;
     for (int i = 0; i < 3; i++) {
