@@ -41,13 +41,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     core = subparsers.add_parser(
         "build-core",
-        help="compile the controllers' C cores into the packages (the nominal model and "
-        "the fuzzy hot path; scripts/setup.sh runs it)",
+        help="compile the controllers' C cores into the packages (the nominal model, "
+        "the fuzzy hot path and the whole control law; scripts/setup.sh runs it)",
         description="Compile hha_plant/c into hha_plant/_build (the plant step and the "
         "nominal inverse dynamics) and hha_ctrl/c into hha_ctrl/_build (the fuzzy "
-        "scheduler's exact hot path), where the controllers load them; only those missing "
-        "or built from other sources (by content), unless --force. Without them the "
-        "controllers run the Python reference (and say so); HHA_CTRL_CORE=python forces that.",
+        "scheduler's exact hot path and the whole control law in C), where the controllers "
+        "load them; only those missing or built from other sources (by content), unless "
+        "--force. Without them the controllers run the Python reference (and say so); "
+        "HHA_CTRL_CORE=python forces that.",
     )
     core.add_argument("--force", action="store_true", help="rebuild even if up to date")
     core.set_defaults(func=_run_build_core)

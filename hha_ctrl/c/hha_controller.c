@@ -544,7 +544,7 @@ int hha_controller_init(hha_controller *c, const hha_controller_params *p, char 
     return status;
 }
 
-void hha_controller_set_observer_matrices(hha_controller *c, const double m[3][15]) {
+void hha_controller_set_observer_matrices(hha_controller *c, const double *m) {
     memcpy(c->observer, m, sizeof c->observer);
 }
 

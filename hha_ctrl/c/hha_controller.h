@@ -5,10 +5,11 @@
  * mass-damper-load joints; the paper trajectory or trajectory inputs).
  *
  * The same floating-point operations in the same order as the Python, so a step gives the
- * same doubles (tests/test_ctrl_law_c.py), with one exception written down there: the
- * zero-order-hold observer matrices (Python: scipy.linalg.expm) are computed here by
- * scaling and squaring, within a few ulps of scipy's; hha_controller_set_observer_matrices
- * takes given ones instead.
+ * same doubles (tests/test_ctrl_law_c.py), with the exceptions written down there: the
+ * zero-order-hold observer matrices (Python: scipy.linalg.expm) come from their closed
+ * form here, within 1e-12 of scipy's (hha_controller_set_observer_matrices takes given
+ * ones instead); init's stability checks decide as Python's but may print a spectral
+ * radius that differs in its 4th decimal; the discretized fuzzy centroid is refused.
  *
  * No allocation, no global state, no pointers inside the structs: a host may copy an
  * hha_controller_state (or a whole hha_controller) with memcpy to get, set or serialize
@@ -110,9 +111,9 @@ void hha_controller_default_params(hha_controller_params *p);
 int hha_controller_init(hha_controller *c, const hha_controller_params *p, char *why,
                         size_t why_size);
 
-/* Replace the ESO matrices (per joint Ad 3x3 then Bd 3x2, row by row) with given ones,
- * e.g. scipy's zero-order hold. */
-void hha_controller_set_observer_matrices(hha_controller *c, const double m[3][15]);
+/* Replace the ESO matrices with given ones, e.g. scipy's zero-order hold: m holds 45
+ * doubles, per joint Ad 3x3 then Bd 3x2, row by row (eso._flat_matrices). */
+void hha_controller_set_observer_matrices(hha_controller *c, const double *m);
 
 /* The controller FMU's check of a communication step h (s) against sample_period:
  * HHA_CTRL_OK or HHA_CTRL_ERROR with the FMU's message. */
