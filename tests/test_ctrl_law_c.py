@@ -190,6 +190,66 @@ def test_law_sources_alone_compile_warning_free(tmp_path: Path) -> None:
     assert loaded.hha_controller_params_size() == ctypes.sizeof(native_law.Params)
 
 
+_HOST = r"""
+#include <stdio.h>
+#include "hha_controller.h"
+/* The paper's FSMC-ESO at its start values, fed q, dq from stdin (t q1 q2 q3 dq1 dq2 dq3
+ * per line); prints tau, S, z3, lambda, e, qref and held_steps as hex doubles. */
+int main(void) {
+    hha_controller_params p;
+    static hha_controller c;
+    hha_controller_output out;
+    char why[512];
+    double t, q[3], dq[3];
+    hha_controller_default_params(&p);
+    if (hha_controller_init(&c, &p, why, sizeof why)) return printf("init: %s\n", why), 1;
+    while (scanf("%lf %lf %lf %lf %lf %lf %lf", &t, q, q + 1, q + 2, dq, dq + 1, dq + 2) == 7) {
+        int code = hha_controller_step(&c, t, q, dq, NULL, &out, why, sizeof why);
+        const double *v[6] = {out.tau, out.S, out.z3, out.lambda, out.e, out.qref};
+        for (int i = 0; i < 6; i++) printf("%a %a %a ", v[i][0], v[i][1], v[i][2]);
+        printf("%d %d\n", out.held_steps, code);
+    }
+    return 0;
+}
+"""
+
+
+def test_a_c_host_without_python_steps_like_the_fmu(tmp_path: Path) -> None:
+    """law_sources() and a 20-line C main, run under ``env -i``: the FMU's outputs, bit for
+    bit, on a paper-scenario loop (no Python, numpy or scipy in the C law)."""
+    gcc = shutil.which("gcc")
+    assert gcc is not None, "needs gcc"
+    for source in native_law.law_sources():
+        shutil.copy2(source, tmp_path / source.name)
+    (tmp_path / "host.c").write_text(_HOST)
+    sources = [tmp_path / s.name for s in native_law.LAW_C_FILES]
+    subprocess.run(
+        [gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", "-O2",
+         f"-I{tmp_path}", "-o", str(tmp_path / "host"), str(tmp_path / "host.c"),
+         *map(str, sources), "-lm"],
+        check=True, capture_output=True, text=True,
+    )  # fmt: skip
+    slave, _ = _slave({})
+    plant, lines, expected = _ArmPlant(), [], []
+    q, dq = PAPER_INITIAL_POSITION, (0.0, 0.0, 0.0)
+    for n in range(300):
+        lines.append(" ".join(repr(x) for x in (n * H, *q, *dq)))
+        problem, python = _fmu_step(slave, n * H, q, dq)
+        assert problem is None
+        expected.append(python)
+        q, dq = plant(n * H, q, dq, python[0:3])
+    run = subprocess.run(
+        ["env", "-i", str(tmp_path / "host")], input="\n".join(lines) + "\n",
+        capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    got = [row.split() for row in run.stdout.splitlines()]
+    assert len(got) == len(expected)
+    for row, python in zip(got, expected, strict=True):
+        assert row[-1] == "0"
+        c = (*(float.fromhex(x) for x in row[:18]), int(row[18]))
+        assert _same(python, c)
+
+
 def test_the_library_is_built_and_its_defaults_are_the_fmu_start_values() -> None:
     library = native_law.controller_library()
     assert not isinstance(library, str), library
@@ -348,6 +408,16 @@ def test_a_scaled_fuzzy_preset_matches_the_fuzzy_scale_override(reading, shape, 
     assert _same(s.switching_gain, out.lambda_) and _same(s.thrust, out.tau)
 
 
+def _python_fuzzy_spec(scheduler: FuzzyScheduler) -> native.FuzzySpec:
+    """The struct hha_ctrl/native.py fills for the scheduler's C hot path (the one place
+    here that reads the scheduler's hot-path internals)."""
+    fast = scheduler._fast
+    assert fast is not None
+    spec = native.fuzzy_spec(fast._e, fast._r, scheduler._rule_index, scheduler._closed_form)
+    assert spec is not None
+    return spec
+
+
 def _c_fuzzy(law: CompiledController) -> native.FuzzySpec:
     offset = ctypes.sizeof(native_law.Params) + 8 * (3 + 45)
     return native.FuzzySpec.from_buffer_copy(law.snapshot(), offset)
@@ -359,12 +429,8 @@ def test_the_c_fuzzy_table_is_the_one_native_py_fills(reading: int, shape: int) 
     """The hha_fuzzy struct C builds for a preset, field by field, is what
     hha_ctrl/native.py fills from the Python scheduler."""
     slave, _ = _slave({"fuzzy_reading": reading, "fuzzy_shape": shape})
-    scheduler: FuzzyScheduler = slave._controller._scheduler  # type: ignore[union-attr]
-    fast = scheduler._fast
-    assert fast is not None
-    python = native.fuzzy_spec(fast._e, fast._r, scheduler._rule_index, scheduler._closed_form)
+    python = _python_fuzzy_spec(slave._controller._scheduler)  # type: ignore[union-attr]
     c = _c_fuzzy(CompiledController({"fuzzy_reading": reading, "fuzzy_shape": shape}))
-    assert python is not None
     for name, _ in native.FuzzySpec._fields_:
         a, b = getattr(python, name), getattr(c, name)
         if isinstance(a, native._Grid):
