@@ -97,8 +97,7 @@ def _defaults() -> list[str]:
 
 
 def _arm() -> list[str]:
-    from hha_plant import ArmParams
-    from hha_plant._generated_dynamics import COEFF_NAMES
+    from hha_plant import ArmParams, params
 
     p = ArmParams()
     base = p.coefficients
@@ -107,7 +106,7 @@ def _arm() -> list[str]:
         " * mass_scale in Python's order of operations, the payload. */",
         "void hha_ctrl_arm_coefficients(double mass_scale, double payload_mass, double *c) {",
     ]
-    for index, name in enumerate(COEFF_NAMES):
+    for index, name in enumerate(params.gen.COEFF_NAMES):
         if name == "m_pay":
             value = "payload_mass"
         elif name in MASS_FACTORS:

@@ -433,7 +433,7 @@ def test_the_c_fuzzy_table_is_the_one_native_py_fills(reading: int, shape: int) 
     c = _c_fuzzy(CompiledController({"fuzzy_reading": reading, "fuzzy_shape": shape}))
     for name, _ in native.FuzzySpec._fields_:
         a, b = getattr(python, name), getattr(c, name)
-        if isinstance(a, native._Grid):
+        if hasattr(a, "inv_step"):  # an input grid
             assert (a.lo, a.hi, a.inv_step, a.last) == (b.lo, b.hi, b.inv_step, b.last), name
         elif name == "rules":
             assert [list(r) for r in a] == [list(r) for r in b]
