@@ -171,20 +171,29 @@ def test_regenerating_the_tables_gives_the_committed_file() -> None:
     assert module.generated() == committed, "run python scripts/controller_tables.py"
 
 
-def test_law_sources_alone_compile_warning_free(tmp_path: Path) -> None:
-    """law_sources() is complete: copied flat into one folder they build (C99, -pedantic,
-    -Wall -Wextra -Werror, no contraction) into a library whose structs match."""
+@pytest.fixture(scope="module")
+def law_objects(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[Path]]:
+    """law_sources() copied flat into one folder and compiled there (C99, -pedantic, -Wall
+    -Wextra -Werror, no contraction, position independent): (folder, object files)."""
     gcc = shutil.which("gcc")
     assert gcc is not None, "needs gcc"
+    folder = tmp_path_factory.mktemp("law")
     for source in native_law.law_sources():
-        shutil.copy2(source, tmp_path / source.name)
-    library = tmp_path / "law.so"
+        shutil.copy2(source, folder / source.name)
+    sources = [folder / s.name for s in native_law.LAW_C_FILES]
     subprocess.run(
         [gcc, "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", "-O2",
-         "-fPIC", "-shared", f"-I{tmp_path}", "-o", str(library),
-         *(str(tmp_path / s.name) for s in native_law.LAW_C_FILES), "-lm"],
-        check=True, capture_output=True, text=True,
+         "-fPIC", f"-I{folder}", "-c", *map(str, sources)],
+        check=True, capture_output=True, text=True, cwd=folder,
     )  # fmt: skip
+    return folder, [s.with_suffix(".o") for s in sources]
+
+
+def test_law_sources_alone_compile_warning_free(law_objects: tuple[Path, list[Path]]) -> None:
+    """law_sources() is complete: built alone, into a library whose structs match."""
+    folder, objects = law_objects
+    library = folder / "law.so"
+    subprocess.run(["gcc", "-shared", "-o", str(library), *map(str, objects), "-lm"], check=True)
     loaded = ctypes.CDLL(str(library))
     loaded.hha_controller_params_size.restype = ctypes.c_size_t
     assert loaded.hha_controller_params_size() == ctypes.sizeof(native_law.Params)
@@ -214,19 +223,15 @@ int main(void) {
 """
 
 
-def test_a_c_host_without_python_steps_like_the_fmu(tmp_path: Path) -> None:
+def test_a_c_host_without_python_steps_like_the_fmu(law_objects: tuple[Path, list[Path]]) -> None:
     """law_sources() and a 20-line C main, run under ``env -i``: the FMU's outputs, bit for
     bit, on a paper-scenario loop (no Python, numpy or scipy in the C law)."""
-    gcc = shutil.which("gcc")
-    assert gcc is not None, "needs gcc"
-    for source in native_law.law_sources():
-        shutil.copy2(source, tmp_path / source.name)
-    (tmp_path / "host.c").write_text(_HOST)
-    sources = [tmp_path / s.name for s in native_law.LAW_C_FILES]
+    folder, objects = law_objects
+    (folder / "host.c").write_text(_HOST)
     subprocess.run(
-        [gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", "-O2",
-         f"-I{tmp_path}", "-o", str(tmp_path / "host"), str(tmp_path / "host.c"),
-         *map(str, sources), "-lm"],
+        ["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", "-O2",
+         f"-I{folder}", "-o", str(folder / "host"), str(folder / "host.c"),
+         *map(str, objects), "-lm"],
         check=True, capture_output=True, text=True,
     )  # fmt: skip
     slave, _ = _slave({})
@@ -239,7 +244,7 @@ def test_a_c_host_without_python_steps_like_the_fmu(tmp_path: Path) -> None:
         expected.append(python)
         q, dq = plant(n * H, q, dq, python[0:3])
     run = subprocess.run(
-        ["env", "-i", str(tmp_path / "host")], input="\n".join(lines) + "\n",
+        ["env", "-i", str(folder / "host")], input="\n".join(lines) + "\n",
         capture_output=True, text=True, check=True,
     )  # fmt: skip
     got = [row.split() for row in run.stdout.splitlines()]
