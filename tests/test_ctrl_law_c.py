@@ -282,7 +282,7 @@ def test_zoh_closed_loop(kind: int) -> None:
     differs by scipy's rounding only."""
     values = {"kind": kind, "eso_discretization": 2}
     assert _closed_loop(values, 1.0) == 0.0
-    assert _closed_loop(values, 1.0, scipy_matrices=False) <= 1e-8  # N; measured 2.8e-10
+    assert _closed_loop(values, 1.0, scipy_matrices=False) <= 1e-8  # N (2.8e-10 N over 4 s)
 
 
 @pytest.mark.parametrize("reading", [1, 2, 3, 4])
