@@ -20,10 +20,10 @@ import threading
 from collections.abc import Iterator, Sequence
 from typing import Any, NoReturn
 
-from hha_cli.commands import build, claims, dashboard, plant, simulate, sweep
+from hha_cli.commands import build, claims, dashboard, plant, simulate, sweep, tune
 
 #: The command modules, in the order their subcommands appear in ``hha --help``.
-COMMAND_MODULES = (plant, simulate, claims, build, sweep, dashboard)
+COMMAND_MODULES = (plant, simulate, claims, build, sweep, tune, dashboard)
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -23,7 +23,7 @@ import math
 import os
 import time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -374,14 +374,12 @@ def _lost(case: SweepCase, failure: object) -> CaseResult:
     )  # fmt: skip
 
 
-def _run_on_dask(
-    todo: Sequence[SweepCase],
-    content: bytes,
-    cluster_config: ClusterConfig,
-    record: Callable[[CaseResult, int], None],
-) -> tuple[int, float]:
-    """Run ``todo`` on Dask, calling ``record`` as results arrive; (workers, start time)."""
-    from distributed import Client, LocalCluster, as_completed
+@contextlib.contextmanager
+def dask_client(cluster_config: ClusterConfig, content: bytes) -> Iterator[tuple[Any, str, int]]:
+    """A Dask client with the FMU ``content`` installed on its workers (:class:`FmuPlugin`):
+    yields (client, the FMU's SHA-256, workers). Starts a LocalCluster (closed on exit)
+    unless ``cluster_config.scheduler`` names one."""
+    from distributed import Client, LocalCluster
 
     with contextlib.ExitStack() as stack:
         if cluster_config.scheduler is not None:
@@ -397,9 +395,22 @@ def _run_on_dask(
         plugin = FmuPlugin(content)
         client.register_plugin(plugin)
         workers = len(client.scheduler_info(n_workers=-1)["workers"])
+        yield client, plugin.digest, workers
+
+
+def _run_on_dask(
+    todo: Sequence[SweepCase],
+    content: bytes,
+    cluster_config: ClusterConfig,
+    record: Callable[[CaseResult, int], None],
+) -> tuple[int, float]:
+    """Run ``todo`` on Dask, calling ``record`` as results arrive; (workers, start time)."""
+    from distributed import as_completed
+
+    with dask_client(cluster_config, content) as (client, digest, workers):
         start = time.perf_counter()
         futures = client.map(
-            run_case_on_worker, list(todo), digest=plugin.digest, pure=False,
+            run_case_on_worker, list(todo), digest=digest, pure=False,
             key=[f"hha-case-{c.case_id}" for c in todo],
         )  # fmt: skip
         case_of = {fut.key: case for fut, case in zip(futures, todo, strict=True)}
@@ -415,4 +426,3 @@ def _run_on_dask(
         finally:
             client.cancel(futures)
     return workers, start
-
