@@ -137,6 +137,9 @@ def command_html(command: str) -> str:
     )
 
 
+#: The Pareto dropdown's entry that loads nothing.
+PARETO_NONE = "(choose a settings file)"
+
 #: File name of the settings download.
 SETTINGS_FILE = "hha_settings.toml"
 
@@ -169,6 +172,9 @@ class DashboardConfig:
     """Settings at start (the library's defaults)."""
     worker_grace: float = 1.0
     """On stop, s the analysis worker may take to finish before it is terminated."""
+    pareto_dir: Path | None = None
+    """A folder of settings files (``hha tune``'s ``pareto/``), offered in a dropdown
+    that loads the chosen one as "Load settings" does; None: no dropdown."""
 
     def __post_init__(self) -> None:
         if not (isinstance(self.port, int) and 0 <= self.port <= 65535):
@@ -394,6 +400,8 @@ class Dashboard:
                 hint="a settings file (TOML); the run restarts from it",
             )  # fmt: skip
             self.load_button.on_upload(self._on_load_settings)
+            if self.config.pareto_dir is not None:
+                self._add_pareto_dropdown(self.config.pareto_dir)
             self.load_md = gui.add_markdown("")
             self.command_html = gui.add_html("")
 
@@ -554,6 +562,26 @@ class Dashboard:
         event.client.send_file_download(
             SETTINGS_FILE, self.settings_text().encode(), save_immediately=True
         )
+
+    def _add_pareto_dropdown(self, folder: Path) -> None:
+        """The dropdown of the settings files in ``folder`` (read when chosen)."""
+        names = sorted(p.name for p in folder.glob("*.toml"))
+        self.pareto = self.server.gui.add_dropdown(
+            "Pareto point", (PARETO_NONE, *names), initial_value=PARETO_NONE,
+            hint=f"settings files in {folder} (hha tune's Pareto set); the run restarts "
+            "from the chosen one",
+        )  # fmt: skip
+        self.pareto.on_update(lambda _: self._on_pareto(folder / self.pareto.value))
+
+    def _on_pareto(self, path: Path) -> None:
+        if path.name == PARETO_NONE:
+            return
+        try:
+            self.load_settings(path.read_text(encoding="utf-8"), path.name)
+        except (ValueError, OSError, UnicodeDecodeError) as exc:
+            self.load_md.content = f"**Not loaded:** {exc}"
+        else:
+            self.load_md.content = f"Loaded {path.name}; the run restarted from it."
 
     def _on_load_settings(self, _event: object) -> None:
         upload = self.load_button.value

@@ -96,6 +96,15 @@ def input_file(text: str) -> Path:
     return path
 
 
+def input_dir(text: str) -> Path:
+    """An existing folder."""
+    path = Path(nonempty(text))
+    if not path.is_dir():
+        what = "is a file, not a folder" if path.exists() else "does not exist"
+        raise argparse.ArgumentTypeError(f"{text!r} {what}")
+    return path
+
+
 def _check_writable_ancestor(path: Path, text: str) -> None:
     """The nearest existing folder of ``path`` takes a new file (tried: a temporary file
     made and removed there, so that a folder which only looks writable, like ``/proc``

@@ -492,3 +492,31 @@ def run_study(
     summaries = run_specs(specs, fmu_path, settings.jobs, progress)
     series = {s["preset"]: s.pop("series") for s in summaries if "series" in s}
     return study_json(summaries, settings, fmu), series
+
+
+# --- the tuned-gains column ------------------------------------------------------------------
+
+
+def tuned_entry(comparison: dict[str, Any], source: str) -> dict[str, Any]:
+    """The scorecard's "tuned gains" column from ``hha tune --controller all``'s
+    ``comparison.json`` (:mod:`hha_experiments.tune.compare`): the reading it was tuned
+    at, the budget, and per operating point of SMC and SMC-ESO (``paper``,
+    ``compromise``) whether some FSMC-ESO tuning chatters least and overshoots least on
+    every joint, with the cheapest such trial's RMS error ratio or the closest miss."""
+    answer = comparison.get("answer")
+    if not isinstance(answer, dict) or "paper" not in answer or "compromise" not in answer:
+        raise ValueError(f"{source} is not a comparison of hha tune --controller all")
+    out: dict[str, Any] = {
+        "source": source, "preset": comparison["preset"],
+        "trials_per_controller": comparison["trials_per_controller"],
+        "candidates": answer["candidates"],
+    }  # fmt: skip
+    for where in ("paper", "compromise"):
+        a = answer[where]
+        entry: dict[str, Any] = {"reached": bool(a["reached"]), "trials": len(a.get("trials", []))}
+        if a.get("cheapest"):
+            entry["rms_ratio"] = a["cheapest"]["rms_ratio_to_best_rival"]
+        elif a.get("closest"):
+            entry["worst_ratio"] = a["closest"]["worst_ratio"]
+        out[where] = entry
+    return out

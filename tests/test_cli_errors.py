@@ -23,7 +23,7 @@ NUMBER_TYPES = (
     cli_args.positive_float, cli_args.stroke_position, cli_args.nonnegative_int, cli_args.port,
     cli_args.nonnegative_float, cli_args.positive_int,
 )  # fmt: skip
-INPUT_TYPES = (cli_args.input_file, fmu_argument)
+INPUT_TYPES = (cli_args.input_file, cli_args.input_dir, fmu_argument)
 OUTPUT_TYPES = (cli_args.output_file, cli_args.output_dir)
 
 

@@ -47,10 +47,18 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+PARETO_POINT = (
+    'controller = "smc-eso"\nt_end = 4.0\nstep = 0.001\nK1 = 296.0\nK2 = 33.0\nLambda3 = 2.5\n'
+)  # K1 beyond the slider's end (200): the slider grows to it
+
+
 @pytest.fixture(scope="module")
-def dashboard(hha_fmu_path: Path) -> Iterator[Dashboard]:
+def dashboard(hha_fmu_path: Path, tmp_path_factory) -> Iterator[Dashboard]:
+    pareto = tmp_path_factory.mktemp("pareto")  # as hha tune writes OUT/pareto
+    (pareto / "trial-0007.toml").write_text(PARETO_POINT)
     cfg = DashboardConfig(
-        port=free_port(), simulation=SimulationConfig(fmu_path=hha_fmu_path, apply_interval=0.2)
+        port=free_port(), simulation=SimulationConfig(fmu_path=hha_fmu_path, apply_interval=0.2),
+        pareto_dir=pareto,
     )
     with Dashboard(cfg) as dash:
         yield dash
@@ -424,3 +432,16 @@ def test_copy_button_copies_the_command(browser: Browser, dashboard: Dashboard) 
         assert pre["width"] < 300  # wrapped inside the panel, not one long line
     finally:
         context.close()
+
+
+def test_a_pareto_point_loads_from_the_dropdown(page: Page, dashboard: Dashboard) -> None:
+    """``hha dashboard --pareto DIR``: choosing a settings file restarts the run from it."""
+    store = dashboard.store
+    run_id = store.status().run_id
+    choose(page, "Pareto point", "trial-0007.toml")
+    wait_until(lambda: store.status().run_id > run_id, what="the run restarting from the file")
+    wait_until(lambda: store.status().controller_config.surface_gain[1] == 33.0, what="K2")
+    assert store.status().controller == "smc-eso"
+    assert store.status().controller_config.fixed_gain[2] == 2.5
+    assert store.status().controller_config.surface_gain[0] == 296.0
+    wait_until(lambda: "Loaded trial-0007.toml" in status_text(page), what="the message")

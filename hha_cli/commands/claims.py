@@ -52,6 +52,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--figures", type=output_dir, default=None, metavar="DIR",
                    help="write claims_gains.png (needs runs) and claims_sampling.png "
                    "here")  # fmt: skip
+    p.add_argument("--tuned", type=input_file, default=None, metavar="PATH",
+                   help="add the tuned-gains column from hha tune --controller all's "
+                   "comparison.json (e.g. docs/tune/comparison.json)")  # fmt: skip
     p.add_argument("--from-json", type=input_file, default=None, metavar="PATH",
                    help="do not run: make the tables (and the sampling figure) from this "
                    "JSON")  # fmt: skip
@@ -64,6 +67,13 @@ def _settings(args: argparse.Namespace):
     phi = BOUNDARY_LAYER if args.boundary_layer is None else args.boundary_layer
     return StudySettings(presets=select_presets(args.reading), steps=tuple(args.step),
                          boundary_layer=phi, jobs=args.jobs)  # fmt: skip
+
+
+def _load_json(path: Path) -> dict[str, Any]:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"cannot read {path}: {exc}") from exc
 
 
 def _load(path: Path) -> dict[str, Any]:
@@ -146,6 +156,10 @@ def _run_claims(args: argparse.Namespace) -> int:
             study, series = _load(args.from_json), {}
         else:
             study, series = _run(args)
+        if args.tuned is not None:
+            from hha_experiments.claims import tuned_entry
+
+            study["tuned"] = tuned_entry(_load_json(args.tuned), str(args.tuned))
         for line in _summary(study):
             print(line)
         _write(args, study, series)

@@ -6,7 +6,15 @@ import argparse
 import sys
 import time
 
-from hha_cli.args import FMU_HELP, fmu_argument, input_file, nonempty, port, positive_float
+from hha_cli.args import (
+    FMU_HELP,
+    fmu_argument,
+    input_dir,
+    input_file,
+    nonempty,
+    port,
+    positive_float,
+)
 from hha_cli.messages import refuse
 
 
@@ -34,6 +42,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--settings", type=input_file, default=None, metavar="FILE",
         help="start from this settings file (TOML, as `hha simulate --settings`; its step "
         "becomes the dashboard's)",
+    )  # fmt: skip
+    dash.add_argument(
+        "--pareto", type=input_dir, default=None, metavar="DIR",
+        help="a folder of settings files (hha tune's OUT/pareto) offered in a dropdown that "
+        "loads the chosen one into the running simulation",
     )  # fmt: skip
     dash.set_defaults(func=_run_dashboard)
 
@@ -64,7 +77,7 @@ def _run_dashboard(args: argparse.Namespace) -> int:
     initial = DashboardSettings(**from_run_settings(run)) if args.settings else DashboardSettings()
     config = DashboardConfig(
         host=args.host, port=args.port, initial=initial,
-        simulation=SimulationConfig(fmu_path=fmu_path, step=run.step),
+        simulation=SimulationConfig(fmu_path=fmu_path, step=run.step), pareto_dir=args.pareto,
     )  # fmt: skip
     warning = exposure_warning(args.host, args.port)
     if warning is not None:

@@ -130,8 +130,8 @@ class _Progress:
         self.controller, self.total, self.batch = controller, total, batch
 
     def __call__(self, state: Any) -> None:
-        best = ", ".join(f"{o} {b:.3g}" for o, b in zip(state.config.objectives, state.best,
-                                                        strict=False)) or "none feasible"  # fmt: skip
+        pairs = zip(state.config.objectives, state.best, strict=False)
+        best = ", ".join(f"{o} {b:.3g}" for o, b in pairs) or "none feasible"
         note = f" {state.done}/{self.total}, {state.infeasible} infeasible; best: {best}"
         if self.bar is not None:
             self.bar.update(state.done, note)
@@ -207,22 +207,40 @@ def _run_tune(args: argparse.Namespace) -> int:
             config, args, fmu_path, out
         )
     if args.controller == "all":
-        _compare(args, summaries, points["fsmc-eso"], time.perf_counter() - start)
+        reading = studies[-1].base.reading or _default_preset()
+        _compare(args, summaries, points, reading, time.perf_counter() - start)
     return 0
 
 
-def _compare(args: argparse.Namespace, summaries: dict, fsmc: list, wall: float) -> None:
-    from hha_experiments.tune.compare import comparison_markdown, headline
-    from hha_experiments.tune.pareto import write_summary
+def _default_preset() -> str:
+    from hha_ctrl.fuzzy import DEFAULT_READING, DEFAULT_SHAPE
 
-    answer = headline(summaries, fsmc)
-    data = {"answer": answer, "trials_per_controller": args.trials, "wall_seconds": wall,
+    return f"{DEFAULT_READING}/{DEFAULT_SHAPE}"
+
+
+def _compare(args: argparse.Namespace, summaries: dict, points: dict, preset: str,
+             wall: float) -> None:  # fmt: skip
+    from hha_experiments.tune.compare import comparison_markdown, headline, operating_points
+    from hha_experiments.tune.pareto import write_summary
+    from hha_experiments.tune.plots import plot_comparison
+
+    answer = headline(summaries, points["fsmc-eso"])
+    marks = {n: {k: (v or {}).get("metrics") for k, v in operating_points(s).items()}
+             for n, s in summaries.items()}  # fmt: skip
+    plot_comparison(points, marks, args.out / "comparison.png")
+    search = sum(s["search_seconds"] for s in summaries.values())
+    data = {"answer": answer, "preset": preset, "trials_per_controller": args.trials,
+            "command": " ".join(["hha", *sys.argv[1:]]) if sys.argv[1:2] == ["tune"] else "",
+            "search_seconds": search, "call_seconds": wall,
             "summaries": {n: {k: s[k] for k in ("trials", "feasible", "reference",
-                                                "compromise", "wall_seconds")}
+                                                "compromise", "search_seconds")}
                           for n, s in summaries.items()}}  # fmt: skip
     write_summary(data, args.out / "comparison.json")
-    text = comparison_markdown(summaries, answer)
+    each = ", ".join(f"{n} {s['search_seconds']:.0f} s" for n, s in summaries.items())
+    text = (f"{args.trials} trials per controller, reading {preset}; the searches took "
+            f"{search:.0f} s of wall time in all ({each}).\n\n"
+            + comparison_markdown(summaries, answer))  # fmt: skip
     (args.out / "comparison.md").write_text(text)
     print(text, end="")
-    print(f"wrote {args.out / 'comparison.json'}, {args.out / 'comparison.md'} "
-          f"({wall:.1f} s in all)")
+    print(f"wrote {args.out / 'comparison.json'}, {args.out / 'comparison.md'}, "
+          f"{args.out / 'comparison.png'} ({wall:.1f} s in all)")

@@ -33,10 +33,11 @@ def operating_points(summary: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
 
 
 def _beats(candidate: Mapping[str, Sequence[float]],
-           rivals: Sequence[Mapping[str, Sequence[float]]]) -> bool:  # fmt: skip
+           rivals: Sequence[Mapping[str, Sequence[float]]],
+           metrics: Sequence[str] = HEADLINE_METRICS) -> bool:  # fmt: skip
     return all(
         candidate[m][j] < min(r[m][j] for r in rivals)
-        for m in HEADLINE_METRICS for j in range(3)
+        for m in metrics for j in range(3)
     )  # fmt: skip
 
 
@@ -44,7 +45,8 @@ def headline(summaries: Mapping[str, Mapping[str, Any]],
              fsmc_points: Sequence[Mapping[str, Any]]) -> dict[str, Any]:  # fmt: skip
     """The answer per operating point of the others (``paper``, ``compromise``): the
     FSMC-ESO trials that beat both on chattering and overshoot on every joint, how many,
-    and the cheapest of them in RMS error with the numbers beside the others'."""
+    and the cheapest of them in RMS error with the numbers beside the others' (or the
+    closest miss), and how many trials hold each half of the headline alone."""
     feasible = [p for p in fsmc_points if p["feasible"]]
     out: dict[str, Any] = {"candidates": len(feasible)}
     for where in ("paper", "compromise"):
@@ -56,6 +58,8 @@ def headline(summaries: Mapping[str, Mapping[str, Any]],
         winners = [p for p in feasible if _beats(p["metrics"], rival_metrics)]
         entry: dict[str, Any] = {
             "reached": bool(winners), "trials": [p["trial"] for p in winners],
+            "alone": {m: sum(_beats(p["metrics"], rival_metrics, (m,)) for p in feasible)
+                      for m in HEADLINE_METRICS},
             "rivals": {n: {"trial": r["trial"], **_numbers(r["metrics"])}
                        for n, r in rivals.items()},
         }  # fmt: skip
@@ -138,6 +142,12 @@ def comparison_markdown(summaries: Mapping[str, Mapping[str, Any]],
                 f"would reach it): chattering {_ns(c['chattering'])} N/s, overshoot "
                 f"{_mm(c['overshoot'])} mm."
             )
-            lines.append(f"- Against SMC and SMC-ESO {label}: **not reached** by any of "
-                         f"{answer['candidates']} feasible FSMC-ESO trials.{near}")  # fmt: skip
+            alone = a.get("alone", {})
+            split = "" if not alone else (
+                f" Each half alone: {alone['chattering']} trials chatter least, "
+                f"{alone['overshoot']} overshoot least, on every joint."
+            )
+            n = answer["candidates"]
+            lines.append(f"- Against SMC and SMC-ESO {label}: **not reached** by any of {n} "
+                         f"feasible FSMC-ESO trials.{split}{near}")  # fmt: skip
     return "\n".join(lines) + "\n"

@@ -124,7 +124,8 @@ def summary(outcome: TuneOutcome, config: TuneConfig, points: Sequence[dict[str,
         "pareto": [p for p in points if p["pareto"]],
         "compromise": compromise(points),
         "ran": outcome.ran, "workers": outcome.workers,
-        "run_seconds": outcome.run_seconds, "wall_seconds": wall_seconds,
+        "run_seconds": outcome.run_seconds, "search_seconds": outcome.search_seconds,
+        "wall_seconds": wall_seconds,
     }  # fmt: skip
 
 

@@ -33,8 +33,19 @@ def _panel(ax: Any, i: int, j: int, points: Sequence[dict[str, Any]], marks: dic
     if default is not None and _finite(default["values"]):
         ax.scatter([default["values"][i]], [default["values"][j]], marker="D", s=50, c="k",
                    label="default (--settings)", zorder=5)  # fmt: skip
+    _log_axes(ax)
+
+
+def _log_axes(ax: Any) -> None:
+    """Log axes with ticks at 1, 2, 5 x 10^n labelled as plain numbers, minor ones bare."""
+    from matplotlib import ticker
+
     ax.set_xscale("log")
     ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_formatter(ticker.NullFormatter())
     ax.grid(True, which="both", lw=0.3)
 
 
@@ -80,6 +91,51 @@ def plot_pareto(points: Sequence[dict[str, Any]], objectives: Sequence[str], tit
             axes[0, 0].legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+_COLORS = {"smc": "tab:orange", "smc-eso": "tab:green", "fsmc-eso": "tab:blue"}
+
+
+def plot_comparison(points: dict[str, Sequence[dict[str, Any]]],
+                    marks: dict[str, dict[str, Any]], path: Path) -> Path:  # fmt: skip
+    """The headline's plane, per joint: chattering index against overshoot (SI, log) of
+    every feasible trial of each controller, its paper gains (star) and its best compromise
+    (ringed). ``marks``: controller -> {"paper": metrics, "compromise": metrics or None}."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.6))
+    for j, ax in enumerate(axes):
+        for name, pts in points.items():
+            ok = [p["metrics"] for p in pts if p["feasible"]]
+            color = _COLORS.get(name, "0.5")
+            ax.scatter([m["overshoot"][j] * 1e3 for m in ok], [m["chattering"][j] for m in ok],
+                       s=8, c=color, alpha=0.45, label=f"{name} trials")  # fmt: skip
+            paper, best = marks[name]["paper"], marks[name]["compromise"]
+            ax.scatter([paper["overshoot"][j] * 1e3], [paper["chattering"][j]], marker="*",
+                       s=180, c=color, edgecolors="k", lw=0.6, label=f"{name} paper gains",
+                       zorder=5)  # fmt: skip
+            if best is not None:
+                ax.scatter([best["overshoot"][j] * 1e3], [best["chattering"][j]], s=130,
+                           facecolors="none", edgecolors=color, lw=2,
+                           label=f"{name} best compromise", zorder=5)  # fmt: skip
+        _log_axes(ax)
+        ax.set_title(f"joint {j + 1}")
+        ax.set_xlabel("overshoot (mm)")
+        if j == 0:
+            ax.set_ylabel("chattering TV(tau)/s (N/s)")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8)
+    fig.suptitle("Feasible trials of the three tuned controllers (lower left is better on "
+                 "both): the headline needs an FSMC-ESO point below and left of the others' "
+                 "mark on every joint", fontsize=9)  # fmt: skip
+    fig.tight_layout(rect=(0, 0.14, 1, 1))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
     plt.close(fig)

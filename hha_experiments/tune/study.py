@@ -22,9 +22,9 @@ Choices (the issue is silent on them):
   ``ran_to_end`` (1 diverged or error, 0 completed) and ``settled_within_1s`` (the worst
   joint's settling time to 1 mm - 1 s; an unsettled joint counts as settling at the
   run's end + 1 s). Both samplers (TPE, NSGA-II) rank an infeasible trial behind every
-  feasible one and ``study.best_trials`` (the Pareto set) holds feasible trials only. Objectives are never penalized: a run
-  without metrics (diverged, error) has ``inf`` objectives, which the constraints rank
-  behind every feasible trial, and it is never on the Pareto set.
+  feasible one and ``study.best_trials`` (the Pareto set) holds feasible trials only.
+  Objectives are never penalized: a run without metrics (diverged, error) has ``inf``
+  objectives, which the constraints rank behind every feasible trial.
 * **Storage.** ``--study`` is an Optuna storage file: ``.db``/``.sqlite`` an SQLite
   database, any other name a journal file (``JournalFileBackend``, plain appends). One
   file may hold the studies of several controllers (named ``hha-tune-<controller>``).
@@ -84,8 +84,8 @@ class TuneConfig:
     batch: int = 8
     """Trials asked and run together (>= 1)."""
     sampler: str = "tpe"
-    """``tpe`` (Optuna's TPESampler; random for the first 2 batches, at least 10 trials)
-    or ``nsga2`` (NSGAIISampler, population = batch)."""
+    """``tpe`` (Optuna's TPESampler; random for the first 2 batches) or ``nsga2``
+    (NSGAIISampler, population = batch)."""
 
     def __post_init__(self) -> None:
         if self.base.controller != self.controller:
@@ -218,7 +218,7 @@ def make_sampler(config: TuneConfig, number: int) -> Any:
     seed = trial_seed(config.seed, number)
     if config.sampler == "nsga2":
         return optuna.samplers.NSGAIISampler(population_size=max(config.batch, 2), seed=seed)
-    return optuna.samplers.TPESampler(seed=seed, n_startup_trials=max(2 * config.batch, 10))
+    return optuna.samplers.TPESampler(seed=seed, n_startup_trials=2 * config.batch)
 
 
 def storage_of(path: Path) -> Any:
@@ -311,7 +311,9 @@ class TuneOutcome:
     startup_seconds: float
     """Cluster start-up, s."""
     run_seconds: float
-    """From the first case to the last result, s."""
+    """This call's time from the reference runs to the last result, s."""
+    search_seconds: float
+    """The same summed over every call that ran trials of this study (stored with it), s."""
 
 
 def _reference(study: Any, config: TuneConfig, runner: CaseRunner) -> tuple[dict, dict]:
@@ -410,8 +412,13 @@ def run_tune(config: TuneConfig, trials: int, study_path: Path, fmu_path: Path,
             pending = []
             if stop is not None and stop(state):
                 break
+        seconds = time.perf_counter() - start
+        total = float(study.user_attrs.get("search_seconds", 0.0))
+        if state.ran:
+            total += seconds
+            study.set_user_attr("search_seconds", total)
         return TuneOutcome(study, reference, default, state.ran, runner.workers,
-                           runner.startup_seconds, time.perf_counter() - start)  # fmt: skip
+                           runner.startup_seconds, seconds, total)  # fmt: skip
 
 
 __all__ = [
