@@ -22,8 +22,9 @@ from hha_cli.args import (
     output_file,
     positive_int,
 )
+from hha_vocabulary import CONTROLLER_NAMES
 
-_CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")
+_CONTROLLERS = CONTROLLER_NAMES
 
 
 def _names(text: str) -> list[str]:

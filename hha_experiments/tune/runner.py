@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from hha_experiments.cosim import FmuInstance
+from hha_experiments.fmu_session import FmuSession
 from hha_experiments.sweep.run import (
     ClusterConfig,
     dask_client,
@@ -46,7 +46,7 @@ class CaseRunner:
         self.startup_seconds = 0.0
         self._stack = contextlib.ExitStack()
         self._client: Any = None
-        self._instance: FmuInstance | None = None
+        self._instance: FmuSession | None = None
 
     @property
     def local(self) -> bool:
@@ -58,7 +58,7 @@ class CaseRunner:
         try:
             if self.local:
                 self._instance = self._stack.enter_context(
-                    contextlib.closing(FmuInstance(self.fmu_path))
+                    contextlib.closing(FmuSession(self.fmu_path))
                 )
             else:
                 self._client, _, self.workers = self._stack.enter_context(
@@ -98,7 +98,7 @@ class CaseRunner:
         if not self._instance.usable:
             self._instance.close()
             self._instance = self._stack.enter_context(
-                contextlib.closing(FmuInstance(self.fmu_path))
+                contextlib.closing(FmuSession(self.fmu_path))
             )
         return run_case(case, self.fmu_path, self._instance)
 
