@@ -141,6 +141,26 @@ def test_a_study_of_another_definition_is_refused(tmp_path, capsys):
         run_tune(other, 2, tmp_path / "s.log", resolve_fmu(None), ClusterConfig(workers=0))
 
 
+def test_progress_lines_carry_the_best_values_so_far(capsys):
+    """Not a terminal (pytest's stderr): one plain line per batch, with the best value of
+    each objective among the feasible trials."""
+    from hha_cli.commands.tune import _Progress
+    from hha_experiments.tune.study import TuneState
+
+    progress, state = _Progress("smc", 4, batch=2), TuneState(_config(), 4)
+    for record in ({"feasible": True, "values": [0.5, 2.0]},
+                   {"feasible": False, "values": [math.inf, math.inf]},
+                   {"feasible": True, "values": [0.7, 1.5]},
+                   {"feasible": True, "values": [0.6, 1.9]}):  # fmt: skip
+        state.record(record)
+        progress(state)
+    lines = capsys.readouterr().err.splitlines()
+    assert [line.split(" (")[0] for line in lines] == [
+        "smc: trial 2/4, 1 infeasible; best: rms 0.5, chattering 2",
+        "smc: trial 4/4, 1 infeasible; best: rms 0.5, chattering 1.5",
+    ]
+
+
 def _refused(argv: list[str], capsys) -> str:
     try:
         code = main(argv)

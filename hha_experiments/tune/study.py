@@ -45,21 +45,20 @@ from typing import Any
 
 import numpy as np
 
-from hha_experiments.metrics import SETTLING_BAND
 from hha_experiments.settings import RunSettings
 from hha_experiments.sweep.run import ClusterConfig
 from hha_experiments.sweep.spec import PARAMETERS, PLANT_PARAMETERS, SweepCase, case_id
 from hha_experiments.sweep.table import METRIC_FIELDS, CaseResult
 from hha_experiments.tune.runner import CaseRunner
 from hha_experiments.tune.space import (
-    OBJECTIVES,
     SEARCH_RANGES,
     group_of,
     objective_values,
 )
 
 SETTLE_WITHIN = 1.0
-"""s: a feasible trial stays inside the settling band (1 mm) from this time on, every
+"""s: a feasible trial stays inside the settling band (1 mm,
+:data:`hha_experiments.metrics.SETTLING_BAND`) from this time on, every
 joint (the paper's "errors within about 1 s", the claims scorecard's convergence rule)."""
 SAMPLERS: tuple[str, ...] = ("tpe", "nsga2")
 CONSTRAINTS: tuple[str, ...] = ("ran_to_end", "settled_within_1s")
@@ -420,9 +419,3 @@ def run_tune(config: TuneConfig, trials: int, study_path: Path, fmu_path: Path,
         return TuneOutcome(study, reference, default, state.ran, runner.workers,
                            runner.startup_seconds, seconds, total)  # fmt: skip
 
-
-__all__ = [
-    "OBJECTIVES", "SAMPLERS", "SETTLE_WITHIN", "SETTLING_BAND", "TuneConfig", "TuneOutcome",
-    "TuneState", "constraint_values", "make_sampler", "open_study", "run_record", "run_tune",
-    "storage_of", "trial_seed",
-]  # fmt: skip
