@@ -71,10 +71,10 @@ def test_the_fastest_fmu_is_the_default_where_the_readme_says_so() -> None:
             if "--fmu" in action.option_strings and name not in own_default:
                 seen.add(name)
                 assert action.default is None, f"hha {name} --fmu defaults to {action.default!r}"
-    assert seen == {"simulate", "figures", "claims", "sweep run", "dashboard"}
+    assert seen == {"simulate", "figures", "claims", "sweep run", "tune", "dashboard"}
     text = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
-    assert ("The default of `simulate`, `figures`, `claims`, `sweep run` and `dashboard` is "
-            "the fastest available") in text  # fmt: skip
+    assert ("The default of `simulate`, `figures`, `claims`, `sweep run`, `tune` and "
+            "`dashboard` is the fastest available") in text  # fmt: skip
 
 
 def _readme_runs() -> list[tuple[str, str, int]]:
