@@ -37,6 +37,7 @@ from hha_experiments.metrics import (
     estimated_disturbance,
     joint_metrics,
 )
+from hha_vocabulary import PAPER_STEP, PAPER_T_END
 
 # --- thresholds (read off the paper; the same for every reading) ---------------------------
 
@@ -74,7 +75,6 @@ the convergence claim uses, so the remedy is allowed exactly the error the claim
 It is also above lambda h for SMC's gains at 1 ms (21 m/s^2 * 1 ms = 0.021 m/s), so the
 sampled saturation does not itself switch from one side to the other every step."""
 
-PAPER_STEP = 1e-3
 """s: the project's communication and controller step (1 kHz); the scorecard's step."""
 SAMPLING_STEPS = (1e-3, 5e-4, 2e-4, 1e-4)
 """s: the steps of the sampling study."""
@@ -367,8 +367,8 @@ class StudySettings:
 
 
 def _divides(h: float) -> bool:
-    n = round(4.0 / h)
-    return n >= 1 and abs(n * h - 4.0) <= 1e-9
+    n = round(PAPER_T_END / h)
+    return n >= 1 and abs(n * h - PAPER_T_END) <= 1e-9
 
 
 Progress = Callable[[int, int, str], None]
@@ -466,7 +466,7 @@ def study_json(summaries: list[dict[str, Any]], settings: StudySettings, fmu: st
         "default": choose_default(readings),
         "default_rule": DEFAULT_RULE,
         "claims": CLAIMS,
-        "scenario": {"t_end": 4.0, "step": settings.steps[0], "fmu": fmu},
+        "scenario": {"t_end": PAPER_T_END, "step": settings.steps[0], "fmu": fmu},
         "thresholds": thresholds(),
         "readings": readings,
         "sampling": _sampling(summaries, settings),

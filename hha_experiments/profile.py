@@ -18,6 +18,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from hha_vocabulary import PAPER_T_END
+
 #: Where each measured function lives: key -> (file name ends with, function names), each
 #: "a|b" for alternatives (the nominal model's thrust is Python's or the compiled core's).
 _FUNCTIONS: dict[str, tuple[str, str]] = {
@@ -136,7 +138,9 @@ def loop_profile(fmu_path: Path, controller: str, t_end: float = 1.0) -> Profile
     return Profile(f"{controller} loop, {t_end:g} s", total, loop_parts(stats, total))
 
 
-def case_profile(fmu_path: Path, controller: str = "fsmc-eso", t_end: float = 4.0) -> Profile:
+def case_profile(
+    fmu_path: Path, controller: str = "fsmc-eso", t_end: float = PAPER_T_END
+) -> Profile:
     """One sweep case of the paper scenario in this process, by part (:func:`case_parts`)."""
     from hha_experiments.sweep.run import run_case
     from hha_experiments.sweep.spec import SweepSpec, expand_cases

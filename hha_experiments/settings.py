@@ -40,6 +40,7 @@ from hha_experiments.sweep.spec import (
     scenario_config,
 )
 from hha_plant.validators import ParameterError, is_number
+from hha_vocabulary import PAPER_STEP, PAPER_T_END
 
 #: Keys that are not sweep parameters.
 RUN_KEYS: tuple[str, ...] = ("controller", "reading", "t_end", "step")
@@ -56,9 +57,9 @@ class RunSettings:
     reading: str = ""
     """Fuzzy preset of Fig. 5(c), ``READING[/SHAPE]`` (``fsmc-eso`` only; kept as
     ``READING/SHAPE``); empty = the default (``hha_ctrl.fuzzy.DEFAULT_READING``/``SHAPE``)."""
-    t_end: float = 4.0
+    t_end: float = PAPER_T_END
     """End time, s (> 0, a multiple of ``step``)."""
-    step: float = 1e-3
+    step: float = PAPER_STEP
     """Communication = controller step, s (> 0)."""
     values: tuple[tuple[str, float], ...] = ()
     """(name, value) of the parameters set, in :data:`PARAMETERS` order; others keep the

@@ -19,6 +19,8 @@ import socket
 import time
 from pathlib import Path
 
+from hha_vocabulary import CONTROLLER_NAMES
+
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = [
     "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -85,7 +87,7 @@ def main() -> None:
     parser.add_argument("--tabs", type=int, default=2, help="pages open at once (default 2)")
     parser.add_argument("--seconds", type=float, default=10.0, help="measured span, wall s")
     parser.add_argument("--fmu", default="python", help="python, native or an FMU file")
-    parser.add_argument("--controller", default="fsmc-eso", choices=("smc", "smc-eso", "fsmc-eso"))
+    parser.add_argument("--controller", default="fsmc-eso", choices=CONTROLLER_NAMES)
     parser.add_argument("--frame-rate", type=float, default=None,
                         help="3D pose updates per s (default: DashboardConfig's)")
     parser.add_argument("--plot-rate", type=float, default=None,

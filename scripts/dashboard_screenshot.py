@@ -20,6 +20,8 @@ import socket
 import time
 from pathlib import Path
 
+from hha_vocabulary import CONTROLLER_NAMES
+
 ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = [
@@ -95,7 +97,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "dashboard.png",
                         help="PNG to write (default docs/dashboard.png)")  # fmt: skip
     parser.add_argument("--fmu", default="python", help="python, native or an FMU file")
-    parser.add_argument("--controller", default="fsmc-eso", choices=("smc", "smc-eso", "fsmc-eso"))
+    parser.add_argument("--controller", default="fsmc-eso", choices=CONTROLLER_NAMES)
     parser.add_argument("--seconds", type=float, default=4.0, help="simulated s before the shot")
     parser.add_argument("--no-digest", action="store_true",
                         help="do not write the code digest beside the picture")  # fmt: skip

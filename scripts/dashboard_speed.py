@@ -20,6 +20,8 @@ import threading
 import time
 from pathlib import Path
 
+from hha_vocabulary import CONTROLLER_NAMES
+
 CHROMIUM = Path("/usr/bin/chromium")
 
 
@@ -104,7 +106,7 @@ def main() -> None:
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fmu", default="python", help="python, native or an FMU file")
-    parser.add_argument("--controller", default="fsmc-eso", choices=("smc", "smc-eso", "fsmc-eso"))
+    parser.add_argument("--controller", default="fsmc-eso", choices=CONTROLLER_NAMES)
     parser.add_argument("--seconds", type=float, default=10.0, help="measured span, wall s")
     parser.add_argument("--no-browser", action="store_true", help="measure without a browser")
     args = parser.parse_args()

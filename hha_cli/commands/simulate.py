@@ -24,8 +24,8 @@ from hha_cli.args import (
     positive_float,
 )
 from hha_cli.messages import refuse
+from hha_vocabulary import CONTROLLER_NAMES
 
-CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")  # hha_ctrl.config.CONTROLLER_NAMES
 #: The fuzzy presets for ``--reading`` help texts: typed here, not imported from
 #: hha_ctrl.fuzzy (numpy), so that ``hha --help`` stays fast; a test holds it to
 #: hha_ctrl.fuzzy.reading_names(), SHAPES and the defaults.
@@ -54,7 +54,7 @@ def _register_simulate(subparsers: argparse._SubParsersAction) -> None:
         "simulate", help="co-simulate a controller with the HHA FMU and print metrics"
     )
     sim.add_argument(
-        "--controller", choices=CONTROLLERS, default=None,
+        "--controller", choices=CONTROLLER_NAMES, default=None,
         help="controller (default fsmc-eso; with --ssp: the SSP's kind)",
     )  # fmt: skip
     sim.add_argument("--t-end", type=positive_float, default=None, metavar="T",
@@ -99,7 +99,7 @@ def _register_others(subparsers: argparse._SubParsersAction) -> None:
     ana = subparsers.add_parser(
         "analyze", help="linear analysis of the ESO and the sampled loop (python-control)"
     )
-    ana.add_argument("--controller", choices=CONTROLLERS, default="fsmc-eso",
+    ana.add_argument("--controller", choices=CONTROLLER_NAMES, default="fsmc-eso",
                      help="controller to analyse (default fsmc-eso)")  # fmt: skip
     ana.add_argument("--step", type=positive_float, default=0.001, metavar="H",
                      help="controller step, s (default 0.001)")  # fmt: skip

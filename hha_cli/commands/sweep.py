@@ -23,9 +23,7 @@ from hha_cli.args import (
 )
 from hha_cli.commands.simulate import READINGS_HELP
 from hha_cli.messages import refuse
-
-CONTROLLERS = ("smc", "smc-eso", "fsmc-eso")  # hha_ctrl.config.CONTROLLER_NAMES (not imported:
-# this module imports only the standard library at import time, so `hha --help` is fast)
+from hha_vocabulary import CONTROLLER_NAMES
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -70,8 +68,8 @@ def _register_run(commands: argparse._SubParsersAction) -> None:
         help=f"fuzzy preset of Fig. 5(c) for the fsmc-eso cases ({READINGS_HELP})",
     )  # fmt: skip
     run.add_argument(
-        "--controllers", nargs="+", choices=CONTROLLERS, default=None, metavar="NAME",
-        help=f"controllers to sweep, of {', '.join(CONTROLLERS)} (default: the spec's, else "
+        "--controllers", nargs="+", choices=CONTROLLER_NAMES, default=None, metavar="NAME",
+        help=f"controllers to sweep, of {', '.join(CONTROLLER_NAMES)} (default: the spec's, else "
         "all three)",
     )  # fmt: skip
     run.add_argument(

@@ -33,6 +33,7 @@ from hha_ctrl.config import (
 from hha_experiments.cosim import CosimConfig, PlantSettings
 from hha_plant import ArmParams
 from hha_plant.validators import ParameterError, is_number
+from hha_vocabulary import PAPER_STEP, PAPER_T_END
 
 
 @dataclass(frozen=True)
@@ -217,9 +218,9 @@ class SweepSpec:
     """Number of random samples (>= 1 exactly when there are random axes)."""
     seed: int = 0
     """Seed of the random draws (integer >= 0)."""
-    t_end: float = 4.0
+    t_end: float = PAPER_T_END
     """End time of each co-simulation, s (metrics windows: see hha_experiments.metrics)."""
-    step: float = 1e-3
+    step: float = PAPER_STEP
     """Communication = controller step, s."""
     base: tuple[tuple[str, float], ...] = ()
     """(name, value) of the base case (a settings file): every case starts from these

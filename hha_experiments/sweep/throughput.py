@@ -21,6 +21,7 @@ from pathlib import Path
 from hha_ctrl.config import CONTROLLER_NAMES
 from hha_experiments.sweep.run import ClusterConfig, SweepRunConfig, run_sweep
 from hha_experiments.sweep.spec import RandomAxis, SweepSpec
+from hha_vocabulary import PAPER_STEP, PAPER_T_END
 
 #: The varied parameter and its range (see the module docstring).
 VARIED = RandomAxis("disturbance_gain", "uniform", (0.5, 1.5))
@@ -69,7 +70,8 @@ def _load_average() -> float:
 
 
 def measure_throughput(
-    fmu_path: Path, cases: int = 42, workers: int = 2, t_end: float = 4.0, step: float = 1e-3
+    fmu_path: Path, cases: int = 42, workers: int = 2, t_end: float = PAPER_T_END,
+    step: float = PAPER_STEP,
 ) -> SweepThroughput:
     """Run ``cases`` cases (rounded up to a multiple of the three controllers) of the
     paper scenario to ``t_end`` s at ``step`` s on a local cluster of ``workers``."""
