@@ -154,8 +154,8 @@ def test_the_demo_plant_numbers_in_the_fmu_readme_are_what_the_command_prints(
     assert said and list(said.groups()) == peaks, (said and said.groups(), peaks)
 
 
-def test_the_bench_numbers_in_the_readme_are_the_committed_run() -> None:
-    """The README's bench tables quote ``hha bench --json docs/bench.json`` (not re-run:
+def test_the_bench_numbers_in_docs_are_the_committed_run() -> None:
+    """docs/bench.md's tables quote ``hha bench --json docs/bench.json`` (not re-run:
     timings are the machine's; the JSON is the record)."""
     import json
 
@@ -177,7 +177,7 @@ def test_the_bench_numbers_in_the_readme_are_the_committed_run() -> None:
         "| sweep on 2 workers, cases/s |": f"{t['sweep_cases_per_s']:.2f}",
         "| fuzzy, 3 joints (`fuzzy_us`) |": f"{d['fuzzy_us']:.2f} us",
     }  # fmt: skip
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    text = (ROOT / "docs" / "bench.md").read_text(encoding="utf-8")
     for head, value in expected.items():
         row = next((line for line in text.splitlines() if line.startswith(head)), None)
         assert row is not None, head
