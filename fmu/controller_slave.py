@@ -131,7 +131,8 @@ def _parameters() -> list[Variable]:
                  "0.05 sin(pi t), qd2 = 0.15 + 0.05 sin(pi t), qd3 = 0.09 + 0.03 cos(pi t) m",
                  start=False),
         Variable("sample_period", "fixed", "Real", "s", "Controller sample period h, s; "
-                 "every communication step must have this size", start=1e-3),
+                 "every communication step must be a whole multiple of it (the law runs at "
+                 "each sample inside the step, the inputs held)", start=1e-3),
         *_vector("surface_gain", "fixed", "1/s", "Sliding-surface slope K{j}, 1/s (> 0)",
                  _PAPER.surface_gain),
         *_vector("reaching_gain", "fixed", "1/s", "Exponential reaching gain k{j}, 1/s (> 0)",
@@ -173,6 +174,14 @@ _Q = ("q1", "q2", "q3")
 _DQ = ("dq1", "dq2", "dq3")
 _REF = tuple(f"{p}{j}" for p in ("qd", "dqd", "ddqd") for j in _J)
 _OUTPUTS = tuple(f"{p}{j}" for p in ("tau", "S", "z3", "lambda", "e", "qref") for j in _J)
+_HELD = (*_OUTPUTS, "held_steps")
+
+
+def samples_in_step(h: float, period: float) -> int | None:
+    """How many samples of ``period`` (s) the communication step ``h`` (s) holds, or None
+    when it is not a whole multiple of it (to 1e-9 relative)."""
+    n = round(h / period) if math.isfinite(h / period) else 0
+    return n if n >= 1 and abs(h - n * period) <= 1e-9 * n * period else None
 
 
 @dataclass
@@ -322,15 +331,31 @@ class HHAController(TableSlave):
             if problem is not None:
                 return problem
         period = float(self.value("sample_period"))
-        if abs(h - period) > 1e-9 * period:
-            return f"communicationStepSize = {h!r} s differs from sample_period = {period!r} s"
-        q, dq = self.values(_Q), self.values(_DQ)
+        samples = samples_in_step(h, period)
+        if samples is None:
+            return f"communicationStepSize = {h!r} s is not a whole multiple of " \
+                   f"sample_period = {period!r} s"  # fmt: skip
         names = _Q + _DQ + (_REF if self.value("use_trajectory_inputs") else ())
         for name in names:
             x = self.value(name)
             if not math.isfinite(x):
                 return f"input {name} = {x!r} is not a finite number"
+        observer = self._controller.observer
+        before = (observer.state if observer is not None else None, self.values(_HELD))
+        for k in range(samples):  # the inputs held over the step, one law step per sample
+            problem = self._sample(t + k * period)
+            if problem is not None:
+                if observer is not None:
+                    observer.state = before[0]
+                self.write(_HELD, before[1])
+                self._observer_state = before[0]
+                return problem
+        return None
+
+    def _sample(self, t: float) -> str | None:
+        """One controller step at the sample time ``t`` (s) from the inputs."""
         controller = self._controller
+        q, dq = self.values(_Q), self.values(_DQ)
         if isinstance(controller.trajectory, InputTrajectory):
             r = self.values(_REF)
             controller.trajectory.point = (r[0:3], r[3:6], r[6:9])  # type: ignore[assignment]
@@ -341,12 +366,9 @@ class HHAController(TableSlave):
                      f"{self.values(('tau1', 'tau2', 'tau3'))} N", Fmi2Status.warning)  # fmt: skip
             return None
         observer = controller.observer
-        before = observer.state if observer is not None else None
         s = controller.step(t, q, dq)  # type: ignore[arg-type]
         tau = s.thrust
         if not all(math.isfinite(x) for x in tau):
-            if observer is not None:
-                observer.state = before
             return f"the thrust is not finite: tau = {tau} N"
         z3 = s.disturbance_estimate if observer is not None else (0.0, 0.0, 0.0)
         self.write(_OUTPUTS, (*tau, *s.surface, *z3, *s.switching_gain, *s.error, *s.desired))

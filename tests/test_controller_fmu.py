@@ -168,8 +168,8 @@ def test_bad_inputs_and_steps_are_discarded_state_unchanged(controller_instance,
     ctrl.set(dq2=math.nan)
     assert ctrl.step(10 * H, H) == 2
     assert any("input dq2 = nan is not a finite number" in m for _, m in ctrl.log)
-    assert ctrl.step(10 * H, 2 * H) == 2  # not the sample period
-    assert any("differs from sample_period" in m for _, m in ctrl.log)
+    assert ctrl.step(10 * H, 1.5 * H) == 2  # not a whole multiple of the sample period
+    assert any("is not a whole multiple of sample_period" in m for s, m in ctrl.log if s == 2)
     assert ctrl.get(*OUTPUTS) == before
     assert np.array_equal(_feed(ctrl, measured, 10, 30), _feed(reference, measured, 10, 30))
     ctrl.set(surface_gain1=1.0)  # fixed parameter after initialization: ignored

@@ -66,12 +66,12 @@ def test_fmu_carries_its_c_sources(native_fmu_path: Path) -> None:
 
     md = read_model_description(str(native_fmu_path))
     listed = md.buildConfigurations[0].sourceFileSets[0].sourceFiles
-    assert listed == ["hha_dynamics.c", "hha_step.c", "hha_fmi2.c"]
+    assert listed == ["hha_dynamics.c", "hha_step.c", "hha_fmi2.c", "fmi2_slave.c"]
     with zipfile.ZipFile(native_fmu_path) as zf:
         names = set(zf.namelist())
         for name in ("hha_dynamics.c", "hha_dynamics.h", "hha_step.c", "hha_step.h"):
             assert zf.read(f"sources/{name}") == (ROOT / "hha_plant" / "c" / name).read_bytes()
-        for name in ("hha_fmi2.c", "hha_model.h"):
+        for name in ("hha_fmi2.c", "hha_model.h", "fmi2_slave.c", "fmi2_slave.h"):
             assert zf.read(f"sources/{name}") == (ROOT / "fmu" / "c" / name).read_bytes()
     assert "binaries/linux64/HHA_native.so" in names
     assert not any(n.startswith("resources/") for n in names)  # nothing interpreted

@@ -34,7 +34,7 @@ def test_c_sources_compile_warning_free(tmp_path: Path) -> None:
     gcc = shutil.which("gcc")
     assert gcc is not None, "needs gcc"
     sources = [ROOT / "hha_plant/c/hha_dynamics.c", ROOT / "hha_plant/c/hha_step.c",
-               ROOT / "fmu/c/hha_fmi2.c"]  # fmt: skip
+               *sorted((ROOT / "fmu/c").glob("*.c"))]  # fmt: skip
     for source in sources:
         subprocess.run(
             [gcc, "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-c",
