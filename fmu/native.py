@@ -198,8 +198,8 @@ def model_header() -> str:
 
     p = ArmParams()
     extra = ["", f"#define HHA_DEFAULT_SUBSTEPS {DEFAULT_SUBSTEPS}",
-             f"#define HHA_N_REAL {sum(v.type_name == 'Real' for v in VARIABLES)}",
-             "", "/* hha_plant.ArmParams() defaults: m, kg, kg/m, rad, m/s^2, kg m^2 */"]  # fmt: skip
+             f"#define HHA_N_REAL {sum(v.type_name == 'Real' for v in VARIABLES)}", "",
+             "/* hha_plant.ArmParams() defaults: m, kg, kg/m, rad, m/s^2, kg m^2 */"]  # fmt: skip
     extra += [f"#define HHA_P_{n.upper()} {_c_double(getattr(p, n))}" for n in _PARAM_FIELDS]
     for j, (lo, hi) in enumerate(p.stroke_ranges, start=1):
         extra.append(f"#define HHA_P_Q{j}_LO {_c_double(lo)}")
@@ -366,22 +366,31 @@ NATIVE_FMUS: tuple[NativeFmu, ...] = (
 )
 
 
+def generated_headers() -> dict[Path, str]:
+    """Every generated C header of the native FMUs and its text."""
+    from fmu.native_twins import generated_headers as twin_headers
+
+    return {MODEL_HEADER: model_header(), **twin_headers()}
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="Generate fmu/c/hha_model.h")
+    parser = argparse.ArgumentParser(description="Generate the native FMUs' C headers "
+                                     "(fmu/c/hha_model.h and the twins' variables headers)")  # fmt: skip
     parser.add_argument("--check", action="store_true", help="compare, do not write")
     args = parser.parse_args(argv)
-    text = model_header()
-    current = MODEL_HEADER.read_text() if MODEL_HEADER.exists() else ""
-    if args.check:
+    stale = 0
+    for path, text in generated_headers().items():
+        current = path.read_text() if path.exists() else ""
         if current == text:
-            print(f"{MODEL_HEADER.name} is up to date")
-            return 0
-        sys.stdout.writelines(difflib.unified_diff(
-            current.splitlines(True), text.splitlines(True), "committed", "generated"))  # fmt: skip
-        return 1
-    MODEL_HEADER.write_text(text)
-    print(f"wrote {MODEL_HEADER}")
-    return 0
+            print(f"{path.name} is up to date")
+        elif args.check:
+            stale = 1
+            sys.stdout.writelines(difflib.unified_diff(
+                current.splitlines(True), text.splitlines(True), "committed", "generated"))  # fmt: skip
+        else:
+            path.write_text(text)
+            print(f"wrote {path}")
+    return stale
 
 
 if __name__ == "__main__":
