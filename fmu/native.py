@@ -374,8 +374,9 @@ def generated_headers() -> dict[Path, str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="Generate the native FMUs' C headers "
-                                     "(fmu/c/hha_model.h and the twins' variables headers)")  # fmt: skip
+    parser = argparse.ArgumentParser(
+        description="Generate the native FMUs' C headers (fmu/c/hha_model.h and the twins' "
+        "variables headers)")  # fmt: skip
     parser.add_argument("--check", action="store_true", help="compare, do not write")
     args = parser.parse_args(argv)
     stale = 0
@@ -385,8 +386,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{path.name} is up to date")
         elif args.check:
             stale = 1
-            sys.stdout.writelines(difflib.unified_diff(
-                current.splitlines(True), text.splitlines(True), "committed", "generated"))  # fmt: skip
+            sys.stdout.writelines(difflib.unified_diff(current.splitlines(True),
+                                  text.splitlines(True), "committed", "generated"))  # fmt: skip
         else:
             path.write_text(text)
             print(f"wrote {path}")

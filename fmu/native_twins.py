@@ -17,6 +17,7 @@ from __future__ import annotations
 import hashlib
 import json
 import uuid
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -82,8 +83,8 @@ TWINS: dict[str, Twin] = {"demo-plant": DEMO_PLANT, "controller": CONTROLLER}
 
 def twin_guid(twin: Twin) -> str:
     """GUID of a native twin: a hash of its identifier and variable table."""
-    text = json.dumps({"identifier": twin.identifier,
-                       "variables": [asdict(v) for v in twin.variables()]}, sort_keys=True)  # fmt: skip
+    table = {"identifier": twin.identifier, "variables": [asdict(v) for v in twin.variables()]}
+    text = json.dumps(table, sort_keys=True)
     return "{" + str(uuid.uuid5(_GUID_NAMESPACE, hashlib.sha256(text.encode()).hexdigest())) + "}"
 
 
@@ -120,8 +121,9 @@ def default_twin_path(twin: Twin) -> Path:
     return project_root() / "build" / f"{twin.identifier}.fmu"
 
 
-def build_twin_fmu(twin: Twin, dest: Path) -> Path:
-    """Compile and package the native twin at ``dest`` (ends in ``.fmu``); raises
+def build_twin_fmu(twin: Twin, dest: Path, platforms: Sequence[str] | None = None) -> Path:
+    """Compile and package the native twin at ``dest`` (ends in ``.fmu``) for
+    ``platforms`` (default ``fmu.native.default_platforms``); raises
     ``fmu.compiler.CompilerNotFoundError`` without a C compiler."""
     from fmu.native import SLAVE_FILES, SLAVE_SOURCE, model_description_xml, package_native_fmu
 
@@ -139,7 +141,7 @@ def build_twin_fmu(twin: Twin, dest: Path) -> Path:
     xml = model_description_xml(slave, twin.identifier, twin_guid(twin), compiled,
                                 twin.variables(), attributes, twin.variable_step,
                                 modelName=slave.__name__)  # fmt: skip
-    return package_native_fmu(dest, twin.identifier, sources, compiled, xml)
+    return package_native_fmu(dest, twin.identifier, sources, compiled, xml, platforms)
 
 
 def ensure_twin_fmu(twin: Twin, path: Path | None = None) -> Path:

@@ -77,6 +77,7 @@ def ssd_xml(
     plant: str = "hha",
     overrides: dict[str, Any] | None = None,
     plant_identifier: str | None = None,
+    controller_identifier: str = "HHAController",
 ) -> bytes:
     """The SystemStructure.ssd of the loop with ``plant`` (``hha`` or ``demo``).
 
@@ -84,7 +85,8 @@ def ssd_xml(
     at their start value (fmpy 0.3.32's ``simulate_ssp`` reads any Boolean value as
     true), updated with ``overrides`` (``component.variable`` -> value) and, for the
     demo plant, :func:`demo_parameters`. The plant's FMU is ``resources/<its model
-    identifier>.fmu`` (``plant_identifier``; default HHA or MassDamper3).
+    identifier>.fmu`` (``plant_identifier``; default HHA or MassDamper3), the controller's
+    ``resources/<controller_identifier>.fmu``.
     """
     if plant not in PLANTS:
         raise ValueError(f"plant must be one of {PLANTS}, got {plant!r}")
@@ -103,7 +105,7 @@ def ssd_xml(
     _parameter_binding(system, values, {"controller": controller_vars, "plant": plant_vars},
                        "paper" if plant == "hha" else "demo")  # fmt: skip
     elements = ET.SubElement(system, _tag("ssd", "Elements"))
-    _component(elements, "controller", "resources/HHAController.fmu", controller_vars,
+    _component(elements, "controller", f"resources/{controller_identifier}.fmu", controller_vars,
                tuple(f"{p}{j}" for p in ("q", "dq") for j in _J))  # fmt: skip
     _component(elements, "plant", f"resources/{plant_fmu}", plant_vars,
                tuple(f"tau{j}" for j in _J))  # fmt: skip
@@ -226,6 +228,24 @@ def _check_interface(fmu_file: Path, component: str, xml: bytes) -> str:
     return identifier
 
 
+#: Model identifiers of the controller FMUs an SSP may hold (pythonfmu, native).
+CONTROLLER_IDENTIFIERS = ("HHAController", "HHAController_native")
+
+
+def loop_fmus(plant: str = "hha", python: bool = False) -> tuple[Path, Path]:
+    """The up-to-date (controller, plant) FMUs of the loop with ``plant``: the native ones
+    (no Python in them), or with ``python`` the pythonfmu ones; built when stale."""
+    from fmu.build import ensure_controller_fmu, ensure_demo_plant_fmu, ensure_fmu
+
+    if python:
+        return ensure_controller_fmu(), ensure_fmu() if plant == "hha" else ensure_demo_plant_fmu()
+    from fmu.native import ensure_native_fmu
+    from fmu.native_twins import CONTROLLER, DEMO_PLANT, ensure_twin_fmu
+
+    plant_fmu = ensure_native_fmu() if plant == "hha" else ensure_twin_fmu(DEMO_PLANT)
+    return ensure_twin_fmu(CONTROLLER), plant_fmu
+
+
 def build_ssp(
     dest: Path,
     plant: str = "hha",
@@ -234,10 +254,10 @@ def build_ssp(
 ) -> Path:
     """Write the ``.ssp`` archive of the loop with ``plant`` to ``dest``; returns ``dest``.
 
-    ``fmus`` = (controller FMU, plant FMU) files to bundle; None = the up-to-date FMUs
-    of the ``build/`` directory (built when missing or stale).
+    ``fmus`` = (controller FMU, plant FMU) files to bundle; None = the up-to-date native
+    FMUs of the ``build/`` directory (built when missing or stale): no Python in the SSP.
+    The controller is ``HHAController`` or ``HHAController_native``.
     """
-    from fmu.build import ensure_controller_fmu, ensure_demo_plant_fmu, ensure_fmu
 
     dest = Path(dest)
     if dest.suffix != ".ssp":
@@ -247,17 +267,17 @@ def build_ssp(
     if problems:
         raise ValueError("the SSD does not validate: " + "; ".join(problems))
     if fmus is None:
-        plant_fmu = ensure_fmu() if plant == "hha" else ensure_demo_plant_fmu()
-        fmus = (ensure_controller_fmu(), plant_fmu)
+        fmus = loop_fmus(plant, python=False)
     controller_id = _check_interface(Path(fmus[0]), "controller", xml)
-    if controller_id != "HHAController":
+    if controller_id not in CONTROLLER_IDENTIFIERS:
         raise ValueError(f"{fmus[0]} is not the controller FMU (model identifier "
-                         f"{controller_id!r}, expected 'HHAController')")  # fmt: skip
+                         f"{controller_id!r}, expected one of "
+                         f"{CONTROLLER_IDENTIFIERS})")  # fmt: skip
     plant_id = _check_interface(Path(fmus[1]), "plant", xml)
-    xml = ssd_xml(plant, overrides, plant_id)
+    xml = ssd_xml(plant, overrides, plant_id, controller_id)
     entries = {
         SSD_NAME: xml,
-        "resources/HHAController.fmu": Path(fmus[0]).read_bytes(),
+        f"resources/{controller_id}.fmu": Path(fmus[0]).read_bytes(),
         f"resources/{plant_id}.fmu": Path(fmus[1]).read_bytes(),
     }
     dest.parent.mkdir(parents=True, exist_ok=True)

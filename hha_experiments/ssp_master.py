@@ -15,8 +15,9 @@ controller first, then the plant**, as ``hha simulate`` does:
 
 So the thrust over [t, t + h] depends on the state at t, with no delay; with the same
 FMUs and parameters the rows equal :func:`hha_experiments.cosim.run_cosimulation`'s. The
-controller component is the one whose FMU has the model identifier ``HHAController``;
-the others follow in SSD order. The step h is the controller's ``sample_period``.
+controller component is the one whose FMU has the model identifier ``HHAController``
+(or ``HHAController_native``); the others follow in SSD order. The step h is the
+controller's ``sample_period``.
 
 The result is a :class:`hha_experiments.cosim.CosimResult` with the columns of ``hha
 simulate`` (``qd`` is the controller's ``qref``, ``D`` the plant's ``D`` outputs or NaN
@@ -40,6 +41,8 @@ from hha_experiments.results import RESULT_DTYPE, pack_row
 from hha_plant import Vector3
 
 CONTROLLER_IDENTIFIER = "HHAController"
+#: The controller FMUs' model identifiers (pythonfmu, native C).
+CONTROLLER_IDENTIFIERS = (CONTROLLER_IDENTIFIER, "HHAController_native")
 _J = (1, 2, 3)
 #: Controller kinds by name, as the controller FMU's ``kind`` parameter numbers them.
 KIND_NUMBERS: dict[str, int] = {"smc": 1, "smc-eso": 2, "fsmc-eso": 3}
@@ -178,9 +181,9 @@ def _instantiate(ssd: Any, ssp_dir: str, components: list[_Component]) -> None:
 
 def _controller_of(components: list[_Component]) -> _Component:
     for c in components:
-        if c.session.model_identifier == CONTROLLER_IDENTIFIER:
+        if c.session.model_identifier in CONTROLLER_IDENTIFIERS:
             return c
-    raise ValueError(f"the SSP has no component with the FMU {CONTROLLER_IDENTIFIER}")
+    raise ValueError(f"the SSP has no component with the FMU {' or '.join(CONTROLLER_IDENTIFIERS)}")
 
 
 def _initialize(components: list[_Component], values: dict[str, Any], t0: float) -> None:

@@ -30,10 +30,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ssp.add_argument("--demo-plant", action="store_true",
                      help="use the demo plant MassDamper3 (FSMC-ESO with a matching "
                      "mass-damper-load nominal model) instead of the HHA arm")  # fmt: skip
+    ssp.add_argument("--python", action="store_true",
+                     help="bundle the pythonfmu FMUs (HHAController.fmu with HHA.fmu or "
+                     "MassDamper3.fmu) instead of the native ones (the default: "
+                     "HHAController_native.fmu with HHA_native.fmu or MassDamper3_native.fmu, "
+                     "no Python needed to run the SSP)")  # fmt: skip
     ssp.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU",
-                     help="plant FMU of the HHA loop: 'python' (the default, build/HHA.fmu), "
-                     "'native' (build/HHA_native.fmu: the SSP then needs no Python in the "
-                     "plant) or an FMU file with the HHA plant's variables")  # fmt: skip
+                     help="plant FMU of the HHA loop: 'native' (the default, "
+                     "build/HHA_native.fmu), 'python' (build/HHA.fmu) or an FMU file with the "
+                     "HHA plant's variables")  # fmt: skip
     ssp.add_argument("-o", "--output", type=output_file, default=None, metavar="PATH",
                      help="SSP file to write, must end in .ssp (default: "
                      "build/HHA_closed_loop.ssp or build/MassDamper3_closed_loop.ssp)")  # fmt: skip
@@ -66,9 +71,11 @@ def _register_build_fmu(subparsers: argparse._SubParsersAction) -> None:
         "builds HHA_native.fmu: the plant and the FMI functions in C, no Python needed. "
         "--controller builds the controller FMU, --demo-plant the mass-damper demo plant.",
     )
+    parser.add_argument("--native", action="store_true",
+                        help="build the native FMU (C only, needs gcc): HHA_native.fmu, with "
+                        "--controller HHAController_native.fmu, with --demo-plant "
+                        "MassDamper3_native.fmu")  # fmt: skip
     which = parser.add_mutually_exclusive_group()
-    which.add_argument("--native", action="store_true",
-                       help="build the native plant FMU HHA_native.fmu (needs gcc)")  # fmt: skip
     which.add_argument("--controller", action="store_true",
                        help="build HHAController.fmu (SMC, SMC-ESO, FSMC-ESO)")  # fmt: skip
     which.add_argument("--demo-plant", action="store_true",
@@ -105,10 +112,14 @@ def _fmu_builder(args: argparse.Namespace):
     ``CompilerNotFoundError`` for ``--platforms`` that cannot be built here."""
     from functools import partial
 
-    from fmu import build, native
+    from fmu import build, native, native_twins
 
     if args.platforms is not None and not args.native:
         raise ValueError("--platforms applies to --native only")
+    if args.native and (args.controller or args.demo_plant):
+        twin = native_twins.CONTROLLER if args.controller else native_twins.DEMO_PLANT
+        return native_twins.default_twin_path(twin), partial(
+            native_twins.build_twin_fmu, twin, platforms=_native_platforms(args))  # fmt: skip
     if args.native:
         platforms = _native_platforms(args)
         return native.default_native_fmu_path(), partial(native.build_native_fmu,
@@ -164,9 +175,9 @@ def _run_build_fmu(args: argparse.Namespace) -> int:
 def _run_build_ssp(args: argparse.Namespace) -> int:
     import time
 
-    from fmu.build import ensure_controller_fmu, ensure_demo_plant_fmu
+    from fmu.compiler import CompileError, CompilerNotFoundError
     from fmu.select import resolve_fmu
-    from fmu.ssp import build_ssp, default_ssp_path
+    from fmu.ssp import build_ssp, default_ssp_path, loop_fmus
 
     plant = "demo" if args.demo_plant else "hha"
     dest = default_ssp_path(plant) if args.output is None else args.output
@@ -180,16 +191,18 @@ def _run_build_ssp(args: argparse.Namespace) -> int:
     print(f"building {dest} ...", flush=True)
     start = time.perf_counter()
     try:
-        if args.demo_plant:
-            plant_fmu = ensure_demo_plant_fmu()
-        else:  # the SSP's plant defaults to the pythonfmu FMU, as before
-            plant_fmu = resolve_fmu(args.fmu or "python")
-        path = build_ssp(dest, plant, fmus=(ensure_controller_fmu(), plant_fmu))
+        controller_fmu, plant_fmu = loop_fmus(plant, python=args.python)
+        if args.fmu is not None:
+            plant_fmu = resolve_fmu(args.fmu)
+        path = build_ssp(dest, plant, fmus=(controller_fmu, plant_fmu))
     except ValueError as exc:
         from hha_cli.messages import user_words
 
         print(f"hha build-ssp: {user_words(exc)}")
         return 2
+    except (CompilerNotFoundError, CompileError) as exc:
+        print(f"hha build-ssp: {exc} (or use --python)")
+        return 1
     size_kb = path.stat().st_size / 1024
     print(f"wrote {path} ({size_kb:.0f} kB) in {time.perf_counter() - start:.1f} s")
     return 0
