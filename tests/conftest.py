@@ -151,6 +151,21 @@ def demo_plant_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return build_demo_plant_fmu(tmp_path_factory.mktemp("fmu") / "MassDamper3.fmu")
 
 
+@pytest.fixture(scope="session")
+def native_demo_plant_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The native demo plant FMU (MassDamper3_native), built once per test session."""
+    from fmu.native_twins import DEMO_PLANT, build_twin_fmu
+
+    return build_twin_fmu(DEMO_PLANT, tmp_path_factory.mktemp("fmu") / "MassDamper3_native.fmu")
+
+
+@pytest.fixture(scope="session")
+def native_demo_plant_instance(native_demo_plant_fmu_path: Path,
+                               tmp_path_factory: pytest.TempPathFactory):  # fmt: skip
+    """Factory ``make(instance_name) -> HHAInstance`` of the native demo plant FMU."""
+    yield from _instances(_extracted(native_demo_plant_fmu_path, tmp_path_factory))
+
+
 def _extracted(path: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The FMU at ``path`` extracted into a new temporary directory."""
     directory = tmp_path_factory.mktemp(f"{path.stem}_extracted")

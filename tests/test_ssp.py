@@ -198,7 +198,7 @@ def test_build_ssp_takes_the_plant_fmu_from_the_resolver(
     """``--fmu`` picks the HHA loop's plant like every other command (fmu.select); an FMU
     without the HHA plant's variables is refused with a one-line message."""
     out = tmp_path / "loop.ssp"
-    assert main(["build-ssp", "--fmu", str(hha_fmu_path), "-o", str(out)]) == 0
+    assert main(["build-ssp", "--python", "--fmu", str(hha_fmu_path), "-o", str(out)]) == 0
     with zipfile.ZipFile(out) as zf:
         assert zf.read("resources/HHA.fmu") == hha_fmu_path.read_bytes()
     capsys.readouterr()
@@ -217,10 +217,10 @@ def test_build_ssp_is_reproducible_and_the_cli_writes_it(
     again = build_ssp(tmp_path / "again.ssp", "hha", fmus=(controller_fmu_path, hha_fmu_path))
     assert again.read_bytes() == ssp_path.read_bytes()
     out = tmp_path / "cli" / "demo.ssp"
-    assert main(["build-ssp", "--demo-plant", "-o", str(out)]) == 0
+    assert main(["build-ssp", "--demo-plant", "--python", "-o", str(out)]) == 0
     assert f"wrote {out}" in capsys.readouterr().out
     with zipfile.ZipFile(out) as zf:
-        assert "resources/MassDamper3.fmu" in zf.namelist()
+        assert set(zf.namelist()) >= {"resources/MassDamper3.fmu", "resources/HHAController.fmu"}
 
 
 def test_a_refused_parameter_ends_the_ssp_run_with_the_fmu_message(ssp_path: Path) -> None:
