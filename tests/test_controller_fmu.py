@@ -311,3 +311,24 @@ def test_c_master_runs_the_closed_loop_of_both_fmus(
     names = ["time", "q1", "q2", "q3", "tau1", "tau2", "tau3", "lambda1", "lambda2", "lambda3"]
     assert rows.shape == (501, 10)
     assert np.array_equal(rows, np.column_stack([ref[n] for n in names]))
+
+
+def test_a_step_of_whole_sample_periods_runs_the_law_at_each_sample(controller_instance,
+                                                                     measured) -> None:  # fmt: skip
+    """A communication step of 3 sample periods equals 3 steps of one period with the
+    inputs held; a step of 1.5 periods is discarded with a message, state unchanged."""
+    long, short = controller_instance("three"), controller_instance("one")
+    long.initialize()
+    short.initialize()
+    for n in range(0, 30, 3):
+        row = measured[n]
+        inputs = {f"{p}{j}": row[f"{p}{j}"] for p in ("q", "dq") for j in (1, 2, 3)}
+        long.set(**inputs)
+        assert long.step(n * H, 3 * H) == 0
+        for k in range(3):
+            short.set(**inputs)
+            assert short.step((n + k) * H, H) == 0
+        assert long.get(*OUTPUTS) == short.get(*OUTPUTS)
+    before = long.get(*OUTPUTS)
+    assert long.step(30 * H, 1.5 * H) == 2
+    assert long.get(*OUTPUTS) == before

@@ -127,7 +127,8 @@ static int step(fmi2s_instance *inst, double t, double h, char *problem) {
     if (!samples)
         return fmi2s_repr(h, a), fmi2s_repr(period, b),
                snprintf(problem, FMI2S_MESSAGE_SIZE, "communicationStepSize = %s s is not a "
-                        "whole multiple of sample_period = %s s", a, b), FMI2S_STEP_DISCARD;
+                        "whole multiple of sample_period = %s s", a, b),
+               FMI2S_STEP_FINAL; /* canHandleVariableCommunicationStepSize = false */
     const int last = v[CTRL_VR_USE_TRAJECTORY_INPUTS] != 0.0 ? CTRL_VR_DDQD3 : CTRL_VR_DQ3;
     for (int vr = CTRL_VR_Q1; vr <= last; vr++)
         if (!isfinite(v[vr]))
