@@ -202,7 +202,7 @@ def test_build_ssp_takes_the_plant_fmu_from_the_resolver(
     with zipfile.ZipFile(out) as zf:
         assert zf.read("resources/HHA.fmu") == hha_fmu_path.read_bytes()
     capsys.readouterr()
-    assert main(["build-ssp", "--fmu", str(demo_plant_fmu_path), "-o", str(out)]) == 2
+    assert main(["build-ssp", "--python", "--fmu", str(demo_plant_fmu_path), "-o", str(out)]) == 2
     assert "cannot be the plant of this SSP: it has no variable(s) disturbance_gain" in (
         capsys.readouterr().out
     )

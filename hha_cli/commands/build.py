@@ -19,7 +19,11 @@ from hha_cli.args import fmu_argument, output_file, platform_list
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the FMU subcommands to the ``hha`` parser."""
     _register_build_fmu(subparsers)
+    _register_ssp(subparsers)
+    _register_core(subparsers)
 
+
+def _register_ssp(subparsers: argparse._SubParsersAction) -> None:
     ssp = subparsers.add_parser(
         "build-ssp",
         help="build the closed loop (controller FMU + plant FMU) as an SSP 1.0 archive",
@@ -44,6 +48,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      "build/HHA_closed_loop.ssp or build/MassDamper3_closed_loop.ssp)")  # fmt: skip
     ssp.set_defaults(func=_run_build_ssp)
 
+
+def _register_core(subparsers: argparse._SubParsersAction) -> None:
     core = subparsers.add_parser(
         "build-core",
         help="compile the controllers' C cores into the packages (the nominal model, "
