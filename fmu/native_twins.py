@@ -22,10 +22,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from fmu.compiler import PLANT_C_DIR
-
 _NATIVE_DIR = Path(__file__).resolve().parent / "c"
-_CTRL_C_DIR = Path(__file__).resolve().parent.parent / "hha_ctrl" / "c"
 _GUID_NAMESPACE = uuid.UUID("5b0e6f1a-2f7e-5c3d-8a41-9d2c7e1b4f60")
 
 
@@ -69,14 +66,19 @@ DEMO_PLANT = Twin(
     "MassDamper3_native", "fmu.demo_plant_slave", "MassDamper3", "MD3", "mass_damper3_variables.h",
     "mass_damper3.c", "hha-mass-damper3-native-state/1", True,
 )  # fmt: skip
+def _law_sources() -> tuple[tuple[Path, str], ...]:
+    """The control law in C (``hha_ctrl.native_law``): its C files and every header of its
+    include folders, as (folder, name)."""
+    from hha_ctrl.native_law import INCLUDE_DIRS, LAW_C_FILES
+
+    headers = sorted({h for d in INCLUDE_DIRS for h in d.glob("*.h")})
+    return tuple((f.parent, f.name) for f in (*LAW_C_FILES, *headers))
+
+
 CONTROLLER = Twin(
     "HHAController_native", "fmu.controller_slave", "HHAController", "CTRL",
     "hha_controller_variables.h", "hha_controller_fmu.c", "hha-controller-native-state/1",
-    False,
-    ((_CTRL_C_DIR, "hha_controller.c"), (_CTRL_C_DIR, "hha_controller.h"),
-     (_CTRL_C_DIR, "hha_fuzzy.c"), (_CTRL_C_DIR, "hha_fuzzy.h"),
-     (PLANT_C_DIR, "hha_dynamics.c"), (PLANT_C_DIR, "hha_dynamics.h"),
-     (PLANT_C_DIR, "hha_step.c"), (PLANT_C_DIR, "hha_step.h")),
+    False, _law_sources(),
 )  # fmt: skip
 TWINS: dict[str, Twin] = {"demo-plant": DEMO_PLANT, "controller": CONTROLLER}
 
