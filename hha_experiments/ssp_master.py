@@ -58,8 +58,16 @@ class _Component:
     """The extracted, instantiated FMU."""
     inputs: list[tuple[str, str, str]] = field(default_factory=list)
     """(input name, source component, source output) per connected input."""
-    batches: list[tuple[str, list[int], list[int]]] = field(default_factory=list)
-    """(source component, its output references, this FMU's input references)."""
+    reads: dict[str, int] = field(default_factory=dict)
+    """Outputs read after each step (connected or recorded), by name -> position in
+    ``buffer``."""
+    read_vrs: Any = None
+    """Their value references, a ctypes array."""
+    buffer: Any = None
+    """Their values after the last step (or initialization), a ctypes double array."""
+    feeds: list[tuple[_Component, list[int], Any, Any]] = field(default_factory=list)
+    """Per source: (source, positions in its buffer, this FMU's input references and a
+    value array, both ctypes)."""
 
     @property
     def variables(self) -> dict[str, Any]:
@@ -170,13 +178,6 @@ def _instantiate(ssd: Any, ssp_dir: str, components: list[_Component]) -> None:
             raise ValueError(f"connection {connection} leaves the system (not supported)")
         end.inputs.append((connection.endConnector, connection.startElement,
                            connection.startConnector))  # fmt: skip
-    for c in components:
-        batches: dict[str, tuple[list[int], list[int]]] = {}
-        for name, source, output in c.inputs:
-            src, dst = batches.setdefault(source, ([], []))
-            src.append(by_name[source].variables[output].valueReference)
-            dst.append(c.variables[name].valueReference)
-        c.batches = [(s, a, b) for s, (a, b) in batches.items()]
 
 
 def _controller_of(components: list[_Component]) -> _Component:
@@ -203,15 +204,60 @@ def _initialize(components: list[_Component], values: dict[str, Any], t0: float)
             raise ValueError(f"{c.name} failed to initialize: {exc}") from exc
 
 
-def _reals(component: _Component, names: list[str]) -> list[float]:
-    return component.session.get_real(names)
+_PLANT_ROW = tuple(f"{p}{j}" for p in ("q", "dq") for j in _J)
+_CONTROLLER_ROW = tuple(f"{p}{j}" for p in ("qref", "e", "tau", "S", "z3", "lambda") for j in _J)
+
+
+def _prepare(order: list[_Component]) -> None:
+    """Each component's reads (its connected outputs, and the recorded ones of the plant
+    and the controller) and feeds, as ctypes arrays made once: a step then costs one
+    fmi2GetReal and one fmi2SetReal per component and source."""
+    import ctypes
+
+    controller, plant = order[0], order[-1]
+    by_name = {c.name: c for c in order}
+    recorded = {controller.name: _CONTROLLER_ROW,
+                plant.name: _PLANT_ROW + tuple(n for n in ("D1", "D2", "D3")
+                                               if n in plant.variables)}  # fmt: skip
+    for c in order:
+        names = [o for d in order for _, s, o in d.inputs if s == c.name]
+        for name in (*names, *recorded.get(c.name, ())):
+            c.reads.setdefault(name, len(c.reads))
+        vrs = [c.variables[n].valueReference for n in c.reads]
+        c.read_vrs, c.buffer = (ctypes.c_uint * len(vrs))(*vrs), (ctypes.c_double * len(vrs))()
+    for c in order:
+        feeds: dict[str, tuple[list[int], list[int]]] = {}
+        for name, source, output in c.inputs:
+            positions, inputs = feeds.setdefault(source, ([], []))
+            positions.append(by_name[source].reads[output])
+            inputs.append(c.variables[name].valueReference)
+        c.feeds = [(by_name[s], pos, (ctypes.c_uint * len(vr))(*vr), (ctypes.c_double * len(vr))())
+                   for s, (pos, vr) in feeds.items()]  # fmt: skip
+
+
+def _read(c: _Component) -> None:
+    slave = c.session.slave
+    slave.fmi2GetReal(slave.component, c.read_vrs, len(c.reads), c.buffer)
+
+
+def _feed(c: _Component) -> None:
+    """Copy the connected outputs (read after the source's last step) to ``c``'s inputs."""
+    slave = c.session.slave
+    for source, positions, vrs, values in c.feeds:
+        buffer = source.buffer
+        for i, p in enumerate(positions):
+            values[i] = buffer[p]
+        slave.fmi2SetReal(slave.component, vrs, len(positions), values)
 
 
 def _loop(order: list[_Component], cfg: CosimConfig, hook: Any) -> tuple[np.ndarray, bool, str]:
     controller, plant = order[0], order[-1]
-    has_d = "D1" in plant.variables
-    by_name = {c.name: c for c in order}
+    _prepare(order)
+    for c in order:
+        _read(c)
+    row = _row_writer(controller, plant)
     rows = np.zeros(cfg.n_steps + 1, dtype=RESULT_DTYPE)  # type: ignore[operator]
+    buffer = memoryview(rows).cast("B")
     k = 0
     h, t0, n_steps = cfg.step, cfg.t_start, cfg.n_steps
     for n in range(n_steps + 1):  # type: ignore[operator]
@@ -219,36 +265,38 @@ def _loop(order: list[_Component], cfg: CosimConfig, hook: Any) -> tuple[np.ndar
         for component in order:
             if component is plant and n == n_steps:
                 break  # the last row needs the controller's output only
-            _set_inputs(component, by_name)
+            _feed(component)
             try:
                 component.session.do_step(t, h)
             except FmuCallError:
                 detail = component.session.problems(at_least=0) or "no message"
                 return rows[:k], False, f"stopped: {component.name} refused the step at " \
                                     f"t = {t:.6f} s ({detail})"  # fmt: skip
+            _read(component)
             if component is controller:
-                _row(rows, k, t, controller, plant, has_d)
+                row(buffer, k, t)
                 k += 1
         if hook is not None:
             hook(n, t)
     return rows[:k], True, "completed"
 
 
-def _set_inputs(component: _Component, by_name: dict[str, _Component]) -> None:
-    """Copy the connected outputs to ``component``'s inputs (one get/set per source)."""
-    for source, src_vrs, dst_vrs in component.batches:
-        component.session.slave.setReal(dst_vrs, by_name[source].session.slave.getReal(src_vrs))
+def _row_writer(controller: _Component, plant: _Component) -> Any:
+    """``row(buffer, k, t)``: row ``k`` from the buffers (the plant's q, dq (and D) at t,
+    the controller's outputs of the sample at t)."""
+    p = [plant.reads[n] for n in _PLANT_ROW]
+    d = [plant.reads[n] for n in ("D1", "D2", "D3")] if "D1" in plant.reads else None
+    c = [controller.reads[n] for n in _CONTROLLER_ROW]
+    nan: Vector3 = (math.nan,) * 3
 
+    def row(buffer: memoryview, k: int, t: float) -> None:
+        pb, cb = plant.buffer, controller.buffer
+        x, y = [pb[i] for i in p], [cb[i] for i in c]
+        dist = [pb[i] for i in d] if d is not None else nan
+        pack_row(buffer, k, t, x[0:3], x[3:6], y[0:3], y[3:6], y[6:9], y[9:12], y[12:15],
+                 dist, y[15:18])  # fmt: skip
 
-def _row(rows: np.ndarray, k: int, t: float, controller: _Component, plant: _Component,
-         has_d: bool) -> None:  # fmt: skip
-    """Row ``k`` of ``rows`` from the plant's q, dq (and D) and the controller's outputs."""
-    q_dq = _reals(plant, [f"{p}{j}" for p in ("q", "dq") for j in _J])
-    d: list[float] | Vector3 = _reals(plant, [f"D{j}" for j in _J]) if has_d else (math.nan,) * 3
-    c = _reals(controller, [f"{p}{j}" for p in ("qref", "e", "tau", "S", "z3", "lambda")
-                            for j in _J])  # fmt: skip
-    pack_row(memoryview(rows).cast("B"), k, t, q_dq[0:3], q_dq[3:6], c[0:3], c[3:6], c[6:9],
-             c[9:12], c[12:15], d, c[15:18])  # fmt: skip
+    return row
 
 
 def _free(components: list[_Component]) -> None:
