@@ -160,6 +160,21 @@ def native_demo_plant_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path
 
 
 @pytest.fixture(scope="session")
+def native_controller_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The native controller FMU (HHAController_native), built once per test session."""
+    from fmu.native_twins import CONTROLLER, build_twin_fmu
+
+    return build_twin_fmu(CONTROLLER, tmp_path_factory.mktemp("fmu") / "HHAController_native.fmu")
+
+
+@pytest.fixture(scope="session")
+def native_controller_instance(native_controller_fmu_path: Path,
+                               tmp_path_factory: pytest.TempPathFactory):  # fmt: skip
+    """Factory ``make(instance_name) -> HHAInstance`` of the native controller FMU."""
+    yield from _instances(_extracted(native_controller_fmu_path, tmp_path_factory))
+
+
+@pytest.fixture(scope="session")
 def native_demo_plant_instance(native_demo_plant_fmu_path: Path,
                                tmp_path_factory: pytest.TempPathFactory):  # fmt: skip
     """Factory ``make(instance_name) -> HHAInstance`` of the native demo plant FMU."""

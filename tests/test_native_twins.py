@@ -6,6 +6,7 @@ and FMUs that stop by themselves when the run cannot go on (fmpy's command line 
 from __future__ import annotations
 
 import csv
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -184,3 +185,145 @@ def test_terminated_status_after_a_final_discard_only(native_fmu_dir: Path) -> N
         assert not instance.slave.getBooleanStatus(terminated)
     finally:
         instance.free()
+
+
+# ------------------------------------------------------------------ the native controller
+
+CASES = [("smc", {}), ("smc-eso", {}),
+         *(("fsmc-eso", {"fuzzy_reading": r, "fuzzy_shape": s})
+           for r in (1, 2, 3, 4) for s in (1, 2))]  # fmt: skip
+
+
+def test_native_controller_validates_and_has_the_python_interface(
+    native_controller_fmu_path: Path, controller_fmu_path: Path
+) -> None:
+    import zipfile
+
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(native_controller_fmu_path)) == []
+    assert validate_fmu(str(controller_fmu_path)) == []
+    native, python = (read_model_description(str(p))
+                      for p in (native_controller_fmu_path, controller_fmu_path))  # fmt: skip
+    assert _table(native) == _table(python)
+    cs = native.coSimulation
+    assert cs.modelIdentifier == "HHAController_native" and not cs.needsExecutionTool
+    assert not cs.canHandleVariableCommunicationStepSize and cs.canSerializeFMUstate
+    with zipfile.ZipFile(native_controller_fmu_path) as zf:
+        names = set(zf.namelist())
+    assert {"sources/hha_controller.c", "sources/hha_controller_fmu.c", "sources/fmi2_slave.c",
+            "binaries/linux64/HHAController_native.so"} <= names  # fmt: skip
+    assert not any(n.startswith("resources/") for n in names)
+
+
+def _table(md) -> list[tuple]:
+    return [(v.name, v.valueReference, v.type, v.causality, v.variability, v.initial, v.unit,
+             v.start, v.min, v.max, v.description) for v in md.modelVariables]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def native_ssp(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``hha build-ssp`` with its defaults: the two native FMUs."""
+    import zipfile
+
+    from hha_cli import main
+
+    out = tmp_path_factory.mktemp("ssp") / "native.ssp"
+    assert main(["build-ssp", "-o", str(out)]) == 0
+    with zipfile.ZipFile(out) as zf:
+        assert {"resources/HHAController_native.fmu", "resources/HHA_native.fmu"} <= set(
+            zf.namelist())  # fmt: skip
+    return out
+
+
+@pytest.mark.parametrize(("name", "preset"), CASES, ids=[f"{n}-{p}" for n, p in CASES])
+def test_native_ssp_equals_the_python_controller(native_ssp: Path, native_fmu_path: Path,
+                                                 name: str, preset: dict) -> None:  # fmt: skip
+    """The paper scenario (4 s at 1 ms) through the SSP master on the two native FMUs gives
+    the rows of the co-simulation master running the Python controller that the pythonfmu
+    controller FMU builds from the same parameters (the plant: HHA_native), bit for bit:
+    the C law mirrors the Python operation for operation."""
+    from fmu.controller_slave import KINDS, VARIABLES, build_controller
+    from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
+    from hha_ctrl.experiments.ssp_master import SspRun, run_ssp
+
+    values = {v.name: v.start for v in VARIABLES if v.kind == "fixed"}
+    values.update(preset, kind=KINDS.index(name) + 1)
+    controller, _ = build_controller(values)
+    reference = run_cosimulation(native_fmu_path, controller, CosimConfig())
+    params = {f"controller.{k}": v for k, v in preset.items()}
+    result = run_ssp(native_ssp, SspRun(controller=name, parameters=params))
+    assert result.completed and reference.completed and len(result.data) == 4001
+    for column in reference.data.dtype.names:
+        if name == "smc" and column.startswith("z3"):  # no observer: the FMUs output 0
+            assert not result.data[column].any() and np.isnan(reference.data[column]).all()
+            continue
+        assert np.array_equal(result.data[column], reference.data[column]), column
+
+
+@pytest.mark.parametrize("kind", [1, 2, 3])
+def test_c_host_runs_the_native_closed_loop_with_an_empty_environment(
+    native_controller_fmu_path: Path, native_fmu_path: Path, tmp_path: Path, kind: int
+) -> None:
+    """tests/fmu_hosts/fmi2_loop.c under ``env -i`` (no PATH, no Python) runs the two native
+    FMUs 4 s and gives the Python master's q, tau, lambda bit for bit."""
+    import shutil
+    import zipfile
+
+    from hha_ctrl.experiments.cosim import CosimConfig, simulate
+
+    gcc = shutil.which("gcc")
+    assert gcc is not None, "the C-host test needs gcc on PATH"
+    exe = tmp_path / "fmi2_loop"
+    source = Path(__file__).resolve().parent / "fmu_hosts" / "fmi2_loop.c"
+    subprocess.run([gcc, "-std=c99", "-O1", "-Wall", "-Wextra", "-Werror", "-o", str(exe),
+                    str(source), "-ldl", "-lm"], check=True, capture_output=True)  # fmt: skip
+    dirs = []
+    for fmu in (native_controller_fmu_path, native_fmu_path):
+        dirs.append(tmp_path / fmu.stem)
+        with zipfile.ZipFile(fmu) as zf:
+            zf.extractall(dirs[-1])
+    run = subprocess.run(["env", "-i", str(exe), str(dirs[0]), str(dirs[1]), "4.0", "0.001",
+                          f"kind={kind}"], capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr
+    rows = np.array([[float(x) for x in line.split()[1:]] for line in run.stdout.splitlines()
+                     if line.startswith("ROW ")])  # fmt: skip
+    name = ("smc", "smc-eso", "fsmc-eso")[kind - 1]
+    ref = simulate(name, native_fmu_path, CosimConfig()).data
+    names = ["time", "q1", "q2", "q3", "tau1", "tau2", "tau3", "lambda1", "lambda2", "lambda3"]
+    assert rows.shape == (4001, 10)
+    assert np.array_equal(rows, np.column_stack([ref[n] for n in names]))
+
+
+def test_native_controller_state_reset_and_refusals(native_controller_instance,
+                                                    controller_instance) -> None:  # fmt: skip
+    """Serialize mid-run and restore into a second instance: the same outputs as the run
+    itself; the Python controller's messages for a bad parameter, a non-finite input and a
+    step that is no whole multiple of sample_period; fmi2Reset makes it usable again."""
+    h, q, dq = 1e-3, (0.23, 0.16, 0.11), (0.01, -0.02, 0.0)
+    outputs = [f"{p}{j}" for p in ("tau", "S", "z3", "lambda", "e", "qref") for j in (1, 2, 3)]
+    runs = []
+    for make in (native_controller_instance, controller_instance):
+        a, b = make("a"), make("b")
+        a.initialize()
+        b.initialize()
+        a.set(**{f"q{j}": q[j - 1] for j in (1, 2, 3)}, **{f"dq{j}": dq[j - 1] for j in (1, 2, 3)})
+        for n in range(20):
+            assert a.step(n * h, h) == 0
+        state = a.slave.serializeFMUstate(a.slave.getFMUstate())
+        b.slave.setFMUstate(b.slave.deSerializeFMUstate(state))
+        for n in range(20, 30):
+            assert a.step(n * h, h) == 0 and b.step(n * h, h) == 0
+        assert a.get(*outputs) == b.get(*outputs)
+        a.log.clear()
+        a.set(dq2=math.nan)
+        assert a.step(30 * h, h) == 2
+        a.set(dq2=0.0)
+        assert a.step(30 * h, 1.5 * h) == 2
+        a.slave.reset()
+        a.initialize(surface_gain2=-1.0)
+        assert a.step(0.0, h) == 2
+        runs.append((a.get(*outputs), [m for s, m in a.log if s >= 2]))
+    assert runs[0] == runs[1]
+    assert any("is not a whole multiple of sample_period" in m for m in runs[0][1])

@@ -3,8 +3,10 @@
  * knowledge of Python: the controller FMU (HHAController) and a plant FMU (HHA or
  * MassDamper3).
  *
- * Usage: fmi2_loop CONTROLLER_DIR PLANT_DIR STOP_TIME STEP_SIZE
+ * Usage: fmi2_loop CONTROLLER_DIR PLANT_DIR STOP_TIME STEP_SIZE [NAME=INTEGER ...]
  *
+ * Each NAME=INTEGER sets an Integer parameter of the controller (e.g. kind=1,
+ * fuzzy_reading=2) before its initialization.
  * Both directories are extracted FMUs. Per step at t = n * STEP_SIZE, Gauss-Seidel,
  * controller first (as hha simulate and hha simulate --ssp): get the plant's q1..q3,
  * dq1..dq3, set them as the controller's inputs, step the controller, get its tau1..tau3,
@@ -49,6 +51,8 @@ typedef fmi2Status (*fmi2ComponentTYPE)(fmi2Component);
 typedef fmi2Status (*fmi2GetSetRealTYPE)(fmi2Component, const fmi2ValueReference[], size_t,
                                          fmi2Real[]);
 typedef fmi2Status (*fmi2DoStepTYPE)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
+typedef fmi2Status (*fmi2SetIntegerTYPE)(fmi2Component, const fmi2ValueReference[], size_t,
+                                         const int[]);
 
 /* One loaded FMU: its library, functions, instance and model description text. */
 typedef struct {
@@ -59,6 +63,7 @@ typedef struct {
     fmi2ComponentTYPE enterInitializationMode, exitInitializationMode, terminate;
     fmi2GetSetRealTYPE getReal, setReal;
     fmi2DoStepTYPE doStep;
+    fmi2SetIntegerTYPE setInteger;
     fmi2Component instance;
     char *xml;
 } Fmu;
@@ -159,6 +164,7 @@ static int load(Fmu *fmu, const char *fmu_dir, const char *name, fmi2CallbackFun
     fmu->getReal = (fmi2GetSetRealTYPE)symbol(lib, "fmi2GetReal", &missing);
     fmu->setReal = (fmi2GetSetRealTYPE)symbol(lib, "fmi2SetReal", &missing);
     fmu->doStep = (fmi2DoStepTYPE)symbol(lib, "fmi2DoStep", &missing);
+    fmu->setInteger = (fmi2SetIntegerTYPE)symbol(lib, "fmi2SetInteger", &missing);
     if (missing) return 0;
     char resources[3 * PATH_MAX + 32];
     resources_uri(dir, resources, sizeof resources);
@@ -166,15 +172,35 @@ static int load(Fmu *fmu, const char *fmu_dir, const char *name, fmi2CallbackFun
     return fmu->instance != NULL;
 }
 
-static int initialize(Fmu *fmu) {
+/* Set the Integer parameters given as NAME=VALUE; 0 on an unknown name or a refusal. */
+static int set_integers(Fmu *fmu, int n, char **settings) {
+    for (int i = 0; i < n; i++) {
+        char name[128];
+        const char *eq = strchr(settings[i], '=');
+        if (!eq || (size_t)(eq - settings[i]) >= sizeof name) return 0;
+        memcpy(name, settings[i], (size_t)(eq - settings[i]));
+        name[eq - settings[i]] = '\0';
+        char key[160], value[32];
+        snprintf(key, sizeof key, "<ScalarVariable name=\"%s\"", name);
+        if (!attribute(strstr(fmu->xml, key), "valueReference", value, sizeof value)) return 0;
+        const fmi2ValueReference vr = (fmi2ValueReference)strtoul(value, NULL, 10);
+        const int x = atoi(eq + 1);
+        if (fmu->setInteger(fmu->instance, &vr, 1, &x) != fmi2OK) return 0;
+    }
+    return 1;
+}
+
+static int initialize(Fmu *fmu, int n, char **settings) {
     return fmu->setupExperiment(fmu->instance, 0, 0.0, 0.0, 0, 0.0) == fmi2OK &&
+           set_integers(fmu, n, settings) &&
            fmu->enterInitializationMode(fmu->instance) == fmi2OK &&
            fmu->exitInitializationMode(fmu->instance) == fmi2OK;
 }
 
 int main(int argc, char **argv) {
-    if (argc != 5) {
-        fprintf(stderr, "usage: %s CONTROLLER_DIR PLANT_DIR STOP_TIME STEP_SIZE\n", argv[0]);
+    if (argc < 5) {
+        fprintf(stderr, "usage: %s CONTROLLER_DIR PLANT_DIR STOP_TIME STEP_SIZE "
+                "[NAME=INTEGER ...]\n", argv[0]);
         return 2;
     }
     const double stop_time = atof(argv[3]), h = atof(argv[4]);
@@ -191,7 +217,7 @@ int main(int argc, char **argv) {
         !references(&ctrl, "dq", 3, ctrl_in + 3) || !references(&ctrl, "tau", 3, ctrl_out) ||
         !references(&ctrl, "lambda", 3, ctrl_out + 3))
         return 2;
-    int failed = !initialize(&ctrl) || !initialize(&plant);
+    int failed = !initialize(&ctrl, argc - 5, argv + 5) || !initialize(&plant, 0, NULL);
     long steps = lround(stop_time / h);
     for (long n = 0; n <= steps && !failed; n++) {
         const double t = (double)n * h; /* t = t0 + n h, never accumulated */
