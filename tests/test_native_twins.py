@@ -327,3 +327,20 @@ def test_native_controller_state_reset_and_refusals(native_controller_instance,
         runs.append((a.get(*outputs), [m for s, m in a.log if s >= 2]))
     assert runs[0] == runs[1]
     assert any("is not a whole multiple of sample_period" in m for m in runs[0][1])
+
+
+def test_hha_simulate_ssp_on_the_native_ssp_equals_simulate_fmu_native(
+    native_ssp: Path, tmp_path: Path
+) -> None:
+    """``hha simulate --ssp`` (both native FMUs) against ``hha simulate --fmu native``
+    (the Python controller in process): the written q agree to 1e-12 m (bit for bit)."""
+    from hha_cli import main
+    from hha_ctrl.experiments.results import read_csv
+
+    a, b = tmp_path / "ssp.csv", tmp_path / "fmu.csv"
+    assert main(["simulate", "--ssp", str(native_ssp), "--out", str(a)]) == 0
+    assert main(["simulate", "--fmu", "native", "--out", str(b)]) == 0
+    ssp, fmu = read_csv(a), read_csv(b)
+    assert len(ssp) == len(fmu) == 4001
+    for column in ("q1", "q2", "q3", "tau1", "tau2", "tau3"):
+        assert np.max(np.abs(ssp[column] - fmu[column])) <= 1e-12, column
