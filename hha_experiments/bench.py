@@ -28,7 +28,11 @@ reported figure is the median over repeats, with min and max as the spread. Item
 8. the native FMUs (when a C compiler is found): the native floor (``HHA_native_floor``:
    the same FMI plumbing and 3 in / 9 out, an empty plant) and ``HHA_native`` as in
    items 1 and 2, one ``fmi2DoStep`` of each called straight through ctypes (no fmpy
-   wrapper), and the full loops of item 5 through ``HHA_native``;
+   wrapper), and the full loops of item 5 through ``HHA_native``; one step of the native
+   controller FMU ``HHAController_native`` through fmpy (set q, dq, doStep, get tau), and
+   the closed loop of the two native FMUs in an SSP through this project's SSP master
+   (the stepping loop, set-up excluded), each loop paired with a batch of the native
+   floor;
 10. a sweep of the paper scenario (:mod:`hha_experiments.sweep.throughput`) on a
    local 2-worker Dask cluster, through ``HHA_native`` when it was built (else the FMU of
    items 2 and 5): cases per second, the scheduling overhead per case, and the machine's
@@ -40,7 +44,8 @@ at most 3 us. The two ratios are measured in pairs (item 9: a batch of the floor
 of the FMU, per repeat; the median of the per-repeat ratios), so that a machine whose load
 changes between items 1, 2 and 8 does not skew them. Issue #12: each controller's full
 loop through the FMU of item 5 at most 6x the floor and at least 20x real time, through
-``HHA_native`` at most 35 us per step; the sweep of item 10 at least 10 cases/s. For
+``HHA_native`` at most 35 us per step; the sweep of item 10 at least 10 cases/s. Issue
+#20: the closed loop of the two native FMUs at most 3x the native floor (paired). For
 every missed target of a loop or of the sweep the report carries a profile of that loop
 or of one sweep case (:mod:`hha_experiments.profile`): where the time went.
 """
@@ -88,6 +93,8 @@ TARGETS = (
             (f"loop_over_floor.{name}", f"{name} loop via the FMU / floor", 6.0, "<="),
             (f"real_time_factor.{name}", f"{name} loop via the FMU, x real time", 20.0, ">="),
             (f"native_loop_us.{name}", f"{name} loop via HHA_native, us per step", 35.0, "<="),
+            (f"closed_loop_over_floor.{name}", f"{name} loop of the two native FMUs (SSP "
+             "master) / native floor", 3.0, "<="),
         )
     ),
     ("sweep_cases_per_s", "paper-scenario sweep on 2 workers, cases/s", 10.0, ">="),
@@ -185,11 +192,24 @@ class NativeBench:
     """Full loop through HHA_native, us per 1 ms step."""
     real_time_factor: dict[str, float]
     """Simulated time / wall time of those loops."""
+    controller_us_per_step: Timing | None = None
+    """HHAController_native through fmpy: set q, dq (6), doStep, get tau (3), us per step."""
+    closed_loop_us_per_step: dict[str, Timing] = field(default_factory=dict)
+    """The two native FMUs (HHAController_native, HHA_native) in the native SSP through
+    this project's SSP master, us per 1 ms step (the stepping loop: set-up excluded)."""
+    closed_loop_over_floor: dict[str, float] = field(default_factory=dict)
+    """Those loops / the native floor (set 3, doStep, get 9), measured in pairs: median of
+    per-repeat ratios, 1."""
 
     def to_json(self) -> dict:
         """The ``native`` block of the JSON (medians, us)."""
         return {
             "fmu": self.fmu,
+            "controller_us_per_step": None if self.controller_us_per_step is None
+            else self.controller_us_per_step.median,
+            "closed_loop_us_per_step": {k: v.median for k, v in
+                                        self.closed_loop_us_per_step.items()},
+            "closed_loop_over_floor": self.closed_loop_over_floor,
             "floor_us_per_step": self.floor_us_per_step.median,
             "fmu_us_per_step": self.fmu_us_per_step.median,
             "floor_dostep_us": self.floor_dostep_us.median,
@@ -262,6 +282,8 @@ class BenchReport:
             values["native_dostep_us"] = n.dostep_us.median
             for name, t in n.loop_us_per_step.items():
                 values[f"native_loop_us.{name}"] = t.median
+            for name, ratio in n.closed_loop_over_floor.items():
+                values[f"closed_loop_over_floor.{name}"] = ratio
         if self.sweep is not None:
             values["sweep_cases_per_s"] = self.sweep.cases_per_s
         return values
@@ -490,11 +512,65 @@ def bench_native(cfg: BenchSettings, work: Path, say: Callable[[str], None]) -> 
         return None
     say("8/9 native FMUs: floor, HHA_native, one doStep, full loops")
     loop, rtf = bench_loop(native, cfg)
+    say("8/9 native controller FMU, the closed loop of the two native FMUs (paired)")
+    controller, ssp = _native_loop_fmus(work, native)
+    closed, ratios = bench_closed_loop(floor, ssp, cfg)
     return NativeBench(
         fmu=describe_fmu(native, with_path=False), floor_us_per_step=bench_hha_fmu(floor, cfg),
         fmu_us_per_step=bench_hha_fmu(native, cfg), floor_dostep_us=bench_dostep(floor, cfg),
         dostep_us=bench_dostep(native, cfg), loop_us_per_step=loop, real_time_factor=rtf,
+        controller_us_per_step=bench_controller_fmu(controller, cfg),
+        closed_loop_us_per_step=closed, closed_loop_over_floor=ratios,
     )  # fmt: skip
+
+
+def _native_loop_fmus(work: Path, plant: Path) -> tuple[Path, Path]:
+    """HHAController_native and the SSP of it with the native plant ``plant``, built here."""
+    from fmu.native_twins import CONTROLLER, build_twin_fmu
+    from fmu.ssp import build_ssp
+
+    controller = build_twin_fmu(CONTROLLER, work / "HHAController_native.fmu")
+    return controller, build_ssp(work / "native_loop.ssp", "hha", fmus=(controller, plant))
+
+
+def bench_controller_fmu(path: Path, cfg: BenchSettings) -> Timing:
+    """One step of the controller FMU at ``path`` through fmpy: set q, dq, doStep, get
+    tau, at the paper's q(0) at rest (FSMC-ESO, its start values), us per step."""
+    q_dq = [*PAPER_INITIAL_POSITION, 0.0, 0.0, 0.0]
+    names = [f"{p}{j}" for p in ("q", "dq") for j in (1, 2, 3)]
+
+    def batch() -> float:
+        with _Slave(path) as slave:
+            return _fmu_steps(slave, names, q_dq, ["tau1", "tau2", "tau3"], cfg.steps, 1e-3)
+
+    return _repeat(batch, cfg.repeats)
+
+
+def bench_closed_loop(floor: Path, ssp: Path, cfg: BenchSettings
+                      ) -> tuple[dict[str, Timing], dict[str, float]]:  # fmt: skip
+    """Per controller and repeat: a batch of the native floor (set 3, doStep, get 9), then
+    the paper scenario to ``loop_t_end`` on the two native FMUs of ``ssp`` through the SSP
+    master, timed from its first step to its last (instantiation and initialization
+    excluded), us per step; and the median of the per-repeat ratios loop / floor."""
+    from hha_ctrl.experiments.ssp_master import SspRun, run_ssp
+
+    steps = min(cfg.steps, MAX_HOLD_STEPS)
+    timings, ratios = {}, {}
+    for name in CONTROLLER_NAMES:
+        loop_us, pair = [], []
+        for _ in range(cfg.repeats):
+            with _Slave(floor) as slave:
+                base = _fmu_steps(slave, INPUTS, [0.0, 0.0, 0.0], OUTPUTS, steps, 1e-3)
+            marks: list[float] = []
+            mark = marks.append
+            result = run_ssp(ssp, SspRun(controller=name, t_end=cfg.loop_t_end),
+                             hook=lambda n, t, mark=mark: mark(time.perf_counter()))  # fmt: skip
+            if not result.completed:
+                raise RuntimeError(f"benchmark run of {name} did not complete: {result.message}")
+            loop_us.append((marks[-1] - marks[0]) / (len(marks) - 1) * 1e6)
+            pair.append(loop_us[-1] / base)
+        timings[name], ratios[name] = _timing(loop_us), statistics.median(pair)
+    return timings, ratios
 
 
 def bench_inprocess(cfg: BenchSettings) -> Timing:
@@ -819,6 +895,13 @@ def _native_lines(n: NativeBench | None) -> list[str]:
     for name, t in n.loop_us_per_step.items():
         lines.append(f"{'8 full loop via HHA_native, ' + name + ', per step':<48} {t.text():>30}")
         lines.append(f"{'    real-time factor':<48} {f'{n.real_time_factor[name]:.1f}x RT':>30}")
+    if n.controller_us_per_step is not None:
+        lines.append(f"{'8 HHAController_native, one step (fmpy)':<48} "
+                     f"{n.controller_us_per_step.text():>30}")  # fmt: skip
+    for name, t in n.closed_loop_us_per_step.items():
+        lines.append(f"{'8 native SSP loop, ' + name + ', per step':<48} {t.text():>30}")
+        lines.append(f"{'    x native floor (paired)':<48} "
+                     f"{n.closed_loop_over_floor[name]:>29.2f}x")  # fmt: skip
     return lines
 
 
