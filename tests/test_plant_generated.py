@@ -38,7 +38,8 @@ def test_c_sources_compile_warning_free(tmp_path: Path) -> None:
     for source in sources:
         subprocess.run(
             [gcc, "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-c",
-             f"-I{ROOT / 'hha_plant/c'}", f"-I{ROOT / 'fmu/c'}", f"-I{fmi_headers_dir()}",
+             f"-I{ROOT / 'hha_plant/c'}", f"-I{ROOT / 'fmu/c'}", f"-I{ROOT / 'hha_ctrl/c'}",
+             f"-I{fmi_headers_dir()}",
              "-o", str(tmp_path / (source.stem + ".o")), str(source)],
             check=True, capture_output=True, text=True,
         )  # fmt: skip
