@@ -552,7 +552,7 @@ def bench_closed_loop(floor: Path, ssp: Path, cfg: BenchSettings
     the paper scenario to ``loop_t_end`` on the two native FMUs of ``ssp`` through the SSP
     master, timed from its first step to its last (instantiation and initialization
     excluded), us per step; and the median of the per-repeat ratios loop / floor."""
-    from hha_ctrl.experiments.ssp_master import SspRun, run_ssp
+    from hha_experiments.ssp_master import SspRun, run_ssp
 
     steps = min(cfg.steps, MAX_HOLD_STEPS)
     timings, ratios = {}, {}

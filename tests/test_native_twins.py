@@ -245,8 +245,8 @@ def test_native_ssp_equals_the_python_controller(native_ssp: Path, native_fmu_pa
     controller FMU builds from the same parameters (the plant: HHA_native), bit for bit:
     the C law mirrors the Python operation for operation."""
     from fmu.controller_slave import KINDS, VARIABLES, build_controller
-    from hha_ctrl.experiments.cosim import CosimConfig, run_cosimulation
-    from hha_ctrl.experiments.ssp_master import SspRun, run_ssp
+    from hha_experiments.cosim import CosimConfig, run_cosimulation
+    from hha_experiments.ssp_master import SspRun, run_ssp
 
     values = {v.name: v.start for v in VARIABLES if v.kind == "fixed"}
     values.update(preset, kind=KINDS.index(name) + 1)
@@ -271,7 +271,7 @@ def test_c_host_runs_the_native_closed_loop_with_an_empty_environment(
     import shutil
     import zipfile
 
-    from hha_ctrl.experiments.cosim import CosimConfig, simulate
+    from hha_experiments.cosim import CosimConfig, simulate
 
     gcc = shutil.which("gcc")
     assert gcc is not None, "the C-host test needs gcc on PATH"
@@ -335,7 +335,7 @@ def test_hha_simulate_ssp_on_the_native_ssp_equals_simulate_fmu_native(
     """``hha simulate --ssp`` (both native FMUs) against ``hha simulate --fmu native``
     (the Python controller in process): the written q agree to 1e-12 m (bit for bit)."""
     from hha_cli import main
-    from hha_ctrl.experiments.results import read_csv
+    from hha_experiments.results import read_csv
 
     a, b = tmp_path / "ssp.csv", tmp_path / "fmu.csv"
     assert main(["simulate", "--ssp", str(native_ssp), "--out", str(a)]) == 0
