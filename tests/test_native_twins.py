@@ -344,3 +344,16 @@ def test_hha_simulate_ssp_on_the_native_ssp_equals_simulate_fmu_native(
     assert len(ssp) == len(fmu) == 4001
     for column in ("q1", "q2", "q3", "tau1", "tau2", "tau3"):
         assert np.max(np.abs(ssp[column] - fmu[column])) <= 1e-12, column
+
+
+@pytest.mark.parametrize("fixture", ["native_controller_fmu_path", "native_demo_plant_fmu_path"])
+def test_fmpy_command_line_runs_the_native_twins(request, fixture: str, tmp_path: Path) -> None:
+    """``fmpy simulate`` with its defaults (zero inputs, output interval 8 ms: 8 controller
+    samples per step) runs each to its default stop time of 4 s, quietly."""
+    out = tmp_path / "result.csv"
+    run = _fmpy("simulate", str(request.getfixturevalue(fixture)), "--output-file", str(out))
+    printed = run.stdout + run.stderr
+    assert run.returncode == 0 and len(printed) < 10_000, printed[-2000:]
+    with out.open() as f:
+        times = [float(row[0]) for row in csv.reader(f) if row and not row[0].startswith("t")]
+    assert times[-1] == pytest.approx(4.0, abs=1e-9)
