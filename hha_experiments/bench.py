@@ -540,7 +540,7 @@ def bench_controller_fmu(path: Path, cfg: BenchSettings) -> Timing:
     names = [f"{p}{j}" for p in ("q", "dq") for j in (1, 2, 3)]
 
     def batch() -> float:
-        with _Slave(path) as slave:
+        with _session(path) as slave:
             return _fmu_steps(slave, names, q_dq, ["tau1", "tau2", "tau3"], cfg.steps, 1e-3)
 
     return _repeat(batch, cfg.repeats)
@@ -559,7 +559,7 @@ def bench_closed_loop(floor: Path, ssp: Path, cfg: BenchSettings
     for name in CONTROLLER_NAMES:
         loop_us, pair = [], []
         for _ in range(cfg.repeats):
-            with _Slave(floor) as slave:
+            with _session(floor) as slave:
                 base = _fmu_steps(slave, INPUTS, [0.0, 0.0, 0.0], OUTPUTS, steps, 1e-3)
             marks: list[float] = []
             mark = marks.append
