@@ -180,7 +180,8 @@ _HELD = (*_OUTPUTS, "held_steps")
 def samples_in_step(h: float, period: float) -> int | None:
     """How many samples of ``period`` (s) the communication step ``h`` (s) holds, or None
     when it is not a whole multiple of it (to 1e-9 relative)."""
-    n = round(h / period) if math.isfinite(h / period) else 0
+    r = h / period
+    n = round(r) if math.isfinite(r) and r < 2**31 else 0
     return n if n >= 1 and abs(h - n * period) <= 1e-9 * n * period else None
 
 

@@ -605,7 +605,8 @@ def test_refused_inputs_and_step_sizes_give_the_fmu_messages() -> None:
     code, _, why = law.step(0.0, q, dq, None)
     assert code == native_law.ERROR and "no qd, dqd, ddqd were given" in why
     slave.write(_Q + _DQ + _REF, (*q, *dq, *ref))
-    assert law.check_step_size(2e-3) == slave._compute(0.0, 2e-3)
+    assert law.check_step_size(1.5e-3) == slave._compute(0.0, 1.5e-3) is not None
+    assert law.check_step_size(2e-3) is None  # a whole multiple: 2 samples
     assert law.check_step_size(H * (1 + 1e-12)) is None
 
 

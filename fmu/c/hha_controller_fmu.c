@@ -78,15 +78,8 @@ static void start(fmi2s_instance *inst) { (void)inst; } /* the outputs start at 
 /* controller_slave._initialize: the law with a fresh state. */
 static int initialize(fmi2s_instance *inst, char *why) { return build(inst, why, 1); }
 
-/* controller_slave.samples_in_step: the samples in a step of h s, or 0 if h is not a
- * whole multiple of the sample period (to 1e-9 relative). round() is Python's: half to
- * even, as nearbyint in the default rounding mode. */
-static long samples_in_step(double h, double period) {
-    const double r = h / period;
-    if (!isfinite(r) || !(r < 2147483648.0)) return 0;
-    const long n = (long)nearbyint(r);
-    return n >= 1 && fabs(h - n * period) <= 1e-9 * n * period ? n : 0;
-}
+/* The samples in a step of h s, once hha_controller_check_step_size accepted it. */
+static long samples_in_step(double h, double period) { return (long)nearbyint(h / period); }
 
 /* tuple repr of three floats: "(x, y, z)". */
 static void tuple_text(const double *x, char *out) {
@@ -119,16 +112,13 @@ static int sample(fmi2s_instance *inst, double t, char *problem) {
 /* controller_slave._compute, after table_slave._step's time check. */
 static int step(fmi2s_instance *inst, double t, double h, char *problem) {
     double *v = inst->v, before[N_OUT + 1];
-    char a[32], b[32];
+    char a[32];
     fmi2s_check_time(inst, t);
     if (!cache(inst)->built && build(inst, problem, 0)) return FMI2S_STEP_DISCARD;
     const double period = v[CTRL_VR_SAMPLE_PERIOD];
+    if (hha_controller_check_step_size(&cache(inst)->law, h, problem, FMI2S_MESSAGE_SIZE))
+        return FMI2S_STEP_FINAL; /* canHandleVariableCommunicationStepSize = false */
     const long samples = samples_in_step(h, period);
-    if (!samples)
-        return fmi2s_repr(h, a), fmi2s_repr(period, b),
-               snprintf(problem, FMI2S_MESSAGE_SIZE, "communicationStepSize = %s s is not a "
-                        "whole multiple of sample_period = %s s", a, b),
-               FMI2S_STEP_FINAL; /* canHandleVariableCommunicationStepSize = false */
     const int last = v[CTRL_VR_USE_TRAJECTORY_INPUTS] != 0.0 ? CTRL_VR_DDQD3 : CTRL_VR_DQ3;
     for (int vr = CTRL_VR_Q1; vr <= last; vr++)
         if (!isfinite(v[vr]))

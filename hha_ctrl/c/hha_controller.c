@@ -548,13 +548,16 @@ void hha_controller_set_observer_matrices(hha_controller *c, const double *m) {
     memcpy(c->observer, m, sizeof c->observer);
 }
 
-/* HHAController._compute's check of the communication step size. */
+/* HHAController._compute's check of the communication step size: a whole multiple n >= 1
+ * of sample_period, to 1e-9 relative (controller_slave.samples_in_step; nearbyint rounds
+ * half to even in the default rounding mode, as Python's round). */
 int hha_controller_check_step_size(const hha_controller *c, double h, char *why,
                                    size_t why_size) {
-    double period = c->params.sample_period;
-    if (fabs(h - period) > 1e-9 * period) {
-        say(why, why_size, "communicationStepSize = %s s differs from sample_period = %s s",
-            repr(h).s, repr(period).s);
+    const double period = c->params.sample_period, r = h / period;
+    const double n = isfinite(r) && r < 2147483648.0 ? nearbyint(r) : 0.0;
+    if (!(n >= 1.0 && fabs(h - n * period) <= 1e-9 * n * period)) {
+        say(why, why_size, "communicationStepSize = %s s is not a whole multiple of "
+            "sample_period = %s s", repr(h).s, repr(period).s);
         return HHA_CTRL_ERROR;
     }
     return HHA_CTRL_OK;

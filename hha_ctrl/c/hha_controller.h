@@ -115,8 +115,8 @@ int hha_controller_init(hha_controller *c, const hha_controller_params *p, char 
  * doubles, per joint Ad 3x3 then Bd 3x2, row by row (eso._flat_matrices). */
 void hha_controller_set_observer_matrices(hha_controller *c, const double *m);
 
-/* The controller FMU's check of a communication step h (s) against sample_period:
- * HHA_CTRL_OK or HHA_CTRL_ERROR with the FMU's message. */
+/* The controller FMU's check of a communication step h (s) against sample_period (a whole
+ * multiple of it): HHA_CTRL_OK or HHA_CTRL_ERROR with the FMU's message. */
 int hha_controller_check_step_size(const hha_controller *c, double h, char *why,
                                    size_t why_size);
 
