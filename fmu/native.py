@@ -354,15 +354,29 @@ class NativeFmu:
     """Its model identifier (and file stem)."""
     role: str
     """``plant`` (inputs tau1..3 in N, outputs q1..3 in m, dq1..3 in m/s), ``floor`` (the
-    same interface on an empty plant) or ``controller`` (inputs q, dq; outputs tau)."""
+    same interface on an empty plant), ``controller`` (inputs q, dq; outputs tau) or
+    ``demo-plant`` (the plant's interface on three mass-damper joints)."""
     build: Callable[..., Path]
     """``build(dest, platforms=None)`` writes it at ``dest`` and returns the path."""
 
 
 #: Every native FMU, each built through :func:`package_native_fmu`.
+def _twin_builder(name: str) -> Callable[..., Path]:
+    """``build(dest, platforms=None)`` of the native twin ``name`` (``fmu.native_twins``)."""
+
+    def build(dest: Path, platforms: Sequence[str] | None = None) -> Path:
+        from fmu.native_twins import TWINS, build_twin_fmu
+
+        return build_twin_fmu(TWINS[name], dest, platforms)
+
+    return build
+
+
 NATIVE_FMUS: tuple[NativeFmu, ...] = (
     NativeFmu(NATIVE_MODEL_IDENTIFIER, "plant", build_native_fmu),
     NativeFmu(FLOOR_MODEL_IDENTIFIER, "floor", partial(build_native_fmu, floor=True)),
+    NativeFmu("HHAController_native", "controller", _twin_builder("controller")),
+    NativeFmu("MassDamper3_native", "demo-plant", _twin_builder("demo-plant")),
 )
 
 
