@@ -11,6 +11,15 @@ from hha_cli import main
 CONTROLLERS = {"smc", "smc-eso", "fsmc-eso"}
 
 
+def _check_native_loops(native: dict, printed: str) -> None:
+    """Issue #20: the native controller FMU and the closed loop of the two native FMUs."""
+    assert math.isfinite(native["controller_us_per_step"]) and native["controller_us_per_step"] > 0
+    for key in ("closed_loop_us_per_step", "closed_loop_over_floor"):
+        assert set(native[key]) == CONTROLLERS, key
+        assert all(math.isfinite(v) and v > 0 for v in native[key].values()), key
+    assert "native SSP loop, fsmc-eso" in printed
+
+
 def test_bench_quick_writes_every_documented_figure(tmp_path: Path, capsys) -> None:
     out = tmp_path / "bench.json"
     assert main(["bench", "--quick", "--json", str(out)]) == 0
@@ -45,12 +54,7 @@ def test_bench_quick_writes_every_documented_figure(tmp_path: Path, capsys) -> N
         assert math.isfinite(native[key]) and native[key] > 0, key
     for key in ("loop_us_per_step", "real_time_factor"):
         assert set(native[key]) == CONTROLLERS, key
-    # issue #20: the native controller FMU and the closed loop of the two native FMUs
-    assert math.isfinite(native["controller_us_per_step"]) and native["controller_us_per_step"] > 0
-    for key in ("closed_loop_us_per_step", "closed_loop_over_floor"):
-        assert set(native[key]) == CONTROLLERS, key
-        assert all(math.isfinite(v) and v > 0 for v in native[key].values()), key
-    assert "native SSP loop, fsmc-eso" in printed
+    _check_native_loops(native, printed)
     per_loop = {f"{k}.{c}" for k in ("loop_over_floor", "real_time_factor", "native_loop_us",
                                      "closed_loop_over_floor") for c in CONTROLLERS}  # fmt: skip
     assert set(data["targets"]) == {"pythonfmu_over_floor", "native_over_floor",
