@@ -512,7 +512,7 @@ def bench_native(cfg: BenchSettings, work: Path, say: Callable[[str], None]) -> 
         return None
     say("8/9 native FMUs: floor, HHA_native, one doStep, full loops")
     loop, rtf = bench_loop(native, cfg)
-    say("8/9 native controller FMU, the closed loop of the two native FMUs (paired)")
+    say("item 8: the native controller FMU, the closed loop of the two native FMUs (paired)")
     controller, ssp = _native_loop_fmus(work, native)
     closed, ratios = bench_closed_loop(floor, ssp, cfg)
     return NativeBench(
