@@ -236,8 +236,14 @@ int main(int argc, char **argv) {
     }
     failed |= ctrl.terminate(ctrl.instance) != fmi2OK;
     failed |= plant.terminate(plant.instance) != fmi2OK;
+    /* teardown milestones, so that a crash there (pythonfmu 0.7's, see fmu/README.md)
+     * is told apart from a wrong run */
+    printf("TERMINATED\n");
+    fflush(stdout);
     ctrl.freeInstance(ctrl.instance);
     plant.freeInstance(plant.instance);
+    printf("FREED\n");
+    fflush(stdout);
     library_close(ctrl.library);
     library_close(plant.library);
     free(ctrl.xml);
