@@ -58,6 +58,8 @@ ROOM_FMUS = (
     RoomFmu("HHAController", "controller_fmu_path", pythonfmu=True, plant=False),
     RoomFmu("MassDamper3", "demo_plant_fmu_path", pythonfmu=True, plant=True),
     RoomFmu("HHA_native", "native_fmu_path", pythonfmu=False, plant=True, leaves_stroke_at=0.173),
+    RoomFmu("HHAController_native", "native_controller_fmu_path", pythonfmu=False, plant=False),
+    RoomFmu("MassDamper3_native", "native_demo_plant_fmu_path", pythonfmu=False, plant=True),
 )
 
 

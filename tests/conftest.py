@@ -251,7 +251,7 @@ def clean_room(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPath
     made once and kept in pytest's cache directory between sessions."""
     from cleanroom import make_room
 
-    cache = request.config.cache
+    cache = getattr(request.config, "cache", None)  # None under -p no:cacheprovider
     folder = cache.mkdir("cleanroom") if cache is not None else tmp_path_factory.mktemp("room")
     room = make_room(Path(folder), tmp_path_factory.mktemp("room_work"))
     _ROOM_TIMES.append(room.setup_seconds)

@@ -19,9 +19,6 @@ HOSTS = Path(__file__).resolve().parent / "fmu_hosts"
 #: What a run that stops by itself may take and print at most (issue: fmpy printed 54 MB
 #: of the same discard line in 20 s when the FMU did not say the run cannot go on).
 STOP_SECONDS, STOP_BYTES = 10.0, 10_000
-_PENDING_NATIVE = pytest.mark.xfail(
-    strict=True, reason="HHA_native answers fmi2Terminated = false after a final discard "
-    "until the native FMI layer's status queries land (fmu/README.md)")  # fmt: skip
 
 SIMULATE = r"""
 import json, sys
@@ -164,8 +161,7 @@ def _params(predicate) -> list:
     for fmu in ROOM_FMUS:
         if not predicate(fmu):
             continue
-        pending = not fmu.pythonfmu and fmu.leaves_stroke_at is not None
-        out.append(pytest.param(fmu, id=fmu.name, marks=[_PENDING_NATIVE] if pending else []))
+        out.append(pytest.param(fmu, id=fmu.name))
     return out
 
 
@@ -324,16 +320,22 @@ def test_controller_fmu_without_numpy_says_so_in_one_line(
     assert "HHAController.fmu needs numpy in the host's Python" in result["log"][0]
 
 
+@pytest.mark.parametrize("kind", ["native", "python"])
 @pytest.mark.parametrize("plant", ["hha", "demo"])
 def test_the_ssps_through_fmpy_simulate_ssp(
-    plant: str, clean_room: CleanRoom, request: pytest.FixtureRequest, tmp_path: Path
+    plant: str, kind: str, clean_room: CleanRoom, request: pytest.FixtureRequest, tmp_path: Path
 ) -> None:
-    """``hha build-ssp``'s two closed loops (the HHA plant, the demo plant), each with
-    two pythonfmu FMUs, through fmpy's simulate_ssp for 1 s."""
+    """``hha build-ssp``'s two closed loops (the HHA plant, the demo plant), of the two
+    native FMUs (the default) and of the two pythonfmu FMUs (``--python``), through fmpy's
+    simulate_ssp for 1 s."""
     from fmu.ssp import build_ssp
 
-    fixture = "hha_fmu_path" if plant == "hha" else "demo_plant_fmu_path"
-    fmus = (request.getfixturevalue("controller_fmu_path"), request.getfixturevalue(fixture))
+    prefix = "native_" if kind == "native" else ""
+    fixture = f"{prefix}fmu_path" if plant == "hha" else f"{prefix}demo_plant_fmu_path"
+    if fixture == "fmu_path":
+        fixture = "hha_fmu_path"
+    fmus = (request.getfixturevalue(f"{prefix}controller_fmu_path"),
+            request.getfixturevalue(fixture))  # fmt: skip
     ssp = build_ssp(tmp_path / f"{plant}_loop.ssp", plant=plant, fmus=fmus)
     run = clean_room.python_snippet(SSP, str(ssp), timeout=120)
     _clean(run)
