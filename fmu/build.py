@@ -143,8 +143,10 @@ def build_python_fmu(
         for name, sources in sorted(packages.items()):
             folder = stage / name
             folder.mkdir()
-            for source in sources:
-                shutil.copy2(source, folder / source.name)
+            for source in sources:  # subpackages keep their folders
+                target = folder / source.relative_to(_PACKAGE_DIR.parent / name)
+                target.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(source, target)
             project_files.append(folder)
         project_files += list(resource_folders)
         documentation = Path(tmp) / "documentation"
@@ -311,10 +313,10 @@ _DEMO_PLANT_SCRIPT = _PACKAGE_DIR / "demo_plant_slave.py"
 
 
 def runtime_modules(script: Path) -> dict[str, list[Path]]:
-    """The project modules (of ``fmu``, ``hha_ctrl``, ``hha_plant``, ``hha_vocabulary``)
-    that ``script``'s imports reach, transitively and with each package's
-    ``__init__.py``: package name -> sorted files. What an FMU built from ``script``
-    must carry."""
+    """The project modules (of ``fmu``, ``hha_ctrl``, ``hha_plant``, ``hha_vocabulary``,
+    subpackages included) that ``script``'s imports reach, transitively and with each
+    package's ``__init__.py``: top-level package name -> sorted files. What an FMU built
+    from ``script`` must carry."""
     root = _PACKAGE_DIR.parent
     reached: set[Path] = set()
     todo = [Path(script)]
@@ -323,33 +325,44 @@ def runtime_modules(script: Path) -> dict[str, list[Path]]:
         if path in reached:
             continue
         reached.add(path)
-        package = path.parent.name if path.parent.parent == root else None
+        package = _package_of(path, root)
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            for pkg, module in _project_imports(node, package):
-                todo.append(root / pkg / "__init__.py")
-                if module and (root / pkg / f"{module}.py").is_file():
-                    todo.append(root / pkg / f"{module}.py")
+            for parts in _project_imports(node, package):
+                todo += _module_files(root, parts)
     out: dict[str, list[Path]] = {}
     for path in reached - {Path(script)}:
-        out.setdefault(path.parent.name, []).append(path)
+        out.setdefault(path.relative_to(root).parts[0], []).append(path)
     return {name: sorted(files) for name, files in sorted(out.items())}
 
 
-def _project_imports(node: ast.AST, package: str | None) -> list[tuple[str, str | None]]:
-    """(package, submodule or None) pairs of project packages an import may load."""
+def _package_of(path: Path, root: Path) -> list[str] | None:
+    """The dotted package (as parts) that the file ``path`` lies in, if a project one."""
+    parts = list(path.parent.relative_to(root).parts) if path.is_relative_to(root) else []
+    return parts if parts and parts[0] in _PROJECT_PACKAGES else None
+
+
+def _module_files(root: Path, parts: list[str]) -> list[Path]:
+    """The files importing the module ``parts`` loads: each package's ``__init__.py`` on the
+    way, and the module's own file (``a/b.py`` or ``a/b/__init__.py``) where there is one."""
+    files = [root.joinpath(*parts[:n], "__init__.py") for n in range(1, len(parts) + 1)]
+    files.append(root.joinpath(*parts[:-1], f"{parts[-1]}.py"))
+    return [f for f in files if f.is_file()]
+
+
+def _project_imports(node: ast.AST, package: list[str] | None) -> list[list[str]]:
+    """The modules (as dotted parts) of project packages an import may load; for ``from M
+    import a`` both M and M.a (a may be a submodule)."""
     if isinstance(node, ast.Import):
         parts = [a.name.split(".") for a in node.names]
-        return [(p[0], p[1] if len(p) > 1 else None) for p in parts if p[0] in _PROJECT_PACKAGES]
+        return [p for p in parts if p[0] in _PROJECT_PACKAGES]
     if not isinstance(node, ast.ImportFrom):
         return []
     parts = (node.module or "").split(".") if node.module else []
-    if node.level == 1 and package is not None:
-        parts = [package, *parts]
+    if node.level and package is not None:
+        parts = [*package[: len(package) - node.level + 1], *parts]
     if not parts or parts[0] not in _PROJECT_PACKAGES:
         return []
-    if len(parts) > 1:
-        return [(parts[0], parts[1])]
-    return [(parts[0], a.name) for a in node.names]
+    return [parts, *([*parts, a.name] for a in node.names)]
 
 
 def default_controller_fmu_path() -> Path:

@@ -7,9 +7,12 @@ readable Python they mirror:
 * the nominal model ``tau = M0(q) a + C0(q, q') q' + G0(q)`` of the arm:
   ``hha_plant.compiled.fastest_inverse_dynamics_of`` (the plant package's library,
   ``hha_plant/_build/hha_step.so``);
-* the fuzzy scheduler's exact hot path (``hha_ctrl/fuzzy.py``'s ``_FastExact`` with a
-  partition or translate centroid): ``hha_ctrl/c/hha_fuzzy.c``, built into
+* the fuzzy scheduler's exact hot path (``hha_ctrl.fuzzy.hot_path``'s ``HotPathTable``
+  with a partition or translate centroid): ``hha_ctrl/c/hha_fuzzy.c``, built into
   :data:`FUZZY_LIBRARY` (``hha_ctrl/_build/hha_fuzzy.so``), one call for three joints.
+  This module holds the library and the ctypes mirror of its struct (:class:`FuzzySpec`);
+  ``hha_ctrl.fuzzy.hot_path.fuzzy_spec`` fills it from the hot path's public table, so
+  this module imports nothing of ``hha_ctrl.fuzzy``.
 
 Both libraries are built by ``hha build-core`` (``scripts/setup.sh`` runs it); the
 folders are not in git. The environment variable :data:`CORE_ENVIRONMENT_VARIABLE`
@@ -26,16 +29,11 @@ from __future__ import annotations
 
 import ctypes
 import os
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-from hha_ctrl.fuzzy import _PartitionCentroid, _TranslateCentroid
-from hha_plant.compiled import CORE_CHOICES, build_inputs, compiled_library, load_library
+from hha_plant.compiled import CORE_CHOICES, build_inputs, load_library
 from hha_plant.native_core import library_name
-
-if TYPE_CHECKING:
-    from hha_ctrl.fuzzy import FuzzyScheduler
 
 #: Picks the controllers' core: ``auto`` (default), ``c`` or ``python``.
 CORE_ENVIRONMENT_VARIABLE = "HHA_CTRL_CORE"
@@ -50,8 +48,6 @@ FUZZY_SOURCES = (SOURCE_DIR / "hha_fuzzy.c",)
 MAX_SETS = 16
 #: ``HHA_FUZZY_PARTITION``, ``HHA_FUZZY_TRANSLATE`` of hha_fuzzy.h.
 PARTITION, TRANSLATE = 1, 2
-
-Lambdas = Callable[[Sequence[float], Sequence[float]], tuple[float, ...]]
 
 
 def requested_core() -> str:
@@ -84,8 +80,8 @@ def describe_cores(cores: Mapping[str, str]) -> str:
     return f"{overall} ({parts}{setting})"
 
 
-class _Grid(ctypes.Structure):
-    """``hha_fuzzy_grid``: ``_uniform_partition``'s (min, max, 1/step, n - 2)."""
+class FuzzyGrid(ctypes.Structure):
+    """``hha_fuzzy_grid``: an ``hha_ctrl.fuzzy.InputGrid`` (min, max, 1/step, n - 2)."""
 
     _fields_ = [("lo", ctypes.c_double), ("hi", ctypes.c_double),
                 ("inv_step", ctypes.c_double), ("last", ctypes.c_int)]  # fmt: skip
@@ -98,7 +94,7 @@ class FuzzySpec(ctypes.Structure):
     """``hha_fuzzy`` of hha_fuzzy.h (its layout is checked against ``hha_fuzzy_size``)."""
 
     _fields_ = [
-        ("e", _Grid), ("r", _Grid), ("n_terms", ctypes.c_int), ("kind", ctypes.c_int),
+        ("e", FuzzyGrid), ("r", FuzzyGrid), ("n_terms", ctypes.c_int), ("kind", ctypes.c_int),
         ("rules", (ctypes.c_int * MAX_SETS) * MAX_SETS),
         ("width", _Sets), ("p_coef", _Sets), ("q_coef", _Sets),
         ("gap", _Sets), ("gap_moment", _Sets), ("peaks", _Sets),
@@ -117,60 +113,3 @@ def fuzzy_library() -> ctypes.CDLL | str:
         return f"{FUZZY_LIBRARY} does not match hha_ctrl/native.py's FuzzySpec"
     library.hha_fuzzy_lambda3.restype = ctypes.c_int
     return library
-
-
-def fuzzy_spec(
-    error: tuple[float, float, float, int], rate: tuple[float, float, float, int],
-    rules: Sequence[Sequence[int]], centroid: object,
-) -> FuzzySpec | None:  # fmt: skip
-    """The C struct of a hot path (``_FastExact``'s input grids, the rule indices, a
-    ``_PartitionCentroid`` or ``_TranslateCentroid``), or None if it does not fit."""
-    n_terms = len(getattr(centroid, "width", getattr(centroid, "peaks", ())))
-    if max(n_terms, len(rules), len(rules[0])) > MAX_SETS:
-        return None
-    spec = FuzzySpec(_Grid(*error), _Grid(*rate), n_terms)
-    for j, row in enumerate(rules):
-        spec.rules[j][: len(row)] = row
-    if isinstance(centroid, _PartitionCentroid):
-        spec.kind = PARTITION
-        for name in ("width", "p_coef", "q_coef", "gap", "gap_moment"):
-            values = getattr(centroid, name)
-            getattr(spec, name)[: len(values)] = values
-    elif isinstance(centroid, _TranslateCentroid):
-        spec.kind = TRANSLATE
-        spec.peaks[:n_terms] = centroid.peaks
-        spec.wl, spec.wr, spec.inv_sum, spec.x_share = centroid._crossing
-        spec.lo, spec.hi, _, _, spec.inv_wl, spec.inv_wr = centroid._geometry
-    else:
-        return None
-    return spec
-
-
-def fuzzy_hot_path(scheduler: FuzzyScheduler) -> Lambdas | None:
-    """``scheduler.evaluate`` for three joints in C, or None (then Python runs): the
-    scheduler has no exact hot path, the core is ``python``, or the library is unusable
-    (``auto``: one warning; ``c``: ``CoreUnavailableError``)."""
-    fast = scheduler._fast
-    if fast is None:
-        return None
-    library = compiled_library(
-        requested_core(), fuzzy_library, "the fuzzy scheduler's exact hot path"
-    )
-    if library is None:
-        return None
-    spec = fuzzy_spec(fast._e, fast._r, scheduler._rule_index, scheduler._closed_form)
-    if spec is None:
-        return None
-    inputs, out = (ctypes.c_double * 6)(), (ctypes.c_double * 3)()
-    call = library.hha_fuzzy_lambda3
-    args = (ctypes.byref(spec), ctypes.byref(inputs), ctypes.byref(out))
-    python = fast.joint
-
-    def evaluate(e: Sequence[float], de: Sequence[float]) -> tuple[float, ...]:
-        inputs[0:3] = e
-        inputs[3:6] = de
-        if call(*args):  # a NaN input or no area: Python raises its own error
-            return tuple(map(python, e, de))
-        return (out[0], out[1], out[2])
-
-    return evaluate

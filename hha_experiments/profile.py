@@ -26,7 +26,7 @@ _FUNCTIONS: dict[str, tuple[str, str]] = {
     "do_step": ("fmi2.py", "fmi2DoStep"),
     "get_set": ("fmi2.py", "fmi2GetReal|fmi2SetReal"),
     "nominal": ("dynamics.py|native_core.py", "thrust"),
-    "fuzzy": ("fuzzy.py", "evaluate"),
+    "fuzzy": ("scheduler.py", "evaluate"),
     "eso": ("eso.py", "update"),
     "trajectory": ("trajectory.py", "evaluate"),
     "controller": ("controllers.py", "step"),

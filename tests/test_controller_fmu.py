@@ -244,7 +244,7 @@ def test_controller_fmu_bundles_the_control_law_only(controller_fmu_path: Path) 
         allowed = set(sys.stdlib_module_names) | {"__future__", "numpy", "scipy", package}
         sources = [n for n in names if n.startswith("resources/") and n.endswith(".py")]
         prefix = f"resources/{package}/"
-        bundled = {n[len(prefix):] for n in sources if n.startswith(prefix) and n.count("/") == 3}
+        bundled = {n[len(prefix):] for n in sources if n.startswith(prefix)}
         for name in sources:
             for node in ast.walk(ast.parse(zf.read(name))):
                 if isinstance(node, ast.Import):
@@ -255,7 +255,10 @@ def test_controller_fmu_bundles_the_control_law_only(controller_fmu_path: Path) 
                     continue
                 assert tops <= allowed, (name, tops)
     assert {"fmu/table_slave.py", "hha_ctrl/controllers.py", "hha_ctrl/nominal.py",
-            "hha_ctrl/fuzzy.py", "hha_plant/dynamics.py"} <= bundled  # fmt: skip
+            "hha_plant/dynamics.py"} <= bundled  # fmt: skip
+    fuzzy = Path(__file__).resolve().parents[1] / "hha_ctrl" / "fuzzy"
+    subpackage = {f"hha_ctrl/fuzzy/{f.name}" for f in fuzzy.glob("*.py")}
+    assert len(subpackage) > 1 and subpackage <= bundled  # a subpackage keeps its folder
     assert not {"hha_ctrl/cosim.py", "hha_ctrl/ssp_master.py", "fmu/hha_slave.py",
                 "fmu/build.py", "hha_ctrl/commands.py"} & bundled  # fmt: skip
     assert module.startswith("controller_slave_") and f"resources/{module}.py" in names

@@ -160,7 +160,7 @@ def test_controller_defaults_and_its_own_scheduler() -> None:
     # output peaks moved up by 5: at e = e' = 0 only (ZO, ZO) -> M fires, lambda = the
     # centroid of M's triangle (19, 25, 35) = 79/3
     peaks = (7.0, 13.0, 19.0, 25.0, 35.0, 45.0, 55.0)
-    sched = FuzzySchedulerConfig(output=default_output(peaks, (0.0, 60.0, 601)))
+    sched = FuzzySchedulerConfig(output=default_output(peaks, (0.0, 60.0, 601), "neighbour"))
     c = make_controller("fsmc-eso", config=FsmcEsoConfig(switching=sched))
     qd, vd, _ = paper_trajectory().evaluate(0.0)
     assert c.step(0.0, qd, vd).switching_gain == pytest.approx((79 / 3,) * 3, abs=1e-9)

@@ -5,6 +5,8 @@ runs unchanged, and the Python fallback works and says so."""
 
 from __future__ import annotations
 
+import ast
+import dataclasses
 import math
 import os
 import shutil
@@ -19,7 +21,14 @@ from hypothesis import strategies as st
 from hha_ctrl import native, native_law
 from hha_ctrl.config import CONTROLLER_NAMES
 from hha_ctrl.controllers import make_controller
-from hha_ctrl.fuzzy import READINGS, SHAPES, FuzzyScheduler, FuzzySchedulerConfig
+from hha_ctrl.fuzzy import (
+    READINGS,
+    SHAPES,
+    FuzzyScheduler,
+    FuzzySchedulerConfig,
+    PartitionCentroid,
+    fuzzy_spec,
+)
 from hha_ctrl.nominal import MassDamperLoad
 from hha_plant import ArmParams, ParameterError, check_in_stroke, compiled, inverse_dynamics_of
 
@@ -134,7 +143,7 @@ def schedulers() -> dict[tuple[str, str], FuzzyScheduler]:
 
 
 def _python_lambdas(scheduler: FuzzyScheduler, e, de) -> tuple[float, ...]:
-    return tuple(map(scheduler._fast.joint, e, de))  # the Python hot path itself
+    return tuple(map(scheduler.hot_path.joint, e, de))  # the Python hot path itself
 
 
 errors = st.tuples(*[st.floats(-0.045, 0.045)] * 3)
@@ -182,6 +191,41 @@ def test_the_c_struct_matches_the_library() -> None:
     library = native.fuzzy_library()
     assert not isinstance(library, str), library
     assert library.hha_fuzzy_size() == native.ctypes.sizeof(native.FuzzySpec)
+
+
+@pytest.mark.parametrize("preset", PRESETS, ids=["/".join(p) for p in PRESETS])
+def test_the_c_struct_holds_the_public_hot_path_table(preset, schedulers) -> None:
+    """The binding copies the frozen table as it is: grids, rules, the closed form's
+    coefficients (partition: per set and per pair; translate: peaks and widths)."""
+    table = schedulers[preset].hot_path
+    assert table is not None
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        table.n_terms = 3  # type: ignore[misc]
+    spec = fuzzy_spec(table)
+    assert spec is not None and spec.n_terms == table.n_terms == 7
+    for c_grid, grid in ((spec.e, table.error), (spec.r, table.rate)):
+        assert (c_grid.lo, c_grid.hi, c_grid.inv_step, c_grid.last) == dataclasses.astuple(grid)
+    assert [list(spec.rules[j][:7]) for j in range(7)] == [list(row) for row in table.rules]
+    centroid = table.centroid
+    if isinstance(centroid, PartitionCentroid):
+        assert (preset[1], spec.kind) == ("neighbour", native.PARTITION)
+        for name in ("width", "p_coef", "q_coef", "gap", "gap_moment"):
+            values = getattr(centroid, name)
+            assert tuple(getattr(spec, name)[: len(values)]) == values
+    else:
+        assert (preset[1], spec.kind) == ("equal", native.TRANSLATE)
+        assert tuple(spec.peaks[:7]) == centroid.peaks
+        for name in ("wl", "wr", "inv_sum", "x_share", "lo", "hi", "inv_wl", "inv_wr"):
+            assert getattr(spec, name) == getattr(centroid, name)
+
+
+def test_the_binding_imports_nothing_of_the_fuzzy_package() -> None:
+    """hha_ctrl.native is below hha_ctrl.fuzzy: the fuzzy package fills the struct, so the
+    two never import each other both ways."""
+    tree = ast.parse(Path(native.__file__).read_text(encoding="utf-8"))
+    imported = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    imported |= {n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+    assert not {m for m in imported if m.startswith("hha_ctrl")}, imported
 
 
 # --- closed loops, cores, fallback ---------------------------------------------------------

@@ -20,7 +20,6 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from hha_ctrl import fuzzy as fuzzy_module
 from hha_ctrl.fuzzy import (
     DEFAULT_READING,
     DEFAULT_SHAPE,
@@ -28,20 +27,20 @@ from hha_ctrl.fuzzy import (
     SHAPES,
     FuzzyScheduler,
     FuzzySchedulerConfig,
+    InputGrid,
     InputVariable,
     OutputVariable,
-    _cell,
-    _layer_cake_moments,
-    _PartitionCentroid,
-    _TranslateCentroid,
-    _uniform_partition,
+    PartitionCentroid,
+    TranslateCentroid,
     default_output,
+    layer_cake_moments,
     parse_preset,
     partition_triangles,
     reading_names,
     reading_output,
     trimf,
 )
+from hha_ctrl.fuzzy import scheduler as scheduler_module
 from hha_ctrl.fuzzy_reference import ERROR_SETS, RATE_SETS, table_1
 
 PRESETS = [(r, s) for r in reading_names() for s in SHAPES]
@@ -150,17 +149,17 @@ def test_symmetric_positive_and_saturates(mode, e, de):
 
 
 def test_reading_sets_as_derived():
-    assert reading_output("tens").sets == (
+    assert reading_output("tens", "neighbour").sets == (
         (0, 2, 8), (2, 8, 14), (8, 14, 20), (14, 20, 30), (20, 30, 40), (30, 40, 50), (40, 50, 60),
     )  # fmt: skip
     tens_peaks = (2, 8, 14, 20, 30, 40, 50)
     assert reading_output("tens", "equal").sets == tuple((p - 10, p, p + 10) for p in tens_peaks)
-    assert reading_output("literal").universe == (0.0, 6.0, 601)
+    assert reading_output("literal", "neighbour").universe == (0.0, 6.0, 601)
     assert reading_output("literal", "equal").sets[6] == (4.0, 5.0, 6.0)  # w = 1
-    m2 = reading_output("split-m2")
+    m2 = reading_output("split-m2", "neighbour")
     assert m2.sets[3] == (1.4, 2.0, 50.0) and m2.universe[:2] == (0.0, 80.0)
     assert reading_output("split-m2", "equal").sets[0] == pytest.approx((-47.8, 0.2, 48.2))
-    m50 = reading_output("split-m50")
+    m50 = reading_output("split-m50", "neighbour")
     assert m50.sets[2] == (0.8, 1.4, 50.0) and m50.sets[6] == (70.0, 80.0, 80.0)
     assert reading_output("split-m50", "equal").sets[3] == pytest.approx((1.4, 50.0, 98.6))
 
@@ -270,9 +269,9 @@ def test_closed_form_centroid_equals_the_layer_cake(preset, e, de):
     split-m50/neighbour's [0, 80]) keeps about 1e-12 m/s^2 of round-off."""
     cfg = FuzzySchedulerConfig.from_reading(*preset)
     sched = FuzzyScheduler(cfg)
-    assert sched._fast is not None, "no hot path for this preset"
+    assert sched.hot_path is not None, "no hot path for this preset"
     lo, hi, _ = cfg.output.universe
-    moment, area = _layer_cake_moments(sched.activations(e, de), cfg.output.sets, lo, hi)
+    moment, area = layer_cake_moments(sched.activations(e, de), cfg.output.sets, lo, hi)
     lam = sched.evaluate((e,), (de,))[0]
     assert lam == pytest.approx(moment / area, rel=1e-12, abs=1e-13 * hi)
 
@@ -288,8 +287,8 @@ def test_translate_moments_equal_the_layer_cake_for_any_cuts(reading, cuts):
     lo, hi, _ = output.universe
     if max(cuts) == 0.0:
         cuts[3] = 0.5
-    moment, area = _TranslateCentroid.build(output).moments(cuts)
-    ref_moment, ref_area = _layer_cake_moments(cuts, output.sets, lo, hi)
+    moment, area = TranslateCentroid.build(output).moments(cuts)
+    ref_moment, ref_area = layer_cake_moments(cuts, output.sets, lo, hi)
     assert area == pytest.approx(ref_area, rel=1e-12)
     assert moment / area == pytest.approx(ref_moment / ref_area, rel=1e-12)
 
@@ -314,8 +313,8 @@ def test_translate_moments_for_any_geometry(peaks, wl, wr, lo, span, rng):
     hi = lo + span
     sets = [(p - wl, p, p + wr) for p in peaks]
     cuts = [rng.choice((0.0, rng.uniform(1e-9, 1.0), 1.0)) for _ in peaks]
-    ref_moment, ref_area = _layer_cake_moments(cuts, sets, lo, hi)
-    moment, area = _TranslateCentroid(peaks, wl, wr, lo, hi).moments(cuts)
+    ref_moment, ref_area = layer_cake_moments(cuts, sets, lo, hi)
+    moment, area = TranslateCentroid(peaks, wl, wr, lo, hi).moments(cuts)
     scale = (wl + wr) * span  # the largest area possible
     assert area == pytest.approx(ref_area, rel=1e-12, abs=1e-13 * scale)
     if ref_area > 1e-9 * scale:
@@ -357,8 +356,8 @@ def test_partition_moments_equal_the_layer_cake_for_any_cuts(reading, cuts):
     lo, hi, _ = output.universe
     if max(cuts) == 0.0:
         cuts[3] = 0.5
-    moment, area = _PartitionCentroid.build(output).moments(cuts)
-    ref_moment, ref_area = _layer_cake_moments(cuts, output.sets, lo, hi)
+    moment, area = PartitionCentroid.build(output).moments(cuts)
+    ref_moment, ref_area = layer_cake_moments(cuts, output.sets, lo, hi)
     assert area == pytest.approx(ref_area, rel=1e-12, abs=1e-300)
     assert moment / area == pytest.approx(ref_moment / ref_area, rel=1e-12)
 
@@ -429,7 +428,7 @@ def test_ordered_sets_that_are_neither_partition_nor_translates(mode):
     cfg = FuzzySchedulerConfig(output=OutputVariable((0.0, 60.0, 601), sets),
                                defuzzification=mode)  # fmt: skip
     sched = FuzzyScheduler(cfg)
-    assert sched._fast is None and sched._closed_form is None
+    assert sched.hot_path is None and sched.closed_form is None
     moment, area = _polyline_centroid([(2, 0), (3.8, 0.3), (9.8, 0.3), (11.6, 0.6), (16.4, 0.6),
                                        (17.6, 0.4), (23.6, 0.4), (26, 0)])  # fmt: skip
     # area = 0.27 + 1.8 + 0.81 + 2.88 + 0.6 + 2.4 + 0.48 = 9.24
@@ -454,7 +453,7 @@ def test_partition_needs_every_neighbour_and_the_outer_feet_inside(changed, e, d
     universe) gives the polyline's centroid."""
     sets = tuple(changed.get(k, s) for k, s in enumerate(TENS))
     sched = FuzzyScheduler(FuzzySchedulerConfig(output=OutputVariable((0.0, 60.0, 601), sets)))
-    assert sched._closed_form is None
+    assert sched.closed_form is None
     moment, area = _polyline_centroid(vertices)
     assert sched.evaluate((e,), (de,))[0] == pytest.approx(moment / area, rel=1e-12)
 
@@ -468,7 +467,7 @@ def _two_or_three(*sets, universe=None):
 def test_translates_are_recognised_within_their_tolerance():
     """Translates of one triangle: the same (rising, falling) widths up to 1e-14 of the
     largest coordinate or universe span, peaks strictly rising, both widths > 0."""
-    build = _TranslateCentroid.build
+    build = TranslateCentroid.build
     assert build(_two_or_three((0, 1, 2), (1, 2, 3), (2, 3, 4))) is not None
     assert build(_two_or_three((0, 1, 2), (0, 1, 2), (1, 2, 3))) is None  # equal peaks
     assert build(_two_or_three((0.5, 1.5, 2.5), (0, 1, 2))) is None  # peaks fall
@@ -494,7 +493,7 @@ def test_schedulers_off_the_hot_path_run_in_python():
     for cfg in (FuzzySchedulerConfig(defuzzification="discretized"),
                 dataclasses.replace(FuzzySchedulerConfig(), error=NON_UNIFORM_ERROR)):  # fmt: skip
         sched = FuzzyScheduler(cfg)
-        assert sched.core == "python" and sched._fast is None
+        assert sched.core == "python" and sched.hot_path is None
 
 
 def test_three_joints_go_to_the_compiled_twin_when_there_is_one(monkeypatch):
@@ -508,9 +507,9 @@ def test_three_joints_go_to_the_compiled_twin_when_there_is_one(monkeypatch):
         calls.append((tuple(e), tuple(de)))
         return (1.0, 2.0, 3.0)
 
-    monkeypatch.setattr(fuzzy_module, "_compiled_hot_path", lambda scheduler: twin)
+    monkeypatch.setattr(scheduler_module, "compiled_lambdas", lambda table: twin)
     sched = FuzzyScheduler()
-    assert sched.core == "c" and sched._compiled is twin
+    assert sched.core == "c"
     assert sched.evaluate((0.01, 0.0, 0.0), (0.1, 0.2, 0.3)) == (1.0, 2.0, 3.0)
     assert calls == [((0.01, 0.0, 0.0), (0.1, 0.2, 0.3))]
     assert sched.evaluate((0.01,), (0.1,)) == one and len(calls) == 1
@@ -536,7 +535,7 @@ def test_from_reading_passes_the_defuzzification_on():
 )  # fmt: skip
 def test_layer_cake_by_hand(sets, cuts, universe, vertices):
     moment, area = _polyline_centroid(vertices)
-    assert _layer_cake_moments(cuts, sets, *universe) == pytest.approx((moment, area), rel=1e-12)
+    assert layer_cake_moments(cuts, sets, *universe) == pytest.approx((moment, area), rel=1e-12)
 
 
 NON_UNIFORM_ERROR = InputVariable(
@@ -562,7 +561,7 @@ def test_closed_form_without_the_hot_path(shape, vertices):
     cfg = dataclasses.replace(FuzzySchedulerConfig.from_reading("tens", shape),
                               error=NON_UNIFORM_ERROR)  # fmt: skip
     sched = FuzzyScheduler(cfg)
-    assert sched._fast is None and sched._closed_form is not None
+    assert sched.hot_path is None and sched.closed_form is not None
     # (ZO, NS) -> B and (ZO, ZO) -> M at 0.5 each
     assert sched.activations(-0.0025, 0.0) == pytest.approx([0, 0, 0, 0.5, 0.5, 0, 0])
     moment, area = _polyline_centroid(vertices)
@@ -571,43 +570,48 @@ def test_closed_form_without_the_hot_path(shape, vertices):
     assert lam == pytest.approx((moment / area, centroid_m), rel=1e-12)
 
 
+def _grid(variable: InputVariable) -> tuple[float, float, float, int] | None:
+    grid = InputGrid.of(variable)
+    return None if grid is None else dataclasses.astuple(grid)
+
+
 def test_uniform_partition_is_recognised_exactly():
-    """(min, max, 1/step, n - 2) for evenly spaced peaks; anything else None."""
+    """InputGrid (min, max, 1/step, n - 2) for evenly spaced peaks; anything else None."""
     rate = InputVariable((-1.8, 1.8), partition_triangles((-1.8, -1.2, -0.6, 0, 0.6, 1.2, 1.8)))
-    assert _uniform_partition(rate) == pytest.approx((-1.8, 1.8, 1 / 0.6, 5))
-    assert _uniform_partition(InputVariable((0.0, 2.0), ((0, 0, 2), (0, 2, 2)),
-                                            labels=("N", "P"))) == (0.0, 2.0, 0.5, 0)
-    assert _uniform_partition(InputVariable((0.0, 1.0), ((-1, 0.5, 2),), labels=("A",))) is None
-    assert _uniform_partition(NON_UNIFORM_ERROR) is None
+    assert _grid(rate) == pytest.approx((-1.8, 1.8, 1 / 0.6, 5))
+    two = InputVariable((0.0, 2.0), ((0, 0, 2), (0, 2, 2)), labels=("N", "P"))
+    assert _grid(two) == (0.0, 2.0, 0.5, 0)
+    assert _grid(InputVariable((0.0, 1.0), ((-1, 0.5, 2),), labels=("A",))) is None
+    assert _grid(NON_UNIFORM_ERROR) is None
     # evenly spaced peaks, but feet beyond the neighbours' peaks: not a partition
     wide = InputVariable((0.0, 2.0), ((0, 0, 2), (0, 1, 2), (0, 2, 2)), labels=("N", "Z", "P"))
-    assert _uniform_partition(wide) is None
+    assert _grid(wide) is None
     # corners within 1e-12 of the span of the even ones still count (1e-12 of 2 here)
     near = InputVariable((0.0, 2.0), ((0, 0, 1), (0, 1 + 1e-12, 2), (1, 2, 2)),
                          labels=("N", "Z", "P"))  # fmt: skip
-    assert _uniform_partition(near) == (0.0, 2.0, 1.0, 1)
+    assert _grid(near) == (0.0, 2.0, 1.0, 1)
     edge = InputVariable((0.0, 1.0), ((-1e-12, 0, 0.5), (0, 0.5, 1), (0.5, 1, 1)),
                          labels=("N", "Z", "P"))  # fmt: skip
-    assert _uniform_partition(edge) == (0.0, 1.0, 2.0, 1)  # exactly at the tolerance
+    assert _grid(edge) == (0.0, 1.0, 2.0, 1)  # exactly at the tolerance
     off = InputVariable((0.0, 2.0), ((0, 0, 1), (0, 1 + 1e-11, 2), (1, 2, 2)),
                         labels=("N", "Z", "P"))  # fmt: skip
-    assert _uniform_partition(off) is None
+    assert _grid(off) is None
 
 
 def test_cell_at_and_near_the_universe_ends():
     """x <= min: first cell at t = 0; x >= max: last cell at t = 1; one ulp below max,
     where (x - min)/step rounds to n - 1, still the last cell at t = 1."""
-    grid = (-0.03, 0.03, 100.0, 5)
-    assert _cell(-0.03, grid) == (0, 0.0) and _cell(-1.0, grid) == (0, 0.0)
-    assert _cell(0.03, grid) == (5, 1.0) and _cell(1.0, grid) == (5, 1.0)
-    assert _cell(math.nextafter(0.03, 0.0), grid) == (5, 1.0)
+    grid = InputGrid(-0.03, 0.03, 100.0, 5)
+    assert grid.cell(-0.03) == (0, 0.0) and grid.cell(-1.0) == (0, 0.0)
+    assert grid.cell(0.03) == (5, 1.0) and grid.cell(1.0) == (5, 1.0)
+    assert grid.cell(math.nextafter(0.03, 0.0)) == (5, 1.0)
     # [0, 0.9] with 8 sets: (0.9 - 0) / step rounds to 6.999999999999999, yet x = max is t = 1
-    eight = _uniform_partition(InputVariable((0.0, 0.9), partition_triangles(
+    eight = InputGrid.of(InputVariable((0.0, 0.9), partition_triangles(
         [0.9 * k / 7 for k in range(8)]), labels=tuple("ABCDEFGH")))  # fmt: skip
-    assert eight is not None and _cell(0.9, eight) == (6, 1.0)
-    i, t = _cell(0.004, grid)
+    assert eight is not None and eight.cell(0.9) == (6, 1.0)
+    i, t = grid.cell(0.004)
     assert i == 3 and t == pytest.approx(0.4, abs=1e-12)
-    i, t = _cell(-0.025, grid)
+    i, t = grid.cell(-0.025)
     assert i == 0 and t == pytest.approx(0.5, abs=1e-12)
     sched = FuzzyScheduler(FuzzySchedulerConfig.from_reading("tens", "neighbour"))
     top = math.nextafter(1.8, 0.0)
@@ -759,13 +763,22 @@ def test_input_memberships_by_hand():
 
 def test_reading_names_and_the_default_output():
     assert reading_names() == ("tens", "literal", "split-m2", "split-m50")
-    assert reading_output().sets == TENS and reading_output().universe == (0.0, 60.0, 601)
-    out = default_output()  # split-m2's peaks, feet at the neighbours, ends at 0 and 80
+    tens = reading_output("tens", "neighbour")
+    assert tens.sets == TENS and tens.universe == (0.0, 60.0, 601)
+    # with no arguments both are the default preset, split-m2/equal: half-width 48
+    assert reading_output() == default_output() == reading_output(DEFAULT_READING, DEFAULT_SHAPE)
+    assert default_output() == FuzzySchedulerConfig().output
+    assert default_output().sets[:2] == ((0.2 - 48, 0.2, 0.2 + 48), (0.8 - 48, 0.8, 0.8 + 48))
+    out = default_output(shape="neighbour")  # split-m2's peaks, feet at the neighbours
     assert out.universe == (0.0, 80.0, 801)
     assert out.sets == ((0, 0.2, 0.8), (0.2, 0.8, 1.4), (0.8, 1.4, 2), (1.4, 2, 50), (2, 50, 60),
                         (50, 60, 70), (60, 70, 80))  # fmt: skip
-    assert default_output((1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0), (0.0, 9.0, 91)).sets[::6] == (
+    seven = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0)
+    assert default_output(seven, (0.0, 9.0, 91), "neighbour").sets[::6] == (
         (0.0, 1.0, 2.0), (6.0, 7.0, 9.0))  # fmt: skip
+    assert default_output(seven, (0.0, 8.0, 81)).sets[::6] == ((0.0, 1.0, 2.0), (6.0, 7.0, 8.0))
+    with pytest.raises(ValueError, match="unknown fuzzy set shape 'round'; allowed: neighbour"):
+        default_output(shape="round")
 
 
 def test_parse_preset():
@@ -834,8 +847,10 @@ def test_output_variable_rules_at_their_boundaries():
     with _raises("OutputVariable set A (0.1, 0.2, 0.4) has no sample on the universe "
                  "(0.0, 1.0, 3)"):  # fmt: skip
         OutputVariable((0.0, 1.0, 3), ((0.1, 0.2, 0.4),), one)
-    with _raises("OutputVariable: no set covers lambda = 0.5 of the universe [0.0, 1.0]; "
-                 "allowed: sets whose (left, right) spans together reach over all of (0, 1)"):
+    with _raises(
+        "OutputVariable: no set covers lambda = 0.5 of the universe [0.0, 1.0]; "
+        "allowed: sets whose (left, right) spans together reach over all of (0, 1)"
+    ):
         OutputVariable((0.0, 1.0, 5), ((0, 0.25, 0.5), (0.5, 1, 1)), ("A", "B"))
 
 
@@ -851,8 +866,10 @@ def test_scheduler_config_refusals():
                  "got 'mom'"):  # fmt: skip
         FuzzySchedulerConfig(defuzzification="mom")
     sets = (*TENS[:5], TENS[6], TENS[5])
-    with _raises("FuzzySchedulerConfig: the exact defuzzification needs output sets whose left "
-                 "feet, peaks and right feet each grow in label order; use 'discretized'"):
+    with _raises(
+        "FuzzySchedulerConfig: the exact defuzzification needs output sets whose left "
+        "feet, peaks and right feet each grow in label order; use 'discretized'"
+    ):
         FuzzySchedulerConfig(output=OutputVariable((0.0, 60.0, 601), sets))
     with _raises("unknown fuzzy reading 'tenths'; allowed: tens, literal, split-m2, split-m50"):
         reading_output("tenths")
