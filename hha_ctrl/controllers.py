@@ -43,7 +43,7 @@ from hha_ctrl.fuzzy import FuzzyScheduler
 from hha_ctrl.linear_model import sampled_closed_loop, spectral_radius
 from hha_ctrl.native import overall_core
 from hha_ctrl.nominal import NominalModel, nominal_core
-from hha_ctrl.sliding import switching_function
+from hha_ctrl.sliding import commanded_acceleration, sliding_surface
 from hha_ctrl.trajectory import Trajectory, paper_trajectory
 from hha_plant import ArmParams, Vector3
 from hha_plant.validators import ParameterError, finite_number
@@ -196,9 +196,10 @@ class SlidingModeController:
         q1, q2, q3 = q
         v1, v2, v3 = dq
         (K1, K2, K3), (k1, k2, k3), phi = self._gains
+        surface, acceleration = sliding_surface, commanded_acceleration
         e = e1, e2, e3 = (qd1 - q1, qd2 - q2, qd3 - q3)
         de = de1, de2, de3 = (vd1 - v1, vd2 - v2, vd3 - v3)
-        s = s1, s2, s3 = (de1 + K1 * e1, de2 + K2 * e2, de3 + K3 * e3)
+        s = s1, s2, s3 = (surface(e1, de1, K1), surface(e2, de2, K2), surface(e3, de3, K3))
         lam = self._fixed_lambda or self._scheduler.evaluate(e, de)  # type: ignore[union-attr]
         observer = self.observer
         if observer is not None:
@@ -209,9 +210,9 @@ class SlidingModeController:
         else:
             z3 = ZERO3
         a = (
-            ad1 + K1 * de1 + lam[0] * switching_function(s1, phi) + k1 * s1 - z3[0],
-            ad2 + K2 * de2 + lam[1] * switching_function(s2, phi) + k2 * s2 - z3[1],
-            ad3 + K3 * de3 + lam[2] * switching_function(s3, phi) + k3 * s3 - z3[2],
+            acceleration(ad1, de1, s1, K1, lam[0], k1, z3[0], phi),
+            acceleration(ad2, de2, s2, K2, lam[1], k2, z3[1], phi),
+            acceleration(ad3, de3, s3, K3, lam[2], k3, z3[2], phi),
         )
         tau = self._inverse_dynamics(q, dq, a)
         if observer is not None:

@@ -24,7 +24,7 @@ from hha_ctrl.eso import (
     validate_observer,
 )
 from hha_ctrl.fuzzy import FuzzySchedulerConfig
-from hha_ctrl.sliding import reaching_law, switching_function
+from hha_ctrl.sliding import commanded_acceleration, switching_function
 from hha_ctrl.trajectory import CallableTrajectory, SinusoidalTrajectory, paper_trajectory
 
 H = 1e-3
@@ -352,9 +352,12 @@ def test_switching_function_edges() -> None:
     assert switching_function(0.0, phi) == 0.0
 
 
-def test_reaching_law_with_a_boundary_layer() -> None:
-    assert reaching_law(0.05, 10.0, 2.0, 0.1) == pytest.approx(-10.0 * 0.5 - 2.0 * 0.05)
-    assert reaching_law(0.05, 10.0, 2.0) == pytest.approx(-10.0 - 0.1)
+def test_commanded_acceleration_with_a_boundary_layer() -> None:
+    """qd'' = e' = z3 = 0: a = lambda sat(S/phi) + k S, or lambda sgn(S) + k S."""
+    assert commanded_acceleration(0.0, 0.0, 0.05, 30.0, 10.0, 2.0, 0.0, 0.1) == pytest.approx(
+        10.0 * 0.5 + 2.0 * 0.05)  # fmt: skip
+    assert commanded_acceleration(0.0, 0.0, 0.05, 30.0, 10.0, 2.0, 0.0) == pytest.approx(10.1)
+    assert commanded_acceleration(0.0, 0.0, -0.5, 30.0, 10.0, 2.0, 0.0, 0.1) == -11.0
 
 
 # --- trajectories ----------------------------------------------------------------------

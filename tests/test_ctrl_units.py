@@ -23,7 +23,7 @@ from hha_ctrl.eso import (
     observer_update,
     validate_observer,
 )
-from hha_ctrl.sliding import reaching_law, sliding_surface, switching_function
+from hha_ctrl.sliding import commanded_acceleration, sliding_surface, switching_function
 from hha_ctrl.trajectory import paper_trajectory
 
 H = 1e-3
@@ -141,15 +141,30 @@ def test_zoh_eso_bias_is_proportional_to_velocity_as_documented():
 
 @given(
     st.floats(-1, 1), st.floats(-10, 10), st.floats(0.1, 100),
-    st.floats(0.1, 100), st.floats(0.1, 100),
+    st.floats(0.1, 100), st.floats(0.1, 100), st.floats(-100, 100), st.floats(-100, 100),
 )  # fmt: skip
-def test_reaching_law_drives_s_towards_zero(e, de, K, lam, k):
+def test_the_commanded_acceleration_realises_the_reaching_law(e, de, K, lam, k, ad, D):
+    """With q'' = a + D and z3 = D, S' = qd'' - q'' + K e' is -lambda sgn(S) - k S (eq. 7),
+    so V = S^2/2 decreases: S S' < 0 (signs compared: S S' may underflow)."""
     s = sliding_surface(e, de, K)
-    assert s == pytest.approx(de + K * e)
-    sdot = reaching_law(s, lam, k)
-    if s != 0:  # V = S^2/2 decreases: V' = S S' < 0 (signs compared: S S' may underflow)
+    assert s == de + K * e
+    a = commanded_acceleration(ad, de, s, K, lam, k, D)
+    sdot = ad - (a + D) + K * de
+    scale = abs(ad) + K * abs(de) + lam + k * abs(s) + abs(D)  # the terms' size: round-off
+    assert sdot == pytest.approx(-lam * switching_function(s) - k * s, abs=1e-13 * scale)
+    if s != 0:
         assert (sdot < 0) if s > 0 else (sdot > 0)
     assert switching_function(0.0) == 0.0
+
+
+def test_the_commanded_acceleration_sums_left_to_right():
+    """The order the controllers' outputs depend on, bit for bit: ((((qd'' + K e') +
+    lambda sgn(S)) + k S) - z3). Subtracting the reaching law S' = -lambda sgn(S) - k S
+    instead rounds differently here."""
+    ad, de, s, K, lam, k, z3 = 0.1, 0.9, -0.2, 1.6, 1.2, 1.9, -0.6
+    a = commanded_acceleration(ad, de, s, K, lam, k, z3)
+    assert a == (((ad + K * de) - lam) + k * s) - z3 == 0.5600000000000003
+    assert (ad + K * de) - (lam - k * s) - z3 == 0.5600000000000002
 
 
 def test_boundary_layer_saturates():
