@@ -254,9 +254,11 @@ _ESO = ("smc-eso", "fsmc-eso")
 _FIXED = ("smc", "smc-eso")
 
 
-def _joint_overrides(
+def joint_overrides(
     group: str, unit: str, what: str, controllers: tuple[str, ...]
 ) -> tuple[Override, ...]:
+    """The four names of a per-joint gain: ``group`` (all three joints) and ``group1`` ..
+    ``group3``, each with ``unit`` and the description ``what``, for ``controllers``."""
     return (
         Override(group, unit, f"{what}, all three joints", controllers, group, None),
         *(
@@ -270,13 +272,13 @@ def _joint_overrides(
 OVERRIDES: dict[str, Override] = {
     o.name: o
     for o in (
-        *_joint_overrides("K", "1/s", "sliding-surface slope K", _ALL),
-        *_joint_overrides("Lambda", "m/s^2", "fixed switching gain Lambda", _FIXED),
-        *_joint_overrides("k", "1/s", "exponential reaching gain k", _ALL),
+        *joint_overrides("K", "1/s", "sliding-surface slope K", _ALL),
+        *joint_overrides("Lambda", "m/s^2", "fixed switching gain Lambda", _FIXED),
+        *joint_overrides("k", "1/s", "exponential reaching gain k", _ALL),
         Override(
             "eso_discretization", "", "ESO discretization (euler or zoh)", _ESO, numeric=False
         ),
-        *_joint_overrides("eso_bandwidth", "rad/s", "ESO bandwidth w0 (Gao's form)", _ESO),
+        *joint_overrides("eso_bandwidth", "rad/s", "ESO bandwidth w0 (Gao's form)", _ESO),
         Override(
             "reading", "", "fuzzy preset of Fig. 5(c): READING or READING/SHAPE (hha_ctrl.fuzzy)",
             ("fsmc-eso",), numeric=False,

@@ -109,13 +109,15 @@ def compiled_library(core: str, load: Callable[[], T | str], what: str) -> T | N
     if isinstance(library, str):
         if core == "c":
             raise CoreUnavailableError(f"{what} must run compiled, but {library}; {BUILD_HINT}")
-        _warn_once(f"{what} runs in Python: {library}; {BUILD_HINT}")
+        warn_once(f"{what} runs in Python: {library}; {BUILD_HINT}")
         return None
     return library
 
 
 @functools.cache
-def _warn_once(message: str) -> None:
+def warn_once(message: str) -> None:
+    """One :class:`CoreFallbackWarning` per distinct ``message`` and process
+    (``warn_once.cache_clear()`` forgets the ones given)."""
     warnings.warn(CoreFallbackWarning(message), stacklevel=4)
 
 

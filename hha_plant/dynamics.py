@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
-from hha_plant import _generated_dynamics as gen
+from hha_plant import generated_dynamics as gen
 from hha_plant.params import ArmParams, check_in_stroke
 
 Vector3 = tuple[float, float, float]
@@ -25,7 +25,8 @@ DISTURBANCE_COEFFICIENTS: tuple[tuple[float, float, float, float], ...] = (
 )
 
 
-def _sign(x: float) -> float:
+def sign(x: float) -> float:
+    """sgn(x): 1, -1, or 0 at 0 (the Coulomb sign of a velocity)."""
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
@@ -76,7 +77,7 @@ def disturbance(q: Sequence[float], dq: Sequence[float], gain: float = 1.0) -> V
     q: positions, m; dq: velocities, m/s.
     """
     return tuple(  # type: ignore[return-value]
-        gain * (a + b * dq[i] + c * math.sin(q[i]) + d * _sign(dq[i]))
+        gain * (a + b * dq[i] + c * math.sin(q[i]) + d * sign(dq[i]))
         for i, (a, b, c, d) in enumerate(DISTURBANCE_COEFFICIENTS)
     )
 
@@ -117,12 +118,12 @@ def _accel(
     q1: float, q2: float, q3: float, v1: float, v2: float, v3: float,
     t1: float, t2: float, t3: float, p: ArmParams,
 ) -> Vector3:  # fmt: skip
-    return _accel_signed(
-        q1, q2, q3, v1, v2, v3, t1, t2, t3, p, _sign(v1), _sign(v2), _sign(v3)
+    return accel_signed(
+        q1, q2, q3, v1, v2, v3, t1, t2, t3, p, sign(v1), sign(v2), sign(v3)
     )  # fmt: skip
 
 
-def _accel_signed(
+def accel_signed(
     q1: float, q2: float, q3: float, v1: float, v2: float, v3: float,
     t1: float, t2: float, t3: float, p: ArmParams, s1: float, s2: float, s3: float,
 ) -> Vector3:  # fmt: skip
@@ -142,7 +143,7 @@ def _accel_signed(
     )  # fmt: skip
 
 
-def _accel_stuck(
+def accel_stuck(
     q1: float, q2: float, q3: float, v1: float, v2: float, v3: float,
     t1: float, t2: float, t3: float, p: ArmParams, s1: float, s2: float, s3: float,
     stuck: tuple[bool, bool, bool],

@@ -12,7 +12,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from hha_plant.dynamics import Vector3, _accel_signed, _accel_stuck, _sign
+from hha_plant.dynamics import Vector3, accel_signed, accel_stuck, sign
 from hha_plant.params import ArmParams
 from hha_plant.validators import outside_stroke
 
@@ -70,14 +70,14 @@ def _rk4_frozen(
     t1, t2, t3 = tau
     s1, s2, s3 = signs
     if stuck == NOT_STUCK:
-        acc = _accel_signed
+        acc = accel_signed
 
         def accel(*state: float) -> Vector3:
             return acc(*state, t1, t2, t3, p, s1, s2, s3)
     else:
 
         def accel(*state: float) -> Vector3:
-            return _accel_stuck(*state, t1, t2, t3, p, s1, s2, s3, stuck)[:3]
+            return accel_stuck(*state, t1, t2, t3, p, s1, s2, s3, stuck)[:3]
 
     half = 0.5 * dt
     a1, a2, a3 = accel(q1, q2, q3, v1, v2, v3)
@@ -98,12 +98,12 @@ def _rk4_frozen(
     )
 
 
-def _stick_ratio(x: State6, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3, j: int):
+def stick_ratio(x: State6, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3, j: int):
     """s* of stuck tube j at state x (friction needed over Coulomb force; |s*| > 1: it slips)."""
-    return _accel_stuck(*x, *tau, p, *signs, stuck)[3 + j]
+    return accel_stuck(*x, *tau, p, *signs, stuck)[3 + j]
 
 
-#: Modes a tube at rest can take, in the order ``_resolve_rest`` tries them: held by
+#: Modes a tube at rest can take, in the order ``resolve_rest`` tries them: held by
 #: friction (0), or sliding off forwards (+1) or backwards (-1).
 REST_MODES = (0.0, 1.0, -1.0)
 
@@ -114,7 +114,7 @@ def _modes_consistent(
     """Whether the tubes in ``check`` (all at rest) are in a Filippov-consistent mode: a
     held tube needs at most the Coulomb force (|s*| <= 1), a sliding one accelerates the
     way its Coulomb sign says it moves (a_j s_j > 0)."""
-    acc = _accel_stuck(*x, *tau, p, *signs, stuck)
+    acc = accel_stuck(*x, *tau, p, *signs, stuck)
     for j in check:
         if stuck[j]:
             if abs(acc[3 + j]) > 1.0:
@@ -124,7 +124,7 @@ def _modes_consistent(
     return True
 
 
-def _resolve_rest(
+def resolve_rest(
     x: State6, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3, at_rest: list[int]
 ) -> tuple[Vector3, Flags3]:
     """Modes of the tubes at rest (v = 0), all decided together.
@@ -155,7 +155,7 @@ def _resolve_rest(
     return (s[0], s[1], s[2]), (k[0], k[1], k[2])
 
 
-def _event_time(f0: float, f1: float, span: float, f: Callable[[float], float]) -> float:
+def event_time(f0: float, f1: float, span: float, f: Callable[[float], float]) -> float:
     """Root in (0, span] s of f, which has f(0) = f0 and f(span) = f1 of opposite signs
     (Illinois regula falsi); returns a time at or just past the root."""
     lo, hi, f_lo, f_hi = 0.0, span, f0, f1
@@ -191,42 +191,42 @@ def _first_event(
 
     A tube that starts the interval at rest (just released) has v_j(0) = 0, which is no
     bracket; its reversal is searched as a root of v_j(t) / t, which starts at a_j(0)
-    (of the tube's sign, see ``_resolve_rest``) and has the same roots for t > 0."""
+    (of the tube's sign, see ``resolve_rest``) and has the same roots for t > 0."""
 
     def state(t: float) -> State6:
         return _rk4_frozen(x, t, tau, p, signs, stuck)
 
     def slip_margin(xt: State6, j: int) -> float:
-        return abs(_stick_ratio(xt, tau, p, signs, stuck, j)) - 1.0
+        return abs(stick_ratio(xt, tau, p, signs, stuck, j)) - 1.0
 
     events: list[tuple[float, int, str]] = []
     for j in range(3):
         if not stuck[j] and end[3 + j] * signs[j] < 0.0:
             if x[3 + j] == 0.0:
-                a0 = _accel_stuck(*x, *tau, p, *signs, stuck)[j]
-                t_j = _event_time(
+                a0 = accel_stuck(*x, *tau, p, *signs, stuck)[j]
+                t_j = event_time(
                     a0, end[3 + j] / span, span, lambda t, j=j: state(t)[3 + j] / t
                 )
             else:
-                t_j = _event_time(x[3 + j], end[3 + j], span, lambda t, j=j: state(t)[3 + j])
+                t_j = event_time(x[3 + j], end[3 + j], span, lambda t, j=j: state(t)[3 + j])
             events.append((t_j, j, "reversal"))
         elif stuck[j]:
             margin_end = slip_margin(end, j)
             if margin_end > 0.0:
-                t_j = _event_time(
+                t_j = event_time(
                     slip_margin(x, j), margin_end, span, lambda t, j=j: slip_margin(state(t), j)
                 )
                 events.append((t_j, j, "breakaway"))
     return min(events) if events else None
 
 
-def _after_event(
+def after_event(
     x: State6, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3, joint: int,
     kind: str,
 ) -> tuple[State6, Vector3, Flags3]:  # fmt: skip
     """State and modes just after an event of ``joint`` at state x. A reversing tube is
     brought to rest; then every tube at rest (it, and the stuck ones, whose holding force
-    the new mode changes) is decided again by ``_resolve_rest``. A breaking-away tube
+    the new mode changes) is decided again by ``resolve_rest``. A breaking-away tube
     slides off the way the friction it needed points, and the stuck ones are decided
     again with it sliding."""
     s, k = list(signs), list(stuck)
@@ -234,11 +234,11 @@ def _after_event(
         x = (*x[: 3 + joint], 0.0, *x[4 + joint :])  # type: ignore[assignment]
         s[joint], k[joint] = 0.0, True
     else:
-        ratio = _stick_ratio(x, tau, p, signs, stuck, joint)
+        ratio = stick_ratio(x, tau, p, signs, stuck, joint)
         s[joint], k[joint] = (1.0 if ratio > 0 else -1.0), False
     at_rest = [j for j in range(3) if k[j]]
     signs, stuck = (s[0], s[1], s[2]), (k[0], k[1], k[2])
-    return (x, *_resolve_rest(x, tau, p, signs, stuck, at_rest))
+    return (x, *resolve_rest(x, tau, p, signs, stuck, at_rest))
 
 
 def _substep(x: State6, dt: float, tau: Vector3, p: ArmParams) -> State6:
@@ -246,15 +246,15 @@ def _substep(x: State6, dt: float, tau: Vector3, p: ArmParams) -> State6:
 
     sgn(q') is discontinuous where a tube reverses, and a plain RK4 step across that is
     only first-order accurate. So each reversal is located (to ``EVENT_TIME_TOLERANCE``),
-    the tube is brought to rest there and then sticks or moves off (``_resolve_rest``);
+    the tube is brought to rest there and then sticks or moves off (``resolve_rest``);
     a stuck tube is held at rest until the friction it needs exceeds the Coulomb force,
     and that breakaway is located too. Between events the motion is smooth and RK4 keeps
     its fourth order."""
-    signs = (_sign(x[3]), _sign(x[4]), _sign(x[5]))
+    signs = (sign(x[3]), sign(x[4]), sign(x[5]))
     if not p.disturbance_gain:
         return _rk4_frozen(x, dt, tau, p, signs)
     at_rest = [j for j in range(3) if signs[j] == 0.0]
-    signs, stuck = _resolve_rest(x, tau, p, signs, NOT_STUCK, at_rest)
+    signs, stuck = resolve_rest(x, tau, p, signs, NOT_STUCK, at_rest)
     remaining = dt
     for _ in range(MAX_EVENTS_PER_SUBSTEP):
         end = _rk4_frozen(x, remaining, tau, p, signs, stuck)
@@ -263,7 +263,7 @@ def _substep(x: State6, dt: float, tau: Vector3, p: ArmParams) -> State6:
             return end
         t_event, joint, kind = event
         x = _rk4_frozen(x, t_event, tau, p, signs, stuck)
-        x, signs, stuck = _after_event(x, tau, p, signs, stuck, joint, kind)
+        x, signs, stuck = after_event(x, tau, p, signs, stuck, joint, kind)
         remaining -= t_event
         if remaining <= EVENT_TIME_TOLERANCE * dt:
             return x

@@ -13,7 +13,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from hha_plant import _generated_dynamics as gen
+from hha_plant import generated_dynamics as gen
 from hha_plant.params import ArmParams, check_in_stroke
 
 Point3 = tuple[float, float, float]

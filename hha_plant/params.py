@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 
-from hha_plant import _generated_dynamics as gen
+from hha_plant import generated_dynamics as gen
 from hha_plant.validators import ParameterError, finite_number, outside_stroke
 
 #: Loop-closure ``acos`` argument magnitude (upper linkage) and ``|cos(theta)|`` (wrist

@@ -4,7 +4,7 @@
 held over the step, eq. (20)'s Coulomb term as stick-slip friction), but integrates each
 smooth piece with ``scipy.integrate.solve_ivp`` (DOP853, tight tolerances) and finds the
 reversals and breakaways with solve_ivp's own event location. The mode rules at an event
-(who sticks, who moves off) are the plant's own (``_resolve_rest``, ``_after_event``);
+(who sticks, who moves off) are the plant's own (``resolve_rest``, ``after_event``);
 everything else is independent of the fixed-step integrator, so the two can be compared.
 Needs scipy; not part of the FMU.
 """
@@ -16,14 +16,14 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from hha_plant.dynamics import Vector3, _accel_stuck, _sign
+from hha_plant.dynamics import Vector3, accel_stuck, sign
 from hha_plant.integrator import (
     NOT_STUCK,
     Flags3,
     StepResult,
-    _after_event,
-    _resolve_rest,
-    _stick_ratio,
+    after_event,
+    resolve_rest,
+    stick_ratio,
 )
 from hha_plant.params import ArmParams
 
@@ -43,18 +43,18 @@ def reference_step(
     """Advance by ``h`` (s) under constant thrust ``tau`` (N) from q (m), dq (m/s)."""
     thrust: Vector3 = (float(tau[0]), float(tau[1]), float(tau[2]))
     x = np.array([*q, *dq], dtype=float)
-    signs: Vector3 = (_sign(x[3]), _sign(x[4]), _sign(x[5]))
+    signs: Vector3 = (sign(x[3]), sign(x[4]), sign(x[5]))
     stuck: Flags3 = NOT_STUCK
     at_rest = [j for j in range(3) if signs[j] == 0.0] if p.disturbance_gain else []
     if at_rest:
-        signs, stuck = _resolve_rest(tuple(x), thrust, p, signs, stuck, at_rest)  # type: ignore[arg-type]
+        signs, stuck = resolve_rest(tuple(x), thrust, p, signs, stuck, at_rest)  # type: ignore[arg-type]
     t = 0.0
     for _ in range(MAX_EVENTS_PER_STEP):
         modes = (signs, stuck)
 
         def rhs(_t: float, y: np.ndarray, modes: tuple = modes) -> np.ndarray:
             s, k = modes
-            a = _accel_stuck(*y, *thrust, p, *s, k)[:3]
+            a = accel_stuck(*y, *thrust, p, *s, k)[:3]
             return np.array([y[3], y[4], y[5], *a])
 
         events, kinds = _events(thrust, p, signs, stuck)
@@ -70,7 +70,7 @@ def reference_step(
         t = hit[0]
         x = np.array(sol.y_events[hit[1]][0], dtype=float)
         kind, joint = kinds[hit[1]]
-        after, signs, stuck = _after_event(tuple(x), thrust, p, signs, stuck, joint, kind)  # type: ignore[arg-type]
+        after, signs, stuck = after_event(tuple(x), thrust, p, signs, stuck, joint, kind)  # type: ignore[arg-type]
         x = np.array(after, dtype=float)
         if h - t <= 1e-12 * h:
             break
@@ -93,7 +93,7 @@ def _events(
         if stuck[j]:
 
             def slip(_t: float, y: np.ndarray, j: int = j, modes: tuple = modes) -> float:
-                return abs(_stick_ratio(tuple(y), thrust, p, *modes, j)) - 1.0
+                return abs(stick_ratio(tuple(y), thrust, p, *modes, j)) - 1.0
 
             slip.terminal, slip.direction = True, 1.0  # type: ignore[attr-defined]
             events.append(slip)

@@ -20,10 +20,10 @@ from hha_ctrl.config import (
     ControllerConfig,
     FixedGain,
     Override,
-    _joint_overrides,
     apply_overrides,
     canonical_preset,
     default_config,
+    joint_overrides,
     preset_names,
 )
 from hha_ctrl.controllers import make_controller
@@ -78,7 +78,7 @@ def test_controller_config_refusals_name_the_field() -> None:
 
 
 def test_joint_overrides_are_the_common_name_and_three_joints() -> None:
-    assert _joint_overrides("K", "1/s", "slope K", ALL) == (
+    assert joint_overrides("K", "1/s", "slope K", ALL) == (
         Override("K", "1/s", "slope K, all three joints", ALL, "K", None),
         Override("K1", "1/s", "slope K, joint 1", ALL, "K", 0),
         Override("K2", "1/s", "slope K, joint 2", ALL, "K", 1),

@@ -71,7 +71,7 @@ def core_env() -> Iterator[None]:
     else:
         os.environ[native.CORE_ENVIRONMENT_VARIABLE] = saved
     compiled.load_library.cache_clear()
-    compiled._warn_once.cache_clear()
+    compiled.warn_once.cache_clear()
 
 
 (LO1, HI1), (LO2, HI2), (LO3, HI3) = P.stroke_ranges
@@ -275,7 +275,7 @@ def _point_libraries_at(folder: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[
     monkeypatch.setattr(native, "FUZZY_LIBRARY", fuzzy)
     monkeypatch.setattr(native_law, "CONTROLLER_LIBRARY", folder / "hha_controller.so")
     compiled.load_library.cache_clear()
-    compiled._warn_once.cache_clear()
+    compiled.warn_once.cache_clear()
     return plant, fuzzy
 
 
@@ -312,7 +312,7 @@ def test_a_library_built_from_other_sources_is_not_used(
     with pytest.warns(compiled.CoreFallbackWarning, match="not built from the C sources beside"):
         assert make_controller("smc").core == "python"
     compiled.load_library.cache_clear()
-    compiled._warn_once.cache_clear()  # the same reason again
+    compiled.warn_once.cache_clear()  # the same reason again
     compiled.digest_record(plant).unlink()  # a library without its record
     with pytest.warns(compiled.CoreFallbackWarning, match="not built from the C sources beside"):
         assert make_controller("smc").core == "python"

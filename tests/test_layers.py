@@ -25,7 +25,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 MAX_FUNCTION_LINES = 60
-GENERATED = {Path("hha_plant/_generated_dynamics.py")}
+GENERATED = {Path("hha_plant/generated_dynamics.py")}
 #: Folders that hold no project source (virtual environments, builds, mutation copies).
 NOT_SOURCE = {".git", ".venv", "build", "dist", "mutants", "__pycache__", "node_modules",
               ".hypothesis", ".pytest_cache", "test-artifacts"}  # fmt: skip

@@ -90,7 +90,7 @@ def test_coefficients_by_hand() -> None:
     # densities and masses away from 1 so that a product cannot pass for a quotient
     p = hp.ArmParams(mass_scale=1.5, payload_mass=0.2, rho2=1.7, rho3=2.2, rho4=1.2,
                      rho_wrist=1.3, m9=0.6, motor3_mass=1.1, motor3_inertia=0.003)  # fmt: skip
-    from hha_plant import _generated_dynamics as gen
+    from hha_plant import generated_dynamics as gen
 
     c = dict(zip(gen.COEFF_NAMES, p.coefficients, strict=True))
     i = math.radians(20.0)
@@ -167,7 +167,7 @@ def test_linkage_angles_and_jacobian_by_differences() -> None:
 def test_coriolis_matrix_entries_are_placed_row_major() -> None:
     """C q' from the public matrix equals the bias force of the generated terms, and the
     matrix is not its own transpose (so a transposed placement would show)."""
-    from hha_plant import _generated_dynamics as gen
+    from hha_plant import generated_dynamics as gen
 
     q, dq = (0.24, 0.16, 0.1), (0.3, -0.5, 0.7)
     c = np.array(hp.coriolis_matrix(q, dq, P))

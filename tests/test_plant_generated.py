@@ -20,7 +20,7 @@ def test_regenerating_dynamics_gives_committed_files() -> None:
     spec.loader.exec_module(module)
     files = module.generated_files()
     assert {p.relative_to(ROOT).as_posix() for p in files} == {
-        "hha_plant/_generated_dynamics.py", "hha_plant/c/hha_dynamics.c",
+        "hha_plant/generated_dynamics.py", "hha_plant/c/hha_dynamics.c",
         "hha_plant/c/hha_dynamics.h",
     }  # fmt: skip
     for path, generated in files.items():

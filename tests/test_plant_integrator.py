@@ -310,7 +310,7 @@ def test_event_time_finds_the_root_past_it_in_few_evaluations(
     in at most ``most`` evaluations (the counts measured; plain regula falsi keeps one end
     fixed on a convex function and never narrows the bracket, and a lost halving slows the
     search down; the kinked function takes the bisection fallback)."""
-    from hha_plant.integrator import _event_time
+    from hha_plant.integrator import event_time
 
     f = {
         "exp rising": lambda t: math.exp(20 * t) - math.exp(20 * root),
@@ -331,7 +331,7 @@ def test_event_time_finds_the_root_past_it_in_few_evaluations(
         calls.append(t)
         return f(t)
 
-    t = _event_time(f(0.0), f(span), span, counted)
+    t = event_time(f(0.0), f(span), span, counted)
     assert abs(t - root) <= 1e-12 * span, (t, root)
     assert f(t) == 0.0 or (f(t) > 0) == (f(span) > 0), (t, f(t))
     assert 0 < len(calls) <= most, len(calls)
@@ -452,7 +452,7 @@ def test_event_time_is_bounded_to_60_evaluations_and_never_early() -> None:
     per evaluation, so the search does not converge. It is bounded (at most 60
     evaluations) and then answers a time past the root (a late event, never an early one:
     now the end of the bracket)."""
-    from hha_plant.integrator import _event_time
+    from hha_plant.integrator import event_time
 
     calls: list[float] = []
 
@@ -460,7 +460,7 @@ def test_event_time_is_bounded_to_60_evaluations_and_never_early() -> None:
         calls.append(t)
         return t - 0.3 if t < 0.3 else 1e20 * (t - 0.3)
 
-    t = _event_time(-0.3, 0.7e20, 1.0, f)
+    t = event_time(-0.3, 0.7e20, 1.0, f)
     assert 0.3 <= t <= 1.0
     assert 0 < len(calls) <= 60
 

@@ -206,7 +206,7 @@ def test_coriolis_from_lagrange_equations_numerically() -> None:
 def test_bias_force_equals_christoffel_coriolis(q: tuple, dq: tuple) -> None:
     """The integrator's h = sum_b J^T m (dJ/dt dq) and the public Christoffel C(q, dq) dq
     are two separate derivations of the same vector."""
-    from hha_plant import _generated_dynamics as gen
+    from hha_plant import generated_dynamics as gen
 
     h = np.array(gen.dynamics_terms(*q, *dq, P.coefficients)[6:9])
     c_dq = np.array(hp.coriolis_matrix(q, dq, P)) @ np.array(dq)

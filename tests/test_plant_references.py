@@ -254,13 +254,13 @@ STUCK_CASES = [
 
 @pytest.mark.parametrize(("q", "dq", "tau", "stuck", "k"), STUCK_CASES)
 def test_stuck_tubes_from_the_equations_of_motion(q, dq, tau, stuck, k) -> None:
-    """The integrator's model of a tube held by Coulomb friction (``_accel_stuck``): the
+    """The integrator's model of a tube held by Coulomb friction (``accel_stuck``): the
     held tubes do not accelerate, the others follow M q'' + C q' + G + eq. (20) = tau with
     their Coulomb sign, and the friction a held tube needs (the unknown force in its own
     row) over the Coulomb force k*5 N (k*3 N) is the reported ratio (0 for a sliding
     tube). Solved here with numpy, with moving tubes of both signs so that every term
     acts, and with no tube held (the plain equations of motion)."""
-    from hha_plant.dynamics import _accel_stuck
+    from hha_plant.dynamics import accel_stuck
 
     p = P.replace(disturbance_gain=k)
     m = np.array(hp.mass_matrix(q, p))
@@ -275,7 +275,7 @@ def test_stuck_tubes_from_the_equations_of_motion(q, dq, tau, stuck, k) -> None:
         if stuck[j]:
             ratio[j] = (rhs[j] - m[j] @ acc) / coulomb[j]
     signs = [_sgn(v) for v in dq]
-    got = _accel_stuck(*q, *dq, *tau, p, *signs, stuck)
+    got = accel_stuck(*q, *dq, *tau, p, *signs, stuck)
     np.testing.assert_allclose(got[:3], acc, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(got[3:], ratio, rtol=1e-9, atol=1e-12)
     assert all(got[j] == 0.0 for j in range(3) if stuck[j])
@@ -285,14 +285,14 @@ def test_stuck_tubes_from_the_equations_of_motion(q, dq, tau, stuck, k) -> None:
 def test_a_held_tube_without_friction_cannot_stick() -> None:
     """With eq. (20) off there is no Coulomb force: the ratio of a held tube is infinite,
     signed like the force it would need (so any check |s*| <= 1 lets it go)."""
-    from hha_plant.dynamics import _accel_stuck
+    from hha_plant.dynamics import accel_stuck
 
     p = P.replace(disturbance_gain=0.0)
     q, dq = (0.25, 0.15, 0.09), (0.0, 0.0, 0.0)
     g = hp.gravity_vector(q, p)
     for push, sign in ((1.0, 1.0), (-1.0, -1.0)):
         tau = (g[0] + push, g[1], g[2])
-        got = _accel_stuck(*q, *dq, *tau, p, 0.0, 0.0, 0.0, (True, False, False))
+        got = accel_stuck(*q, *dq, *tau, p, 0.0, 0.0, 0.0, (True, False, False))
         assert got[3] == sign * math.inf
         assert got[0] == 0.0 and got[4:] == (0.0, 0.0)
 

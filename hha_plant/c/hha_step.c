@@ -24,7 +24,7 @@ typedef struct {
     int k[3];    /* stuck flags */
 } modes;
 
-/* dynamics._sign */
+/* dynamics.sign */
 static double sign_of(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0); }
 
 /* dynamics.solve_symmetric3 */
@@ -54,7 +54,7 @@ static void solve3(double a[3][3], const double *b, double *x) {
             b[2] * (a[0][0] * a[1][1] - a[0][1] * a[1][0])) * inv;
 }
 
-/* dynamics._accel_signed: accelerations with the Coulomb signs s given. */
+/* dynamics.accel_signed: accelerations with the Coulomb signs s given. */
 static void accel_signed(const hha_plant *p, const double *x, const double *tau,
                          const double *s, double *acc) {
     double t[12], b[3];
@@ -68,7 +68,7 @@ static void accel_signed(const hha_plant *p, const double *x, const double *tau,
     solve_symmetric3(t, b, acc);
 }
 
-/* dynamics._accel_stuck: accelerations (out[0..2]) with the stuck tubes held at rest, and
+/* dynamics.accel_stuck: accelerations (out[0..2]) with the stuck tubes held at rest, and
  * the ratio s* of friction needed to Coulomb force of each stuck tube (out[3..5]). */
 static void accel_stuck(const hha_plant *p, const double *x, const double *tau,
                         const modes *m, double *out) {
@@ -125,7 +125,7 @@ static void rk4_frozen(const hha_plant *p, const double *x, double dt, const dou
     }
 }
 
-/* integrator._stick_ratio */
+/* integrator.stick_ratio */
 static double stick_ratio(const hha_plant *p, const double *x, const double *tau,
                           const modes *m, int j) {
     double out[6];
@@ -145,7 +145,7 @@ static int modes_consistent(const hha_plant *p, const double *x, const double *t
     return 1;
 }
 
-/* integrator._resolve_rest: the one consistent combination of modes of the tubes at
+/* integrator.resolve_rest: the one consistent combination of modes of the tubes at
  * rest, tried in REST_MODES order per tube (the first tube slowest); else all held. */
 static modes resolve_rest(const hha_plant *p, const double *x, const double *tau, modes m,
                           const int *at_rest, int n) {
@@ -185,7 +185,7 @@ static double event_value(const event_fn *e, double t) {
     return slip_margin(e, xt);
 }
 
-/* integrator._event_time: Illinois regula falsi for the root in (0, span]. */
+/* integrator.event_time: Illinois regula falsi for the root in (0, span]. */
 static double event_time(double f0, double f1, double span, const event_fn *e) {
     double lo = 0.0, hi = span, f_lo = f0, f_hi = f1;
     int side = 0;
@@ -242,7 +242,7 @@ static int first_event(const hha_plant *p, const double *x, const double *end, d
     return found;
 }
 
-/* integrator._after_event */
+/* integrator.after_event */
 static modes after_event(const hha_plant *p, double *x, const double *tau, modes m,
                          int joint, int kind) {
     if (kind == 0) {
