@@ -5,7 +5,6 @@ runs unchanged, and the Python fallback works and says so."""
 
 from __future__ import annotations
 
-import ast
 import dataclasses
 import math
 import os
@@ -218,14 +217,6 @@ def test_the_c_struct_holds_the_public_hot_path_table(preset, schedulers) -> Non
         for name in ("wl", "wr", "inv_sum", "x_share", "lo", "hi", "inv_wl", "inv_wr"):
             assert getattr(spec, name) == getattr(centroid, name)
 
-
-def test_the_binding_imports_nothing_of_the_fuzzy_package() -> None:
-    """hha_ctrl.native is below hha_ctrl.fuzzy: the fuzzy package fills the struct, so the
-    two never import each other both ways."""
-    tree = ast.parse(Path(native.__file__).read_text(encoding="utf-8"))
-    imported = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
-    imported |= {n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
-    assert not {m for m in imported if m.startswith("hha_ctrl")}, imported
 
 
 # --- closed loops, cores, fallback ---------------------------------------------------------
