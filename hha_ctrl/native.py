@@ -11,7 +11,7 @@ readable Python they mirror:
   with a partition or translate centroid): ``hha_ctrl/c/hha_fuzzy.c``, built into
   :data:`FUZZY_LIBRARY` (``hha_ctrl/_build/hha_fuzzy.so``), one call for three joints.
   This module holds the library and the ctypes mirror of its struct (:class:`FuzzySpec`);
-  ``hha_ctrl.fuzzy.hot_path.fuzzy_spec`` fills it from the hot path's public table, so
+  ``hha_ctrl.fuzzy.compiled.fuzzy_spec`` fills it from the hot path's public table, so
   this module imports nothing of ``hha_ctrl.fuzzy``.
 
 Both libraries are built by ``hha build-core`` (``scripts/setup.sh`` runs it); the

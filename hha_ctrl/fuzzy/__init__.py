@@ -29,13 +29,14 @@ The modules, lowest first (each imports only those before it):
 * :mod:`.readings`: the readings of Fig. 5(c), the set shapes, presets and defaults;
 * :mod:`.exact`: the exact centroids (partition and translate closed forms, layer cake);
 * :mod:`.sampled`: the discretized centroid (scikit-fuzzy's arithmetic);
-* :mod:`.hot_path`: the exact mode's hot path as a frozen table
-  (:class:`HotPathTable`) and which core computes it (Python or ``hha_ctrl/c``);
+* :mod:`.hot_path`: the exact mode's hot path as a frozen table (:class:`HotPathTable`);
+* :mod:`.compiled`: its C binding, which core computes it (Python or ``hha_ctrl/c``);
 * :mod:`.scheduler`: :class:`FuzzySchedulerConfig` and :class:`FuzzyScheduler`.
 
 Every name below is importable from ``hha_ctrl.fuzzy``.
 """
 
+from hha_ctrl.fuzzy.compiled import compiled_lambdas, fuzzy_spec
 from hha_ctrl.fuzzy.exact import (
     ClosedForm,
     PartitionCentroid,
@@ -43,7 +44,7 @@ from hha_ctrl.fuzzy.exact import (
     closed_form,
     layer_cake_moments,
 )
-from hha_ctrl.fuzzy.hot_path import HotPathTable, InputGrid, compiled_lambdas, fuzzy_spec
+from hha_ctrl.fuzzy.hot_path import HotPathTable, InputGrid
 from hha_ctrl.fuzzy.readings import (
     DEFAULT_OUTPUT_PEAKS,
     DEFAULT_READING,

@@ -1,6 +1,6 @@
 """The exact mode's hot path and its table: uniform input partitions, a closed-form output
-centroid, fuzzification by index arithmetic; and which core computes it (the Python
-:meth:`HotPathTable.joint` or its C twin ``hha_ctrl/c/hha_fuzzy.c``).
+centroid, fuzzification by index arithmetic (the Python reference :meth:`HotPathTable.joint`;
+its C twin ``hha_ctrl/c/hha_fuzzy.c`` is bound by :mod:`hha_ctrl.fuzzy.compiled`).
 
 Every preset has a hot path: the paper's inputs are uniform partitions (Fig. 5a, b) and
 the output sets of every reading are a partition (``neighbour``) or translates of one
@@ -10,23 +10,16 @@ fire, and the centroid needs only the sets that block names.
 
 :class:`HotPathTable` is the whole hot path of one configuration as data, the same for
 every joint: the two input grids (:class:`InputGrid`), the rule indices and the
-closed-form centroid's table. The C binding (:func:`fuzzy_spec`) copies it field by field
-into ``hha_fuzzy`` of ``hha_ctrl/c/hha_fuzzy.h`` (:class:`hha_ctrl.native.FuzzySpec`).
+closed-form centroid's table. The C binding (:func:`hha_ctrl.fuzzy.compiled.fuzzy_spec`)
+copies it field by field into ``hha_fuzzy`` of ``hha_ctrl/c/hha_fuzzy.h``.
 """
 
 from __future__ import annotations
 
-import ctypes
-from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from hha_ctrl import native
-from hha_ctrl.fuzzy.exact import ClosedForm, PartitionCentroid
+from hha_ctrl.fuzzy.exact import ClosedForm
 from hha_ctrl.fuzzy.sets import InputVariable
-from hha_plant.compiled import compiled_library
-
-#: lambda (m/s^2) per joint from errors e (m) and error rates e' (m/s).
-Lambdas = Callable[[Sequence[float], Sequence[float]], tuple[float, ...]]
 
 
 @dataclass(frozen=True)
@@ -143,59 +136,3 @@ class HotPathTable:
         mom, area = self.centroid.block_moments(h, kmin, kmax)
         return mom / area
 
-
-def fuzzy_spec(table: HotPathTable) -> native.FuzzySpec | None:
-    """The C struct ``hha_fuzzy`` of ``table``, or None if it does not fit
-    (:data:`hha_ctrl.native.MAX_SETS` sets per variable)."""
-    rules = table.rules
-    if max(table.n_terms, len(rules), len(rules[0])) > native.MAX_SETS:
-        return None
-    e, r = table.error, table.rate
-    spec = native.FuzzySpec(
-        native.FuzzyGrid(e.lo, e.hi, e.inv_step, e.last),
-        native.FuzzyGrid(r.lo, r.hi, r.inv_step, r.last),
-        table.n_terms,
-    )
-    for j, row in enumerate(rules):
-        spec.rules[j][: len(row)] = row
-    centroid = table.centroid
-    if isinstance(centroid, PartitionCentroid):
-        spec.kind = native.PARTITION
-        for name in ("width", "p_coef", "q_coef", "gap", "gap_moment"):
-            values = getattr(centroid, name)
-            getattr(spec, name)[: len(values)] = values
-    else:
-        spec.kind = native.TRANSLATE
-        spec.peaks[: len(centroid.peaks)] = centroid.peaks
-        for name in ("wl", "wr", "inv_sum", "x_share", "lo", "hi", "inv_wl", "inv_wr"):
-            setattr(spec, name, getattr(centroid, name))
-    return spec
-
-
-def compiled_lambdas(table: HotPathTable | None) -> Lambdas | None:
-    """``table``'s lambdas for three joints in C, or None (then Python runs): no hot path,
-    the core is ``python`` (``HHA_CTRL_CORE``), the table does not fit the C struct, or the
-    library is unusable (``auto``: one warning; ``c``: ``CoreUnavailableError``)."""
-    if table is None:
-        return None
-    library = compiled_library(
-        native.requested_core(), native.fuzzy_library, "the fuzzy scheduler's exact hot path"
-    )
-    if library is None:
-        return None
-    spec = fuzzy_spec(table)
-    if spec is None:
-        return None
-    inputs, out = (ctypes.c_double * 6)(), (ctypes.c_double * 3)()
-    call = library.hha_fuzzy_lambda3
-    args = (ctypes.byref(spec), ctypes.byref(inputs), ctypes.byref(out))
-    python = table.joint
-
-    def evaluate(e: Sequence[float], de: Sequence[float]) -> tuple[float, ...]:
-        inputs[0:3] = e
-        inputs[3:6] = de
-        if call(*args):  # a NaN input or no area: Python raises its own error
-            return tuple(map(python, e, de))
-        return (out[0], out[1], out[2])
-
-    return evaluate

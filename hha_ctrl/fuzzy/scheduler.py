@@ -16,8 +16,9 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from hha_ctrl.fuzzy.compiled import compiled_lambdas
 from hha_ctrl.fuzzy.exact import ClosedForm, closed_form, layer_cake_moments
-from hha_ctrl.fuzzy.hot_path import HotPathTable, compiled_lambdas
+from hha_ctrl.fuzzy.hot_path import HotPathTable
 from hha_ctrl.fuzzy.readings import DEFAULT_READING, DEFAULT_SHAPE, reading_output
 from hha_ctrl.fuzzy.sampled import SampledCentroid
 from hha_ctrl.fuzzy.sets import (
@@ -112,7 +113,7 @@ class FuzzyScheduler:
             )
         self._compiled = compiled_lambdas(self.hot_path)
         self.core = "python" if self._compiled is None else "c"
-        """``"c"`` (the C twin, :func:`.hot_path.compiled_lambdas`) or ``"python"``: what
+        """``"c"`` (the C twin, :func:`.compiled.compiled_lambdas`) or ``"python"``: what
         computes lambda for three joints."""
 
     def activations(self, e: float, de: float) -> list[float]:
