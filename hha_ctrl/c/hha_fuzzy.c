@@ -1,5 +1,5 @@
 /* The fuzzy scheduler's exact hot path: see hha_fuzzy.h. Each function names the Python
- * function of hha_ctrl/fuzzy.py it mirrors; the arithmetic is written in the same order
+ * function of hha_ctrl/fuzzy/ it mirrors; the arithmetic is written in the same order
  * so that the results are the same doubles. Build with -ffp-contract=off (no fused
  * multiply-add), as fmu/compiler.py does. */
 #include <math.h>
@@ -8,7 +8,8 @@
 
 size_t hha_fuzzy_size(void) { return sizeof(hha_fuzzy); }
 
-/* fuzzy._cell: x (clipped to the universe) lies between uniform sets i and i + 1, at t. */
+/* hot_path.InputGrid.cell: x (clipped to the universe) lies between uniform sets i and
+ * i + 1, at t. */
 static int cell(double x, const hha_fuzzy_grid *g, double *t) {
     if (x <= g->lo) return *t = 0.0, 0;
     if (x >= g->hi) return *t = 1.0, g->last;
@@ -19,7 +20,7 @@ static int cell(double x, const hha_fuzzy_grid *g, double *t) {
     return i;
 }
 
-/* _PartitionCentroid.block_moments */
+/* exact.PartitionCentroid.block_moments */
 static void partition_moments(const hha_fuzzy *f, const double *h, int kmin, int kmax,
                               double *mom, double *area) {
     double a = 0.0, m = 0.0;
@@ -43,7 +44,7 @@ static void partition_moments(const hha_fuzzy *f, const double *h, int kmin, int
     *mom = m, *area = a;
 }
 
-/* _TranslateCentroid._integrate: winner t's trapezoid from its takeover point x[t] to the
+/* exact.TranslateCentroid._integrate: winner t's trapezoid from its takeover point x[t] to the
  * next winner's, cut to [lo, hi], one linear piece after the other. */
 static void translate_integrate(const hha_fuzzy *f, const double *peak, const double *cut,
                                 const double *x, int n, double *mom, double *area) {
@@ -81,7 +82,7 @@ static void translate_integrate(const hha_fuzzy *f, const double *peak, const do
     *mom = mom6 / 6.0, *area = 0.5 * area2;
 }
 
-/* _TranslateCentroid.block_moments: the upper envelope of the fired sets kmin <= k < kmax
+/* exact.TranslateCentroid.block_moments: the upper envelope of the fired sets kmin <= k < kmax
  * by a stack of winners (peak, cut, where it takes over), then its integral. */
 static void translate_moments(const hha_fuzzy *f, const double *h, int kmin, int kmax,
                               double *mom, double *area) {
@@ -109,12 +110,12 @@ static void translate_moments(const hha_fuzzy *f, const double *h, int kmin, int
 static int imin(int a, int b) { return a < b ? a : b; }
 static int imax(int a, int b) { return a > b ? a : b; }
 
-/* _FastExact.joint: lambda of one joint from e (m) and e' (m/s). */
+/* hot_path.HotPathTable.joint: lambda of one joint from e (m) and e' (m/s). */
 static int joint(const hha_fuzzy *f, double e, double de, double *lam) {
     if (isnan(e) || isnan(de)) return HHA_FUZZY_NAN_INPUT;
     double t, v, h[HHA_FUZZY_MAX_SETS] = {0.0}, mom, area;
     const int i = cell(e, &f->e, &t), j = cell(de, &f->r, &v);
-    /* the block's sets: _FastExact._blocks[j][i] and its _ranges (kmin, kmax) */
+    /* the block's sets: HotPathTable._blocks[j][i] and its _ranges (kmin, kmax) */
     const int k00 = f->rules[j][i], k01 = f->rules[j][i + 1];
     const int k10 = f->rules[j + 1][i], k11 = f->rules[j + 1][i + 1];
     const int kmin = imin(imin(k00, k01), imin(k10, k11));
@@ -135,7 +136,7 @@ static int joint(const hha_fuzzy *f, double e, double de, double *lam) {
     return HHA_FUZZY_OK;
 }
 
-/* FuzzyScheduler.evaluate on the hot path: tuple(map(_FastExact.joint, e, de)). */
+/* FuzzyScheduler.evaluate on the hot path: tuple(map(HotPathTable.joint, e, de)). */
 int hha_fuzzy_lambda3(const hha_fuzzy *f, const double in[6], double lam[3]) {
     double out[3];
     for (int j = 0; j < 3; j++) {

@@ -1,9 +1,10 @@
-/* The fuzzy scheduler's exact hot path in C: the twin of hha_ctrl/fuzzy.py's _FastExact
+/* The fuzzy scheduler's exact hot path in C: the twin of hha_ctrl/fuzzy/hot_path.py's
+ * HotPathTable.joint
  * (uniform input partitions, fuzzification by index arithmetic, one 2 x 2 block of rules)
- * with the closed-form centroids _PartitionCentroid.block_moments and
- * _TranslateCentroid.block_moments/_integrate. The same floating-point operations in the
+ * with the closed-form centroids (hha_ctrl/fuzzy/exact.py) PartitionCentroid.block_moments
+ * and TranslateCentroid.block_moments/_integrate. The same floating-point operations in the
  * same order, so lambda comes out as the same doubles (tests/test_ctrl_native.py).
- * hha_ctrl/native.py fills the hha_fuzzy struct from a _FastExact. */
+ * hha_ctrl/fuzzy/compiled.py fills the hha_fuzzy struct from a HotPathTable. */
 #ifndef HHA_FUZZY_H
 #define HHA_FUZZY_H
 
@@ -11,7 +12,7 @@
 
 #define HHA_FUZZY_MAX_SETS 16 /* sets per variable; larger configurations stay in Python */
 
-/* _uniform_partition's (min, max, 1/step, n - 2) of one input. */
+/* An InputGrid (min, max, 1/step, n - 2) of one input. */
 typedef struct {
     double lo, hi, inv_step;
     int last;
@@ -24,11 +25,11 @@ typedef struct {
     int n_terms;         /* output sets */
     int kind;            /* HHA_FUZZY_PARTITION or HHA_FUZZY_TRANSLATE */
     int rules[HHA_FUZZY_MAX_SETS][HHA_FUZZY_MAX_SETS]; /* [rate set][error set] -> output set */
-    /* _PartitionCentroid: width, p_coef, q_coef per set; gap, gap_moment per neighbours */
+    /* PartitionCentroid: width, p_coef, q_coef per set; gap, gap_moment per neighbours */
     double width[HHA_FUZZY_MAX_SETS], p_coef[HHA_FUZZY_MAX_SETS], q_coef[HHA_FUZZY_MAX_SETS];
     double gap[HHA_FUZZY_MAX_SETS], gap_moment[HHA_FUZZY_MAX_SETS];
-    /* _TranslateCentroid: peaks (m/s^2), _crossing (wl, wr, 1/(wl+wr), wr/(wl+wr)) and
-     * _geometry (lo, hi, wl, wr, 1/wl, 1/wr) */
+    /* TranslateCentroid: peaks (m/s^2), wl, wr, inv_sum = 1/(wl+wr), x_share = wr/(wl+wr),
+     * lo, hi, inv_wl = 1/wl, inv_wr = 1/wr */
     double peaks[HHA_FUZZY_MAX_SETS];
     double wl, wr, inv_sum, x_share, lo, hi, inv_wl, inv_wr;
 } hha_fuzzy;
