@@ -39,7 +39,7 @@ from hha_ctrl import native, native_law
 from hha_ctrl.config import apply_overrides
 from hha_ctrl.controllers import SlidingModeController
 from hha_ctrl.eso import bandwidth_gains, continuous_matrices, discretize
-from hha_ctrl.fuzzy import FuzzyScheduler
+from hha_ctrl.fuzzy import FuzzyScheduler, fuzzy_spec
 from hha_ctrl.native_law import HELD, OK, CompiledController
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams, rk4_step
 from hha_plant.compiled import core_library
@@ -414,11 +414,10 @@ def test_a_scaled_fuzzy_preset_matches_the_fuzzy_scale_override(reading, shape, 
 
 
 def _python_fuzzy_spec(scheduler: FuzzyScheduler) -> native.FuzzySpec:
-    """The struct hha_ctrl/native.py fills for the scheduler's C hot path (the one place
-    here that reads the scheduler's hot-path internals)."""
-    fast = scheduler._fast
-    assert fast is not None
-    spec = native.fuzzy_spec(fast._e, fast._r, scheduler._rule_index, scheduler._closed_form)
+    """The struct hha_ctrl.fuzzy.compiled.fuzzy_spec fills from the scheduler's public
+    hot-path table for its C hot path."""
+    assert scheduler.hot_path is not None
+    spec = fuzzy_spec(scheduler.hot_path)
     assert spec is not None
     return spec
 
@@ -432,7 +431,7 @@ def _c_fuzzy(law: CompiledController) -> native.FuzzySpec:
 @pytest.mark.parametrize("shape", [1, 2])
 def test_the_c_fuzzy_table_is_the_one_native_py_fills(reading: int, shape: int) -> None:
     """The hha_fuzzy struct C builds for a preset, field by field, is what
-    hha_ctrl/native.py fills from the Python scheduler."""
+    hha_ctrl.fuzzy.compiled.fuzzy_spec fills from the Python scheduler's hot-path table."""
     slave, _ = _slave({"fuzzy_reading": reading, "fuzzy_shape": shape})
     python = _python_fuzzy_spec(slave._controller._scheduler)  # type: ignore[union-attr]
     c = _c_fuzzy(CompiledController({"fuzzy_reading": reading, "fuzzy_shape": shape}))

@@ -295,7 +295,7 @@ static int closed_loop(double K, double k, const double *m, double h,
 
 /* --------------------------------------------------------- the fuzzy scheduler */
 
-/* fuzzy._uniform_partition of an input with 7 sets on `universe`. */
+/* fuzzy.hot_path.InputGrid.of of an input with 7 sets on `universe`. */
 static hha_fuzzy_grid uniform_grid(const double universe[2]) {
     double lo = universe[0], hi = universe[1];
     double step = (hi - lo) / (HHA_CTRL_N_IN - 1);
@@ -324,7 +324,7 @@ static void preset_sets(int reading, int shape, double scale, double sets[][3], 
     u[0] = lo * scale, u[1] = hi * scale;
 }
 
-/* _PartitionCentroid.build and __init__: 1 if the sets partition the universe. */
+/* fuzzy.exact.PartitionCentroid.build and of_sets: 1 if the sets partition the universe. */
 static int partition_centroid(double s[][3], const double u[2], hha_fuzzy *f) {
     const int n = HHA_CTRL_N_OUT;
     for (int k = 1; k < n; k++)
@@ -345,7 +345,8 @@ static int partition_centroid(double s[][3], const double u[2], hha_fuzzy *f) {
     return 1;
 }
 
-/* _TranslateCentroid.build and __init__: 1 if the sets are translates of one triangle. */
+/* fuzzy.exact.TranslateCentroid.build and __post_init__: 1 if the sets are translates of
+ * one triangle. */
 static int translate_centroid(double s[][3], const double u[2], hha_fuzzy *f) {
     const int n = HHA_CTRL_N_OUT;
     double lo = u[0], hi = u[1], wl = s[0][1] - s[0][0], wr = s[0][2] - s[0][1];
@@ -366,7 +367,7 @@ static int translate_centroid(double s[][3], const double u[2], hha_fuzzy *f) {
 }
 
 /* FuzzyScheduler(FuzzySchedulerConfig.from_reading(...))'s exact hot path, as
- * hha_ctrl/native.py's fuzzy_spec fills it. */
+ * hha_ctrl/fuzzy/compiled.py's fuzzy_spec fills it. */
 static int fuzzy_setup(const hha_controller_params *p, hha_fuzzy *f, char *why, size_t n) {
     if (p->fuzzy_defuzzification == HHA_CTRL_DISCRETIZED) {
         say(why, n, "fuzzy_defuzzification = 2 (discretized) is not available in the C "
