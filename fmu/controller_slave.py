@@ -47,9 +47,10 @@ from hha_ctrl.fuzzy import (
 from hha_ctrl.nominal import MassDamperLoad, NominalModel, measurement_problem
 from hha_ctrl.trajectory import TrajectoryPoint, paper_trajectory
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams
+from hha_vocabulary import CONTROLLER_NAMES
 
 #: ``kind`` values: 1 = SMC, 2 = SMC-ESO, 3 = FSMC-ESO.
-KINDS: tuple[str, ...] = ("smc", "smc-eso", "fsmc-eso")
+KINDS: tuple[str, ...] = CONTROLLER_NAMES
 #: ``eso_discretization`` values: 1 = forward Euler, 2 = zero-order hold.
 DISCRETIZATIONS: tuple[str, ...] = ("euler", "zoh")
 #: ``fuzzy_reading`` values: the named readings of Fig. 5(c) in ``hha_ctrl.fuzzy.READINGS``

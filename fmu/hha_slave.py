@@ -30,13 +30,14 @@ from pythonfmu.enums import Fmi2Status
 from fmu.table_slave import FMI_ATTRIBUTES, TableSlave, Value, Variable
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams, disturbance, native_core, rk4_step
 from hha_plant.validators import ParameterError, outside_stroke
+from hha_vocabulary import FMU_CORE_VARIABLE, PLANT_TUNABLES, core_choice
 
 __all__ = ["FMI_ATTRIBUTES", "HHA", "VARIABLES"]
 
 #: Environment variable that picks the plant core at fmi2Instantiate: ``python`` forces
 #: the pure-Python ``rk4_step``; anything else (or unset) uses the compiled step if the
 #: FMU carries one for this platform and it loads.
-CORE_ENVIRONMENT_VARIABLE = "HHA_FMU_CORE"
+CORE_ENVIRONMENT_VARIABLE = FMU_CORE_VARIABLE
 
 #: FMU state format written by ``fmi2GetFMUstate`` (``fmu.table_slave``'s layout: every
 #: variable value, mode, time, step count, pending error); bumped on incompatible change.
@@ -148,7 +149,7 @@ _DQ = (_VR["dq1"], _VR["dq2"], _VR["dq3"])
 _D = (_VR["D1"], _VR["D2"], _VR["D3"])
 _Q0 = (_VR["q1_0"], _VR["q2_0"], _VR["q3_0"])
 _DQ0 = (_VR["dq1_0"], _VR["dq2_0"], _VR["dq3_0"])
-_PLANT_FIELDS = ("payload_mass", "mass_scale", "disturbance_gain")
+_PLANT_FIELDS = PLANT_TUNABLES
 _SUBSTEPS = _VR["substeps"]
 _N_STORED = _VR["plant_core"]  # the values the compiled step's array holds (all but plant_core)
 
@@ -209,7 +210,12 @@ class HHA(TableSlave):
     def _core_library(self) -> str | None:
         """The compiled step's file if this instance should load it, else None (logged)."""
         tag = native_core.platform_tag()
-        if os.environ.get(CORE_ENVIRONMENT_VARIABLE, "").strip().lower() == "python":
+        try:
+            choice = core_choice(CORE_ENVIRONMENT_VARIABLE)
+        except ValueError as exc:  # an FMU cannot refuse to instantiate over it: say so
+            self.log(f"{exc}; taking auto", Fmi2Status.warning)
+            choice = "auto"
+        if choice == "python":
             self.log(f"plant core: python ({CORE_ENVIRONMENT_VARIABLE}=python)")
             return None
         library = None

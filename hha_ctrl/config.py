@@ -41,8 +41,7 @@ from hha_ctrl.fuzzy import (
 )
 from hha_plant import Vector3
 from hha_plant.validators import ParameterError, finite_number, one_of, vector3
-
-CONTROLLER_NAMES: tuple[str, ...] = ("smc", "smc-eso", "fsmc-eso")
+from hha_vocabulary import CONTROLLER_NAMES
 
 
 @dataclass(frozen=True)

@@ -32,11 +32,12 @@ import os
 from collections.abc import Mapping
 from pathlib import Path
 
-from hha_plant.compiled import CORE_CHOICES, build_inputs, load_library
+from hha_plant.compiled import build_inputs, load_library
 from hha_plant.native_core import library_name
+from hha_vocabulary import CTRL_CORE_VARIABLE, core_choice
 
 #: Picks the controllers' core: ``auto`` (default), ``c`` or ``python``.
-CORE_ENVIRONMENT_VARIABLE = "HHA_CTRL_CORE"
+CORE_ENVIRONMENT_VARIABLE = CTRL_CORE_VARIABLE
 #: The C sources of :data:`FUZZY_LIBRARY`.
 SOURCE_DIR = Path(__file__).resolve().parent / "c"
 #: Where ``hha build-core`` puts the compiled fuzzy hot path.
@@ -52,15 +53,9 @@ PARTITION, TRANSLATE = 1, 2
 
 def requested_core() -> str:
     """The core :data:`CORE_ENVIRONMENT_VARIABLE` asks for (``auto`` when unset or empty);
-    a one-line ``ValueError`` for any other value than those of ``CORE_CHOICES``."""
-    raw = os.environ.get(CORE_ENVIRONMENT_VARIABLE, "")
-    value = raw.strip().lower() or "auto"
-    if value not in CORE_CHOICES:
-        raise ValueError(
-            f"{CORE_ENVIRONMENT_VARIABLE}={raw!r} is not a core; allowed: "
-            f"{', '.join(CORE_CHOICES)} (or unset)"
-        )
-    return value
+    a one-line ``ValueError`` for any other value (:func:`hha_vocabulary.core_choice`, the
+    parser of both core switches)."""
+    return core_choice(CORE_ENVIRONMENT_VARIABLE)
 
 
 def overall_core(cores: Mapping[str, str]) -> str:

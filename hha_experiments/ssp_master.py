@@ -39,13 +39,14 @@ from hha_experiments.cosim import CosimConfig, CosimResult, StepObserver
 from hha_experiments.fmu_session import FmuCallError, FmuSession
 from hha_experiments.results import RESULT_DTYPE, pack_row
 from hha_plant import Vector3
+from hha_vocabulary import CONTROLLER_KINDS
 
 CONTROLLER_IDENTIFIER = "HHAController"
 #: The controller FMUs' model identifiers (pythonfmu, native C).
 CONTROLLER_IDENTIFIERS = (CONTROLLER_IDENTIFIER, "HHAController_native")
 _J = (1, 2, 3)
 #: Controller kinds by name, as the controller FMU's ``kind`` parameter numbers them.
-KIND_NUMBERS: dict[str, int] = {"smc": 1, "smc-eso": 2, "fsmc-eso": 3}
+KIND_NUMBERS: dict[str, int] = CONTROLLER_KINDS
 
 
 @dataclass

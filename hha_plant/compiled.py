@@ -25,6 +25,7 @@ from typing import NamedTuple, TypeVar
 from hha_plant.dynamics import Vector3, inverse_dynamics_of
 from hha_plant.native_core import NativeCore, library_name
 from hha_plant.params import ArmParams
+from hha_vocabulary import CORE_CHOICES
 
 #: Where the package's build of ``hha_plant/c`` lives (created by ``hha build-core``).
 BUILD_DIR = Path(__file__).resolve().parent / "_build"
@@ -33,7 +34,6 @@ CORE_LIBRARY = BUILD_DIR / library_name()
 #: The C sources the library is built from.
 SOURCE_DIR = Path(__file__).resolve().parent / "c"
 #: The values a caller may ask for: the compiled core if it loads, it or an error, Python.
-CORE_CHOICES = ("auto", "c", "python")
 T = TypeVar("T")
 
 #: How to (re)build the compiled cores; quoted by every warning and error.

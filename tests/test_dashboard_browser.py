@@ -299,7 +299,9 @@ def test_thrust_trace_is_a_min_max_envelope(page: Page, dashboard: Dashboard) ->
     t0 = store.status().time
     wait_until(lambda: store.status().time > t0 + 1.5, timeout=60, what="1.5 s of SMC")
     data = dashboard.plots.handles["tau"].data
-    rows = dashboard.sim.history.last(round(dashboard.config.plots.window / 1e-3))
+    # the run goes on while this reads: 5 s more history than the chart shows, so that the
+    # rows still cover every column the chart drew from
+    rows = dashboard.sim.history.last(round((dashboard.config.plots.window + 5.0) / 1e-3))
     mid = data[0]  # one point per column (its middle time): tau1's low and high there
     recent = mid >= mid[-1] - 1.0
     lows, highs = data[1][recent], data[2][recent]

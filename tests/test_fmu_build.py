@@ -116,7 +116,8 @@ def test_fmu_carries_the_plant_and_slave_sources(hha_fmu_path: Path) -> None:
     assert {"__init__.py", "integrator.py", "dynamics.py", "params.py", "native_core.py"} <= {
         f.name for f in runtime["hha_plant"]}  # fmt: skip
     assert {f.name for f in runtime["fmu"]} == {"__init__.py", "table_slave.py"}
-    tops = {"fmu", "hha_plant", "pythonfmu"}
+    tops = {*runtime, "pythonfmu"}
+    assert tops == {"fmu", "hha_plant", "hha_vocabulary", "pythonfmu"}
     with zipfile.ZipFile(hha_fmu_path) as zf:
         names = set(zf.namelist())
         module = zf.read("resources/slavemodule.txt").decode()

@@ -42,3 +42,18 @@ def test_core_choice_refuses_anything_else_in_one_line() -> None:
     assert str(err.value) == (
         "HHA_FMU_CORE='fast' is not a core; allowed: auto, c, python (or unset)"
     )
+
+
+def test_the_plant_fmu_names_an_unknown_core_switch(hha_fmu_dir: Path, monkeypatch) -> None:
+    """HHA_FMU_CORE goes through the same parser as HHA_CTRL_CORE; an FMU cannot refuse to
+    instantiate over it, so it logs the refusal as a warning and takes ``auto``."""
+    from hha_experiments.fmu_session import FmuSession
+
+    monkeypatch.setenv("HHA_FMU_CORE", "fast")
+    with FmuSession(hha_fmu_dir) as session:
+        session.initialize()  # the slave passes its constructor's messages on here
+        core = session.slave.getString([session.vr["plant_core"]])[0].decode()
+    said = [m for s, m in session.records if s == 1]
+    assert "HHA_FMU_CORE='fast' is not a core; allowed: auto, c, python (or unset); " \
+           "taking auto" in said, said  # fmt: skip
+    assert core == "c"

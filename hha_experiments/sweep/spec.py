@@ -33,7 +33,7 @@ from hha_ctrl.config import (
 from hha_experiments.cosim import CosimConfig, PlantSettings
 from hha_plant import ArmParams
 from hha_plant.validators import ParameterError, is_number
-from hha_vocabulary import PAPER_STEP, PAPER_T_END
+from hha_vocabulary import PAPER_STEP, PAPER_T_END, PLANT_TUNABLES
 
 
 @dataclass(frozen=True)
@@ -521,7 +521,7 @@ def scenario_config(
     q0 = tuple(v.get(f"q{j}_0", defaults.initial_position[j - 1]) for j in (1, 2, 3))
     dq0 = tuple(v.get(f"dq{j}_0", defaults.initial_velocity[j - 1]) for j in (1, 2, 3))
     plant = PlantSettings(
-        **{k: v[k] for k in ("payload_mass", "mass_scale", "disturbance_gain") if k in v}
+        **{k: v[k] for k in PLANT_TUNABLES if k in v}
     )
     return CosimConfig(
         t_end=t_end, step=step, initial_position=q0, initial_velocity=dq0,  # type: ignore[arg-type]
