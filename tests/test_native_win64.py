@@ -250,9 +250,12 @@ def test_messages_and_refused_steps_are_the_same_under_wine(built, hosts, wine) 
 
 #: win64 q against linux64 q in the closed loop of two native FMUs, m.
 LOOP_Q_BOUND = 1e-12
-#: (controller, plant) pairs of native FMUs for the closed loop under Wine.
+#: (controller, plant) pairs of native FMUs for the closed loop under Wine: the arm, and
+#: the demo plant with the controller's mass-damper-load nominal model.
 LOOPS = [(c, p) for c in NATIVE_FMUS if c.role == "controller" for p in NATIVE_FMUS
-         if p.role == "plant"]  # fmt: skip
+         if p.role in ("plant", "demo-plant")]  # fmt: skip
+#: The controller parameters (NAME=INTEGER for fmi2_loop) of the loop with each plant role.
+LOOP_PARAMETERS = {"plant": [], "demo-plant": ["nominal_model=2"]}
 
 
 @pytest.mark.parametrize(("controller", "plant"), LOOPS,
@@ -270,9 +273,10 @@ def test_closed_loop_of_native_fmus_under_wine(controller: NativeFmu, plant: Nat
         subprocess.run([_need(compiler), *HOST_FLAGS, "-o", str(exe[platform]),
                         str(HOSTS / "fmi2_loop.c"), *extra], check=True, timeout=120)  # fmt: skip
     dirs = [built[f.identifier][1] for f in (controller, plant)]
-    linux = subprocess.run(["env", "-i", str(exe["linux64"]), *map(str, dirs), "4.0", "0.001"],
-                           capture_output=True, text=True, timeout=300)  # fmt: skip
-    win = wine([str(exe["win64"]), *map(_windows_path, dirs), "4.0", "0.001"])
+    extra = LOOP_PARAMETERS[plant.role]
+    linux = subprocess.run(["env", "-i", str(exe["linux64"]), *map(str, dirs), "4.0", "0.001",
+                            *extra], capture_output=True, text=True, timeout=300)  # fmt: skip
+    win = wine([str(exe["win64"]), *map(_windows_path, dirs), "4.0", "0.001", *extra])
     assert linux.returncode == 0 and win.returncode == 0, win.stdout[-2000:] + win.stderr
     a, b = _rows(linux.stdout), _rows(win.stdout)
     assert a.shape == b.shape == (4001, 10)
