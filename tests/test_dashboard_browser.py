@@ -303,12 +303,15 @@ def test_thrust_trace_is_a_min_max_envelope(page: Page, dashboard: Dashboard) ->
     # rows still cover every column the chart drew from
     rows = dashboard.sim.history.last(round((dashboard.config.plots.window + 5.0) / 1e-3))
     mid = data[0]  # one point per column (its middle time): tau1's low and high there
-    recent = mid >= mid[-1] - 1.0
+    # the last second of columns, less the newest one: the chart may have drawn it before
+    # all its rows had run (it redraws 5 times a second while the run goes on)
+    recent = (mid >= mid[-1] - 1.0) & (mid < mid[-1])
     lows, highs = data[1][recent], data[2][recent]
     band = highs - lows
     t = rows["time"]
     half = (mid[1] - mid[0]) / 2
-    tail = rows[(t >= mid[recent][0] - half - 1e-9) & (t <= mid[-1] + half + 1e-9)]["tau1"]
+    span = (t >= mid[recent][0] - half - 1e-9) & (t <= mid[recent][-1] + half + 1e-9)
+    tail = rows[span]["tau1"]
     assert np.max(highs) == pytest.approx(np.max(tail), abs=1e-9)
     assert np.min(lows) == pytest.approx(np.min(tail), abs=1e-9)
     assert np.median(band) > 0.5 * (np.max(tail) - np.min(tail))  # the band, not a line
