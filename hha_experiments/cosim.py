@@ -433,7 +433,7 @@ class CoSimulation:
                 f"diverged: the {self.controller.name} controller's thrust is {tau} N "
                 f"at t = {t:.6f} s"
             )
-        self._record(t, signals)
+        self._record(t, q, dq, signals)
         if n == self._n_steps:
             self.completed = True
             return self._stop("completed")
@@ -444,15 +444,14 @@ class CoSimulation:
             self.observer(n, t)
         return True
 
-    def _record(self, t: float, s: Any) -> None:
-        """Row ``t``, q, dq (the FMU's ``out``), the signals, D, into the next slot
-        (in the order of :data:`~hha_experiments.results.COLUMNS`)."""
+    def _record(self, t: float, q: Vector3, dq: Vector3, s: Any) -> None:
+        """Row ``t``, q, dq (read from the FMU's ``out`` by :meth:`step`), the signals, D,
+        into the next slot (in the order of :data:`~hha_experiments.results.COLUMNS`)."""
         k = self._count if self.config.record else 0
         if k == len(self._rows):
             self._grow()
-        o = self._fmu.out
-        pack_row(self._memory, k, t, o[0:3], o[3:6], s.desired, s.error, s.thrust, s.surface,
-                 s.disturbance_estimate, o[6:9], s.switching_gain)  # fmt: skip
+        pack_row(self._memory, k, t, q, dq, s.desired, s.error, s.thrust, s.surface,
+                 s.disturbance_estimate, self._fmu.out[6:9], s.switching_gain)  # fmt: skip
         self._count += 1
 
     def _grow(self) -> None:
