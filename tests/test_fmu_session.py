@@ -23,6 +23,10 @@ def test_life_cycle_and_files(native_fmu_path: Path) -> None:
     with FmuSession(native_fmu_path) as session:
         directory = session.unzip_dir
         assert session.state == INSTANTIATED and (directory / "modelDescription.xml").is_file()
+        # an OK-status message (logging is on) is kept, but is no problem
+        assert (0, "plant core: c (native FMU HHA_native)") in session.records
+        assert session.problems() == ""
+        assert session.problems(at_least=0) == "plant core: c (native FMU HHA_native)"
         session.initialize(0.0, {"q1_0": 0.22, "q2_0": 0.17, "q3_0": 0.10})
         assert session.state == INITIALIZED
         assert session.get_real(["q1", "q2", "q3"]) == [0.22, 0.17, 0.10]
