@@ -175,6 +175,11 @@ class DashboardConfig:
     pareto_dir: Path | None = None
     """A folder of settings files (``hha tune``'s ``pareto/``), offered in a dropdown
     that loads the chosen one as "Load settings" does; None: no dropdown."""
+    pixel_ratio: float | None = None
+    """Canvas pixels per CSS pixel of the 3D view, 1 (a frame's cost grows with its pixel
+    count: 0.5 draws a quarter of them, for browsers without a GPU); None: viser's own
+    (the screen's, lowered to 3/4 of it while frames are slow). Carried by :attr:`url`
+    (viser's ``fixedDpr`` query parameter): a page opened without it uses viser's."""
 
     def __post_init__(self) -> None:
         if not (isinstance(self.port, int) and 0 <= self.port <= 65535):
@@ -186,6 +191,19 @@ class DashboardConfig:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ValueError(f"DashboardConfig.{name} must be a finite number > 0, got {v!r}")
+        ratio = self.pixel_ratio
+        if ratio is not None and not (
+            isinstance(ratio, int | float) and math.isfinite(ratio) and 0.1 <= ratio <= 4
+        ):
+            raise ValueError(
+                f"DashboardConfig.pixel_ratio must be None or a number in [0.1, 4], got {ratio!r}"
+            )
+
+    def address(self, port: int) -> str:
+        """The page's address for a server on ``port`` (with the pixel ratio, if set)."""
+        host = self.host if self.host not in ("0.0.0.0", "") else "127.0.0.1"
+        ratio = "" if self.pixel_ratio is None else f"/?fixedDpr={self.pixel_ratio:g}"
+        return f"http://{host}:{port}{ratio}"
 
 
 def run_csv(rows: np.ndarray, controller: str, step: float) -> bytes:
@@ -247,9 +265,8 @@ class Dashboard:
 
     @property
     def url(self) -> str:
-        """Address to open in a browser."""
-        host = self.config.host if self.config.host not in ("0.0.0.0", "") else "127.0.0.1"
-        return f"http://{host}:{self.port}"
+        """Address to open in a browser (with the pixel ratio, if one is set)."""
+        return self.config.address(self.port)
 
     def start(self) -> Dashboard:
         """Start the simulation and drawing threads; returns self."""

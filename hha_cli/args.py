@@ -53,6 +53,14 @@ def positive_int(text: str) -> int:
     return value
 
 
+def pixel_ratio(text: str) -> float:
+    """A number from 0.1 to 4 (canvas pixels per CSS pixel)."""
+    value = _number(text)
+    if not 0.1 <= value <= 4:
+        raise argparse.ArgumentTypeError(f"must be a number from 0.1 to 4, got {text!r}")
+    return value
+
+
 def stroke_position(text: str) -> float:
     """A finite number >= 0 (a slip-tube position, m; its stroke is checked later)."""
     value = _number(text)

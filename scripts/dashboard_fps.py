@@ -8,7 +8,7 @@ of every tab over the same ``--seconds``. Prints frames/s per tab and the machin
 average (the machine may be shared: a rate means little without it).
 
     .venv/bin/python scripts/dashboard_fps.py [--tabs 2] [--seconds 10]
-        [--fmu python|native|PATH] [--controller fsmc-eso]
+        [--fmu python|native|PATH] [--controller fsmc-eso] [--pixel-ratio 0.5]
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ def _free_port() -> int:
 
 def measure(fmu: Path, controller: str, tabs: int, seconds: float, rates: dict) -> str:
     """Open ``tabs`` pages, count their frames over ``seconds``; the report as text.
-    ``rates``: DashboardConfig fields to override (frame_rate, plot_rate)."""
+    ``rates``: DashboardConfig fields to override (frame_rate, plot_rate, pixel_ratio)."""
     from playwright.sync_api import sync_playwright
 
     from dashboard.app import Dashboard, DashboardConfig
@@ -91,10 +91,12 @@ def main() -> None:
     parser.add_argument("--frame-rate", type=float, default=None,
                         help="3D pose updates per s (default: DashboardConfig's)")
     parser.add_argument("--plot-rate", type=float, default=None,
-                        help="trace updates per s (default: DashboardConfig's)")  # fmt: skip
+                        help="trace updates per s (default: DashboardConfig's)")
+    parser.add_argument("--pixel-ratio", type=float, default=None,
+                        help="3D canvas pixels per CSS pixel (default viser's)")  # fmt: skip
     args = parser.parse_args()
-    rates = {k: v for k, v in (("frame_rate", args.frame_rate), ("plot_rate", args.plot_rate))
-             if v is not None}  # fmt: skip
+    rates = {k: v for k, v in (("frame_rate", args.frame_rate), ("plot_rate", args.plot_rate),
+                               ("pixel_ratio", args.pixel_ratio)) if v is not None}  # fmt: skip
     report = measure(resolve_fmu(args.fmu), args.controller, args.tabs, args.seconds, rates)
     print(report + "".join(f"; {k} {v:g}" for k, v in rates.items()), flush=True)
 

@@ -21,7 +21,7 @@ from hha_cli.args import fmu_argument
 
 NUMBER_TYPES = (
     cli_args.positive_float, cli_args.stroke_position, cli_args.nonnegative_int, cli_args.port,
-    cli_args.nonnegative_float, cli_args.positive_int,
+    cli_args.nonnegative_float, cli_args.positive_int, cli_args.pixel_ratio,
 )  # fmt: skip
 INPUT_TYPES = (cli_args.input_file, cli_args.input_dir, fmu_argument)
 OUTPUT_TYPES = (cli_args.output_file, cli_args.output_dir)
@@ -125,6 +125,8 @@ def test_every_option_refuses_bad_input_on_one_line(tmp_path: Path, capsys) -> N
         (["sweep", "run", "--reading", "tenths", "--dry-run"], "reading"),
         (["sweep", "run", "--set", "K=3", "--dry-run"], "unrecognized arguments: --set"),
         (["simulate", "--settin", "x.toml"], "unrecognized arguments: --settin"),
+        (["dashboard", "--pixel-ratio", "0.05"], "from 0.1 to 4"),
+        (["dashboard", "--pixel-ratio", "5"], "from 0.1 to 4"),
     ],
 )
 def test_input_refused_by_the_command_is_one_line(argv: list[str], words: str, capsys) -> None:

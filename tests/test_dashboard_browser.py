@@ -450,3 +450,29 @@ def test_a_pareto_point_loads_from_the_dropdown(page: Page, dashboard: Dashboard
     assert store.status().controller_config.fixed_gain[2] == 2.5
     assert store.status().controller_config.surface_gain[0] == 296.0
     wait_until(lambda: "Loaded trial-0007.toml" in status_text(page), what="the message")
+
+
+def test_a_pixel_ratio_on_the_address_sets_the_canvas_resolution(
+    browser: Browser, dashboard: Dashboard
+) -> None:
+    """``DashboardConfig.pixel_ratio`` (``--pixel-ratio``) rides on the address: at 0.5
+    the 3D canvas holds half the CSS width in pixels (a quarter of the pixels to draw)."""
+    import dataclasses
+
+    address = dataclasses.replace(dashboard.config, pixel_ratio=0.5).address(dashboard.port)
+    context = browser.new_context(viewport=VIEWPORT)
+    try:
+        pg = context.new_page()
+        pg.goto(address)
+        pg.wait_for_selector("canvas", timeout=120000)
+
+        def ratio() -> float:  # of the 3D view: the widest canvas holding pixels
+            return pg.evaluate(
+                "() => { const c = Array.from(document.querySelectorAll('canvas'))"
+                ".filter(c => c.width > 0).sort((a, b) => b.clientWidth - a.clientWidth)[0];"
+                " return c ? c.width / c.clientWidth : 0; }"
+            )
+
+        wait_until(lambda: abs(ratio() - 0.5) < 0.01, what="a 3D canvas at half resolution")
+    finally:
+        context.close()

@@ -6,6 +6,7 @@ colour per joint, the body in the scene, and the checks made before the server s
 from __future__ import annotations
 
 import asyncio
+import math
 import shlex
 import socket
 import subprocess
@@ -201,3 +202,14 @@ def test_a_non_loopback_host_is_warned_about() -> None:
         line = exposure_warning(host, 8095)
         assert line is not None and "\n" not in line
         assert "no authentication" in line and "ssh -L 8095:127.0.0.1:8095" in line
+
+
+def test_the_pixel_ratio_rides_on_the_address_and_bad_ones_are_refused() -> None:
+    assert DashboardConfig().address(8080) == "http://127.0.0.1:8080"
+    assert DashboardConfig(pixel_ratio=0.5).address(8081) == "http://127.0.0.1:8081/?fixedDpr=0.5"
+    assert DashboardConfig(host="0.0.0.0", pixel_ratio=1).address(1) == (
+        "http://127.0.0.1:1/?fixedDpr=1"
+    )
+    for bad in (0.0, 0.05, 4.5, math.nan, math.inf, "0.5"):
+        with pytest.raises(ValueError, match="pixel_ratio must be None or a number in"):
+            DashboardConfig(pixel_ratio=bad)  # type: ignore[arg-type]

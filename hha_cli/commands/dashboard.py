@@ -12,6 +12,7 @@ from hha_cli.args import (
     input_dir,
     input_file,
     nonempty,
+    pixel_ratio,
     port,
     positive_float,
 )
@@ -48,7 +49,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="a folder of settings files (hha tune's OUT/pareto) offered in a dropdown that "
         "loads the chosen one into the running simulation",
     )  # fmt: skip
+    dash.add_argument(
+        "--pixel-ratio", type=pixel_ratio, default=None, metavar="RATIO",
+        help="canvas pixels per CSS pixel of the 3D view, 0.1 to 4 (default: the browser's, "
+        "lowered to 3/4 while frames are slow); 0.5 draws a quarter of the pixels, for a "
+        "browser without a GPU; carried by the printed address",
+    )  # fmt: skip
     dash.set_defaults(func=_run_dashboard)
+
 
 
 def _run_dashboard(args: argparse.Namespace) -> int:
@@ -78,6 +86,7 @@ def _run_dashboard(args: argparse.Namespace) -> int:
     config = DashboardConfig(
         host=args.host, port=args.port, initial=initial,
         simulation=SimulationConfig(fmu_path=fmu_path, step=run.step), pareto_dir=args.pareto,
+        pixel_ratio=args.pixel_ratio,
     )  # fmt: skip
     warning = exposure_warning(args.host, args.port)
     if warning is not None:
