@@ -196,14 +196,17 @@ def package_cores() -> list[tuple[Path, list[Path], list[Path]]]:
     ]
 
 
-def build_package_cores(force: bool = False) -> list[tuple[Path, bool]]:
-    """Compile every :func:`package_cores` library that is missing or was built from other
-    sources (all of them with ``force``), each with the digest record of its sources
-    (``hha_plant.compiled.digest_record``): ``(library, rebuilt)`` per library."""
+def build_package_cores(
+    force: bool = False, extra: Sequence[tuple[Path, Sequence[Path], Sequence[Path]]] = ()
+) -> list[tuple[Path, bool]]:
+    """Compile every :func:`package_cores` library (then each of ``extra``: library,
+    sources, include folders, as a layer above the packages adds its own) that is missing or
+    was built from other sources (all of them with ``force``), each with the digest record of
+    its sources (``hha_plant.compiled.digest_record``): ``(library, rebuilt)`` per library."""
     from hha_plant.compiled import build_inputs, digest_record, library_problem, sources_digest
 
     out = []
-    for library, sources, include in package_cores():
+    for library, sources, include in [*package_cores(), *extra]:
         every = build_inputs(sources, include)
         stale = force or library_problem(library, every) is not None
         if stale:

@@ -8,7 +8,8 @@
 # native FMU, and the compiled core inside the pythonfmu FMU; without it that FMU runs
 # the pure-Python plant and the native FMU cannot be built) and the controllers' C cores
 # (`hha build-core`: the nominal model and the fuzzy hot path, into hha_plant/_build and
-# hha_ctrl/_build; without them the controllers run the Python reference and say so).
+# hha_ctrl/_build; without them the controllers run the Python reference and say so) and
+# the compiled closed loop of `--engine compiled` (into hha_experiments/_build).
 # Idempotent: it reinstalls only when pyproject.toml changed since the last run.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -53,11 +53,13 @@ def _register_core(subparsers: argparse._SubParsersAction) -> None:
     core = subparsers.add_parser(
         "build-core",
         help="compile the controllers' C cores into the packages (the nominal model, "
-        "the fuzzy hot path and the whole control law; scripts/setup.sh runs it)",
+        "the fuzzy hot path, the whole control law and the compiled closed loop; "
+        "scripts/setup.sh runs it)",
         description="Compile hha_plant/c into hha_plant/_build (the plant step and the "
         "nominal inverse dynamics) and hha_ctrl/c into hha_ctrl/_build (the fuzzy "
         "scheduler's exact hot path and the whole control law in C), where the controllers "
-        "load them; only those missing or built from other sources (by content), unless "
+        "load them, and hha_experiments/c into hha_experiments/_build (the compiled closed "
+        "loop of --engine compiled); only those missing or built from other sources (by content), unless "
         "--force. Without them the controllers run the Python reference (and say so); "
         "HHA_CTRL_CORE=python forces that.",
     )
@@ -216,9 +218,10 @@ def _run_build_ssp(args: argparse.Namespace) -> int:
 
 def _run_build_core(args: argparse.Namespace) -> int:
     from fmu.compiler import CompileError, CompilerNotFoundError, build_package_cores
+    from hha_experiments.engine import engine_sources
 
     try:
-        built = build_package_cores(force=args.force)
+        built = build_package_cores(force=args.force, extra=[engine_sources()])
     except (CompilerNotFoundError, CompileError) as exc:
         print(f"hha build-core: {exc}")
         return 1
