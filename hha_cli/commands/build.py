@@ -59,9 +59,9 @@ def _register_core(subparsers: argparse._SubParsersAction) -> None:
         "nominal inverse dynamics) and hha_ctrl/c into hha_ctrl/_build (the fuzzy "
         "scheduler's exact hot path and the whole control law in C), where the controllers "
         "load them, and hha_experiments/c into hha_experiments/_build (the compiled closed "
-        "loop of --engine compiled); only those missing or built from other sources (by content), unless "
-        "--force. Without them the controllers run the Python reference (and say so); "
-        "HHA_CTRL_CORE=python forces that.",
+        "loop of --engine compiled); only those missing or built from other sources (by "
+        "content), unless --force. Without them the controllers run the Python reference "
+        "(and say so); HHA_CTRL_CORE=python forces that.",
     )
     core.add_argument("--force", action="store_true", help="rebuild even if up to date")
     core.set_defaults(func=_run_build_core)
