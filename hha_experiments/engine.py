@@ -400,7 +400,7 @@ def run_compiled(
 
 
 def run_controller(
-    controller: SlidingModeController, scenario: CosimConfig | None = None, **options: bool
+    controller: SlidingModeController, scenario: CosimConfig | None = None, **options: float
 ) -> CompiledRun:
     """:func:`run_compiled` of a built controller (its config, step and nominal model; the
     paper trajectory only): ``hha simulate --engine compiled``."""

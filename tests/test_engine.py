@@ -20,7 +20,7 @@ import pytest
 from hha_ctrl import native
 from hha_ctrl.config import default_config
 from hha_ctrl.controllers import SlidingModeController
-from hha_experiments.cosim import CosimConfig, CosimResult, CoSimulation
+from hha_experiments.cosim import CosimConfig, CosimResult, CoSimulation, PlantSettings
 from hha_experiments.engine import engine_problem, run_compiled
 from hha_experiments.metrics import JointMetrics, joint_metrics
 from hha_experiments.results import COLUMNS
@@ -131,3 +131,21 @@ def test_twenty_random_sweep_cases_are_bit_for_bit(fmu_path: Path) -> None:
     statuses = [_compare(fmu_path, case) for case in cases]
     # the draws reach both outcomes, so both paths are held to the reference
     assert "completed" in statuses and "diverged" in statuses, statuses
+
+
+def test_hha_simulate_engine_compiled_writes_the_fmu_rows(
+    fmu_path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from hha_cli import main
+    from hha_experiments.results import read_csv
+
+    out = tmp_path / "run.csv"
+    argv = ["simulate", "--engine", "compiled", "--controller", "smc-eso", "--t-end", "1",
+            "--set", "payload_mass=0.4", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    assert "engine: compiled" in capsys.readouterr().out
+    scenario = CosimConfig(t_end=1.0, plant=PlantSettings(payload_mass=0.4))
+    ref = _cosim(fmu_path, SlidingModeController(default_config("smc-eso")), scenario)
+    _assert_same_rows(ref.data, read_csv(out))
+    assert main([*argv[:-2], "--fmu", "native"]) == 2  # it runs no FMU: refused, one line
+    assert "--fmu cannot be combined with --engine compiled" in capsys.readouterr().err

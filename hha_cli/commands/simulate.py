@@ -91,6 +91,11 @@ def _register_simulate(subparsers: argparse._SubParsersAction) -> None:
         "--reading", type=nonempty, default=None, metavar="READING[/SHAPE]",
         help=f"fuzzy preset of Fig. 5(c) for fsmc-eso ({READINGS_HELP})",
     )  # fmt: skip
+    sim.add_argument(
+        "--engine", choices=("fmu", "compiled"), default="fmu",
+        help="fmu (default): co-simulate through the plant FMU; compiled: the same loop as "
+        "one C call (hha build-core), bit for bit the native FMU's rows, for quick runs",
+    )  # fmt: skip
     sim.set_defaults(func=_run_simulate)
 
 
@@ -214,6 +219,8 @@ def _run_simulate(args: argparse.Namespace) -> int:
         if args.eso_discretization != "euler":
             config = apply_overrides(config, {"eso_discretization": args.eso_discretization})
         controller = SlidingModeController(config, step=args.step)
+        if args.engine == "compiled":
+            return _simulate_compiled(args, settings, controller, cosim)
         fmu_path = resolve_fmu(args.fmu)
     except ValueError as exc:
         return refuse(exc)
@@ -229,6 +236,29 @@ def _run_simulate(args: argparse.Namespace) -> int:
     return _report_run(result, args.controller, args.controller, args.out)
 
 
+def _simulate_compiled(args: argparse.Namespace, settings: Any, controller: Any, cosim: Any) -> int:
+    """``hha simulate --engine compiled``: the run as one call of the compiled loop
+    (hha_experiments.engine); ValueError (refused by the caller) when it cannot run it."""
+    import time
+
+    from hha_experiments.engine import engine_problem, run_controller
+
+    problem = engine_problem()
+    if problem is not None:
+        raise ValueError(f"--engine compiled: {problem}")
+    if args.fmu is not None:
+        raise ValueError("--fmu cannot be combined with --engine compiled (it runs no FMU)")
+    if settings.left_out:
+        print(settings.left_out_note(), flush=True)
+    print("engine: compiled (hha_experiments/c/hha_loop.c: the plant and the law in C)")
+    start = time.perf_counter()
+    result = run_controller(
+        controller, cosim, fuzzy_scale=float(settings.parameters.get("fuzzy_scale", 1.0))
+    ).result
+    print(f"ran {cosim.n_steps} steps in {time.perf_counter() - start:.3f} s", flush=True)
+    return _report_run(result, args.controller, args.controller, args.out)
+
+
 def _run_simulate_ssp(args: argparse.Namespace) -> int:
     from hha_experiments.progress import ProgressBar
     from hha_experiments.ssp_master import SspRun, run_ssp
@@ -240,6 +270,8 @@ def _run_simulate_ssp(args: argparse.Namespace) -> int:
         unsupported.append("--set")
     if args.eso_discretization != "euler":
         unsupported.append("--eso-discretization")
+    if args.engine != "fmu":
+        unsupported.append("--engine")
     if unsupported:
         print(f"error: {', '.join(unsupported)} cannot be combined with --ssp (set the "
               "parameters in the SSP)", file=sys.stderr)  # fmt: skip
