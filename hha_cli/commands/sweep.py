@@ -20,6 +20,7 @@ from hha_cli.args import (
     output_dir,
     output_file,
     positive_float,
+    positive_int,
 )
 from hha_cli.commands.simulate import READINGS_HELP
 from hha_cli.messages import refuse
@@ -121,6 +122,18 @@ def _add_run_options(run: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     run.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU",
                      help=FMU_HELP + "; the file is shipped to the Dask workers")  # fmt: skip
+    run.add_argument(
+        "--engine", choices=("compiled", "fmu"), default=None,
+        help="compiled: each case one call of the compiled closed loop (hha build-core; the "
+        "native FMU's rows bit for bit, cases batched per Dask task); fmu: each case a "
+        "co-simulation through the FMU; default compiled when it is built and --fmu is not "
+        "given, else fmu",
+    )  # fmt: skip
+    run.add_argument(
+        "--batch", type=positive_int, default=None, metavar="N",
+        help="compiled engine: cases per Dask task (default: about 8 tasks per worker, at "
+        "most 64 cases each)",
+    )  # fmt: skip
     run.add_argument(
         "--plots", type=output_dir, default=None, metavar="DIR",
         help="write the plots to this directory",
@@ -259,15 +272,36 @@ def _run(args: argparse.Namespace) -> int:
         _check_sweep(args, spec)
         if args.dry_run:
             return _dry_run(args, spec)
+        engine = _engine(args)
         run = SweepRunConfig(
-            out=args.out, fmu_path=resolve_fmu(args.fmu),
+            out=args.out, fmu_path=resolve_fmu(args.fmu) if engine == "fmu" else None,
             cluster=ClusterConfig(scheduler=args.scheduler, workers=args.workers),
-            resume=args.resume, retry_errors=args.retry_errors,
+            resume=args.resume, retry_errors=args.retry_errors, engine=engine,
+            batch=args.batch,
         )  # fmt: skip
     except (ValueError, OSError) as exc:
         return refuse(exc)
-    print(f"plant FMU: {describe_fmu(run.fmu_path)}", flush=True)
+    if run.fmu_path is None:
+        print("engine: compiled (hha_experiments/c/hha_loop.c: the plant and the law in C)")
+    else:
+        print(f"plant FMU: {describe_fmu(run.fmu_path)}", flush=True)
     return _run_sweep(args, spec, run)
+
+
+def _engine(args: argparse.Namespace) -> str:
+    """The engine of ``hha sweep run``: --engine, else compiled when it is built and no
+    --fmu is given, else fmu (ValueError for a combination that cannot run)."""
+    from hha_experiments.engine import engine_problem
+
+    if args.engine == "compiled" and args.fmu is not None:
+        raise ValueError("--fmu cannot be combined with --engine compiled (it runs no FMU)")
+    problem = engine_problem()
+    if args.engine == "compiled" and problem is not None:
+        raise ValueError(f"--engine compiled: {problem}")
+    engine = args.engine or ("compiled" if problem is None and args.fmu is None else "fmu")
+    if args.batch is not None and engine == "fmu":
+        raise ValueError("--batch is for --engine compiled (the FMU engine runs a case per task)")
+    return engine
 
 
 def _run_sweep(args: argparse.Namespace, spec: object, run: object) -> int:

@@ -214,8 +214,9 @@ class SweepRunConfig:
 
     out: Path
     """Results table (CSV)."""
-    fmu_path: Path
-    """The FMU file (the command line finds it with ``fmu.select.resolve_fmu``)."""
+    fmu_path: Path | None
+    """The FMU file (the command line finds it with ``fmu.select.resolve_fmu``); unused
+    (None allowed) with the compiled engine."""
     cluster: ClusterConfig = field(default_factory=ClusterConfig)
     """Local cluster or an existing scheduler."""
     resume: bool = False
@@ -223,6 +224,20 @@ class SweepRunConfig:
     existing ``out`` is an error."""
     retry_errors: bool = False
     """With resume: run again the cases recorded with status ``error``."""
+    engine: str = "fmu"
+    """``fmu``: each case a co-simulation through the FMU; ``compiled``: each case one call
+    of the compiled loop (:mod:`hha_experiments.engine`, the native FMU's rows bit for bit),
+    cases batched per Dask task (:mod:`hha_experiments.sweep.compiled`)."""
+    batch: int | None = None
+    """Compiled engine: cases per Dask task (>= 1); None = enough tasks for every worker
+    to get several, at most 64 cases each."""
+
+    def __post_init__(self) -> None:
+        if self.engine not in ("fmu", "compiled"):
+            raise ValueError(f"SweepRunConfig.engine must be fmu or compiled, got {self.engine!r}")
+        b = self.batch
+        if b is not None and (isinstance(b, bool) or not isinstance(b, int) or b < 1):
+            raise ValueError(f"SweepRunConfig.batch must be an integer >= 1, got {b!r}")
 
 
 @dataclass(frozen=True)
@@ -285,8 +300,9 @@ def _existing_rows(
     other = sorted({str(r.get("fmu_sha256")) for r in table.rows} - {digest})
     if other:
         raise ValueError(
-            f"{out} holds results of another FMU (sha256 {', '.join(o[:16] for o in other)}, "
-            f"now {digest[:16]}); write the new sweep to another table"
+            f"{out} holds results of another FMU or engine (sha256 "
+            f"{', '.join(o[:16] for o in other)}, now {digest[:16]}); write the new sweep to "
+            "another table"
         )
     return table.columns, table.rows
 
@@ -297,15 +313,21 @@ def run_sweep(
     """Run every case of ``spec`` not yet in the table ``run.out`` and write the table.
 
     Raises ValueError for an existing table with rows without ``resume``, a table computed with a
-    different FMU, or a missing FMU file. Cases never raise (see :func:`run_case`); a
-    KeyboardInterrupt stops the sweep with every finished case on disk.
+    different FMU (or engine), a missing FMU file or an unbuilt compiled engine. Cases never
+    raise (see :func:`run_case`); a KeyboardInterrupt stops the sweep with every finished
+    case on disk.
     """
     out = Path(run.out)
-    fmu_path = Path(run.fmu_path)
-    if not fmu_path.is_file():
-        raise ValueError(f"SweepRunConfig.fmu_path: no FMU file at {fmu_path}")
-    content = fmu_path.read_bytes()
-    digest = fmu_digest(content)
+    if run.engine == "compiled":
+        from hha_experiments.sweep.compiled import compiled_digest, run_compiled_cases
+
+        fmu_path, content, digest = None, b"", compiled_digest()
+    else:
+        fmu_path = Path(run.fmu_path or "")
+        if run.fmu_path is None or not fmu_path.is_file():
+            raise ValueError(f"SweepRunConfig.fmu_path: no FMU file at {run.fmu_path}")
+        content = fmu_path.read_bytes()
+        digest = fmu_digest(content)
     cases = expand_cases(spec)
     old_columns, existing = _existing_rows(out, run.resume, digest)
     todo = pending_cases(cases, existing, run.retry_errors)
@@ -331,7 +353,9 @@ def run_sweep(
             if progress is not None:
                 progress(result, n_done, len(todo))
 
-        if todo and run.cluster.workers == 0 and run.cluster.scheduler is None:
+        if todo and fmu_path is None:
+            workers, run_start = run_compiled_cases(todo, run.cluster, run.batch, record)
+        elif todo and run.cluster.workers == 0 and run.cluster.scheduler is None:
             run_start = time.perf_counter()
             _run_here(todo, fmu_path, record)
         elif todo:
@@ -375,10 +399,13 @@ def _lost(case: SweepCase, failure: object) -> CaseResult:
 
 
 @contextlib.contextmanager
-def dask_client(cluster_config: ClusterConfig, content: bytes) -> Iterator[tuple[Any, str, int]]:
-    """A Dask client with the FMU ``content`` installed on its workers (:class:`FmuPlugin`):
-    yields (client, the FMU's SHA-256, workers). Starts a LocalCluster (closed on exit)
-    unless ``cluster_config.scheduler`` names one."""
+def dask_client(
+    cluster_config: ClusterConfig, content: bytes | None, plugin: WorkerPlugin | None = None
+) -> Iterator[tuple[Any, str, int]]:
+    """A Dask client with the FMU ``content`` installed on its workers (:class:`FmuPlugin`;
+    ``plugin`` instead when content is None, e.g. the compiled engine's): yields (client,
+    the FMU's SHA-256 or "", workers). Starts a LocalCluster (closed on exit) unless
+    ``cluster_config.scheduler`` names one."""
     from distributed import Client, LocalCluster
 
     with contextlib.ExitStack() as stack:
@@ -392,10 +419,11 @@ def dask_client(cluster_config: ClusterConfig, content: bytes) -> Iterator[tuple
                 )
             )
             client = stack.enter_context(Client(cluster))
-        plugin = FmuPlugin(content)
-        client.register_plugin(plugin)
+        fmu = FmuPlugin(content) if content is not None else None
+        if fmu is not None or plugin is not None:
+            client.register_plugin(fmu or plugin)
         workers = len(client.scheduler_info(n_workers=-1)["workers"])
-        yield client, plugin.digest, workers
+        yield client, fmu.digest if fmu is not None else "", workers
 
 
 def _run_on_dask(

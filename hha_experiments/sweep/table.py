@@ -36,13 +36,15 @@ class CaseResult:
     """Per joint :class:`hha_experiments.metrics.JointMetrics` (completed runs only)."""
     elapsed: float
     """Wall time of the case, s."""
+    engine: str = "fmu"
+    """What ran it: ``fmu`` (the co-simulation) or ``compiled`` (hha_experiments.engine)."""
 
 
 
 #: Columns before the parameters.
 FIXED_COLUMNS: tuple[str, ...] = (
     "case_id", "controller", "reading", "status", "message", "t_end", "step", "t_reached",
-    "elapsed_s", "fmu_sha256",
+    "elapsed_s", "fmu_sha256", "engine",
 )  # fmt: skip
 #: Per-joint metric fields (columns ``<field>_<joint>``), see hha_experiments.metrics.
 METRIC_FIELDS: tuple[str, ...] = (
@@ -51,7 +53,7 @@ METRIC_FIELDS: tuple[str, ...] = (
 )  # fmt: skip
 METRIC_COLUMNS: tuple[str, ...] = tuple(f"{m}_{j}" for m in METRIC_FIELDS for j in (1, 2, 3))
 STRING_COLUMNS: frozenset[str] = frozenset(
-    ("case_id", "controller", "reading", "status", "message", "fmu_sha256")
+    ("case_id", "controller", "reading", "status", "message", "fmu_sha256", "engine")
 )
 STATUSES: tuple[str, ...] = ("completed", "diverged", "error")
 
@@ -63,13 +65,15 @@ def table_columns(parameter_names: Iterable[str]) -> tuple[str, ...]:
 
 
 def result_row(result: CaseResult, fmu_sha256: str) -> dict[str, str | float]:
-    """One table row (column -> value; parameters that do not apply are absent)."""
+    """One table row (column -> value; parameters that do not apply are absent).
+    ``fmu_sha256``: the FMU's SHA-256, or the compiled engine's (its C sources')."""
     c = result.case
     row: dict[str, str | float] = {
         "case_id": c.case_id, "controller": c.controller, "reading": c.reading,
         "status": result.status,
         "message": result.message, "t_end": c.t_end, "step": c.step,
         "t_reached": result.t_reached, "elapsed_s": result.elapsed, "fmu_sha256": fmu_sha256,
+        "engine": result.engine,
     }  # fmt: skip
     row.update(c.values)
     for m in METRIC_FIELDS:
