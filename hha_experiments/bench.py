@@ -36,7 +36,10 @@ reported figure is the median over repeats, with min and max as the spread. Item
 10. a sweep of the paper scenario (:mod:`hha_experiments.sweep.throughput`) on a
    local 2-worker Dask cluster, through ``HHA_native`` when it was built (else the FMU of
    items 2 and 5): cases per second, the scheduling overhead per case, and the machine's
-   1-minute load average beside them.
+   1-minute load average beside them;
+11. the compiled closed loop (:mod:`hha_experiments.bench_engine`): a whole paper-scenario
+   run in one C call, us per step, against item 8's one ``fmi2DoStep``; the sweep of item
+   10 on the compiled engine (``sweep.cases_per_s``, item 10's as ``sweep.fmu_cases_per_s``).
 
 Targets (``TARGETS``), each a ratio or a time from this one run: the pythonfmu HHA FMU at
 most 2x its floor, ``HHA_native`` at most 1.5x the native floor, one native ``fmi2DoStep``
@@ -69,6 +72,13 @@ import numpy as np
 from hha_ctrl.config import CONTROLLER_NAMES
 from hha_ctrl.controllers import make_controller
 from hha_ctrl.fuzzy import DEFAULT_READING, DEFAULT_SHAPE
+from hha_experiments.bench_engine import (
+    ENGINE_TARGET_SETTINGS,
+    ENGINE_TARGETS,
+    EngineBench,
+    bench_engine,
+    engine_lines,
+)
 from hha_experiments.cosim import CosimConfig, simulate
 from hha_experiments.fmu_session import FmuSession
 from hha_experiments.profile import Profile, case_profile, loop_profile
@@ -98,6 +108,7 @@ TARGETS = (
         )
     ),
     ("sweep_cases_per_s", "paper-scenario sweep on 2 workers, cases/s", 10.0, ">="),
+    *ENGINE_TARGETS,
 )
 
 #: The settings a target's value depends on (beyond repeats and calls per repeat): a
@@ -107,6 +118,7 @@ TARGET_SETTINGS: dict[str, tuple[str, ...]] = {
     "real_time_factor": ("loop_t_end",),
     "native_loop_us": ("loop_t_end",),
     "sweep_cases_per_s": ("sweep_cases", "sweep_t_end"),
+    **ENGINE_TARGET_SETTINGS,
 }
 #: What a target the run does not measure as the full run does prints instead of a verdict.
 NOT_JUDGED = "quick: not judged"
@@ -150,6 +162,8 @@ class BenchSettings:
     """Cases of the sweep of item 9 (0: item 9 is not run)."""
     sweep_t_end: float = 4.0
     """Simulated time of each sweep case, s."""
+    engine_sweep_cases: int = 1002
+    """Cases of item 11's sweep on the compiled engine (0: not run)."""
     profile_t_end: float = 4.0
     """Simulated time of a profiled loop (missed targets; the loops' own length, so that
     setup and steps weigh as in the timing), s."""
@@ -162,7 +176,7 @@ class BenchSettings:
         return cls(
             steps=500, repeats=2, fuzzy_evaluations=30, fuzzy_points=100,
             fuzzy_check_points=5, accuracy_t_end=0.2, sweep_cases=3, sweep_t_end=0.2,
-            profile_t_end=0.1,
+            profile_t_end=0.1, engine_sweep_cases=30,
         )  # fmt: skip
 
     def judges(self, target: str) -> bool:
@@ -269,6 +283,8 @@ class BenchReport:
     """The FMU of item 10 (``fmu.select.describe_fmu``)."""
     profiles: tuple[Profile, ...] = ()
     """Where the time went, for each missed target of a loop or of the sweep."""
+    engine: EngineBench | None = None
+    """Item 11 (:mod:`hha_experiments.bench_engine`), or None when it was not run."""
 
     def target_values(self) -> dict[str, float]:
         """The measured value of every target of ``TARGETS`` that was measured."""
@@ -286,6 +302,8 @@ class BenchReport:
                 values[f"closed_loop_over_floor.{name}"] = ratio
         if self.sweep is not None:
             values["sweep_cases_per_s"] = self.sweep.cases_per_s
+        if self.engine is not None:
+            values.update(self.engine.targets)
         return values
 
     def targets(self) -> dict[str, dict[str, float | bool | str]]:
@@ -303,6 +321,10 @@ class BenchReport:
     def fmu_overhead_ratio(self) -> float:
         """HHA FMU step / in-process plant step."""
         return self.fmu_us_per_step.median / self.inprocess_us_per_step.median
+
+    def _sweep_json(self) -> dict | None:
+        block = None if self.sweep is None else {**self.sweep.to_json(), "fmu": self.sweep_fmu}
+        return block if self.engine is None else self.engine.sweep_json(block)
 
     def to_json(self) -> dict:
         """A JSON-ready dict with the documented keys (timings as their medians, us)."""
@@ -331,8 +353,8 @@ class BenchReport:
             "controller_core": self.controller_core,
             "native": None if self.native is None else self.native.to_json(),
             "targets": self.targets(),
-            "sweep": None if self.sweep is None else {**self.sweep.to_json(),
-                                                      "fmu": self.sweep_fmu},
+            "sweep": self._sweep_json(),
+            "engine": None if self.engine is None else self.engine.to_json(),
             "profiles": [
                 {"what": p.what, "total_s": p.total_s, "parts_s": dict(p.parts)}
                 for p in self.profiles
@@ -722,7 +744,7 @@ def run_benchmark(
     built here (items 8, 9, 10), then profile what missed its target; ``progress(label)``
     before each."""
     cfg = cfg or BenchSettings()
-    say = _InOrder(progress or (lambda _label: None), 10 if cfg.sweep_cases > 0 else 9)
+    say = _InOrder(progress or (lambda _label: None), 11 if cfg.sweep_cases > 0 else 10)
     from fmu.select import describe_fmu
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -755,6 +777,10 @@ def run_benchmark(
         if cfg.sweep_cases > 0:
             say(f"10/10 sweep of the paper scenario on 2 workers ({sweep_fmu})")
             sweep = measure_throughput(sweep_path, cfg.sweep_cases, 2, cfg.sweep_t_end)
+        say("11/11 the compiled closed loop, and its sweep on 2 workers")
+        dostep = native.dostep_us.median if native is not None else float("nan")
+        engine = bench_engine(cfg.repeats, dostep, cfg.engine_sweep_cases, cfg.sweep_t_end,
+                              sweep)  # fmt: skip
         report = BenchReport(
             machine=machine_info(), settings=cfg, floor_us_per_step=floor,
             fmu_us_per_step=fmu_t, inprocess_us_per_step=inproc, controller_us=ctrl,
@@ -762,7 +788,7 @@ def run_benchmark(
             fuzzy_max_abs_diff=fz_diff, max_position_error_m=max(acc.values()),
             position_error_by_controller_m=acc, fmu=describe_fmu(fmu_path, with_path=False),
             fmu_core=plant_core(fmu_path), native=native, paired_ratios=paired, sweep=sweep,
-            sweep_fmu=sweep_fmu, controller_core=_controller_core(),
+            sweep_fmu=sweep_fmu, controller_core=_controller_core(), engine=engine,
         )  # fmt: skip
         profiles = missed_target_profiles(report, Path(fmu_path), native_path, sweep_path, say)
     return dataclasses.replace(report, profiles=profiles)
@@ -856,6 +882,7 @@ def format_report(r: BenchReport) -> str:
         lines.append(f"{'7 position error vs DOP853 (m), ' + name:<48} {err:>30.2e}")
     lines += _native_lines(r.native)
     lines += _sweep_lines(r)
+    lines += engine_lines(r.engine)
     lines += ["", "targets (this run; the ratios from item 9: floor and FMU in pairs):"]
     for t in r.targets().values():
         verdict = NOT_JUDGED if not t["judged"] else "met" if t["met"] else "NOT met"

@@ -28,7 +28,7 @@ def test_bench_quick_writes_every_documented_figure(tmp_path: Path, capsys) -> N
     # progress counted in the order the parts run (issue #22: it read 1/10, 8/9, 9/10, 2/10)
     counters = [line.split()[1] for line in captured.err.splitlines()
                 if line.startswith("[bench] ") and "/" in line.split()[1]]  # fmt: skip
-    assert counters == [f"{k}/10" for k in range(1, 11)], captured.err
+    assert counters == [f"{k}/11" for k in range(1, 12)], captured.err
     # a quick run judges only what it measures as the full run does; the rest says so
     assert "NOT met" not in [line for line in printed.splitlines() if "cases/s" in line][-1]
     assert "quick: not judged" in printed
@@ -57,23 +57,36 @@ def test_bench_quick_writes_every_documented_figure(tmp_path: Path, capsys) -> N
     _check_native_loops(native, printed)
     per_loop = {f"{k}.{c}" for k in ("loop_over_floor", "real_time_factor", "native_loop_us",
                                      "closed_loop_over_floor") for c in CONTROLLERS}  # fmt: skip
+    per_loop |= {f"engine_over_dostep.{c}" for c in CONTROLLERS}
     assert set(data["targets"]) == {"pythonfmu_over_floor", "native_over_floor",
-                                    "native_dostep_us", "sweep_cases_per_s", *per_loop}  # fmt: skip
+                                    "native_dostep_us", "sweep_cases_per_s",
+                                    "compiled_sweep_cases_per_s", *per_loop}  # fmt: skip
     for target in data["targets"].values():
         value, limit = target["value"], target["limit"]
         assert target["met"] == (value <= limit if target["sense"] == "<=" else value >= limit)
-    # issue #12: the sweep on two workers, with the load average beside it
+    # issue #12: the sweep on two workers, with the load average beside it; issue #24: on
+    # the compiled engine (sweep.cases_per_s), the FMU's rate beside it
     sweep = data["sweep"]
-    assert sweep["workers"] == 2 and sweep["cases"] == 3 and sweep["completed"] == 3
-    assert math.isfinite(sweep["cases_per_s"]) and sweep["cases_per_s"] > 0
-    assert math.isfinite(sweep["load_avg"]) and sweep["load_avg"] >= 0
-    assert sweep["mean_case_s"] > 0 and math.isfinite(sweep["overhead_per_case_s"])
+    assert sweep["engine"] == "compiled" and sweep["fmu_cases_per_s"] > 0
+    assert sweep["workers"] == 2 and sweep["cases"] == 30 and sweep["completed"] == 30
+    for block in (sweep, sweep["fmu_sweep"]):
+        assert math.isfinite(block["cases_per_s"]) and block["cases_per_s"] > 0
+        assert math.isfinite(block["load_avg"]) and block["load_avg"] >= 0
+        assert block["mean_case_s"] > 0 and math.isfinite(block["overhead_per_case_s"])
+    assert sweep["fmu_sweep"]["cases"] == 3
+    assert sweep["fmu_cases_per_s"] == sweep["fmu_sweep"]["cases_per_s"]
+    engine = data["engine"]
+    assert set(engine["us_per_step"]) == CONTROLLERS and not engine["problem"]
+    for name, us in engine["us_per_step"].items():
+        assert 0 < us < native["loop_us_per_step"][name], name  # no FMI: faster than via it
+        assert engine["over_dostep"][name] == us / native["dostep_us"]
     # every missed loop or sweep target comes with a profile whose parts add up to its run
     profiled = {"loop_over_floor", "real_time_factor", "native_loop_us", "sweep_cases_per_s"}
     missed = [k for k, t in data["targets"].items()
               if t["judged"] and not t["met"] and k.split(".")[0] in profiled]  # fmt: skip
-    assert not data["targets"]["sweep_cases_per_s"]["judged"]
-    assert all(t["judged"] for k, t in data["targets"].items() if k != "sweep_cases_per_s")
+    sweeps = {"sweep_cases_per_s", "compiled_sweep_cases_per_s"}
+    assert not any(data["targets"][k]["judged"] for k in sweeps)
+    assert all(t["judged"] for k, t in data["targets"].items() if k not in sweeps)
     assert bool(data["profiles"]) == bool(missed)
     for profile in data["profiles"]:
         assert sum(profile["parts_s"].values()) <= profile["total_s"] * 1.001
@@ -121,5 +134,6 @@ def test_a_quick_bench_measures_its_judged_targets_as_the_full_run() -> None:
     quick, full = BenchSettings.quick(), BenchSettings()
     assert quick.loop_t_end == full.loop_t_end and quick.repeats < full.repeats
     judged = {key for key, *_ in TARGETS if quick.judges(key)}
-    assert judged == {key for key, *_ in TARGETS} - {"sweep_cases_per_s"}
+    assert judged == {key for key, *_ in TARGETS} - {"sweep_cases_per_s",
+                                                     "compiled_sweep_cases_per_s"}
     assert all(full.judges(key) for key, *_ in TARGETS)

@@ -70,16 +70,17 @@ def _load_average() -> float:
 
 
 def measure_throughput(
-    fmu_path: Path, cases: int = 42, workers: int = 2, t_end: float = PAPER_T_END,
-    step: float = PAPER_STEP,
+    fmu_path: Path | None, cases: int = 42, workers: int = 2, t_end: float = PAPER_T_END,
+    step: float = PAPER_STEP, engine: str = "fmu",
 ) -> SweepThroughput:
     """Run ``cases`` cases (rounded up to a multiple of the three controllers) of the
-    paper scenario to ``t_end`` s at ``step`` s on a local cluster of ``workers``."""
+    paper scenario to ``t_end`` s at ``step`` s on a local cluster of ``workers``, on the
+    ``engine`` of ``SweepRunConfig`` (``fmu_path`` None with the compiled one)."""
     samples = max(1, math.ceil(cases / len(CONTROLLER_NAMES)))
     spec = SweepSpec(random=(VARIED,), samples=samples, seed=12, t_end=t_end, step=step)
     with tempfile.TemporaryDirectory(prefix="hha_sweep_bench_") as tmp:
-        run = SweepRunConfig(out=Path(tmp) / "sweep.csv", fmu_path=Path(fmu_path),
-                             cluster=ClusterConfig(workers=workers))  # fmt: skip
+        run = SweepRunConfig(out=Path(tmp) / "sweep.csv", fmu_path=fmu_path,
+                             cluster=ClusterConfig(workers=workers), engine=engine)  # fmt: skip
         outcome = run_sweep(spec, run)
     done = sum(1 for r in outcome.table.rows if r["status"] == "completed")
     return SweepThroughput(
