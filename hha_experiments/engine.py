@@ -172,11 +172,20 @@ def _fuzzy_values(fuzzy: FuzzySchedulerConfig, scale: float) -> dict[str, object
     )  # fmt: skip
 
 
+@functools.cache
+def default_arm() -> ArmParams:
+    """``ArmParams()``, made once (its construction checks the whole stroke box: about a
+    millisecond, which a sweep case would otherwise pay several times)."""
+    return ArmParams()
+
+
 def _nominal_values(nominal: object) -> dict[str, object]:
     """The law's nominal-model parameters: the arm of default geometry, payload and mass
     scale free (ParameterError for another model)."""
+    if nominal is default_arm():
+        return {"nominal_model": 1, "nominal_payload_mass": 0.0, "nominal_mass_scale": 1.0}
     if isinstance(nominal, ArmParams):
-        same = ArmParams().replace(
+        same = default_arm().replace(
             payload_mass=nominal.payload_mass, mass_scale=nominal.mass_scale,
             disturbance_gain=nominal.disturbance_gain,
         )  # fmt: skip
@@ -198,7 +207,7 @@ def law_values(
     values: dict[str, object] = {
         "kind": CONTROLLER_NAMES.index(config.name) + 1, "sample_period": float(step),
         "boundary_layer": float(config.boundary_layer),
-        **_nominal_values(ArmParams() if nominal is None else nominal),
+        **_nominal_values(default_arm() if nominal is None else nominal),
     }  # fmt: skip
     for j in range(3):
         values[f"surface_gain{j + 1}"] = config.surface_gain[j]
@@ -266,9 +275,19 @@ def _library() -> ctypes.CDLL:
     return library
 
 
+@functools.cache
+def _core(library: ctypes.CDLL) -> NativeCore:
+    return NativeCore(library, ENGINE_LIBRARY)
+
+
 def _plant(library: ctypes.CDLL, p: ArmParams) -> ctypes.Array:
-    """The library's ``hha_plant`` of ``p``."""
-    return NativeCore(library, ENGINE_LIBRARY).plant(p)
+    """The library's ``hha_plant`` of ``p`` (the default arm's made once)."""
+    return _default_plant(library) if p is default_arm() else _core(library).plant(p)
+
+
+@functools.cache
+def _default_plant(library: ctypes.CDLL) -> ctypes.Array:
+    return _core(library).plant(default_arm())
 
 
 def _sums(cfg: CosimConfig, n_steps: int, observed: bool) -> LoopSums:
@@ -304,7 +323,8 @@ def _scenario(cfg: CosimConfig, step: float) -> tuple[int, ArmParams]:
             "controller", f"controller step {step:g} s differs from the communication step "
             f"{cfg.step:g} s; build the controller with step={cfg.step:g}",
         )  # fmt: skip
-    plant = ArmParams().replace(**cfg.plant.reals())
+    reals = cfg.plant.reals()
+    plant = default_arm().replace(**reals) if reals else default_arm()
     joint = outside_stroke(cfg.initial_position, plant.stroke_ranges)
     if joint is not None:
         lo, hi = plant.stroke_ranges[joint]
@@ -379,11 +399,11 @@ def run_compiled(
     law = _law(library, config, h, nominal, fuzzy_scale)
     loop = LoopConfig(t0=cfg.t_start, h=cfg.step, n_steps=n, substeps=cfg.plant.substeps or 1)
     loop.x0[:] = [*cfg.initial_position, *cfg.initial_velocity]
-    strokes = ArmParams().stroke_ranges  # cosim._stroke_model: the arm's
+    strokes = default_arm().stroke_ranges  # cosim._stroke_model: the arm's
     loop.lo[:], loop.hi[:] = [r[0] for r in strokes], [r[1] for r in strokes]
     data = np.zeros(n + 1 if rows else 0, dtype=RESULT_DTYPE)
     sums = _sums(cfg, n, config.observer is not None) if with_metrics else None
-    model = _plant(library, ArmParams())
+    model = _plant(library, default_arm())
     r = LoopResult()
     library.hha_loop_run(
         _plant(library, plant), law, ctypes.byref(loop), data.ctypes.data if rows else None,
