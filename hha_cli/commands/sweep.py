@@ -355,10 +355,14 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _write_plots(table: object, directory: Path) -> None:
+    from hha_experiments.sweep.montecarlo import save_monte_carlo_plot
     from hha_experiments.sweep.plots import save_sweep_plots
 
     for path in save_sweep_plots(table, directory):  # type: ignore[arg-type]
         print(f"wrote {path}")
+    monte_carlo = save_monte_carlo_plot(table, directory)  # type: ignore[arg-type]
+    if monte_carlo is not None:
+        print(f"wrote {monte_carlo}")
 
 
 def _params(_args: argparse.Namespace) -> int:
