@@ -26,6 +26,16 @@ from hha_cli.commands.simulate import READINGS_HELP
 from hha_cli.messages import refuse
 from hha_vocabulary import CONTROLLER_NAMES
 
+_ENGINE_HELP = (
+    "compiled: each case one call of the compiled closed loop (hha build-core; the native "
+    "FMU's rows bit for bit, cases batched per Dask task); fmu: each case a co-simulation "
+    "through the FMU; default compiled when it is built and --fmu is not given, else fmu"
+)
+_BATCH_HELP = (
+    "compiled engine: cases per Dask task (default: about 8 tasks per worker, at most 64 "
+    "cases each)"
+)
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``hha sweep`` and its subcommands to the ``hha`` parser."""
@@ -122,18 +132,8 @@ def _add_run_options(run: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     run.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU",
                      help=FMU_HELP + "; the file is shipped to the Dask workers")  # fmt: skip
-    run.add_argument(
-        "--engine", choices=("compiled", "fmu"), default=None,
-        help="compiled: each case one call of the compiled closed loop (hha build-core; the "
-        "native FMU's rows bit for bit, cases batched per Dask task); fmu: each case a "
-        "co-simulation through the FMU; default compiled when it is built and --fmu is not "
-        "given, else fmu",
-    )  # fmt: skip
-    run.add_argument(
-        "--batch", type=positive_int, default=None, metavar="N",
-        help="compiled engine: cases per Dask task (default: about 8 tasks per worker, at "
-        "most 64 cases each)",
-    )  # fmt: skip
+    run.add_argument("--engine", choices=("compiled", "fmu"), default=None, help=_ENGINE_HELP)
+    run.add_argument("--batch", type=positive_int, default=None, metavar="N", help=_BATCH_HELP)
     run.add_argument(
         "--plots", type=output_dir, default=None, metavar="DIR",
         help="write the plots to this directory",

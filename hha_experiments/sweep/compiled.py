@@ -128,17 +128,23 @@ def run_compiled_cases(
         )  # fmt: skip
         batch_of = {f.key: b for f, b in zip(futures, batches, strict=True)}
         done = 0
-        try:
+        try:  # each batch as it finishes (Dask's failure: an error row per case)
             for fut, value in as_completed(futures, with_results=True, raise_errors=False):
-                cases = batch_of[fut.key]
-                results = value if isinstance(value, list) else [_lost(c, value) for c in cases]
-                for result in results:
-                    done += 1
-                    record(result, done)
+                done = _record_batch(batch_of[fut.key], value, done, record)
                 fut.release()
         finally:
             client.cancel(futures)
     return workers, start
+
+
+def _record_batch(cases: list[SweepCase], value: object, done: int, record: Record) -> int:
+    """Record the results of one batch (``value``: its list, or Dask's failure); the
+    count of cases done after it."""
+    results = value if isinstance(value, list) else [_lost(c, value) for c in cases]
+    for result in results:
+        done += 1
+        record(result, done)
+    return done
 
 
 def _lost(case: SweepCase, failure: object) -> CaseResult:
