@@ -133,3 +133,37 @@ def engine_lines(e: EngineBench | None) -> list[str]:
             f"{'    1-minute load average after it':<48} {w.load_avg:>30.2f}",
         ]
     return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m hha_experiments.bench_engine [--quick] [--json PATH]``: item 11 alone,
+    with what it is compared with (one ``HHA_native`` ``fmi2DoStep`` through ctypes and
+    item 10's sweep through ``HHA_native``) measured in the same run."""
+    import argparse
+    import json
+    import os
+    from pathlib import Path
+
+    from fmu.native import ensure_native_fmu
+    from hha_experiments.bench import BenchSettings, bench_dostep
+
+    parser = argparse.ArgumentParser(prog="python -m hha_experiments.bench_engine")
+    parser.add_argument("--quick", action="store_true", help="short runs, as hha bench --quick")
+    parser.add_argument("--json", type=Path, default=None, metavar="PATH", help="write JSON")
+    args = parser.parse_args(argv)
+    cfg = BenchSettings.quick() if args.quick else BenchSettings()
+    native = ensure_native_fmu()
+    dostep = bench_dostep(native, cfg).median
+    fmu_sweep = measure_throughput(native, cfg.sweep_cases, 2, cfg.sweep_t_end)
+    e = bench_engine(cfg.repeats, dostep, cfg.engine_sweep_cases, cfg.sweep_t_end, fmu_sweep)
+    print("\n".join(engine_lines(e)))
+    print(f"1-minute load average at the end: {os.getloadavg()[0]:.2f}")
+    if args.json is not None:
+        block = {"engine": e.to_json(), "sweep": e.sweep_json(fmu_sweep.to_json())}
+        args.json.write_text(json.dumps(block, indent=2) + "\n", encoding="utf-8")
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
