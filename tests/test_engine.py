@@ -149,3 +149,47 @@ def test_hha_simulate_engine_compiled_writes_the_fmu_rows(
     _assert_same_rows(ref.data, read_csv(out))
     assert main([*argv[:-2], "--fmu", "native"]) == 2  # it runs no FMU: refused, one line
     assert "--fmu cannot be combined with --engine compiled" in capsys.readouterr().err
+
+
+def test_the_options_a_run_can_take_stay_bit_for_bit(fmu_path: Path) -> None:
+    """The zero-order-hold observer (scipy's matrices handed over), substeps, a start time,
+    a boundary layer, another fuzzy preset scaled, a nominal model with a payload."""
+    from hha_ctrl.config import apply_overrides
+    from hha_plant import ArmParams
+
+    config = apply_overrides(default_config("fsmc-eso"), {
+        "eso_discretization": "zoh", "boundary_layer": 0.02, "reading": "literal/neighbour",
+        "fuzzy_scale": 0.8})  # fmt: skip
+    nominal = ArmParams().replace(payload_mass=0.3, mass_scale=1.1)
+    scenario = CosimConfig(t_start=0.5, t_end=2.0, initial_velocity=(0.01, -0.02, 0.0),
+                           plant=PlantSettings(substeps=3, payload_mass=0.2))  # fmt: skip
+    ref = _cosim(fmu_path, SlidingModeController(config, nominal=nominal), scenario)
+    got = run_compiled(config, scenario, nominal=nominal, fuzzy_scale=0.8)
+    _assert_same_rows(ref.data, got.result.data)
+    assert got.result.completed and len(got.result.data) == 1501
+
+
+def test_what_the_compiled_engine_cannot_run_is_refused_in_one_line() -> None:
+    from hha_ctrl.config import ControllerConfig
+    from hha_ctrl.controllers import make_controller
+    from hha_ctrl.eso import EsoConfig
+    from hha_ctrl.nominal import MassDamperLoad
+    from hha_ctrl.trajectory import SinusoidalTrajectory
+    from hha_experiments.engine import run_controller
+    from hha_plant.validators import ParameterError
+
+    odd = ControllerConfig(observer=EsoConfig(gains=((100.0, 2000.0, 9000.0),) * 3))
+    with pytest.raises(ParameterError, match=r"observers in bandwidth form .* --engine fmu"):
+        run_compiled(odd, CosimConfig(t_end=0.01))
+    with pytest.raises(ParameterError, match=r"believes the arm .* not MassDamperLoad"):
+        run_compiled(default_config("smc"), CosimConfig(t_end=0.01),
+                     nominal=MassDamperLoad((1.0,) * 3, (0.0,) * 3, (0.0,) * 3))  # fmt: skip
+    wave = SinusoidalTrajectory((0.25, 0.15, 0.09), (0.01,) * 3, 1.0, (0.0,) * 3)
+    with pytest.raises(ParameterError, match="the paper trajectory only"):
+        run_controller(make_controller("smc", trajectory=wave), CosimConfig(t_end=0.01))
+    with pytest.raises(ParameterError, match="runs to a finite t_end"):
+        run_compiled(default_config("smc"), CosimConfig(t_end=math.inf))
+    with pytest.raises(ParameterError, match=r"controller step 0\.002 s differs"):
+        run_compiled(default_config("smc"), CosimConfig(t_end=0.01), step=2e-3)
+    with pytest.raises(ParameterError, match=r"q2_0 = 0\.3 m is outside the stroke range"):
+        run_compiled(default_config("smc"), CosimConfig(initial_position=(0.22, 0.3, 0.1)))

@@ -79,8 +79,11 @@ def test_the_compiled_cases_have_the_fmu_cases_outcomes(native_fmu: Path, tmp_pa
     # resume: nothing reruns; the FMU engine may not continue the compiled engine's table
     again = run_sweep(SPEC, SweepRunConfig(got_out, None, here, resume=True, engine="compiled"))
     assert again.ran == 0 and again.skipped == 12
-    with pytest.raises(ValueError, match="holds results of another FMU or engine"):
+    with pytest.raises(ValueError, match="holds results of the compiled engine; continue it "
+                       "with --engine compiled"):  # fmt: skip
         run_sweep(SPEC, SweepRunConfig(got_out, native_fmu, here, resume=True))
+    with pytest.raises(ValueError, match="holds results of the fmu engine"):
+        run_sweep(SPEC, SweepRunConfig(ref_out, None, here, resume=True, engine="compiled"))
 
 
 def test_batches_on_two_dask_workers_give_the_in_process_rows(tmp_path: Path) -> None:

@@ -288,23 +288,43 @@ ProgressCallback = Callable[[CaseResult, int, int], None]
 
 
 def _existing_rows(
-    out: Path, resume: bool, digest: str
+    out: Path, resume: bool, digest: str, engine: str = "fmu"
 ) -> tuple[tuple[str, ...], tuple[dict[str, str | float], ...]]:
     """The columns and rows of the table ``out`` that a resumed sweep continues (none for a
-    new table); refuses a table with rows without ``resume`` and one of another FMU."""
+    new table); refuses a table with rows without ``resume``, one of the other ``engine``
+    (rows without the column are the FMU's) and one of another FMU."""
     if not out.exists():
         return (), ()
     table = read_results(out)
     if table.rows and not resume:
         raise ValueError(f"{out} exists; pass resume (--resume) to continue it")
+    engines = sorted({str(r.get("engine") or "fmu") for r in table.rows} - {engine})
+    if engines:
+        raise ValueError(
+            f"{out} holds results of the {engines[0]} engine; continue it with --engine "
+            f"{engines[0]} or write this sweep to another table"
+        )
     other = sorted({str(r.get("fmu_sha256")) for r in table.rows} - {digest})
     if other:
         raise ValueError(
-            f"{out} holds results of another FMU or engine (sha256 "
-            f"{', '.join(o[:16] for o in other)}, now {digest[:16]}); write the new sweep to "
-            "another table"
+            f"{out} holds results of another FMU (sha256 {', '.join(o[:16] for o in other)}, "
+            f"now {digest[:16]}); write the new sweep to another table"
         )
     return table.columns, table.rows
+
+
+def _what_runs(run: SweepRunConfig) -> tuple[Path | None, bytes, str]:
+    """(FMU file, its bytes, the SHA-256 the table records) of ``run``: the compiled engine
+    has no FMU (None, empty) and records its C sources' digest."""
+    if run.engine == "compiled":
+        from hha_experiments.sweep.compiled import compiled_digest
+
+        return None, b"", compiled_digest()
+    fmu_path = Path(run.fmu_path or "")
+    if run.fmu_path is None or not fmu_path.is_file():
+        raise ValueError(f"SweepRunConfig.fmu_path: no FMU file at {run.fmu_path}")
+    content = fmu_path.read_bytes()
+    return fmu_path, content, fmu_digest(content)
 
 
 def run_sweep(
@@ -313,23 +333,14 @@ def run_sweep(
     """Run every case of ``spec`` not yet in the table ``run.out`` and write the table.
 
     Raises ValueError for an existing table with rows without ``resume``, a table computed with a
-    different FMU (or engine), a missing FMU file or an unbuilt compiled engine. Cases never
+    different FMU or engine, a missing FMU file or an unbuilt compiled engine. Cases never
     raise (see :func:`run_case`); a KeyboardInterrupt stops the sweep with every finished
     case on disk.
     """
     out = Path(run.out)
-    if run.engine == "compiled":
-        from hha_experiments.sweep.compiled import compiled_digest, run_compiled_cases
-
-        fmu_path, content, digest = None, b"", compiled_digest()
-    else:
-        fmu_path = Path(run.fmu_path or "")
-        if run.fmu_path is None or not fmu_path.is_file():
-            raise ValueError(f"SweepRunConfig.fmu_path: no FMU file at {run.fmu_path}")
-        content = fmu_path.read_bytes()
-        digest = fmu_digest(content)
+    fmu_path, content, digest = _what_runs(run)
     cases = expand_cases(spec)
-    old_columns, existing = _existing_rows(out, run.resume, digest)
+    old_columns, existing = _existing_rows(out, run.resume, digest, run.engine)
     todo = pending_cases(cases, existing, run.retry_errors)
     columns = table_columns(
         {*spec.parameter_names, *(c for c in old_columns if c in PARAMETERS)}
@@ -354,6 +365,8 @@ def run_sweep(
                 progress(result, n_done, len(todo))
 
         if todo and fmu_path is None:
+            from hha_experiments.sweep.compiled import run_compiled_cases
+
             workers, run_start = run_compiled_cases(todo, run.cluster, run.batch, record)
         elif todo and run.cluster.workers == 0 and run.cluster.scheduler is None:
             run_start = time.perf_counter()
