@@ -29,11 +29,18 @@ Choices written down here (the issue is silent on them):
   rejects for the step, or a lost worker), with the message in ``message``. No case is
   dropped and none stops the sweep. Resume skips ``completed`` and ``diverged`` cases
   (deterministic outcomes) and, with ``retry_errors``, reruns ``error`` ones.
+* Engines (``SweepRunConfig.engine``): ``fmu``, each case a co-simulation through the
+  FMU as above, or ``compiled``, each case one call of the compiled closed loop
+  (:mod:`hha_experiments.engine`: the native FMU's co-simulation bit for bit), cases
+  batched per Dask task (:mod:`~hha_experiments.sweep.compiled`); each row records its
+  engine, and a table is continued by the engine that began it.
 Modules: :mod:`~hha_experiments.sweep.spec` (parameters, axes, spec, cases,
 parsing), :mod:`~hha_experiments.sweep.table` (the results table and
 :func:`pending_cases`), :mod:`~hha_experiments.sweep.run` (one case, Dask,
-:func:`run_sweep`), :mod:`~hha_experiments.sweep.report` (summary),
-:mod:`~hha_experiments.sweep.plots` and :mod:`~hha_cli.commands.sweep`.
+:func:`run_sweep`), :mod:`~hha_experiments.sweep.compiled` (the compiled engine's cases
+and batches), :mod:`~hha_experiments.sweep.report` (summary),
+:mod:`~hha_experiments.sweep.plots`, :mod:`~hha_experiments.sweep.montecarlo` (the Monte
+Carlo figure) and :mod:`~hha_cli.commands.sweep`.
 
 * Execution: :class:`distributed.LocalCluster` with one worker process per core and
   ``threads_per_worker=1`` (a pythonfmu FMU runs Python code: threads would only share
