@@ -227,16 +227,18 @@ def hha_module_instance(hha_fmu_dir: Path):
 
 @pytest.fixture(scope="session", autouse=True)
 def compiled_cores() -> list[Path]:
-    """The controllers' compiled cores (``hha build-core``), built when missing or stale, so
-    the tests do not depend on setup having run; not built under ``HHA_CTRL_CORE=python``
-    (the Python reference is asked for). Clears the loaders' caches after a build."""
+    """The controllers' compiled cores and the compiled closed loop (``hha build-core``),
+    built when missing or stale, so the tests do not depend on setup having run; not built
+    under ``HHA_CTRL_CORE=python`` (the Python reference is asked for). Clears the loaders'
+    caches after a build."""
     from fmu.compiler import build_package_cores
     from hha_ctrl import native
+    from hha_experiments.engine import engine_sources
     from hha_plant import compiled
 
     if os.environ.get(native.CORE_ENVIRONMENT_VARIABLE, "").strip().lower() == "python":
         return []
-    built = build_package_cores()
+    built = build_package_cores(extra=[engine_sources()])
     if any(rebuilt for _, rebuilt in built):
         compiled.load_library.cache_clear()
     return [library for library, _ in built]
