@@ -59,6 +59,7 @@ INCLUDE_DIRS = (SOURCE_DIR, *native_law.INCLUDE_DIRS)
 ENGINE_LIBRARY = (
     Path(__file__).resolve().parent / "_build" / library_name().replace("hha_step", "hha_loop")
 )
+#: hha_loop_result.status values (hha_loop.h: HHA_LOOP_COMPLETED, ...).
 COMPLETED, NOT_FINITE, LEFT_STROKE, THRUST, HELD, REFUSED = range(6)
 _D3, _D6, _L3 = ctypes.c_double * 3, ctypes.c_double * 6, ctypes.c_long * 3
 
@@ -162,9 +163,13 @@ def _fuzzy_values(fuzzy: FuzzySchedulerConfig, scale: float) -> dict[str, object
     exactly ``fuzzy``'s; ParameterError when none is."""
     for r, reading in enumerate(reading_names(), start=1):
         for s, shape in enumerate(SHAPES, start=1):
-            base = _preset(reading, shape, 1.0)
-            for k in (scale, fuzzy.output.universe[1] / base.output.universe[1]):
-                if math.isfinite(k) and k > 0 and _preset(reading, shape, k) == fuzzy:
+            lo, hi, n = _preset(reading, shape, 1.0).output.universe
+            for k in (scale, fuzzy.output.universe[1] / hi):
+                if not (
+                    math.isfinite(k) and k > 0 and fuzzy.output.universe == (lo * k, hi * k, n)
+                ):
+                    continue  # cheap test first: fuzzy_scale scales the universe this way
+                if _preset(reading, shape, k) == fuzzy:
                     return {"fuzzy_reading": r, "fuzzy_shape": s, "fuzzy_scale": k}
     raise ParameterError(
         "controller", "the compiled engine runs the fuzzy presets (reading/shape and "
