@@ -136,6 +136,16 @@ def test_the_command_line_defaults_to_the_compiled_engine(
     assert main(argv) == 0
     assert "engine: compiled" in capsys.readouterr().out
     assert {r["engine"] for r in read_results(out).rows} == {"compiled"}
+    # resumed, the table's engine goes on (an FMU table stays on the FMU engine)
+    assert main([*argv, "--resume"]) == 0
+    assert {r["engine"] for r in read_results(out).rows} == {"compiled"}
+    fmu_out = tmp_path / "f.csv"
+    fmu_argv = [*argv[:-1], str(fmu_out)]
+    assert main([*fmu_argv, "--engine", "fmu"]) == 0
+    assert main([*fmu_argv, "--resume"]) == 0  # default compiled would refuse this table
+    assert {r["engine"] for r in read_results(fmu_out).rows} == {"fmu"}
+    assert len(read_results(fmu_out).rows) == 2
+    capsys.readouterr()
     assert main([*argv, "--engine", "fmu", "--batch", "4"]) == 2
     assert "--batch is for --engine compiled" in capsys.readouterr().err
     assert main([*argv, "--engine", "compiled", "--fmu", "native"]) == 2

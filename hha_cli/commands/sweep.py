@@ -29,7 +29,8 @@ from hha_vocabulary import CONTROLLER_NAMES
 _ENGINE_HELP = (
     "compiled: each case one call of the compiled closed loop (hha build-core; the native "
     "FMU's rows bit for bit, cases batched per Dask task); fmu: each case a co-simulation "
-    "through the FMU; default compiled when it is built and --fmu is not given, else fmu"
+    "through the FMU; default: with --resume the table's, else compiled when it is built "
+    "and --fmu is not given, else fmu"
 )
 _BATCH_HELP = (
     "compiled engine: cases per Dask task (default: about 8 tasks per worker, at most 64 "
@@ -288,9 +289,21 @@ def _run(args: argparse.Namespace) -> int:
     return _run_sweep(args, spec, run)
 
 
+def _table_engine(args: argparse.Namespace) -> str | None:
+    """With --resume, the engine of the table's rows (``fmu`` for rows from before the
+    column), so that a resumed sweep goes on as it began; else None."""
+    from hha_experiments.sweep.table import read_results
+
+    if not (args.resume and args.out.exists()):
+        return None
+    engines = {str(r.get("engine") or "fmu") for r in read_results(args.out).rows}
+    return engines.pop() if len(engines) == 1 else None
+
+
 def _engine(args: argparse.Namespace) -> str:
-    """The engine of ``hha sweep run``: --engine, else compiled when it is built and no
-    --fmu is given, else fmu (ValueError for a combination that cannot run)."""
+    """The engine of ``hha sweep run``: --engine, else (with --resume) the table's, else
+    compiled when it is built and no --fmu is given, else fmu (ValueError for a
+    combination that cannot run)."""
     from hha_experiments.engine import engine_problem
 
     if args.engine == "compiled" and args.fmu is not None:
@@ -298,7 +311,8 @@ def _engine(args: argparse.Namespace) -> str:
     problem = engine_problem()
     if args.engine == "compiled" and problem is not None:
         raise ValueError(f"--engine compiled: {problem}")
-    engine = args.engine or ("compiled" if problem is None and args.fmu is None else "fmu")
+    engine = args.engine or _table_engine(args) or (
+        "compiled" if problem is None and args.fmu is None else "fmu")  # fmt: skip
     if args.batch is not None and engine == "fmu":
         raise ValueError("--batch is for --engine compiled (the FMU engine runs a case per task)")
     return engine
