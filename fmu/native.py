@@ -71,7 +71,7 @@ _PARAM_FIELDS = (
 _GUID_FIELDS = ("name", "kind", "unit", "description", "start", "min", "max",
                 "initial_dependencies")  # fmt: skip
 #: Tag of the native plant's serialized FMU state (fmu/c/fmi2_slave.c's layout).
-NATIVE_STATE_FORMAT = "hha-native-fmu-state/2"
+NATIVE_STATE_FORMAT = "hha-native-fmu-state/3"
 
 
 def default_native_fmu_path() -> Path:

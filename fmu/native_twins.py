@@ -64,7 +64,7 @@ class Twin:
 
 DEMO_PLANT = Twin(
     "MassDamper3_native", "fmu.demo_plant_slave", "MassDamper3", "MD3", "mass_damper3_variables.h",
-    "mass_damper3.c", "hha-mass-damper3-native-state/1", True,
+    "mass_damper3.c", "hha-mass-damper3-native-state/2", True,
 )  # fmt: skip
 def _law_sources() -> tuple[tuple[Path, str], ...]:
     """The control law in C (``hha_ctrl.native_law``): its C files and every header of its
@@ -77,7 +77,7 @@ def _law_sources() -> tuple[tuple[Path, str], ...]:
 
 CONTROLLER = Twin(
     "HHAController_native", "fmu.controller_slave", "HHAController", "CTRL",
-    "hha_controller_variables.h", "hha_controller_fmu.c", "hha-controller-native-state/1",
+    "hha_controller_variables.h", "hha_controller_fmu.c", "hha-controller-native-state/2",
     False, _law_sources(),
 )  # fmt: skip
 TWINS: dict[str, Twin] = {"demo-plant": DEMO_PLANT, "controller": CONTROLLER}

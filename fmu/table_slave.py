@@ -425,6 +425,8 @@ class TableSlave(Fmi2Slave):
             return f"initialization failed: {self._init_error}"
         if not (math.isfinite(h) and h > 0.0):
             return f"communicationStepSize = {h!r} s must be a finite number > 0"
+        if not math.isfinite(t):
+            return f"currentCommunicationPoint = {t!r} s must be a finite number"
         problem = self._check_inputs(t, h)
         if problem is not None:
             return problem

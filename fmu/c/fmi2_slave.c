@@ -144,6 +144,32 @@ static void initial_state(fmi2s_instance *inst) {
     M->start(inst);
 }
 
+/* FNV-1a (32 bits) of a serialized state, its checksum field read as 0. Each byte is
+ * xor-ed into the hash and the hash multiplied by an odd number (a bijection), so a change
+ * of any one byte always changes the sum: no flipped byte goes unnoticed. */
+static unsigned int checksum(const unsigned char *bytes, size_t size) {
+    const size_t at = offsetof(fmi2s_header, checksum);
+    unsigned int hash = 2166136261u;
+    for (size_t i = 0; i < size; i++) {
+        const unsigned char b = i >= at && i < at + sizeof hash ? 0 : bytes[i];
+        hash = (hash ^ b) * 16777619u;
+    }
+    return hash;
+}
+
+/* Integer and Boolean values must be what a setter can store: whole numbers of an int
+ * (the getters convert them back), 0 or 1. */
+static const char *value_problem(const double *v) {
+    for (int vr = 0; vr < M->n_variables; vr++) {
+        const char type = M->variables[vr].type;
+        if (type == 'I' && !(v[vr] >= -2147483648.0 && v[vr] <= 2147483647.0 &&
+                             v[vr] == floor(v[vr])))
+            return "an Integer value out of range";
+        if (type == 'B' && v[vr] != 0.0 && v[vr] != 1.0) return "a Boolean value not 0 or 1";
+    }
+    return NULL;
+}
+
 /* Why the bytes of a state are not a state of this FMU, or NULL; reads only `size` bytes. */
 static const char *state_problem(const void *bytes, size_t size) {
     const fmi2s_header *h = bytes;
@@ -153,14 +179,13 @@ static const char *state_problem(const void *bytes, size_t size) {
     if (h->size != state_size()) return "wrong size field";
     if (!(h->mode == FMI2S_INSTANTIATED || h->mode == FMI2S_INITIALIZATION ||
           h->mode == FMI2S_STEPPING || h->mode == FMI2S_TERMINATED) ||
-        (h->terminated != 0 && h->terminated != 1) || h->pad != 0 || h->steps < 0)
+        (h->terminated != 0 && h->terminated != 1) || h->checksum != 0 || h->steps < 0)
         return "invalid mode, flags or step count";
     if (!memchr(h->init_error, '\0', sizeof h->init_error)) return "unterminated message";
-    if (M->state_problem) {
-        const double *v = (const double *)(h + 1);
-        return M->state_problem(v + M->n_variables);
-    }
-    return NULL;
+    const double *v = (const double *)(h + 1);
+    const char *problem = value_problem(v);
+    if (!problem && M->state_problem) problem = M->state_problem(v + M->n_variables);
+    return problem;
 }
 
 /* ------------------------------------------------------------------ FMI: life cycle */
@@ -273,6 +298,10 @@ static int step(fmi2s_instance *inst, double t, double h, char *problem) {
     if (!(isfinite(h) && h > 0.0))
         return fmi2s_repr(h, v), snprintf(problem, FMI2S_MESSAGE_SIZE, "communicationStepSize "
                                           "= %s s must be a finite number > 0", v),
+               FMI2S_STEP_DISCARD;
+    if (!isfinite(t)) /* a NaN or infinite time would become the FMU's time */
+        return fmi2s_repr(t, v), snprintf(problem, FMI2S_MESSAGE_SIZE, "currentCommunication"
+                                          "Point = %s s must be a finite number", v),
                FMI2S_STEP_DISCARD;
     const int code = M->step(inst, t, h, problem);
     if (code == FMI2S_STEP_OK) inst->h->time = t + h, inst->h->steps++;
@@ -561,6 +590,8 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte b
         return fmi2Error;
     }
     memcpy(bytes, state, state_size());
+    const unsigned int sum = checksum((const unsigned char *)bytes, state_size());
+    memcpy(bytes + offsetof(fmi2s_header, checksum), &sum, sizeof sum);
     return fmi2OK;
 }
 
@@ -571,9 +602,15 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
     fmi2s_instance *inst = enter(c, F_STATE, "fmi2DeSerializeFMUstate");
     if (!inst) return fmi2Error;
     void *copy = bytes && size == state_size() ? malloc(size) : NULL;
-    if (copy) memcpy(copy, bytes, size); /* aligned for the checks */
+    unsigned int sum = 0;
+    if (copy) { /* aligned for the checks; the checksum field back to its in-memory 0 */
+        memcpy(copy, bytes, size);
+        memcpy(&sum, (char *)copy + offsetof(fmi2s_header, checksum), sizeof sum);
+        memset((char *)copy + offsetof(fmi2s_header, checksum), 0, sizeof sum);
+    }
     const char *problem = !bytes || size != state_size() ? "wrong size" : !copy ? "out of memory"
                         : state_problem(copy, size);
+    if (!problem && sum != checksum(copy, size)) problem = "wrong checksum";
     if (problem || !state) {
         fmi2s_log(inst, fmi2Error, "fmi2DeSerializeFMUstate: cannot decode the serialized "
                   "state (%s): expected %zu bytes of format %s, got %zu bytes",

@@ -46,7 +46,7 @@ typedef struct {
     unsigned int size;     /* bytes of the whole state (header, values, model state) */
     int mode;              /* FMI2S_INSTANTIATED, ... */
     int terminated;        /* 1 after a final discard */
-    int pad;               /* 0 */
+    unsigned int checksum; /* serialized: FNV-1a of the bytes with this field 0; 0 in memory */
     double time;           /* end of the last step, s */
     double last_successful; /* fmi2LastSuccessfulTime, s */
     long long steps;       /* completed steps */

@@ -8,7 +8,7 @@
 
 #define CTRL_MODEL_IDENTIFIER "HHAController_native"
 #define CTRL_GUID "{adfdcc6d-8886-5dc4-a6ee-b0487fe80dc7}"
-#define CTRL_STATE_FORMAT "hha-controller-native-state/1"
+#define CTRL_STATE_FORMAT "hha-controller-native-state/2"
 #define CTRL_N_VARIABLES 69
 #define CTRL_VR_Q1 0
 #define CTRL_VR_Q2 1

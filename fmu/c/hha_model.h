@@ -8,7 +8,7 @@
 
 #define HHA_MODEL_IDENTIFIER "HHA_native"
 #define HHA_GUID "{89515eb9-73d2-5cfa-8997-bbcc0764e4c7}"
-#define HHA_STATE_FORMAT "hha-native-fmu-state/2"
+#define HHA_STATE_FORMAT "hha-native-fmu-state/3"
 #define HHA_N_VARIABLES 23
 #define HHA_VR_TAU1 0
 #define HHA_VR_TAU2 1

@@ -8,7 +8,7 @@
 
 #define MD3_MODEL_IDENTIFIER "MassDamper3_native"
 #define MD3_GUID "{b1135094-8bc3-5cdc-bd04-76f0c80bb7d3}"
-#define MD3_STATE_FORMAT "hha-mass-damper3-native-state/1"
+#define MD3_STATE_FORMAT "hha-mass-damper3-native-state/2"
 #define MD3_N_VARIABLES 27
 #define MD3_VR_TAU1 0
 #define MD3_VR_TAU2 1
