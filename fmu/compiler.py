@@ -24,6 +24,9 @@ PLANT_C_DIR = Path(__file__).resolve().parent.parent / "hha_plant" / "c"
 PLANT_C_SOURCES = ("hha_dynamics.c", "hha_step.c")
 PLANT_C_HEADERS = ("hha_dynamics.h", "hha_step.h")
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off")
+#: Added by ``sanitize=True`` (a test build: AddressSanitizer and UndefinedBehaviorSanitizer;
+#: a process loading the library needs libasan first, e.g. through LD_PRELOAD).
+SANITIZE_FLAGS = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-g")
 _HOST_COMPILERS = ("gcc", "cc", "clang")
 
 
@@ -143,19 +146,23 @@ def available_platforms() -> tuple[str, ...]:
 
 
 def compile_for_platform(sources: Sequence[Path], dest: Path, include: Sequence[Path] = (),
-                         platform: str | None = None) -> Path:  # fmt: skip
+                         platform: str | None = None, sanitize: bool = False) -> Path:  # fmt: skip
     """Compile ``sources`` into the shared library ``dest`` for ``platform`` (default: the
-    host's) with :data:`CFLAGS`, the platform's flags and ``-shared``. The library is
+    host's) with :data:`CFLAGS`, the platform's flags and ``-shared`` (and
+    :data:`SANITIZE_FLAGS` with ``sanitize``: the host's platform only). The library is
     linked under its final file name (a DLL records it) in a temporary folder beside
     ``dest`` and renamed into place, so a process loading ``dest`` meanwhile sees the old
     library or the new one, never half of one."""
     target = platform_spec(platform or host_platform())
+    if sanitize and target.name != host_platform():
+        raise ValueError(f"a sanitized build is for this host only, not {target.name}")
     compiler = platform_compiler(target.name)
+    flags = (*CFLAGS, *(SANITIZE_FLAGS if sanitize else ()), *target.flags)
     dest.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f".{dest.name}.", dir=dest.parent) as tmp:
         partial = Path(tmp) / dest.name
         command = [
-            *compiler, *CFLAGS, *target.flags, "-shared", *(f"-I{d}" for d in include),
+            *compiler, *flags, "-shared", *(f"-I{d}" for d in include),
             "-o", str(partial), *(str(s) for s in sources), *target.libraries,
         ]  # fmt: skip
         run = subprocess.run(command, capture_output=True, text=True)

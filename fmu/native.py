@@ -294,11 +294,13 @@ def fmi_headers_dir() -> Path:
 
 def package_native_fmu(dest: Path, identifier: str, sources: Mapping[str, bytes],
                        compiled: Sequence[str], model_description: bytes,
-                       platforms: Sequence[str] | None = None) -> Path:  # fmt: skip
+                       platforms: Sequence[str] | None = None,
+                       sanitize: bool = False) -> Path:  # fmt: skip
     """Write a native FMU at ``dest`` (must end in ``.fmu``): ``sources`` (file name: text)
     into ``sources/``, the C files named in ``compiled`` compiled against them and fmpy's
     FMI headers into ``binaries/<platform>/<identifier>.<so|dll|dylib>`` for each of
-    ``platforms`` (default :func:`default_platforms`), ``model_description`` and the
+    ``platforms`` (default :func:`default_platforms`; with ``sanitize``, a test build with
+    ``fmu.compiler.SANITIZE_FLAGS``: the host's platform only), ``model_description`` and the
     documentation. Raises ``ValueError`` (bad path or platform) and
     ``fmu.compiler.CompilerNotFoundError`` (one line: what to install) when a platform has
     no compiler; nothing is written then."""
@@ -307,7 +309,9 @@ def package_native_fmu(dest: Path, identifier: str, sources: Mapping[str, bytes]
     dest = Path(dest)
     if dest.suffix != ".fmu":
         raise ValueError(f"dest must be a path ending in .fmu, got {str(dest)!r}")
-    chosen = default_platforms() if platforms is None else check_platforms(platforms)
+    if platforms is None:
+        platforms = [host_platform()] if sanitize else default_platforms()
+    chosen = check_platforms(platforms)
     dest.parent.mkdir(parents=True, exist_ok=True)
     entries = {f"sources/{name}": content for name, content in sources.items()}
     with tempfile.TemporaryDirectory(prefix="hha_native_build_") as tmp:
@@ -318,7 +322,8 @@ def package_native_fmu(dest: Path, identifier: str, sources: Mapping[str, bytes]
         for platform in chosen:
             binary = binary_path(identifier, platform)
             library = compile_for_platform([src / n for n in compiled], Path(tmp) / binary,
-                                           [src, fmi_headers_dir()], platform)  # fmt: skip
+                                           [src, fmi_headers_dir()], platform,
+                                           sanitize)  # fmt: skip
             entries[binary] = library.read_bytes()
     entries["modelDescription.xml"] = model_description
     entries["documentation/README.md"] = (_PACKAGE_DIR / "README.md").read_bytes()
@@ -326,11 +331,12 @@ def package_native_fmu(dest: Path, identifier: str, sources: Mapping[str, bytes]
     return dest
 
 
-def build_native_fmu(dest: Path, floor: bool = False,
-                     platforms: Sequence[str] | None = None) -> Path:  # fmt: skip
+def build_native_fmu(dest: Path, floor: bool = False, platforms: Sequence[str] | None = None,
+                     sanitize: bool = False) -> Path:  # fmt: skip
     """Compile and package the native FMU at ``dest`` (must end in ``.fmu``) for
     ``platforms`` (default :func:`default_platforms`); ``floor``: the floor FMU
-    ``HHA_native_floor`` instead (``fmu/c/hha_floor_step.c`` in place of the plant).
+    ``HHA_native_floor`` instead (``fmu/c/hha_floor_step.c`` in place of the plant);
+    ``sanitize``: the test build with the sanitizers (:func:`package_native_fmu`).
     Raises ``fmu.compiler.CompilerNotFoundError`` (one line: what to install) without a
     C compiler."""
     plant = [FLOOR_SOURCE] if floor else list(PLANT_C_SOURCES)
@@ -343,7 +349,7 @@ def build_native_fmu(dest: Path, floor: bool = False,
     identifier = FLOOR_MODEL_IDENTIFIER if floor else NATIVE_MODEL_IDENTIFIER
     description = native_model_description(interface_guid(), floor)
     return package_native_fmu(dest, identifier, sources, [*plant, FMI_SOURCE, SLAVE_SOURCE],
-                              description, platforms)  # fmt: skip
+                              description, platforms, sanitize)  # fmt: skip
 
 
 @dataclass(frozen=True)

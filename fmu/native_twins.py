@@ -123,9 +123,11 @@ def default_twin_path(twin: Twin) -> Path:
     return project_root() / "build" / f"{twin.identifier}.fmu"
 
 
-def build_twin_fmu(twin: Twin, dest: Path, platforms: Sequence[str] | None = None) -> Path:
+def build_twin_fmu(twin: Twin, dest: Path, platforms: Sequence[str] | None = None,
+                   sanitize: bool = False) -> Path:  # fmt: skip
     """Compile and package the native twin at ``dest`` (ends in ``.fmu``) for
-    ``platforms`` (default ``fmu.native.default_platforms``); raises
+    ``platforms`` (default ``fmu.native.default_platforms``; ``sanitize``: the test build
+    with the sanitizers, ``fmu.native.package_native_fmu``); raises
     ``fmu.compiler.CompilerNotFoundError`` without a C compiler."""
     from fmu.native import SLAVE_FILES, SLAVE_SOURCE, model_description_xml, package_native_fmu
 
@@ -143,7 +145,8 @@ def build_twin_fmu(twin: Twin, dest: Path, platforms: Sequence[str] | None = Non
     xml = model_description_xml(slave, twin.identifier, twin_guid(twin), compiled,
                                 twin.variables(), attributes, twin.variable_step,
                                 modelName=slave.__name__)  # fmt: skip
-    return package_native_fmu(dest, twin.identifier, sources, compiled, xml, platforms)
+    return package_native_fmu(dest, twin.identifier, sources, compiled, xml, platforms,
+                              sanitize)  # fmt: skip
 
 
 def ensure_twin_fmu(twin: Twin, path: Path | None = None) -> Path:
