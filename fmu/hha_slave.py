@@ -46,6 +46,9 @@ STATE_FORMAT = "hha-fmu-state/2"
 #: Default internal RK4 substeps per communication step (see fmu/README.md for the
 #: measured error at 1 ms).
 DEFAULT_SUBSTEPS = 1
+#: The most RK4 substeps per communication step: more would make one fmi2DoStep run for
+#: minutes (2**31 - 1 substeps: an hour), with no way for the master to stop it.
+MAX_SUBSTEPS = 1000
 
 _DEFAULT_PARAMS = ArmParams()  # frozen, so sharing it between instances is safe
 
@@ -129,8 +132,9 @@ def _plant_variables() -> list[Variable]:
     ))  # fmt: skip
     out.append(Variable(
         "substeps", "fixed", "Integer", None,
-        "Number of classical RK4 steps per communication step, 1 (integer >= 1)",
-        start=DEFAULT_SUBSTEPS, min=1,
+        f"Number of classical RK4 steps per communication step, 1 (integer from 1 to "
+        f"{MAX_SUBSTEPS})",
+        start=DEFAULT_SUBSTEPS, min=1, max=MAX_SUBSTEPS,
     ))  # fmt: skip
     out.append(Variable(
         "plant_core", "calculated", "String", None,
@@ -289,8 +293,9 @@ class HHA(TableSlave):
             value = r[_DQ0[j]]
             if not math.isfinite(value):
                 return f"dq{j + 1}_0 = {value!r} m/s is not a finite number"
-        if self._substeps() < 1:
-            return f"substeps = {self._substeps()} is not allowed: it must be an integer >= 1"
+        if not 1 <= self._substeps() <= MAX_SUBSTEPS:
+            return (f"substeps = {self._substeps()} is not allowed: it must be an integer from 1 "
+                    f"to {MAX_SUBSTEPS}")
         if self._plant_params() is None:
             return self._plant_error
         return None

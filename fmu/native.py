@@ -193,11 +193,12 @@ def variables_header(prefix: str, source: str, identifier: str, guid: str, state
 
 def model_header() -> str:
     """The text of ``fmu/c/hha_model.h``."""
-    from fmu.hha_slave import DEFAULT_SUBSTEPS, VARIABLES
+    from fmu.hha_slave import DEFAULT_SUBSTEPS, MAX_SUBSTEPS, VARIABLES
     from hha_plant import ArmParams
 
     p = ArmParams()
     extra = ["", f"#define HHA_DEFAULT_SUBSTEPS {DEFAULT_SUBSTEPS}",
+             f"#define HHA_MAX_SUBSTEPS {MAX_SUBSTEPS}",
              f"#define HHA_N_REAL {sum(v.type_name == 'Real' for v in VARIABLES)}", "",
              "/* hha_plant.ArmParams() defaults: m, kg, kg/m, rad, m/s^2, kg m^2 */"]  # fmt: skip
     extra += [f"#define HHA_P_{n.upper()} {_c_double(getattr(p, n))}" for n in _PARAM_FIELDS]

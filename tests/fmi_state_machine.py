@@ -89,7 +89,7 @@ ALLOWED = {name: modes | DEVIATIONS.get(name, frozenset()) for name, modes in FM
 
 SPECIAL_REALS = (math.nan, math.inf, -math.inf, 1e308, -1e308, 5e-324, -5e-324,
                  1.1125369292536007e-308, 0.0, -0.0, 1.0, -1.0)  # fmt: skip
-SPECIAL_INTEGERS = (0, 1, 2, 3, 4, -1, 7, 1000, 1001, 2**31 - 1, -(2**31))
+SPECIAL_INTEGERS = (2**31 - 1, -(2**31), 0, 1, 2, 3, 4, -1, 7, 1000, 1001)
 STEP_SIZES = (1e-3, 1e-3, 2e-3, 0.0, -0.0, -1e-3, 1.5e-3, 1e-9, 5e-324, 0.25, 1e308,
               math.inf, -math.inf, math.nan)  # fmt: skip
 
@@ -451,6 +451,18 @@ def machine_class(fmi: Fmi, counts: Counter[str]) -> type[RuleBasedStateMachine]
             for _ in range(steps):
                 self.do_step(i, 1e-3, "end")
 
+        @rule(i=instance, data=st.data())
+        def start_with_a_special_parameter(self, i: int, data: st.DataObject) -> None:
+            """fmi2Reset, one parameter set to a special value, a few steps: what a master
+            does with a user's bad parameter file."""
+            self.life_cycle(i, "fmi2Reset")
+            kinds = {(v.type, v.kind) for v in spec.variables if v.kind in ("fixed", "tunable")}
+            type_, kind = data.draw(st.sampled_from(sorted(kinds)))
+            parameter = data.draw(st.sampled_from([v for v in spec.variables
+                                                   if (v.type, v.kind) == (type_, kind)]))
+            self.set_values(i, parameter.type, data, [parameter.vr])
+            self.run_a_little(i, 2)
+
         @rule(i=instance, on=st.booleans())
         def set_debug_logging(self, i: int, on: bool) -> None:
             categories = (ctypes.c_char_p * 2)(b"logAll", b"no such category")
@@ -480,9 +492,16 @@ def machine_class(fmi: Fmi, counts: Counter[str]) -> type[RuleBasedStateMachine]
 
         # ------------------------------------------------------------ values
 
-        @rule(i=instance, type_=st.sampled_from(types), data=st.data(),
-              vrs=st.lists(probes, max_size=3))
-        def set_values(self, i: int, type_: str, vrs: list[int], data: st.DataObject) -> None:
+        def value_references(self, type_: str, data: st.DataObject, most: int) -> list[int]:
+            """Up to ``most`` value references, half of them of ``type_``, the others any
+            of :meth:`FmuSpec.probes`."""
+            mine = st.sampled_from(spec.of_type(type_) or [len(spec.variables)])
+            return data.draw(st.lists(st.one_of(mine, probes), max_size=most))
+
+        @rule(i=instance, type_=st.sampled_from(types), data=st.data())
+        def set_values(self, i: int, type_: str, data: st.DataObject,
+                       vrs: list[int] | None = None) -> None:  # fmt: skip
+            vrs = self.value_references(type_, data, 3) if vrs is None else vrs
             pool = {"Real": st.sampled_from(SPECIAL_REALS + tuple(starts)),
                     "Integer": st.sampled_from(SPECIAL_INTEGERS),
                     "Boolean": st.sampled_from([0, 1, 2, -1]), "String": st.just(0)}[type_]
@@ -505,8 +524,9 @@ def machine_class(fmi: Fmi, counts: Counter[str]) -> type[RuleBasedStateMachine]
                     self.unknown_outputs(i)
             self.expect(i, function, status, expected)
 
-        @rule(i=instance, type_=st.sampled_from(types), vrs=st.lists(probes, max_size=4))
-        def get_values(self, i: int, type_: str, vrs: list[int]) -> None:
+        @rule(i=instance, type_=st.sampled_from(types), data=st.data())
+        def get_values(self, i: int, type_: str, data: st.DataObject) -> None:
+            vrs = self.value_references(type_, data, 4)
             before = fmi.state_bytes(self.c[i])
             status, got = self.read(i, type_, vrs)
             expected = OK

@@ -118,9 +118,9 @@ static int check_initial_state(fmi2s_instance *inst, char *why) {
             return py_repr(dq0, v),
                    snprintf(why, MESSAGE_SIZE, "dq%d_0 = %s m/s is not a finite number", j + 1, v), 1;
     }
-    if (substeps(inst) < 1)
+    if (substeps(inst) < 1 || substeps(inst) > HHA_MAX_SUBSTEPS) /* a step must end */
         return snprintf(why, MESSAGE_SIZE, "substeps = %d is not allowed: it must be an "
-                        "integer >= 1", substeps(inst)), 1;
+                        "integer from 1 to %d", substeps(inst), HHA_MAX_SUBSTEPS), 1;
     if (!plant_params(inst)) return snprintf(why, MESSAGE_SIZE, "%s", cache(inst)->plant_error), 1;
     return 0;
 }

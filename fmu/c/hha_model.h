@@ -7,7 +7,7 @@
 #include "fmi2_slave.h"
 
 #define HHA_MODEL_IDENTIFIER "HHA_native"
-#define HHA_GUID "{89515eb9-73d2-5cfa-8997-bbcc0764e4c7}"
+#define HHA_GUID "{93d7d66f-f63a-5bbd-9d6f-775671168098}"
 #define HHA_STATE_FORMAT "hha-native-fmu-state/3"
 #define HHA_N_VARIABLES 23
 #define HHA_VR_TAU1 0
@@ -61,6 +61,7 @@ static const fmi2s_variable HHA_VARIABLES[HHA_N_VARIABLES] = {
 };
 
 #define HHA_DEFAULT_SUBSTEPS 1
+#define HHA_MAX_SUBSTEPS 1000
 #define HHA_N_REAL 21
 
 /* hha_plant.ArmParams() defaults: m, kg, kg/m, rad, m/s^2, kg m^2 */
