@@ -43,9 +43,9 @@ from fmpy.fmi2 import (
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
     fmi2CoSimulation,
+    fmi2LastSuccessfulTime,
     fmi2ModelExchange,
     fmi2Terminated,
-    fmi2LastSuccessfulTime,
 )
 from hypothesis import HealthCheck, Phase, settings
 from hypothesis import strategies as st
@@ -130,9 +130,9 @@ class FmuSpec:
     def of_type(self, type_: str) -> list[int]:
         return [v.vr for v in self.variables if v.type == type_]
 
-    def probes(self, type_: str) -> list[int]:
-        """The value references a getter or setter of ``type_`` is tried with: every one of
-        the table, one past it, and the largest."""
+    def probes(self) -> list[int]:
+        """The value references a getter or setter is tried with beside those of its type:
+        every one of the table, one past it, and the largest."""
         return [v.vr for v in self.variables] + [len(self.variables), 2**32 - 1]
 
 
@@ -287,376 +287,387 @@ def corrupt(blob: bytes, kind: str, where: float, byte: int) -> bytes:
     return b""
 
 
-def machine_class(fmi: Fmi, counts: Counter[str]) -> type[RuleBasedStateMachine]:
-    """The state machine over ``fmi``'s FMU; ``counts['sequences']`` counts the runs."""
-    spec = fmi.spec
-    outputs = [v.vr for v in spec.variables if v.kind == "output"]
-    starts = sorted({v.start for v in spec.variables if v.type == "Real" and v.start is not None})
-    types = sorted({v.type for v in spec.variables} | {"Real", "Integer", "Boolean", "String"})
-    probes = st.sampled_from(spec.probes("any"))
-    instance = st.integers(0, 1)
+TYPES = ("Boolean", "Integer", "Real", "String")
+INSTANCE = st.integers(0, 1)
 
-    class HostileMaster(RuleBasedStateMachine):
-        """Two instances of one native FMU, driven by random FMI calls."""
 
-        def __init__(self) -> None:
-            super().__init__()
-            self.c: list[int | None] = [None, None]
-            self.model = [Expected(), Expected()]
-            self.states: list[SavedState] = []
-            self.blobs: list[tuple[bytes, Expected]] = []
-            self.fresh: dict[int, float] | None = None
+class HostileMaster(RuleBasedStateMachine):
+    """Two instances of one native FMU, driven by random FMI calls; a subclass per FMU
+    (:func:`machine_class`) sets ``fmi`` and ``counts``."""
 
-        # ------------------------------------------------------------ helpers
+    fmi: Fmi
+    counts: Counter[str]
 
-        def name(self, i: int) -> str:
-            return "ab"[i]
+    @property
+    def spec(self) -> FmuSpec:
+        return self.fmi.spec
 
-        def expect(self, i: int, function: str, status: int, expected: int | set[int],
-                   logged: bool = True) -> None:  # fmt: skip
-            """The status is the expected one; a refusal was logged by the instance."""
-            allowed = {expected} if isinstance(expected, int) else expected
-            assert status in allowed, f"{function}: status {status}, expected {allowed}"
-            if logged and status in (WARNING, DISCARD, ERROR):
-                mine = [s for n, s, _ in fmi.log if n == self.name(i)]
-                assert any(s >= WARNING for s in mine), f"{function}: status {status}, no message"
-            assert all(s != FATAL for _, s, _ in fmi.log), fmi.log
+    def __init__(self) -> None:
+        super().__init__()
+        self.c: list[int | None] = [None, None]
+        self.model = [Expected(), Expected()]
+        self.states: list[SavedState] = []
+        self.blobs: list[tuple[bytes, Expected]] = []
+        self.fresh: dict[int, float] | None = None
 
-        def call(self, i: int, function: str, *args: Any) -> int:
-            fmi.log.clear()
-            return fmi(function, self.c[i], *args)
+    # ------------------------------------------------------------ helpers
 
-        def refused(self, i: int, function: str, *args: Any) -> None:
-            """The call must be refused (fmi2Error, logged) and change nothing."""
-            before = fmi.state_bytes(self.c[i])
-            self.expect(i, function, self.call(i, function, *args), ERROR)
-            assert fmi.state_bytes(self.c[i]) == before, f"{function} refused but changed the state"
+    def name(self, i: int) -> str:
+        return "ab"[i]
 
-        def allowed(self, i: int, row: str) -> bool:
-            return self.model[i].mode in ALLOWED[row]
+    def expect(self, i: int, function: str, status: int, expected: int | set[int],
+               logged: bool = True) -> None:  # fmt: skip
+        """The status is the expected one; a refusal was logged by the instance."""
+        allowed = {expected} if isinstance(expected, int) else expected
+        assert status in allowed, f"{function}: status {status}, expected {allowed}"
+        if logged and status in (WARNING, DISCARD, ERROR):
+            mine = [s for n, s, _ in self.fmi.log if n == self.name(i)]
+            assert any(s >= WARNING for s in mine), f"{function}: status {status}, no message"
+        assert all(s != FATAL for _, s, _ in self.fmi.log), self.fmi.log
 
-        def new_instance(self, i: int) -> None:
-            self.c[i] = fmi.instantiate(self.name(i), spec.guid, logging=bool(i))
-            assert self.c[i], "fmi2Instantiate failed"
-            self.model[i] = Expected(values=dict(self.fresh) if self.fresh else
-                                     {v.vr: v.start for v in spec.variables if v.type != "String"})
+    def call(self, i: int, function: str, *args: Any) -> int:
+        self.fmi.log.clear()
+        return self.fmi(function, self.c[i], *args)
 
-        def unknown_outputs(self, i: int) -> None:
-            for vr in outputs:
-                self.model[i].values[vr] = None
+    def refused(self, i: int, function: str, *args: Any) -> None:
+        """The call must be refused (fmi2Error, logged) and change nothing."""
+        before = self.fmi.state_bytes(self.c[i])
+        self.expect(i, function, self.call(i, function, *args), ERROR)
+        after = self.fmi.state_bytes(self.c[i])
+        assert after == before, f"{function} refused but changed the state"
 
-        # ------------------------------------------------------------ the checks
+    def allowed(self, i: int, row: str) -> bool:
+        return self.model[i].mode in ALLOWED[row]
 
-        def read(self, i: int, type_: str, vrs: Sequence[int]) -> tuple[int, list[Any]]:
-            out = (_CTYPE[type_] * max(len(vrs), 1))()
-            array = (ctypes.c_uint * max(len(vrs), 1))(*vrs)
-            status = self.call(i, f"fmi2Get{type_}", array, len(vrs), out)
-            return status, list(out)[:len(vrs)]
+    def new_instance(self, i: int) -> None:
+        self.c[i] = self.fmi.instantiate(self.name(i), self.spec.guid, logging=bool(i))
+        assert self.c[i], "fmi2Instantiate failed"
+        self.model[i] = Expected(values=dict(self.fresh) if self.fresh else
+                                 {v.vr: v.start for v in self.spec.variables if v.type != "String"})
 
-        def check(self, i: int) -> None:
-            """Every value, the status queries and the mode are what the model says."""
-            m = self.model[i]
-            for type_ in ("Real", "Integer", "Boolean"):
-                vrs = spec.of_type(type_)
-                status, got = self.read(i, type_, vrs)
-                assert status == OK, (type_, status)
-                for vr, x in zip(vrs, got, strict=True):
-                    if m.values[vr] is None:
-                        m.values[vr] = float(x)
-                    assert same(m.values[vr], float(x)), (spec.variables[vr].name, m.values[vr], x)
-            if self.fresh is None:
-                self.fresh = dict(m.values)
-            real, flag = ctypes.c_double(), ctypes.c_int()
-            assert self.call(i, "fmi2GetRealStatus", fmi2LastSuccessfulTime,
-                             ctypes.byref(real)) == OK  # fmt: skip
-            assert same(real.value, m.last_successful), (real.value, m.last_successful)
-            assert self.call(i, "fmi2GetBooleanStatus", fmi2Terminated, ctypes.byref(flag)) == OK
-            assert bool(flag.value) == m.terminated
-            blob = fmi.state_bytes(self.c[i])
-            assert MODES[struct.unpack_from("<i", blob, MODE_AT)[0]] == m.mode
-            assert same(struct.unpack_from("<d", blob, TIME_AT)[0], m.time)
+    def unknown_outputs(self, i: int) -> None:
+        for vr in (v.vr for v in self.spec.variables if v.kind == "output"):
+            self.model[i].values[vr] = None
 
-        @initialize()
-        def instantiate_both(self) -> None:
-            for i in (0, 1):
-                self.new_instance(i)
+    # ------------------------------------------------------------ the checks
+
+    def read(self, i: int, type_: str, vrs: Sequence[int]) -> tuple[int, list[Any]]:
+        out = (_CTYPE[type_] * max(len(vrs), 1))()
+        array = (ctypes.c_uint * max(len(vrs), 1))(*vrs)
+        status = self.call(i, f"fmi2Get{type_}", array, len(vrs), out)
+        return status, list(out)[:len(vrs)]
+
+    def check(self, i: int) -> None:
+        """Every value, the status queries and the mode are what the model says."""
+        m = self.model[i]
+        for type_ in ("Real", "Integer", "Boolean"):
+            vrs = self.spec.of_type(type_)
+            status, got = self.read(i, type_, vrs)
+            assert status == OK, (type_, status)
+            for vr, x in zip(vrs, got, strict=True):
+                if m.values[vr] is None:
+                    m.values[vr] = float(x)
+                assert same(m.values[vr], float(x)), (self.spec.variables[vr].name, m.values[vr], x)
+        if self.fresh is None:
+            self.fresh = dict(m.values)
+        real, flag = ctypes.c_double(), ctypes.c_int()
+        assert self.call(i, "fmi2GetRealStatus", fmi2LastSuccessfulTime,
+                         ctypes.byref(real)) == OK  # fmt: skip
+        assert same(real.value, m.last_successful), (real.value, m.last_successful)
+        assert self.call(i, "fmi2GetBooleanStatus", fmi2Terminated, ctypes.byref(flag)) == OK
+        assert bool(flag.value) == m.terminated
+        blob = self.fmi.state_bytes(self.c[i])
+        assert MODES[struct.unpack_from("<i", blob, MODE_AT)[0]] == m.mode
+        assert same(struct.unpack_from("<d", blob, TIME_AT)[0], m.time)
+
+    @initialize()
+    def instantiate_both(self) -> None:
+        for i in (0, 1):
+            self.new_instance(i)
+            self.check(i)
+
+    def teardown(self) -> None:
+        for s in self.states:
+            self.fmi("fmi2FreeFMUstate", self.c[s.owner], ctypes.byref(s.handle))
+        for c in self.c:
+            if c:
+                self.fmi("fmi2FreeInstance", c)
+        self.counts["sequences"] += 1
+
+    @invariant()
+    def both_instances_are_as_modelled(self) -> None:
+        for i in (0, 1):
+            if self.c[i]:
                 self.check(i)
 
-        def teardown(self) -> None:
-            for s in self.states:
-                fmi("fmi2FreeFMUstate", self.c[s.owner], ctypes.byref(s.handle))
-            for c in self.c:
-                if c:
-                    fmi("fmi2FreeInstance", c)
-            counts["sequences"] += 1
+    # ------------------------------------------------------------ life cycle
 
-        @invariant()
-        def both_instances_are_as_modelled(self) -> None:
-            for i in (0, 1):
-                if self.c[i]:
-                    self.check(i)
+    @rule(i=INSTANCE, variant=st.sampled_from(["good", "guid", "null guid", "model exchange",
+                                               "no callbacks", "no callbacks, bad guid"]))
+    def free_and_instantiate(self, i: int, variant: str) -> None:
+        for s in [s for s in self.states if s.owner == i]:
+            assert self.fmi("fmi2FreeFMUstate", self.c[i], ctypes.byref(s.handle)) == OK
+            self.states.remove(s)
+        self.fmi("fmi2FreeInstance", self.c[i])
+        self.c[i] = None
+        if variant != "good":
+            self.fmi.log.clear()
+            guid = None if variant == "null guid" else (
+                self.spec.guid if variant == "model exchange" else "{not-this-fmu}")  # fmt: skip
+            kind = fmi2ModelExchange if variant == "model exchange" else fmi2CoSimulation
+            c = self.fmi.instantiate(self.name(i), guid, kind, "no callbacks" not in variant)
+            assert not c, f"fmi2Instantiate ({variant}) gave an instance"
+            if "no callbacks" not in variant:
+                assert any(s == ERROR for _, s, _ in self.fmi.log), "no message"
+        self.new_instance(i)
 
-        # ------------------------------------------------------------ life cycle
+    @rule(i=INSTANCE, start=st.sampled_from([0.0, 0.5, -1.0, 1e308]))
+    def setup_experiment(self, i: int, start: float) -> None:
+        args = (0, ctypes.c_double(0.0), ctypes.c_double(start), 1, ctypes.c_double(1e3))
+        if not self.allowed(i, "fmi2SetupExperiment"):
+            return self.refused(i, "fmi2SetupExperiment", *args)
+        self.expect(i, "fmi2SetupExperiment", self.call(i, "fmi2SetupExperiment", *args), OK)
+        self.model[i].time = self.model[i].last_successful = start
 
-        @rule(i=instance, variant=st.sampled_from(["good", "guid", "null guid", "model exchange",
-                                                   "no callbacks", "no callbacks, bad guid"]))
-        def free_and_instantiate(self, i: int, variant: str) -> None:
-            for s in [s for s in self.states if s.owner == i]:
-                assert fmi("fmi2FreeFMUstate", self.c[i], ctypes.byref(s.handle)) == OK
-                self.states.remove(s)
-            fmi("fmi2FreeInstance", self.c[i])
-            self.c[i] = None
-            if variant != "good":
-                fmi.log.clear()
-                guid = None if variant == "null guid" else (
-                    spec.guid if variant == "model exchange" else "{not-this-fmu}")  # fmt: skip
-                kind = fmi2ModelExchange if variant == "model exchange" else fmi2CoSimulation
-                c = fmi.instantiate(self.name(i), guid, kind, "no callbacks" not in variant)
-                assert not c, f"fmi2Instantiate ({variant}) gave an instance"
-                if "no callbacks" not in variant:
-                    assert any(s == ERROR for _, s, _ in fmi.log), "no message"
-            self.new_instance(i)
+    @rule(i=INSTANCE, function=st.sampled_from(["fmi2EnterInitializationMode",
+                                                "fmi2ExitInitializationMode",
+                                                "fmi2Terminate", "fmi2Reset"]))
+    def life_cycle(self, i: int, function: str) -> None:
+        if not self.allowed(i, function):
+            return self.refused(i, function)
+        self.expect(i, function, self.call(i, function), OK)
+        m = self.model[i]
+        if function == "fmi2Reset":
+            self.model[i] = Expected(values=dict(self.fresh or {}))
+            return
+        m.mode = {"fmi2EnterInitializationMode": INIT, "fmi2ExitInitializationMode": STEP,
+                  "fmi2Terminate": TERM}[function]  # fmt: skip
+        if function != "fmi2Terminate":
+            self.unknown_outputs(i)
 
-        @rule(i=instance, start=st.sampled_from([0.0, 0.5, -1.0, 1e308]))
-        def setup_experiment(self, i: int, start: float) -> None:
-            args = (0, ctypes.c_double(0.0), ctypes.c_double(start), 1, ctypes.c_double(1e3))
-            if not self.allowed(i, "fmi2SetupExperiment"):
-                return self.refused(i, "fmi2SetupExperiment", *args)
-            self.expect(i, "fmi2SetupExperiment", self.call(i, "fmi2SetupExperiment", *args), OK)
-            self.model[i].time = self.model[i].last_successful = start
+    @rule(i=INSTANCE, steps=st.integers(1, 4))
+    def run_a_little(self, i: int, steps: int) -> None:
+        """A master's usual start (when the instance is instantiated), then a few
+        steps of the default size: most sequences reach the stepping mode."""
+        if self.model[i].mode == INST:
+            self.life_cycle(i, "fmi2EnterInitializationMode")
+            self.life_cycle(i, "fmi2ExitInitializationMode")
+        for _ in range(steps):
+            self.do_step(i, 1e-3, "end")
 
-        @rule(i=instance, function=st.sampled_from(["fmi2EnterInitializationMode",
-                                                    "fmi2ExitInitializationMode",
-                                                    "fmi2Terminate", "fmi2Reset"]))
-        def life_cycle(self, i: int, function: str) -> None:
-            if not self.allowed(i, function):
-                return self.refused(i, function)
-            self.expect(i, function, self.call(i, function), OK)
-            m = self.model[i]
-            if function == "fmi2Reset":
-                self.model[i] = Expected(values=dict(self.fresh or {}))
-                return
-            m.mode = {"fmi2EnterInitializationMode": INIT, "fmi2ExitInitializationMode": STEP,
-                      "fmi2Terminate": TERM}[function]  # fmt: skip
-            if function != "fmi2Terminate":
+    @rule(i=INSTANCE, data=st.data())
+    def start_with_a_special_parameter(self, i: int, data: st.DataObject) -> None:
+        """fmi2Reset, one parameter set to a special value, a few steps: what a master
+        does with a user's bad parameter file."""
+        self.life_cycle(i, "fmi2Reset")
+        kinds = {(v.type, v.kind) for v in self.spec.variables if v.kind in ("fixed", "tunable")}
+        type_, kind = data.draw(st.sampled_from(sorted(kinds)))
+        parameter = data.draw(st.sampled_from([v for v in self.spec.variables
+                                               if (v.type, v.kind) == (type_, kind)]))
+        self.set_values(i, parameter.type, data, [parameter.vr])
+        self.run_a_little(i, 2)
+
+    @rule(i=INSTANCE, on=st.booleans())
+    def set_debug_logging(self, i: int, on: bool) -> None:
+        categories = (ctypes.c_char_p * 2)(b"logAll", b"no such category")
+        status = self.call(i, "fmi2SetDebugLogging", int(on), 2, categories)
+        self.expect(i, "fmi2SetDebugLogging", status, OK)
+
+    @rule(i=INSTANCE, function=st.sampled_from(["fmi2CancelStep", "fmi2SetRealInputDerivatives",
+                                                "fmi2GetRealOutputDerivatives",
+                                                "fmi2GetDirectionalDerivative"]))
+    def unsupported(self, i: int, function: str) -> None:
+        vr, order, value = (ctypes.c_uint * 1)(0), (ctypes.c_int * 1)(1), (ctypes.c_double * 1)()
+        args = {"fmi2CancelStep": (),
+                "fmi2SetRealInputDerivatives": (vr, 1, order, value),
+                "fmi2GetRealOutputDerivatives": (vr, 1, order, value),
+                "fmi2GetDirectionalDerivative": (vr, 1, vr, 1, value, value)}[function]
+        self.refused(i, function, *args)
+
+    @rule(function=st.sampled_from(["fmi2DoStep", "fmi2Reset", "fmi2Terminate",
+                                    "fmi2EnterInitializationMode", "fmi2SetReal",
+                                    "fmi2GetReal", "fmi2GetFMUstate", "fmi2SetFMUstate"]))
+    def null_instance(self, function: str) -> None:
+        vr, value, state = (ctypes.c_uint * 1)(0), (ctypes.c_double * 1)(), ctypes.c_void_p()
+        args = {"fmi2DoStep": (ctypes.c_double(0.0), ctypes.c_double(1e-3), 1),
+                "fmi2SetReal": (vr, 1, value), "fmi2GetReal": (vr, 1, value),
+                "fmi2GetFMUstate": (ctypes.byref(state),), "fmi2SetFMUstate": (None,)}
+        assert self.fmi(function, None, *args.get(function, ())) == ERROR, function
+
+    # ------------------------------------------------------------ values
+
+    def value_references(self, type_: str, data: st.DataObject, most: int) -> list[int]:
+        """Up to ``most`` value references, half of them of ``type_``, the others any
+        of :meth:`FmuSpec.probes`."""
+        mine = st.sampled_from(self.spec.of_type(type_) or [len(self.spec.variables)])
+        any_ = st.sampled_from(self.spec.probes())
+        return data.draw(st.lists(st.one_of(mine, any_), max_size=most))
+
+    @rule(i=INSTANCE, type_=st.sampled_from(TYPES), data=st.data())
+    def set_values(self, i: int, type_: str, data: st.DataObject,
+                   vrs: list[int] | None = None) -> None:  # fmt: skip
+        vrs = self.value_references(type_, data, 3) if vrs is None else vrs
+        starts = sorted({v.start for v in self.spec.variables
+                         if v.type == "Real" and v.start is not None})  # fmt: skip
+        pool = {"Real": st.sampled_from(SPECIAL_REALS + tuple(starts)),
+                "Integer": st.sampled_from(SPECIAL_INTEGERS),
+                "Boolean": st.sampled_from([0, 1, 2, -1]), "String": st.just(0)}[type_]
+        values = [data.draw(pool) for _ in vrs]
+        function = f"fmi2Set{type_}"
+        args = ((ctypes.c_uint * max(len(vrs), 1))(*vrs), len(vrs), fmi_values(type_, values))
+        if not self.allowed(i, "fmi2Set"):
+            return self.refused(i, function, *args)
+        m, expected = self.model[i], OK
+        status = self.call(i, function, *args)
+        for vr, x in zip(vrs, values, strict=True):
+            var = self.spec.variables[vr] if vr < len(self.spec.variables) else None
+            if (var is None or var.type != type_ or type_ == "String"
+                    or var.kind in ("output", "calculated")
+                    or (var.kind == "fixed" and m.mode == STEP)):  # fmt: skip
+                expected = WARNING
+                continue
+            m.values[vr] = as_stored(type_, x)
+            if var.kind != "input" and m.mode != STEP:
                 self.unknown_outputs(i)
+        self.expect(i, function, status, expected)
 
-        @rule(i=instance, steps=st.integers(1, 4))
-        def run_a_little(self, i: int, steps: int) -> None:
-            """A master's usual start (when the instance is instantiated), then a few
-            steps of the default size: most sequences reach the stepping mode."""
-            if self.model[i].mode == INST:
-                self.life_cycle(i, "fmi2EnterInitializationMode")
-                self.life_cycle(i, "fmi2ExitInitializationMode")
-            for _ in range(steps):
-                self.do_step(i, 1e-3, "end")
+    @rule(i=INSTANCE, type_=st.sampled_from(TYPES), data=st.data())
+    def get_values(self, i: int, type_: str, data: st.DataObject) -> None:
+        vrs = self.value_references(type_, data, 4)
+        before = self.fmi.state_bytes(self.c[i])
+        status, got = self.read(i, type_, vrs)
+        expected = OK
+        for vr, x in zip(vrs, got, strict=True):
+            var = self.spec.variables[vr] if vr < len(self.spec.variables) else None
+            if var is None or var.type != type_:
+                expected = WARNING
+                want: Any = {"Real": math.nan, "Integer": 0, "Boolean": 0, "String": b""}[type_]
+                assert (math.isnan(x) if type_ == "Real" else x == want), (vr, x)
+            elif type_ == "String":
+                assert x == b"c", x  # plant_core: the only String variable
+            else:
+                assert same(float(x), self.model[i].values[vr]), (var.name, x)
+        self.expect(i, f"fmi2Get{type_}", status, expected)
+        assert self.fmi.state_bytes(self.c[i]) == before
 
-        @rule(i=instance, data=st.data())
-        def start_with_a_special_parameter(self, i: int, data: st.DataObject) -> None:
-            """fmi2Reset, one parameter set to a special value, a few steps: what a master
-            does with a user's bad parameter file."""
-            self.life_cycle(i, "fmi2Reset")
-            kinds = {(v.type, v.kind) for v in spec.variables if v.kind in ("fixed", "tunable")}
-            type_, kind = data.draw(st.sampled_from(sorted(kinds)))
-            parameter = data.draw(st.sampled_from([v for v in spec.variables
-                                                   if (v.type, v.kind) == (type_, kind)]))
-            self.set_values(i, parameter.type, data, [parameter.vr])
-            self.run_a_little(i, 2)
+    @rule(i=INSTANCE, function=st.sampled_from(["fmi2GetStatus", "fmi2GetRealStatus",
+                                                "fmi2GetIntegerStatus",
+                                                "fmi2GetBooleanStatus",
+                                                "fmi2GetStringStatus"]),
+          kind=st.integers(-1, 4))
+    def status_query(self, i: int, function: str, kind: int) -> None:
+        ctype = {"fmi2GetStatus": ctypes.c_int, "fmi2GetRealStatus": ctypes.c_double,
+                 "fmi2GetIntegerStatus": ctypes.c_int, "fmi2GetBooleanStatus": ctypes.c_int,
+                 "fmi2GetStringStatus": ctypes.c_char_p}[function]  # fmt: skip
+        value = ctype()
+        before = self.fmi.state_bytes(self.c[i])
+        status = self.call(i, function, kind, ctypes.byref(value))
+        answered = {"fmi2GetRealStatus": fmi2LastSuccessfulTime,
+                    "fmi2GetBooleanStatus": fmi2Terminated}.get(function)  # fmt: skip
+        self.expect(i, function, status, OK if kind == answered else DISCARD, logged=False)
+        assert self.fmi.state_bytes(self.c[i]) == before
 
-        @rule(i=instance, on=st.booleans())
-        def set_debug_logging(self, i: int, on: bool) -> None:
-            categories = (ctypes.c_char_p * 2)(b"logAll", b"no such category")
-            status = self.call(i, "fmi2SetDebugLogging", int(on), 2, categories)
-            self.expect(i, "fmi2SetDebugLogging", status, OK)
+    # ------------------------------------------------------------ steps
 
-        @rule(i=instance, function=st.sampled_from(["fmi2CancelStep", "fmi2SetRealInputDerivatives",
-                                                    "fmi2GetRealOutputDerivatives",
-                                                    "fmi2GetDirectionalDerivative"]))
-        def unsupported(self, i: int, function: str) -> None:
-            vr, order, value = (ctypes.c_uint * 1)(0), (ctypes.c_int * 1)(1), (ctypes.c_double * 1)()
-            args = {"fmi2CancelStep": (),
-                    "fmi2SetRealInputDerivatives": (vr, 1, order, value),
-                    "fmi2GetRealOutputDerivatives": (vr, 1, order, value),
-                    "fmi2GetDirectionalDerivative": (vr, 1, vr, 1, value, value)}[function]
-            self.refused(i, function, *args)
+    @rule(i=INSTANCE, h=st.sampled_from(STEP_SIZES),
+          at=st.sampled_from(["end", "end", "later", "earlier", "nan", "inf", "1e308"]))
+    def do_step(self, i: int, h: float, at: str) -> None:
+        m = self.model[i]
+        t = {"end": m.time, "later": m.time + 0.5, "earlier": m.time - 1e-3, "nan": math.nan,
+             "inf": math.inf, "1e308": 1e308}[at]  # fmt: skip
+        args = (ctypes.c_double(t), ctypes.c_double(h), 1)
+        if not self.allowed(i, "fmi2DoStep"):
+            return self.refused(i, "fmi2DoStep", *args)
+        before = self.fmi.state_bytes(self.c[i])
+        init_failed = before[ERROR_AT] != 0
+        plain = not (math.isfinite(h) and h > 0.0) or not math.isfinite(t)
+        status = self.call(i, "fmi2DoStep", *args)
+        self.expect(i, "fmi2DoStep", status, DISCARD if init_failed or plain else {OK, DISCARD})
+        if status == OK:
+            m.time = m.last_successful = t + h
+            self.unknown_outputs(i)
+            return
+        m.last_successful = t
+        flag = ctypes.c_int()
+        self.call(i, "fmi2GetBooleanStatus", fmi2Terminated, ctypes.byref(flag))
+        if init_failed:
+            assert flag.value, "a step after a failed initialization is a final discard"
+        elif plain:
+            assert bool(flag.value) == m.terminated, "a plain discard changed fmi2Terminated"
+        assert flag.value or not m.terminated, "fmi2Terminated was cleared by a discard"
+        m.terminated = bool(flag.value)
+        after = self.fmi.state_bytes(self.c[i])
+        keep = ((TERMINATED_AT, 4), (LAST_AT, 8))
+        assert masked(after, *keep) == masked(before, *keep), "a discarded step changed the state"
 
-        @rule(function=st.sampled_from(["fmi2DoStep", "fmi2Reset", "fmi2Terminate",
-                                        "fmi2EnterInitializationMode", "fmi2SetReal",
-                                        "fmi2GetReal", "fmi2GetFMUstate", "fmi2SetFMUstate"]))
-        def null_instance(self, function: str) -> None:
-            vr, value, state = (ctypes.c_uint * 1)(0), (ctypes.c_double * 1)(), ctypes.c_void_p()
-            args = {"fmi2DoStep": (ctypes.c_double(0.0), ctypes.c_double(1e-3), 1),
-                    "fmi2SetReal": (vr, 1, value), "fmi2GetReal": (vr, 1, value),
-                    "fmi2GetFMUstate": (ctypes.byref(state),), "fmi2SetFMUstate": (None,)}
-            assert fmi(function, None, *args.get(function, ())) == ERROR, function
+    # ------------------------------------------------------------ FMU state
 
-        # ------------------------------------------------------------ values
+    @rule(i=INSTANCE, reuse=st.booleans())
+    def get_state(self, i: int, reuse: bool) -> None:
+        mine = [s for s in self.states if s.owner == i]
+        saved = mine[0] if reuse and mine else SavedState(ctypes.c_void_p(), i, Expected())
+        before = self.fmi.state_bytes(self.c[i])
+        status = self.call(i, "fmi2GetFMUstate", ctypes.byref(saved.handle))
+        self.expect(i, "fmi2GetFMUstate", status, OK)
+        assert saved.handle.value and self.fmi.state_bytes(self.c[i]) == before
+        saved.snapshot = self.model[i].copy()
+        if saved not in self.states:
+            self.states.append(saved)
 
-        def value_references(self, type_: str, data: st.DataObject, most: int) -> list[int]:
-            """Up to ``most`` value references, half of them of ``type_``, the others any
-            of :meth:`FmuSpec.probes`."""
-            mine = st.sampled_from(spec.of_type(type_) or [len(spec.variables)])
-            return data.draw(st.lists(st.one_of(mine, probes), max_size=most))
+    @rule(i=INSTANCE, k=st.integers(0, 7))
+    def set_state(self, i: int, k: int) -> None:
+        if not self.states:
+            return self.refused(i, "fmi2SetFMUstate", None)
+        saved = self.states[k % len(self.states)]
+        self.expect(i, "fmi2SetFMUstate", self.call(i, "fmi2SetFMUstate", saved.handle), OK)
+        self.model[i] = saved.snapshot.copy()
 
-        @rule(i=instance, type_=st.sampled_from(types), data=st.data())
-        def set_values(self, i: int, type_: str, data: st.DataObject,
-                       vrs: list[int] | None = None) -> None:  # fmt: skip
-            vrs = self.value_references(type_, data, 3) if vrs is None else vrs
-            pool = {"Real": st.sampled_from(SPECIAL_REALS + tuple(starts)),
-                    "Integer": st.sampled_from(SPECIAL_INTEGERS),
-                    "Boolean": st.sampled_from([0, 1, 2, -1]), "String": st.just(0)}[type_]
-            values = [data.draw(pool) for _ in vrs]
-            function = f"fmi2Set{type_}"
-            args = ((ctypes.c_uint * max(len(vrs), 1))(*vrs), len(vrs), fmi_values(type_, values))
-            if not self.allowed(i, "fmi2Set"):
-                return self.refused(i, function, *args)
-            m, expected = self.model[i], OK
-            status = self.call(i, function, *args)
-            for vr, x in zip(vrs, values, strict=True):
-                var = spec.variables[vr] if vr < len(spec.variables) else None
-                if (var is None or var.type != type_ or type_ == "String"
-                        or var.kind in ("output", "calculated")
-                        or (var.kind == "fixed" and m.mode == STEP)):  # fmt: skip
-                    expected = WARNING
-                    continue
-                m.values[vr] = as_stored(type_, x)
-                if var.kind != "input" and m.mode != STEP:
-                    self.unknown_outputs(i)
-            self.expect(i, function, status, expected)
+    @rule(k=st.integers(0, 7))
+    def free_state(self, k: int) -> None:
+        if not self.states:
+            return
+        saved = self.states.pop(k % len(self.states))
+        assert self.fmi("fmi2FreeFMUstate", self.c[saved.owner], ctypes.byref(saved.handle)) == OK
+        assert not saved.handle.value
 
-        @rule(i=instance, type_=st.sampled_from(types), data=st.data())
-        def get_values(self, i: int, type_: str, data: st.DataObject) -> None:
-            vrs = self.value_references(type_, data, 4)
-            before = fmi.state_bytes(self.c[i])
-            status, got = self.read(i, type_, vrs)
-            expected = OK
-            for vr, x in zip(vrs, got, strict=True):
-                var = spec.variables[vr] if vr < len(spec.variables) else None
-                if var is None or var.type != type_:
-                    expected = WARNING
-                    want: Any = {"Real": math.nan, "Integer": 0, "Boolean": 0, "String": b""}[type_]
-                    assert (math.isnan(x) if type_ == "Real" else x == want), (vr, x)
-                elif type_ == "String":
-                    assert x == b"c", x  # plant_core: the only String variable
-                else:
-                    assert same(float(x), self.model[i].values[vr]), (var.name, x)
-            self.expect(i, f"fmi2Get{type_}", status, expected)
-            assert fmi.state_bytes(self.c[i]) == before
+    @rule(k=st.integers(0, 7), short=st.sampled_from([0, 0, 1, 8]))
+    def serialize(self, k: int, short: int) -> None:
+        if not self.states:
+            return
+        saved = self.states[k % len(self.states)]
+        i, size = saved.owner, ctypes.c_size_t()
+        assert self.call(i, "fmi2SerializedFMUstateSize", saved.handle, ctypes.byref(size)) == OK
+        buffer = ctypes.create_string_buffer(size.value)
+        status = self.call(i, "fmi2SerializeFMUstate", saved.handle, buffer, size.value - short)
+        self.expect(i, "fmi2SerializeFMUstate", status, ERROR if short else OK)
+        if not short:
+            self.blobs.append((buffer.raw, saved.snapshot.copy()))
 
-        @rule(i=instance, function=st.sampled_from(["fmi2GetStatus", "fmi2GetRealStatus",
-                                                    "fmi2GetIntegerStatus",
-                                                    "fmi2GetBooleanStatus",
-                                                    "fmi2GetStringStatus"]),
-              kind=st.integers(-1, 4))
-        def status_query(self, i: int, function: str, kind: int) -> None:
-            ctype = {"fmi2GetStatus": ctypes.c_int, "fmi2GetRealStatus": ctypes.c_double,
-                     "fmi2GetIntegerStatus": ctypes.c_int, "fmi2GetBooleanStatus": ctypes.c_int,
-                     "fmi2GetStringStatus": ctypes.c_char_p}[function]  # fmt: skip
-            value = ctype()
-            before = fmi.state_bytes(self.c[i])
-            status = self.call(i, function, kind, ctypes.byref(value))
-            answered = {"fmi2GetRealStatus": fmi2LastSuccessfulTime,
-                        "fmi2GetBooleanStatus": fmi2Terminated}.get(function)  # fmt: skip
-            self.expect(i, function, status, OK if kind == answered else DISCARD, logged=False)
-            assert fmi.state_bytes(self.c[i]) == before
+    @rule(i=INSTANCE, k=st.integers(0, 7), where=st.floats(0.0, 1.0), byte=st.integers(1, 255),
+          kind=st.sampled_from(["intact", "intact", "truncate", "extend", "flip", "flip",
+                                "random", "version", "empty"]))
+    def deserialize(self, i: int, k: int, kind: str, where: float, byte: int) -> None:
+        if not self.blobs:
+            self.blobs.append((self.fmi.state_bytes(self.c[i]), self.model[i].copy()))
+        blob, snapshot = self.blobs[k % len(self.blobs)]
+        data = blob if kind == "intact" else corrupt(blob, kind, where, byte)
+        handle, before = ctypes.c_void_p(), self.fmi.state_bytes(self.c[i])
+        buffer = ctypes.create_string_buffer(data, len(data)) if data else None
+        status = self.call(i, "fmi2DeSerializeFMUstate", buffer, len(data), ctypes.byref(handle))
+        assert self.fmi.state_bytes(self.c[i]) == before, "deserializing changed the instance"
+        if kind == "intact":
+            self.expect(i, "fmi2DeSerializeFMUstate", status, OK)
+            self.states.append(SavedState(handle, i, snapshot.copy()))
+            return
+        self.expect(i, "fmi2DeSerializeFMUstate", status, ERROR)
+        assert not handle.value, "a refused deserialization gave a state"
+        assert any(DECODE_MESSAGE in text for _, _, text in self.fmi.log), self.fmi.log
 
-        # ------------------------------------------------------------ steps
 
-        @rule(i=instance, h=st.sampled_from(STEP_SIZES),
-              at=st.sampled_from(["end", "end", "later", "earlier", "nan", "inf", "1e308"]))
-        def do_step(self, i: int, h: float, at: str) -> None:
-            m = self.model[i]
-            t = {"end": m.time, "later": m.time + 0.5, "earlier": m.time - 1e-3, "nan": math.nan,
-                 "inf": math.inf, "1e308": 1e308}[at]  # fmt: skip
-            args = (ctypes.c_double(t), ctypes.c_double(h), 1)
-            if not self.allowed(i, "fmi2DoStep"):
-                return self.refused(i, "fmi2DoStep", *args)
-            before = fmi.state_bytes(self.c[i])
-            init_failed = before[ERROR_AT] != 0
-            plain = not (math.isfinite(h) and h > 0.0) or not math.isfinite(t)
-            status = self.call(i, "fmi2DoStep", *args)
-            self.expect(i, "fmi2DoStep", status, DISCARD if init_failed or plain else {OK, DISCARD})
-            if status == OK:
-                m.time = m.last_successful = t + h
-                self.unknown_outputs(i)
-                return
-            m.last_successful = t
-            flag = ctypes.c_int()
-            self.call(i, "fmi2GetBooleanStatus", fmi2Terminated, ctypes.byref(flag))
-            if init_failed:
-                assert flag.value, "a step after a failed initialization is a final discard"
-            elif plain:
-                assert bool(flag.value) == m.terminated, "a plain discard changed fmi2Terminated"
-            assert flag.value or not m.terminated, "fmi2Terminated was cleared by a discard"
-            m.terminated = bool(flag.value)
-            after = fmi.state_bytes(self.c[i])
-            keep = ((TERMINATED_AT, 4), (LAST_AT, 8))
-            assert masked(after, *keep) == masked(before, *keep), "a discarded step changed the state"
-
-        # ------------------------------------------------------------ FMU state
-
-        @rule(i=instance, reuse=st.booleans())
-        def get_state(self, i: int, reuse: bool) -> None:
-            mine = [s for s in self.states if s.owner == i]
-            saved = mine[0] if reuse and mine else SavedState(ctypes.c_void_p(), i, Expected())
-            before = fmi.state_bytes(self.c[i])
-            status = self.call(i, "fmi2GetFMUstate", ctypes.byref(saved.handle))
-            self.expect(i, "fmi2GetFMUstate", status, OK)
-            assert saved.handle.value and fmi.state_bytes(self.c[i]) == before
-            saved.snapshot = self.model[i].copy()
-            if saved not in self.states:
-                self.states.append(saved)
-
-        @rule(i=instance, k=st.integers(0, 7))
-        def set_state(self, i: int, k: int) -> None:
-            if not self.states:
-                return self.refused(i, "fmi2SetFMUstate", None)
-            saved = self.states[k % len(self.states)]
-            self.expect(i, "fmi2SetFMUstate", self.call(i, "fmi2SetFMUstate", saved.handle), OK)
-            self.model[i] = saved.snapshot.copy()
-
-        @rule(k=st.integers(0, 7))
-        def free_state(self, k: int) -> None:
-            if not self.states:
-                return
-            saved = self.states.pop(k % len(self.states))
-            assert fmi("fmi2FreeFMUstate", self.c[saved.owner], ctypes.byref(saved.handle)) == OK
-            assert not saved.handle.value
-
-        @rule(k=st.integers(0, 7), short=st.sampled_from([0, 0, 1, 8]))
-        def serialize(self, k: int, short: int) -> None:
-            if not self.states:
-                return
-            saved = self.states[k % len(self.states)]
-            i, size = saved.owner, ctypes.c_size_t()
-            assert self.call(i, "fmi2SerializedFMUstateSize", saved.handle, ctypes.byref(size)) == OK
-            buffer = ctypes.create_string_buffer(size.value)
-            status = self.call(i, "fmi2SerializeFMUstate", saved.handle, buffer, size.value - short)
-            self.expect(i, "fmi2SerializeFMUstate", status, ERROR if short else OK)
-            if not short:
-                self.blobs.append((buffer.raw, saved.snapshot.copy()))
-
-        @rule(i=instance, k=st.integers(0, 7), where=st.floats(0.0, 1.0), byte=st.integers(1, 255),
-              kind=st.sampled_from(["intact", "intact", "truncate", "extend", "flip", "flip",
-                                    "random", "version", "empty"]))
-        def deserialize(self, i: int, k: int, kind: str, where: float, byte: int) -> None:
-            if not self.blobs:
-                self.blobs.append((fmi.state_bytes(self.c[i]), self.model[i].copy()))
-            blob, snapshot = self.blobs[k % len(self.blobs)]
-            data = blob if kind == "intact" else corrupt(blob, kind, where, byte)
-            handle, before = ctypes.c_void_p(), fmi.state_bytes(self.c[i])
-            buffer = ctypes.create_string_buffer(data, len(data)) if data else None
-            status = self.call(i, "fmi2DeSerializeFMUstate", buffer, len(data), ctypes.byref(handle))
-            assert fmi.state_bytes(self.c[i]) == before, "deserializing changed the instance"
-            if kind == "intact":
-                self.expect(i, "fmi2DeSerializeFMUstate", status, OK)
-                self.states.append(SavedState(handle, i, snapshot.copy()))
-                return
-            self.expect(i, "fmi2DeSerializeFMUstate", status, ERROR)
-            assert not handle.value, "a refused deserialization gave a state"
-            assert any(DECODE_MESSAGE in text for _, _, text in fmi.log), fmi.log
-
-    return HostileMaster
+def machine_class(fmi: Fmi, counts: Counter[str]) -> type[HostileMaster]:
+    """The state machine over ``fmi``'s FMU; ``counts['sequences']`` counts the runs."""
+    return type(f"HostileMaster_{fmi.spec.identifier}", (HostileMaster,),
+                {"fmi": fmi, "counts": counts})  # fmt: skip
 
 
 def run(directory: Path, sequences: int, steps: int) -> dict[str, Any]:
