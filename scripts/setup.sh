@@ -46,6 +46,10 @@ fi
 if [ "$want_test" = 1 ] && [ ! -x /usr/bin/chromium ]; then
     debian_packages+=(chromium)
 fi
+# valgrind's memcheck over the C closed-loop master (tests/test_native_hostile.py)
+if [ "$want_test" = 1 ] && ! command -v valgrind >/dev/null; then
+    debian_packages+=(valgrind)
+fi
 # The win64 toolchain, without recommends (Wine's fonts, 32-bit Wine, Mono, Gecko): the
 # compiler's win32-threads variant and the 64-bit Wine loader are all the tests need.
 windows_packages=()

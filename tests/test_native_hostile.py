@@ -7,6 +7,7 @@ valgrind's memcheck."""
 
 from __future__ import annotations
 
+import ctypes
 import json
 import os
 import shutil
@@ -191,3 +192,60 @@ def test_closed_loop_under_valgrind(native_dirs: dict[str, Path], tmp_path: Path
     assert run.returncode == 0, run.stderr[-6000:]
     assert "ERROR SUMMARY" not in run.stderr or "ERROR SUMMARY: 0 errors" in run.stderr
     assert len(_rows(run)) == 4001 and "FREED" in run.stdout
+
+
+def _boundaries(vrs: list[int], n: int) -> list[int]:
+    """The first and last value reference of a type, one below and one above each, one
+    past the table and the largest."""
+    edges = {vrs[0] - 1, vrs[0], vrs[0] + 1, vrs[-1] - 1, vrs[-1], vrs[-1] + 1} if vrs else set()
+    return sorted(e for e in edges | {n, 2**32 - 1} if e >= 0)
+
+
+def _access(fmi, c: int, type_: str, vr: int, value: float) -> tuple[int, float, int]:
+    """fmi2Get<type_> and fmi2Set<type_> of one value reference: (get status, value got,
+    set status)."""
+    from fmi_state_machine import _CTYPE, fmi_values
+
+    array, out = (ctypes.c_uint * 1)(vr), (_CTYPE[type_] * 1)()
+    got = fmi(f"fmi2Get{type_}", c, array, 1, out)
+    return got, out[0], fmi(f"fmi2Set{type_}", c, array, 1, fmi_values(type_, [value]))
+
+
+@pytest.mark.parametrize("name", ["HHA_native", "HHAController_native", "MassDamper3_native"])
+def test_value_reference_boundaries(native_dirs: dict[str, Path], name: str) -> None:
+    """Per type, at the first and last value reference of that type, one below and above
+    each, one past the table and 2**32 - 1: a valid one reads and (when settable) sets the
+    value; any other gives fmi2Warning, the message naming it, NaN / 0 / "" and an
+    unchanged state."""
+    from fmi_state_machine import TYPES, Fmi, read_spec
+
+    fmi = Fmi(read_spec(native_dirs[name]))
+    spec, checked = fmi.spec, 0
+    c = fmi.instantiate("edges", spec.guid)
+    try:
+        for type_ in TYPES:
+            vrs = spec.of_type(type_)
+            for vr in _boundaries(vrs, len(spec.variables)):
+                fmi.log.clear()
+                before = fmi.state_bytes(c)
+                value = {"Real": 0.125, "Integer": 2, "Boolean": 1, "String": 0}[type_]
+                got, out, put = _access(fmi, c, type_, vr, value)
+                checked += 1
+                if vr not in vrs:
+                    article = "an" if type_ == "Integer" else "a"
+                    text = f"valueReference {vr} is not {article} {type_} variable"
+                    assert (got, put) == (1, 1), (type_, vr, got, put)
+                    assert sum(text in m for _, _, m in fmi.log) == 2, (text, fmi.log)
+                    assert out != out if type_ == "Real" else out in (0, b""), (vr, out)
+                    assert fmi.state_bytes(c) == before
+                    continue
+                assert got == 0, (type_, vr, got)
+                settable = type_ != "String" and spec.variables[vr].kind != "output"
+                assert put == (0 if settable else 1), (spec.variables[vr].name, put)
+                if settable:
+                    assert _access(fmi, c, type_, vr, value)[1] == value
+                else:
+                    assert fmi.state_bytes(c) == before
+    finally:
+        fmi("fmi2FreeInstance", c)
+    assert checked >= 12
