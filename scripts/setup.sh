@@ -3,7 +3,8 @@
 #   scripts/setup.sh           runtime dependencies (enough for the dashboard and the CLI)
 #   scripts/setup.sh --test    plus the test extra, Debian's chromium for the browser tests,
 #                              and the mingw-w64 cross compiler and Wine for the native FMUs'
-#                              win64 binaries (built beside linux64, run under Wine)
+#                              win64 binaries (built beside linux64, run under Wine), and
+#                              valgrind (memcheck over the C closed-loop master)
 # Both install Debian's gcc if no C compiler is there: it compiles the plant's C step (the
 # native FMU, and the compiled core inside the pythonfmu FMU; without it that FMU runs
 # the pure-Python plant and the native FMU cannot be built) and the controllers' C cores
