@@ -467,6 +467,13 @@ class HostileMaster(RuleBasedStateMachine):
         self.set_values(i, parameter.type, data, [parameter.vr])
         self.run_a_little(i, 2)
 
+    @rule()
+    def types_platform_and_version(self) -> None:
+        for function, expected in (("fmi2GetTypesPlatform", b"default"),
+                                   ("fmi2GetVersion", b"2.0")):  # fmt: skip
+            getattr(self.fmi.dll, function).restype = ctypes.c_char_p
+            assert self.fmi(function) == expected, function
+
     @rule(i=INSTANCE, on=st.booleans())
     def set_debug_logging(self, i: int, on: bool) -> None:
         categories = (ctypes.c_char_p * 2)(b"logAll", b"no such category")
@@ -534,6 +541,10 @@ class HostileMaster(RuleBasedStateMachine):
     @rule(i=INSTANCE, type_=st.sampled_from(TYPES), data=st.data())
     def get_values(self, i: int, type_: str, data: st.DataObject) -> None:
         vrs = self.value_references(type_, data, 4)
+        if not self.allowed(i, "fmi2Get"):
+            out = (_CTYPE[type_] * max(len(vrs), 1))()
+            return self.refused(i, f"fmi2Get{type_}", (ctypes.c_uint * max(len(vrs), 1))(*vrs),
+                                len(vrs), out)  # fmt: skip
         before = self.fmi.state_bytes(self.c[i])
         status, got = self.read(i, type_, vrs)
         expected = OK
@@ -564,7 +575,10 @@ class HostileMaster(RuleBasedStateMachine):
         status = self.call(i, function, kind, ctypes.byref(value))
         answered = {"fmi2GetRealStatus": fmi2LastSuccessfulTime,
                     "fmi2GetBooleanStatus": fmi2Terminated}.get(function)  # fmt: skip
-        self.expect(i, function, status, OK if kind == answered else DISCARD, logged=False)
+        if not self.allowed(i, "fmi2GetStatus"):
+            self.expect(i, function, status, ERROR)
+        else:
+            self.expect(i, function, status, OK if kind == answered else DISCARD, logged=False)
         assert self.fmi.state_bytes(self.c[i]) == before
 
     # ------------------------------------------------------------ steps
