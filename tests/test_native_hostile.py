@@ -30,7 +30,8 @@ SEQUENCES, STEPS = 700, 25
 SANITIZED_SEQUENCES = 300
 #: Every FMI 2.0 Co-Simulation function a sequence may call.
 FMI_FUNCTIONS = {
-    "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2Instantiate", "fmi2FreeInstance", "fmi2SetDebugLogging", "fmi2SetupExperiment",
+    "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2Instantiate", "fmi2FreeInstance",
+    "fmi2SetDebugLogging", "fmi2SetupExperiment",
     "fmi2EnterInitializationMode", "fmi2ExitInitializationMode", "fmi2Terminate", "fmi2Reset",
     "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetString", "fmi2SetReal",
     "fmi2SetInteger", "fmi2SetBoolean", "fmi2SetString", "fmi2GetFMUstate", "fmi2SetFMUstate",
@@ -142,9 +143,12 @@ def _host(source: str, out: Path, sanitize: bool = False) -> Path:
 
 def _loop(exe: Path, dirs: dict[str, Path], kind: int, prefix: tuple[str, ...] = (),
           env: dict[str, str] | None = None) -> subprocess.CompletedProcess:  # fmt: skip
-    """The paper scenario (4 s at 1 ms) through the C closed-loop master."""
+    """The paper scenario (4 s at 1 ms) through the C closed-loop master; under a tool
+    (``prefix``) or with ``env``, each FMU's state is also got, serialized, deserialized,
+    set back and freed halfway (``--roundtrip``: the rows stay the same)."""
+    roundtrip = ("--roundtrip",) if prefix or env else ()
     args = [*prefix, str(exe), str(dirs["HHAController_native"]), str(dirs["HHA_native"]),
-            "4.0", "0.001", f"kind={kind}"]
+            "4.0", "0.001", *roundtrip, f"kind={kind}"]
     return subprocess.run(args, capture_output=True, text=True, timeout=600,
                           env={**os.environ, **(env or {})})  # fmt: skip
 
@@ -158,8 +162,9 @@ def test_closed_loop_under_the_sanitizers(sanitized_dirs: dict[str, Path],
                                           native_dirs: dict[str, Path], tmp_path: Path,
                                           kind: int) -> None:  # fmt: skip
     """tests/fmu_hosts/fmi2_loop.c and both native FMUs, all built with ASan + UBSan (leak
-    detection on): the paper scenario of each controller without a report, and the same
-    rows as the build without sanitizers, bit for bit."""
+    detection on): the paper scenario of each controller, with an FMU state round trip
+    halfway, without a report, and the same rows as the build without sanitizers (and
+    without the round trip), bit for bit."""
     run = _loop(_host("fmi2_loop.c", tmp_path, sanitize=True), sanitized_dirs, kind,
                 env=SANITIZER_ENV)  # fmt: skip
     assert run.returncode == 0 and "FREED" in run.stdout, run.stdout[-2000:] + run.stderr[-6000:]
@@ -183,15 +188,18 @@ def test_bad_inputs_under_the_sanitizers(sanitized_dirs: dict[str, Path], tmp_pa
 
 def test_closed_loop_under_valgrind(native_dirs: dict[str, Path], tmp_path: Path) -> None:
     """valgrind's memcheck over the C closed-loop master running both native FMUs through
-    the paper scenario (FSMC-ESO): 0 errors, no block definitely or indirectly lost."""
+    the paper scenario (FSMC-ESO), with an FMU state round trip halfway: 0 errors, no block
+    definitely or indirectly lost, the rows of the run without valgrind."""
     valgrind = shutil.which("valgrind")
     assert valgrind is not None, "install valgrind (scripts/setup.sh --test does)"
     prefix = (valgrind, "--tool=memcheck", "--error-exitcode=99", "--leak-check=full",
               "--errors-for-leak-kinds=definite,indirect", "--track-origins=yes", "-q")
-    run = _loop(_host("fmi2_loop.c", tmp_path), native_dirs, 3, prefix)
+    exe = _host("fmi2_loop.c", tmp_path)
+    run = _loop(exe, native_dirs, 3, prefix)
     assert run.returncode == 0, run.stderr[-6000:]
     assert "ERROR SUMMARY" not in run.stderr or "ERROR SUMMARY: 0 errors" in run.stderr
     assert len(_rows(run)) == 4001 and "FREED" in run.stdout
+    assert _rows(run) == _rows(_loop(exe, native_dirs, 3))
 
 
 def _boundaries(vrs: list[int], n: int) -> list[int]:

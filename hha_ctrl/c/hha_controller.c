@@ -695,6 +695,7 @@ int hha_controller_step(hha_controller *c, double t, const double q[3], const do
     nominal_thrust(c, q, dq, a, tau);
     if (thrust_problem(tau, why, why_size)) return HHA_CTRL_ERROR;
     hha_controller_output o;
+    memset(&o, 0, sizeof o); /* the padding after held_steps too: the FMU state's bytes */
     for (int i = 0; i < 3; i++) {
         o.tau[i] = tau[i], o.S[i] = s[i], o.lambda[i] = lam[i], o.e[i] = e[i];
         o.qref[i] = qd[i], o.de[i] = de[i];
@@ -708,7 +709,7 @@ int hha_controller_step(hha_controller *c, double t, const double q[3], const do
         memcpy(c->state.z, z, sizeof z);
         c->state.observer_started = 1;
     }
-    c->state.last = o;
+    memcpy(&c->state.last, &o, sizeof o); /* with its (zero) padding, unlike an assignment */
     *out = o;
     return HHA_CTRL_OK;
 }

@@ -3,10 +3,13 @@
  * knowledge of Python: the controller FMU (HHAController) and a plant FMU (HHA or
  * MassDamper3).
  *
- * Usage: fmi2_loop CONTROLLER_DIR PLANT_DIR STOP_TIME STEP_SIZE [NAME=INTEGER ...]
+ * Usage: fmi2_loop CONTROLLER_DIR PLANT_DIR STOP_TIME STEP_SIZE [--roundtrip]
+ *                  [NAME=INTEGER ...]
  *
  * Each NAME=INTEGER sets an Integer parameter of the controller (e.g. kind=1,
- * fuzzy_reading=2) before its initialization.
+ * fuzzy_reading=2) before its initialization. With --roundtrip, halfway through the run
+ * each FMU's state is got, serialized, deserialized, set back and every copy freed (the
+ * rows stay the same: a check of the state functions' memory under ASan and valgrind).
  * Both directories are extracted FMUs. Per step at t = n * STEP_SIZE, Gauss-Seidel,
  * controller first (as hha simulate and hha simulate --ssp): get the plant's q1..q3,
  * dq1..dq3, set them as the controller's inputs, step the controller, get its tau1..tau3,
@@ -53,6 +56,12 @@ typedef fmi2Status (*fmi2GetSetRealTYPE)(fmi2Component, const fmi2ValueReference
 typedef fmi2Status (*fmi2DoStepTYPE)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
 typedef fmi2Status (*fmi2SetIntegerTYPE)(fmi2Component, const fmi2ValueReference[], size_t,
                                          const int[]);
+typedef void *fmi2FMUstate;
+typedef fmi2Status (*fmi2StatePointerTYPE)(fmi2Component, fmi2FMUstate *); /* get, free */
+typedef fmi2Status (*fmi2SetFMUstateTYPE)(fmi2Component, fmi2FMUstate);
+typedef fmi2Status (*fmi2StateSizeTYPE)(fmi2Component, fmi2FMUstate, size_t *);
+typedef fmi2Status (*fmi2SerializeTYPE)(fmi2Component, fmi2FMUstate, char[], size_t);
+typedef fmi2Status (*fmi2DeSerializeTYPE)(fmi2Component, const char[], size_t, fmi2FMUstate *);
 
 /* One loaded FMU: its library, functions, instance and model description text. */
 typedef struct {
@@ -190,6 +199,34 @@ static int set_integers(Fmu *fmu, int n, char **settings) {
     return 1;
 }
 
+/* Get the FMU's state, serialize, deserialize and set it back, freeing every copy. */
+static int state_roundtrip(const Fmu *fmu) {
+    int missing = 0;
+    void *lib = fmu->library;
+    fmi2StatePointerTYPE get = (fmi2StatePointerTYPE)symbol(lib, "fmi2GetFMUstate", &missing);
+    fmi2StatePointerTYPE release =
+        (fmi2StatePointerTYPE)symbol(lib, "fmi2FreeFMUstate", &missing);
+    fmi2SetFMUstateTYPE set = (fmi2SetFMUstateTYPE)symbol(lib, "fmi2SetFMUstate", &missing);
+    fmi2StateSizeTYPE size_of =
+        (fmi2StateSizeTYPE)symbol(lib, "fmi2SerializedFMUstateSize", &missing);
+    fmi2SerializeTYPE serialize =
+        (fmi2SerializeTYPE)symbol(lib, "fmi2SerializeFMUstate", &missing);
+    fmi2DeSerializeTYPE deserialize =
+        (fmi2DeSerializeTYPE)symbol(lib, "fmi2DeSerializeFMUstate", &missing);
+    if (missing) return 0;
+    fmi2FMUstate state = NULL, copy = NULL;
+    size_t size = 0;
+    char *bytes = NULL;
+    int ok = get(fmu->instance, &state) == fmi2OK &&
+             size_of(fmu->instance, state, &size) == fmi2OK && (bytes = malloc(size)) &&
+             serialize(fmu->instance, state, bytes, size) == fmi2OK &&
+             deserialize(fmu->instance, bytes, size, &copy) == fmi2OK &&
+             set(fmu->instance, copy) == fmi2OK;
+    ok &= release(fmu->instance, &state) == fmi2OK && release(fmu->instance, &copy) == fmi2OK;
+    free(bytes);
+    return ok;
+}
+
 static int initialize(Fmu *fmu, int n, char **settings) {
     return fmu->setupExperiment(fmu->instance, 0, 0.0, 0.0, 0, 0.0) == fmi2OK &&
            set_integers(fmu, n, settings) &&
@@ -200,10 +237,11 @@ static int initialize(Fmu *fmu, int n, char **settings) {
 int main(int argc, char **argv) {
     if (argc < 5) {
         fprintf(stderr, "usage: %s CONTROLLER_DIR PLANT_DIR STOP_TIME STEP_SIZE "
-                "[NAME=INTEGER ...]\n", argv[0]);
+                "[--roundtrip] [NAME=INTEGER ...]\n", argv[0]);
         return 2;
     }
     const double stop_time = atof(argv[3]), h = atof(argv[4]);
+    const int roundtrip = argc > 5 && !strcmp(argv[5], "--roundtrip");
     fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
     Fmu ctrl = {0}, plant = {0};
     if (!load(&ctrl, argv[1], "controller", &callbacks) ||
@@ -217,11 +255,14 @@ int main(int argc, char **argv) {
         !references(&ctrl, "dq", 3, ctrl_in + 3) || !references(&ctrl, "tau", 3, ctrl_out) ||
         !references(&ctrl, "lambda", 3, ctrl_out + 3))
         return 2;
-    int failed = !initialize(&ctrl, argc - 5, argv + 5) || !initialize(&plant, 0, NULL);
+    int failed = !initialize(&ctrl, argc - 5 - roundtrip, argv + 5 + roundtrip) ||
+                 !initialize(&plant, 0, NULL);
     long steps = lround(stop_time / h);
     for (long n = 0; n <= steps && !failed; n++) {
         const double t = (double)n * h; /* t = t0 + n h, never accumulated */
         double state[6], signals[6];
+        if (roundtrip && n == steps / 2)
+            failed |= !state_roundtrip(&ctrl) || !state_roundtrip(&plant);
         failed |= plant.getReal(plant.instance, plant_out, 6, state) != fmi2OK;
         failed |= ctrl.setReal(ctrl.instance, ctrl_in, 6, state) != fmi2OK;
         failed |= ctrl.doStep(ctrl.instance, t, h, 1) != fmi2OK;
