@@ -60,6 +60,8 @@ from hypothesis.stateful import (
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 INST, INIT, STEP, TERM = "instantiated", "initialization", "stepping", "terminated"
 ANY = frozenset({INST, INIT, STEP, TERM})
+TYPES = ("Boolean", "Integer", "Real", "String")
+KINDS = ("input", "output", "fixed", "tunable", "calculated")
 
 #: FMI 2.0 section 4.2.4 (Co-Simulation): the modes each call is allowed in, among the four
 #: modes the native FMUs have (they have no stepFailed, stepCanceled, error or fatal
@@ -113,6 +115,10 @@ class Variable:
     start: float | None
     """Start value (None: calculated)."""
 
+    def __post_init__(self) -> None:
+        if self.type not in TYPES or self.kind not in KINDS:
+            raise ValueError(f"{self.name}: unknown type {self.type!r} or kind {self.kind!r}")
+
 
 @dataclass(frozen=True)
 class FmuSpec:
@@ -126,6 +132,10 @@ class FmuSpec:
     """Its GUID."""
     variables: tuple[Variable, ...]
     """Every variable, by value reference."""
+
+    def __post_init__(self) -> None:
+        if any(v.vr != position for position, v in enumerate(self.variables)):
+            raise ValueError(f"{self.identifier}: value references are not the positions")
 
     def of_type(self, type_: str) -> list[int]:
         return [v.vr for v in self.variables if v.type == type_]
@@ -147,11 +157,10 @@ def _kind(var: Any) -> str:
 def read_spec(directory: Path) -> FmuSpec:
     md = read_model_description(str(directory))
     variables = []
-    for position, var in enumerate(md.modelVariables):
-        assert var.valueReference == position, "value reference = position"
+    for var in md.modelVariables:
         start = None if var.start is None or var.type == "String" else float(
             {"true": 1, "false": 0}.get(str(var.start), var.start))  # fmt: skip
-        variables.append(Variable(position, var.name, var.type, _kind(var), start))
+        variables.append(Variable(var.valueReference, var.name, var.type, _kind(var), start))
     return FmuSpec(directory, md.coSimulation.modelIdentifier, md.guid, tuple(variables))
 
 
@@ -287,7 +296,6 @@ def corrupt(blob: bytes, kind: str, where: float, byte: int) -> bytes:
     return b""
 
 
-TYPES = ("Boolean", "Integer", "Real", "String")
 INSTANCE = st.integers(0, 1)
 
 

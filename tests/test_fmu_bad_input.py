@@ -78,6 +78,21 @@ def test_bad_communication_step_is_discarded(hha_instance, h: float) -> None:
     assert f"communicationStepSize = {h!r} s must be a finite number > 0" in message
 
 
+@pytest.mark.parametrize("t", [math.nan, math.inf, -math.inf])
+def test_non_finite_communication_point_is_discarded(hha_instance, t: float) -> None:
+    """A NaN or infinite currentCommunicationPoint would become the FMU's time."""
+    instance = hha_instance()
+    instance.initialize()
+    balanced_run(instance, 5)
+    before = instance.get(*OUTPUTS)
+    assert instance.step(t, H) == DISCARD
+    np.testing.assert_array_equal(instance.get(*OUTPUTS), before)
+    status, message = instance.log[-1]
+    assert status == DISCARD and "state unchanged" in message
+    assert f"currentCommunicationPoint = {t!r} s must be a finite number" in message
+    assert instance.step(5 * H, H) == 0  # a plain discard: the next good step runs
+
+
 def test_step_leaving_the_stroke_is_discarded_and_names_the_joint(hha_instance) -> None:
     instance = hha_instance()
     instance.initialize(q1_0=0.314)
@@ -100,6 +115,8 @@ def test_step_leaving_the_stroke_is_discarded_and_names_the_joint(hha_instance) 
         ("q3_0", math.nan, "q3_0 = nan m is outside the stroke range"),
         ("dq2_0", math.inf, "dq2_0 = inf m/s is not a finite number"),
         ("substeps", 0, "substeps = 0 is not allowed"),
+        ("substeps", 1001, "substeps = 1001 is not allowed: it must be an integer from 1 to 1000"),
+        ("substeps", 2**31 - 1, "substeps = 2147483647 is not allowed"),
     ],
 )
 def test_non_physical_parameter_at_initialization(hha_instance, name, value, expected) -> None:
