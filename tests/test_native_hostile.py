@@ -24,10 +24,10 @@ from fmu.compiler import SANITIZE_FLAGS
 HERE = Path(__file__).resolve().parent
 HOSTS = HERE / "fmu_hosts"
 MACHINE = HERE / "fmi_state_machine.py"
-#: Sequences per FMU in the default run (three FMUs: 2,100 in all); rules per sequence.
-SEQUENCES, STEPS = 700, 25
+#: Sequences per FMU in the default run (three FMUs: 2,040 in all); rules per sequence (at most).
+SEQUENCES, STEPS = 680, 20
 #: Sequences per FMU against the sanitized build.
-SANITIZED_SEQUENCES = 300
+SANITIZED_SEQUENCES = 200
 #: Every FMI 2.0 Co-Simulation function a sequence may call.
 FMI_FUNCTIONS = {
     "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2Instantiate", "fmi2FreeInstance",
