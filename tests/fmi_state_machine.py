@@ -318,7 +318,7 @@ class HostileMaster(RuleBasedStateMachine):
         self.blobs: list[tuple[bytes, Expected]] = []
         self.fresh: dict[int, float] | None = None
 
-    # ------------------------------------------------------------ helpers
+    # ------------------------------------------------------------ calls and expectations
 
     def name(self, i: int) -> str:
         return "ab"[i]
