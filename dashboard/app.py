@@ -67,7 +67,7 @@ SLIDER_RANGES: dict[str, tuple[float, float, float]] = {
     "surface_gain": (1.0, 200.0, 1.0),
     "switching_gain": (0.5, 100.0, 0.5),
     "reaching_gain": (0.5, 50.0, 0.5),
-    "observer_bandwidth": (10.0, 2500.0, 10.0),
+    "eso_bandwidth": (10.0, 2500.0, 10.0),
     "disturbance_gain": (0.0, 5.0, 0.1),
     "payload_mass": (0.0, 10.0, 0.1),
     "boundary_layer": (0.0, 0.2, 0.001),
@@ -76,7 +76,7 @@ SLIDER_RANGES: dict[str, tuple[float, float, float]] = {
 #: The panel (its note) of each slider's settings field.
 _FOLDER_OF: dict[str, str] = {
     "surface_gain": "controller", "switching_gain": "controller", "reaching_gain": "controller",
-    "boundary_layer": "controller", "observer_bandwidth": "eso", "disturbance_gain": "plant",
+    "boundary_layer": "controller", "eso_bandwidth": "eso", "disturbance_gain": "plant",
     "payload_mass": "plant",
 }  # fmt: skip
 
@@ -365,7 +365,7 @@ class Dashboard:
         self._build_controller_gui(settings)
         with gui.add_folder("ESO"):
             self.eso_md = gui.add_markdown("")
-            self._add_joint_sliders("observer_bandwidth", "w0_{} (rad/s)", settings)
+            self._add_joint_sliders("eso_bandwidth", "w0_{} (rad/s)", settings)
             self.notes["eso"] = Note(self.server)
             self.analysis_md = gui.add_markdown("analysis pending")
         with gui.add_folder("Plant"):
@@ -474,7 +474,7 @@ class Dashboard:
 
     def _write_joint(self, name: str, joint: int, value: float) -> str:
         _, s = self.store.snapshot()
-        if name == "observer_bandwidth" and s.controller == "smc":
+        if name == "eso_bandwidth" and s.controller == "smc":
             return "the SMC has no observer (the ESO panel is off)"
         if name == "switching_gain":
             if s.controller == "fsmc-eso":
@@ -509,7 +509,7 @@ class Dashboard:
             "" if fuzzy else f"*Fuzzy reading: FSMC-ESO only; off for the {settings.controller}.*"
         )
         no_eso = settings.controller == "smc"
-        for handle in self.sliders["observer_bandwidth"]:
+        for handle in self.sliders["eso_bandwidth"]:
             handle.disabled = no_eso
         self.eso_md.content = (
             "*Off: the SMC has no observer. These bandwidths apply to SMC-ESO and FSMC-ESO.*"
@@ -537,9 +537,9 @@ class Dashboard:
         settings = self.store.update(
             surface_gain=base.surface_gain, smc_switching_gain=base.smc_switching_gain,
             eso_switching_gain=base.eso_switching_gain, reaching_gain=base.reaching_gain,
-            observer_bandwidth=base.observer_bandwidth,
+            eso_bandwidth=base.eso_bandwidth,
         )  # fmt: skip
-        for name in ("surface_gain", "reaching_gain", "observer_bandwidth"):
+        for name in ("surface_gain", "reaching_gain", "eso_bandwidth"):
             for j, control in enumerate(self.numbers[name]):
                 control.show(float(getattr(settings, name)[j]))
         self._sync_switching_sliders(settings)
@@ -629,7 +629,7 @@ class Dashboard:
         """Every control shows ``settings`` (after a load)."""
         self.controller.value = settings.controller
         self.reading.value = settings.reading
-        for name in ("surface_gain", "reaching_gain", "observer_bandwidth"):
+        for name in ("surface_gain", "reaching_gain", "eso_bandwidth"):
             for j, control in enumerate(self.numbers[name]):
                 control.show(float(getattr(settings, name)[j]))
         for name in ("boundary_layer", "disturbance_gain", "payload_mass"):
@@ -744,7 +744,7 @@ class Dashboard:
             self._stop.wait(0.1)
             _, settings = self.store.snapshot()
             key = (settings.controller, settings.surface_gain, settings.reaching_gain,
-                   settings.observer_bandwidth)  # fmt: skip
+                   settings.eso_bandwidth)  # fmt: skip
             quiet = time.monotonic() - self.store.last_change() >= self.config.analysis_delay
             if key == analysed or not quiet:
                 continue

@@ -71,7 +71,7 @@ class DashboardSettings:
     """Lambda per joint of the SMC-ESO, m/s^2 (> 0); FSMC-ESO schedules its own."""
     reaching_gain: Vector3 = _SMC.reaching_gain
     """k per joint, 1/s (> 0); shared by the three controllers."""
-    observer_bandwidth: Vector3 = tuple(w for w in _ESO.bandwidths)  # type: ignore[assignment]
+    eso_bandwidth: Vector3 = tuple(w for w in _ESO.eso_bandwidth)  # type: ignore[assignment]
     """ESO bandwidth w0 per joint, rad/s (> 0): gains (3 w0, 3 w0^2, w0^3)."""
     disturbance_gain: float = _ARM.disturbance_gain
     """Gain on the plant's eq. (20) disturbance, 1 (>= 0; 1 = the paper's)."""
@@ -106,7 +106,7 @@ class DashboardSettings:
         _check_vector("smc_switching_gain", self.smc_switching_gain, "m/s^2")
         _check_vector("eso_switching_gain", self.eso_switching_gain, "m/s^2")
         _check_vector("reaching_gain", self.reaching_gain, "1/s")
-        _check_vector("observer_bandwidth", self.observer_bandwidth, "rad/s")
+        _check_vector("eso_bandwidth", self.eso_bandwidth, "rad/s")
         for name in ("disturbance_gain", "payload_mass"):
             finite_number("DashboardSettings", name, getattr(self, name), at_least=0.0)
         lo, hi = SPEED_RANGE
@@ -130,7 +130,7 @@ class DashboardSettings:
         """The values the controller is built from (a change needs a new controller)."""
         return (
             self.controller, self.surface_gain, self.switching_gain, self.reaching_gain,
-            self.observer_bandwidth if self.controller != "smc" else None,
+            self.eso_bandwidth if self.controller != "smc" else None,
             self.reading if self.controller == "fsmc-eso" else None, self.boundary_layer,
             self.extra,
         )  # fmt: skip
@@ -161,7 +161,7 @@ def run_settings(
         if name in fixed:
             data[f"Lambda{j + 1}"] = fixed[name][j]
         if name != "smc":
-            data[f"eso_bandwidth{j + 1}"] = settings.observer_bandwidth[j]
+            data[f"eso_bandwidth{j + 1}"] = settings.eso_bandwidth[j]
     data["boundary_layer"] = settings.boundary_layer
     data["payload_mass"] = settings.payload_mass
     data["disturbance_gain"] = settings.disturbance_gain
@@ -188,7 +188,7 @@ def from_run_settings(run: RunSettings) -> dict[str, object]:
         "extra": tuple((k, v) for k, v in run.values if k not in _CONTROLLED),
     }  # fmt: skip
     if config.observer is not None:
-        changes["observer_bandwidth"] = config.observer.bandwidths
+        changes["eso_bandwidth"] = config.observer.eso_bandwidth
     if config.fixed_gain is not None:
         key = "smc_switching_gain" if run.controller == "smc" else "eso_switching_gain"
         changes[key] = config.fixed_gain

@@ -374,7 +374,7 @@ class SimulationThread(threading.Thread):
 
 _CONTROL_FIELDS = (
     "controller", "surface_gain", "smc_switching_gain", "eso_switching_gain", "reaching_gain",
-    "observer_bandwidth", "reading", "boundary_layer", "extra",
+    "eso_bandwidth", "reading", "boundary_layer", "extra",
 )  # fmt: skip
 _OTHER_FIELDS = ("disturbance_gain", "payload_mass", "speed", "t_end")
 assert set(_CONTROL_FIELDS + _OTHER_FIELDS) == set(DashboardSettings.__dataclass_fields__)

@@ -124,7 +124,7 @@ def _variables() -> tuple[Variable, ...]:
 
 
 def _parameters() -> list[Variable]:
-    bw = EsoConfig().bandwidths
+    bw = EsoConfig().eso_bandwidth
     return [
         _integer("kind", "Controller", 3, KINDS),
         Variable("use_trajectory_inputs", "fixed", "Boolean", None, "true: track the qd, "
@@ -242,7 +242,7 @@ def build_controller(values: dict[str, Any]) -> tuple[SlidingModeController, Nom
         "reaching_gain": _triple(values, "reaching_gain"),
         "boundary_layer": float(values["boundary_layer"]),
     }
-    observer = EsoConfig.from_bandwidths(
+    observer = EsoConfig.from_eso_bandwidth(
         _triple(values, "eso_bandwidth"), DISCRETIZATIONS[values["eso_discretization"] - 1]
     )
     if kind == "smc":

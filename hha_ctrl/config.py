@@ -164,11 +164,11 @@ def _lambda(c: ControllerConfig, v: Vector3) -> ControllerConfig:
 def _bandwidth(c: ControllerConfig, v: Vector3) -> ControllerConfig:
     observer = c.observer
     assert observer is not None
-    return dataclasses.replace(c, observer=EsoConfig.from_bandwidths(v, observer.discretization))
+    return dataclasses.replace(c, observer=EsoConfig.from_eso_bandwidth(v, observer.discretization))
 
 
 def _bandwidth_base(c: ControllerConfig) -> Vector3:
-    base = c.observer.bandwidths  # type: ignore[union-attr]
+    base = c.observer.eso_bandwidth  # type: ignore[union-attr]
     if any(w is None for w in base):
         raise ParameterError(
             "eso_bandwidth", "the observer gains are not in bandwidth form (3 w0, 3 w0^2, w0^3)"

@@ -105,19 +105,22 @@ class EsoConfig:
         one_of("EsoConfig", "discretization", self.discretization, DISCRETIZATIONS)
 
     @classmethod
-    def from_bandwidths(
-        cls, bandwidths: tuple[float, float, float], discretization: Discretization = "euler"
+    def from_eso_bandwidth(
+        cls, eso_bandwidth: tuple[float, float, float], discretization: Discretization = "euler"
     ) -> EsoConfig:
-        """Observers with a triple pole at ``-w0_i`` per joint; bandwidths in rad/s."""
-        if len(bandwidths) != 3:
-            raise ValueError(f"ESO bandwidths must be 3 values (rad/s), got {bandwidths!r}")
+        """Observers with a triple pole at ``-w0_i`` per joint; ``eso_bandwidth`` is w0 per
+        joint, rad/s (the knob's one name: the FMU's ``eso_bandwidth1..3``, the settings')."""
+        if len(eso_bandwidth) != 3:
+            raise ValueError(
+                f"eso_bandwidth must be 3 values (rad/s), got {eso_bandwidth!r}"
+            )
         return cls(
-            gains=tuple(bandwidth_gains(w) for w in bandwidths),  # type: ignore[arg-type]
+            gains=tuple(bandwidth_gains(w) for w in eso_bandwidth),  # type: ignore[arg-type]
             discretization=discretization,
         )
 
     @property
-    def bandwidths(self) -> tuple[float | None, float | None, float | None]:
+    def eso_bandwidth(self) -> tuple[float | None, float | None, float | None]:
         """w0 per joint (rad/s) if that joint's gains are in bandwidth form, else None."""
         out = []
         for b1, b2, b3 in self.gains:
@@ -208,7 +211,7 @@ def validate_observer(config: EsoConfig, step: float) -> None:
             continue
         rho = discretize(g, step, config.discretization).spectral_radius
         if rho >= 1.0:
-            w = config.bandwidths[joint - 1]
+            w = config.eso_bandwidth[joint - 1]
             what = f"bandwidth w0 = {w:g} rad/s" if w is not None else f"gains {g}"
             limit = (
                 f"; with euler the bandwidth must satisfy w0 h < 2, i.e. w0 < {2 / step:g} rad/s"

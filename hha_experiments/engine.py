@@ -221,13 +221,13 @@ def law_values(
             name = "switching_gain_smc" if config.observer is None else "switching_gain_smc_eso"
             values[f"{name}{j + 1}"] = config.fixed_gain[j]
     if config.observer is not None:
-        bandwidths = config.observer.bandwidths
-        if any(w is None for w in bandwidths):
+        eso_bandwidth = config.observer.eso_bandwidth
+        if any(w is None for w in eso_bandwidth):
             raise ParameterError(
                 "observer", "the compiled engine runs observers in bandwidth form "
                 "(3 w0, 3 w0^2, w0^3) only; run these gains with --engine fmu",
             )  # fmt: skip
-        values.update({f"eso_bandwidth{j + 1}": w for j, w in enumerate(bandwidths)})
+        values.update({f"eso_bandwidth{j + 1}": w for j, w in enumerate(eso_bandwidth)})
         values["eso_discretization"] = ("euler", "zoh").index(config.observer.discretization) + 1
     if config.fuzzy is not None:
         values.update(_fuzzy_values(config.fuzzy, fuzzy_scale))

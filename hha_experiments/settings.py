@@ -9,6 +9,12 @@ initial state from :func:`hha_experiments.sweep.spec.scenario_config`, exactly a
 sweep case. Every error is a :class:`hha_plant.validators.ParameterError` whose
 ``field`` is the key and whose one-line message names the allowed values or range.
 
+Each knob has one name. An old spelling of a knob (:data:`RENAMED_KEYS`: the ESO bandwidth
+was ``observer_bandwidth`` in the dashboard's code and ``bandwidths`` in ``EsoConfig``) is
+refused, with a line naming the one name (``eso_bandwidth1``), not accepted: every settings
+file this project wrote already used ``eso_bandwidth1..3``, and a second accepted name would
+be the second name again. ``hha simulate/analyze --eso-bandwidths`` is refused the same way.
+
 Example::
 
     controller = "fsmc-eso"
@@ -158,7 +164,18 @@ class RunSettings:
         return settings_from_mapping({**self.mapping(), **changes})
 
 
+#: Old spellings of a knob (a per-joint name takes the joint's digit along), refused with
+#: the one name: the ESO bandwidth is ``eso_bandwidth`` (``eso_bandwidth1..3``) everywhere.
+RENAMED_KEYS: dict[str, str] = {
+    "observer_bandwidth": "eso_bandwidth", "bandwidths": "eso_bandwidth",
+    "eso_bandwidths": "eso_bandwidth",
+}  # fmt: skip
+
+
 def _unknown(key: str) -> str:
+    stem, joint = key.rstrip("123"), key[len(key.rstrip("123")):]
+    if stem in RENAMED_KEYS and len(joint) <= 1:
+        return f"settings: {key!r} is now called {RENAMED_KEYS[stem] + joint!r}"
     return (
         f"settings: unknown key {key!r}; allowed: {', '.join(RUN_KEYS)} and the parameters "
         "of `hha sweep params`"

@@ -237,8 +237,11 @@ def test_the_dashboard_load_uses_the_same_rule(tmp_path: Path, hha_fmu_path: Pat
         (["simulate", "--t-end", "0.0015"], "--t-end 0.0015 s must be a positive multiple of"),
         (["simulate", "--step", "0.003"], "--step 0.003 s"),
         (["figures", "--t-end", "0.0015"], "--t-end"),
-        (["simulate", "--eso-bandwidths", "1e9", "1", "1"], "--eso-discretization zoh"),
+        (["simulate", "--eso-bandwidth", "1e9", "1", "1"], "--eso-discretization zoh"),
         (["simulate", "--set", "q1_0=0.5"], "q1_0"),
+        (["simulate", "--eso-bandwidths", "80", "60", "60"], "now --eso-bandwidth"),
+        (["analyze", "--eso-bandwidths", "80", "60", "60"], "now --eso-bandwidth"),
+        (["simulate", "--set", "observer_bandwidth1=90"], "now called 'eso_bandwidth1'"),
     ],
 )
 def test_refusals_name_options_not_classes(argv, words, capsys) -> None:

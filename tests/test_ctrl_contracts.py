@@ -109,11 +109,11 @@ def test_sampled_loop_limit_names_joint_and_gains() -> None:
 def test_observer_gains_enter_the_sampled_loop_check() -> None:
     """The ESO's discretization and gains are part of the loop check: with zoh the observer
     itself is stable at w0 = 1500 rad/s and h = 1.5 ms, but the loop with it is not."""
-    cfg = SmcEsoConfig(observer=EsoConfig.from_bandwidths((1500.0, 60.0, 60.0), "zoh"))
+    cfg = SmcEsoConfig(observer=EsoConfig.from_eso_bandwidth((1500.0, 60.0, 60.0), "zoh"))
     validate_observer(cfg.observer, 1.5e-3)
     with pytest.raises(ValueError, match=r"joint 1's linearized sampled closed loop"):
         validate_step(cfg, 1.5e-3)
-    validate_step(SmcEsoConfig(observer=EsoConfig.from_bandwidths((80.0, 60.0, 60.0), "zoh")),
+    validate_step(SmcEsoConfig(observer=EsoConfig.from_eso_bandwidth((80.0, 60.0, 60.0), "zoh")),
                   1.5e-3)  # fmt: skip
 
 
@@ -121,9 +121,9 @@ def test_loop_check_uses_the_configured_discretization() -> None:
     """At w0 = 1000 rad/s and h = 1 ms the sampled loop is stable with the euler observer
     (spectral radius 0.995) and unstable with the zoh one (1.035): the check must use the
     configured one."""
-    euler = SmcEsoConfig(observer=EsoConfig.from_bandwidths((1000.0, 60.0, 60.0), "euler"))
+    euler = SmcEsoConfig(observer=EsoConfig.from_eso_bandwidth((1000.0, 60.0, 60.0), "euler"))
     validate_step(euler, H)
-    zoh = SmcEsoConfig(observer=EsoConfig.from_bandwidths((1000.0, 60.0, 60.0), "zoh"))
+    zoh = SmcEsoConfig(observer=EsoConfig.from_eso_bandwidth((1000.0, 60.0, 60.0), "zoh"))
     with pytest.raises(ValueError, match=r"joint 1's linearized sampled closed loop is unstable "
                        r"\(spectral radius 1\.03\d\d >= 1"):  # fmt: skip
         validate_step(zoh, H)
@@ -192,8 +192,8 @@ def test_eso_config_refusals() -> None:
     with _raises(ValueError, "EsoConfig.discretization must be one of ('zoh', 'euler'), got "
                  "'tustin'"):  # fmt: skip
         EsoConfig(discretization="tustin")  # type: ignore[arg-type]
-    with _raises(ValueError, "ESO bandwidths must be 3 values (rad/s), got (80.0, 60.0)"):
-        EsoConfig.from_bandwidths((80.0, 60.0))  # type: ignore[arg-type]
+    with _raises(ValueError, "eso_bandwidth must be 3 values (rad/s), got (80.0, 60.0)"):
+        EsoConfig.from_eso_bandwidth((80.0, 60.0))  # type: ignore[arg-type]
     with _raises(ValueError, "discretization must be one of ('zoh', 'euler'), got 'tustin'"):
         discretize(bandwidth_gains(80.0), H, "tustin")  # type: ignore[arg-type]
     with _raises(ValueError, "ESO.bandwidth w0 must be a finite number > 0 rad/s, got -2.0"):
@@ -202,7 +202,7 @@ def test_eso_config_refusals() -> None:
 
 
 def test_eso_defaults_are_euler() -> None:
-    assert EsoConfig.from_bandwidths((80.0, 60.0, 60.0)).discretization == "euler"
+    assert EsoConfig.from_eso_bandwidth((80.0, 60.0, 60.0)).discretization == "euler"
     obs = discretize((3.0, 3.0, 1.0), 0.5)
     assert obs.discretization == "euler" and obs.step == 0.5
     assert obs.ad == ((-0.5, 0.5, 0.0), (-1.5, 1.0, 0.5), (-0.5, 0.0, 1.0))  # I + h A, by hand
@@ -241,7 +241,7 @@ def test_discrete_instability_messages() -> None:
            "satisfy w0 h < 2, i.e. w0 < 2000 rad/s; use a smaller step, a lower bandwidth or "
            "discretization='zoh'")  # fmt: skip
     with pytest.raises(ValueError) as info:
-        validate_observer(EsoConfig.from_bandwidths((80.0, 2500.0, 60.0)), H)
+        validate_observer(EsoConfig.from_eso_bandwidth((80.0, 2500.0, 60.0)), H)
     text = str(info.value)
     rho = re.search(r"radius (\d+\.\d{4})", text).group(1)  # type: ignore[union-attr]
     assert text == msg.format(rho).replace(") >=", " >=")
@@ -257,7 +257,7 @@ def test_discrete_instability_messages() -> None:
 def test_zoh_instability_has_no_euler_hint() -> None:
     """An observer stable in continuous time is stable under zoh at any step; the euler hint
     is not given for zoh. Its spectral radius is exp(-w0 h) < 1."""
-    validate_observer(EsoConfig.from_bandwidths((80.0, 60.0, 60.0), "zoh"), 0.5)
+    validate_observer(EsoConfig.from_eso_bandwidth((80.0, 60.0, 60.0), "zoh"), 0.5)
 
 
 # --- controller step: what it logs ----------------------------------------------------
@@ -546,7 +546,7 @@ def test_refusals_name_the_field() -> None:
 def test_observer_object_keeps_its_config_and_step() -> None:
     from hha_ctrl.eso import ExtendedStateObserver
 
-    cfg = EsoConfig.from_bandwidths((50.0, 70.0, 90.0), "zoh")
+    cfg = EsoConfig.from_eso_bandwidth((50.0, 70.0, 90.0), "zoh")
     obs = ExtendedStateObserver(cfg, 2e-3)
     assert obs.config is cfg and obs.step_size == 2e-3 and obs.state is None
     assert [j.discretization for j in obs.joints] == ["zoh"] * 3

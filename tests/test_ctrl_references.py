@@ -141,7 +141,7 @@ def _discrete(w: float, method: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_bandwidth_form_gains_per_joint() -> None:
-    cfg = EsoConfig.from_bandwidths(BANDWIDTHS)
+    cfg = EsoConfig.from_eso_bandwidth(BANDWIDTHS)
     for gains, w in zip(cfg.gains, BANDWIDTHS, strict=True):
         assert gains == (3 * w, 3 * w**2, w**3)
     # the paper's printed gains (Section 4) are this form with 80, 60, 60 rad/s
@@ -158,7 +158,7 @@ def test_each_joint_observer_uses_its_own_gains_and_the_configured_discretizatio
     """One controller step moves the observer state by z+ = Ad z + Bd (q, v) with Ad, Bd
     computed here per joint; v = M0^-1 (tau - C0 q' - G0) is the nominal acceleration of
     the thrust the step sent (eq. 12)."""
-    observer = EsoConfig.from_bandwidths(BANDWIDTHS, method)
+    observer = EsoConfig.from_eso_bandwidth(BANDWIDTHS, method)
     switching = FixedGain((3.0, 7.0, 4.0)) if name == "smc-eso" else FuzzySchedulerConfig()
     c = make_controller(name, config=ControllerConfig(switching=switching, observer=observer))
     q, dq = (0.23, 0.16, 0.11), (0.02, -0.03, 0.01)

@@ -32,7 +32,7 @@ H = 1e-3
 # --- ESO ------------------------------------------------------------------------------
 
 def test_paper_gains_are_bandwidth_form_80_60_60():
-    assert EsoConfig().bandwidths == (80.0, 60.0, 60.0)
+    assert EsoConfig().eso_bandwidth == (80.0, 60.0, 60.0)
     assert bandwidth_gains(80) == (240.0, 19200.0, 512000.0)
     assert bandwidth_gains(60) == (180.0, 10800.0, 216000.0)
 
@@ -67,9 +67,9 @@ def test_discrete_observer_poles_zoh_and_euler(w0):
 
 def test_euler_unstable_bandwidth_is_an_error_zoh_is_not():
     with pytest.raises(ValueError, match=r"w0 = 2500 rad/s.*euler.*w0 < 2000"):
-        validate_observer(EsoConfig.from_bandwidths((2500, 60, 60), "euler"), H)
-    validate_observer(EsoConfig.from_bandwidths((2500, 60, 60), "zoh"), H)
-    validate_observer(EsoConfig.from_bandwidths((1999, 60, 60), "euler"), H)
+        validate_observer(EsoConfig.from_eso_bandwidth((2500, 60, 60), "euler"), H)
+    validate_observer(EsoConfig.from_eso_bandwidth((2500, 60, 60), "zoh"), H)
+    validate_observer(EsoConfig.from_eso_bandwidth((1999, 60, 60), "euler"), H)
     assert discretize(bandwidth_gains(2500), H, "zoh").spectral_radius < 1
 
 
@@ -104,7 +104,7 @@ def _observe(method: str, velocity0: float, d: float, v_amplitude: float, steps:
 
 def test_the_observers_update_is_ad_z_plus_bd_u_per_joint():
     # reference: numpy's matrix products on the discretized matrices of each joint
-    eso = ExtendedStateObserver(EsoConfig.from_bandwidths((80.0, 60.0, 40.0), "zoh"), H)
+    eso = ExtendedStateObserver(EsoConfig.from_eso_bandwidth((80.0, 60.0, 40.0), "zoh"), H)
     rng = np.random.default_rng(3)
     eso.reset(tuple(rng.normal(size=3)), tuple(rng.normal(size=3)))
     for _ in range(5):

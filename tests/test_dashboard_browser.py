@@ -415,7 +415,7 @@ def test_eso_panel_is_off_for_smc_and_its_note_shows_there(
     near, at = note.bounding_box(), box.bounding_box()
     assert 0 < near["y"] - at["y"] < 200  # under the w0 boxes, in the ESO panel
     wait_until(lambda: box.input_value() == "80", what="w0_1 back at 80")
-    assert dashboard.store.status().controller_config.observer.bandwidths[0] == 80.0
+    assert dashboard.store.status().controller_config.observer.eso_bandwidth[0] == 80.0
 
 
 def test_copy_button_copies_the_command(browser: Browser, dashboard: Dashboard) -> None:

@@ -71,9 +71,9 @@ def test_a_refused_typed_value_is_reverted_with_the_reason_in_its_panel(dash: Da
 def test_a_value_the_library_refuses_is_reverted_in_the_panel_being_edited() -> None:
     d = Dashboard(DashboardConfig(port=0, initial=DashboardSettings(controller="smc-eso")))
     try:
-        w1 = d.numbers["observer_bandwidth"][0]
+        w1 = d.numbers["eso_bandwidth"][0]
         typed(w1, 2000.0)  # in the slider's range, but the euler observer is unstable
-        assert d.store.snapshot()[1].observer_bandwidth[0] == 80.0 and w1.handle.value == 80.0
+        assert d.store.snapshot()[1].eso_bandwidth[0] == 80.0 and w1.handle.value == 80.0
         assert "unstable" in d.notes["eso"].text and d.notes["controller"].text == ""
         typed(d.numbers["payload_mass"][0], -1.0)
         assert "payload (kg) = -1" in d.notes["plant"].text
@@ -98,14 +98,14 @@ def test_a_loaded_value_beyond_a_slider_grows_it(dash: Dashboard) -> None:
 
 
 def test_panels_that_do_not_apply_are_off_and_say_why(dash: Dashboard) -> None:
-    assert all(h.disabled for h in dash.sliders["observer_bandwidth"])  # SMC: no observer
+    assert all(h.disabled for h in dash.sliders["eso_bandwidth"])  # SMC: no observer
     assert "no observer" in dash.eso_md.content and not dash.analysis_md.visible
     assert dash.reading.disabled and "FSMC-ESO only" in dash.reading_md.content
-    typed(dash.numbers["observer_bandwidth"][0], 90.0)  # its box still takes text
-    assert dash.store.snapshot()[1].observer_bandwidth[0] == 80.0
+    typed(dash.numbers["eso_bandwidth"][0], 90.0)  # its box still takes text
+    assert dash.store.snapshot()[1].eso_bandwidth[0] == 80.0
     assert "no observer" in dash.notes["eso"].text
     dash.controller.value = "fsmc-eso"
-    assert not any(h.disabled for h in dash.sliders["observer_bandwidth"])
+    assert not any(h.disabled for h in dash.sliders["eso_bandwidth"])
     assert dash.eso_md.content == "" and dash.analysis_md.visible
     assert not dash.reading.disabled and dash.reading_md.content == ""
     assert all(h.disabled for h in dash.sliders["switching_gain"])  # the fuzzy lambda

@@ -41,13 +41,13 @@ def test_plant_settings_default_to_the_plants_defaults() -> None:
 def test_gains_reach_the_library_config_per_controller() -> None:
     s = DashboardSettings(
         controller="smc-eso", surface_gain=(40.0, 30.0, 30.0), eso_switching_gain=(9.0, 7.0, 4.0),
-        reaching_gain=(5.0, 6.0, 5.0), observer_bandwidth=(100.0, 60.0, 50.0),
+        reaching_gain=(5.0, 6.0, 5.0), eso_bandwidth=(100.0, 60.0, 50.0),
     )  # fmt: skip
     cfg = controller_config(s)
     assert cfg.surface_gain == (40.0, 30.0, 30.0)
     assert cfg.fixed_gain == (9.0, 7.0, 4.0)
     assert cfg.reaching_gain == (5.0, 6.0, 5.0)
-    assert cfg.observer.bandwidths == pytest.approx((100.0, 60.0, 50.0))
+    assert cfg.observer.eso_bandwidth == pytest.approx((100.0, 60.0, 50.0))
     assert controller_config(s, "smc").fixed_gain == s.smc_switching_gain
     assert controller_config(s, "fsmc-eso").observer == cfg.observer
     assert s.switching_gain == (9.0, 7.0, 4.0)
@@ -62,7 +62,7 @@ def test_gains_reach_the_library_config_per_controller() -> None:
         ("smc_switching_gain", (1.0, 2.0)),
         ("eso_switching_gain", (1.0, math.nan, 2.0)),
         ("reaching_gain", (-1.0, 5.0, 5.0)),
-        ("observer_bandwidth", (80.0, 60.0, math.inf)),
+        ("eso_bandwidth", (80.0, 60.0, math.inf)),
         ("disturbance_gain", -0.1),
         ("payload_mass", math.nan),
         ("speed", 0.0),

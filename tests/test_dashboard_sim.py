@@ -96,16 +96,16 @@ def test_controller_switch_and_plant_change_apply_while_running(sim: SimulationT
 def test_a_refused_setting_is_reported_and_the_run_goes_on(sim: SimulationThread) -> None:
     store = sim.store
     before = store.status().controller_config
-    store.set_joint("observer_bandwidth", 0, 2100.0)  # euler observer unstable: w0 h > 2
+    store.set_joint("eso_bandwidth", 0, 2100.0)  # euler observer unstable: w0 h > 2
     wait_until(lambda: store.status().refused != "")
     status = store.status()
     assert "unstable" in status.refused and status.controller_config == before
     t = status.time
     wait_until(lambda: store.status().time > t + 0.2)
     assert store.status().state is RunState.RUNNING
-    store.set_joint("observer_bandwidth", 0, 90.0)
+    store.set_joint("eso_bandwidth", 0, 90.0)
     wait_until(lambda: store.status().refused == "")
-    assert store.status().controller_config.observer.bandwidths[0] == pytest.approx(90.0)
+    assert store.status().controller_config.observer.eso_bandwidth[0] == pytest.approx(90.0)
 
 
 def test_divergence_stops_the_run_and_reset_recovers(sim: SimulationThread) -> None:
@@ -170,7 +170,7 @@ def test_observer_report_warns_when_the_discrete_observer_is_unstable() -> None:
     ok = analysis_markdown(DashboardSettings(), H)
     assert "stable at this step" in ok and "UNSTABLE" not in ok
     assert "| 1 | -80 (x3) | 0.92 (x3) | 0.9200 |" in ok  # euler: z = 1 - w0 h
-    bad = analysis_markdown(DashboardSettings(observer_bandwidth=(2100.0, 60.0, 60.0)), H)
+    bad = analysis_markdown(DashboardSettings(eso_bandwidth=(2100.0, 60.0, 60.0)), H)
     assert "joint 1's discrete observer is UNSTABLE" in bad
     assert "1.1000" in bad  # |1 - 2100 * 0.001|
 

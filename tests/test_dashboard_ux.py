@@ -58,7 +58,7 @@ def test_saved_settings_rerun_by_hha_simulate_give_the_same_q(
     store, sim = store_and_sim
     store.update(
         controller="fsmc-eso", reading="literal", surface_gain=(25.0, 30.0, 35.0),
-        reaching_gain=(5.0, 6.0, 5.0), observer_bandwidth=(80.0, 70.0, 60.0),
+        reaching_gain=(5.0, 6.0, 5.0), eso_bandwidth=(80.0, 70.0, 60.0),
         boundary_layer=0.005, payload_mass=0.2, disturbance_gain=1.5,
         extra=(("mass_scale", 1.1), ("q2_0", 0.16)),
     )  # fmt: skip
@@ -156,8 +156,8 @@ def test_a_bandwidth_change_rebuilds_the_controller(
     store, sim = store_and_sim
     store.update(controller=controller)
     wait_until(lambda: store.status().controller == controller)
-    store.set_joint("observer_bandwidth", 1, 95.0)
-    wait_until(lambda: store.status().controller_config.observer.bandwidths[1] == 95.0)
+    store.set_joint("eso_bandwidth", 1, 95.0)
+    wait_until(lambda: store.status().controller_config.observer.eso_bandwidth[1] == 95.0)
     assert store.status().controller == controller
     t = store.status().applied_time
     wait_until(lambda: sim.history.latest()["time"] > t + 0.05)

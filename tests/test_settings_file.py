@@ -43,7 +43,7 @@ def test_file_round_trips_exactly_and_reaches_the_configuration(tmp_path: Path) 
     config = settings.controller_config()
     assert config.surface_gain == (25.5, 30.0, 30.0)
     assert config.boundary_layer == 0.02
-    assert config.observer.bandwidths[2] == 70.0
+    assert config.observer.eso_bandwidth[2] == 70.0
     peaks = sorted(s[1] for s in config.fuzzy.output.sets)
     assert tuple(peaks) == READINGS["split-m2"].peaks
     cosim = settings.cosim_config()
@@ -58,6 +58,9 @@ def test_file_round_trips_exactly_and_reaches_the_configuration(tmp_path: Path) 
     ("data", "field", "words"),
     [
         ({"colour": 1.0}, "colour", "unknown key"),
+        ({"observer_bandwidth2": 70.0}, "observer_bandwidth2", "now called 'eso_bandwidth2'"),
+        ({"bandwidths": 70.0}, "bandwidths", "now called 'eso_bandwidth'"),
+        ({"eso_bandwidths12": 70.0}, "eso_bandwidths12", "unknown key"),
         ({"K1": "fast"}, "K1", "> 0"),
         ({"K1": -3.0}, "K1", "> 0"),
         ({"K1": math.nan}, "K1", "> 0"),

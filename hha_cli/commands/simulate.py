@@ -49,6 +49,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _register_others(subparsers)
 
 
+class _RenamedOption(argparse.Action):
+    """An option's old spelling: refused with one line that names the new one."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: object, option_string: str | None = None) -> None:  # fmt: skip
+        parser.error(f"{option_string} is now {self.const} (the settings' eso_bandwidth1..3)")
+
+
+def _add_eso_options(parser: argparse.ArgumentParser) -> None:
+    """``--eso-bandwidth W1 W2 W3`` and ``--eso-discretization`` (simulate, analyze); the
+    old ``--eso-bandwidths`` is refused with the new name."""
+    parser.add_argument(
+        "--eso-bandwidth", type=positive_float, nargs=3, metavar=("W1", "W2", "W3"),
+        default=None, help="ESO bandwidth w0 per joint, rad/s (default: the paper's 80 60 60)",
+    )  # fmt: skip
+    parser.add_argument("--eso-bandwidths", action=_RenamedOption, nargs="*",
+                        const="--eso-bandwidth", default=argparse.SUPPRESS,
+                        help=argparse.SUPPRESS)  # fmt: skip
+    parser.add_argument("--eso-discretization", choices=("euler", "zoh"), default="euler",
+                        help=_DISCRETIZATION_HELP)  # fmt: skip
+
+
 def _register_simulate(subparsers: argparse._SubParsersAction) -> None:
     sim = subparsers.add_parser(
         "simulate", help="co-simulate a controller with the HHA FMU and print metrics"
@@ -70,12 +92,7 @@ def _register_simulate(subparsers: argparse._SubParsersAction) -> None:
     sim.add_argument("--out", type=output_file, default=None, metavar="CSV",
                      help="write the run as CSV here")  # fmt: skip
     sim.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=FMU_HELP)
-    sim.add_argument(
-        "--eso-bandwidths", type=positive_float, nargs=3, metavar=("W1", "W2", "W3"),
-        default=None, help="ESO bandwidths w0 per joint, rad/s (default: the paper's 80 60 60)",
-    )  # fmt: skip
-    sim.add_argument("--eso-discretization", choices=("euler", "zoh"), default="euler",
-                     help=_DISCRETIZATION_HELP)  # fmt: skip
+    _add_eso_options(sim)
     sim.add_argument(
         "--settings", type=input_file, default=None, metavar="FILE",
         help="a settings file (TOML; keys: controller, reading, t_end, step and the names of "
@@ -108,12 +125,7 @@ def _register_others(subparsers: argparse._SubParsersAction) -> None:
                      help="controller to analyse (default fsmc-eso)")  # fmt: skip
     ana.add_argument("--step", type=positive_float, default=0.001, metavar="H",
                      help="controller step, s (default 0.001)")  # fmt: skip
-    ana.add_argument(
-        "--eso-bandwidths", type=positive_float, nargs=3, metavar=("W1", "W2", "W3"),
-        default=None, help="ESO bandwidths w0 per joint, rad/s (default: the paper's 80 60 60)",
-    )  # fmt: skip
-    ana.add_argument("--eso-discretization", choices=("euler", "zoh"), default="euler",
-                     help=_DISCRETIZATION_HELP)  # fmt: skip
+    _add_eso_options(ana)
     ana.add_argument("--out", type=output_dir, default=None, metavar="DIR",
                      help="directory for Bode/pole PNGs")  # fmt: skip
     ana.set_defaults(func=_run_analyze)
@@ -159,8 +171,8 @@ def _overrides(args: argparse.Namespace) -> dict[str, object]:
     overrides: dict[str, object] = {}
     if args.eso_discretization != "euler":
         overrides["eso_discretization"] = args.eso_discretization
-    if args.eso_bandwidths is not None:
-        overrides.update({f"eso_bandwidth{j}": w for j, w in enumerate(args.eso_bandwidths, 1)})
+    if args.eso_bandwidth is not None:
+        overrides.update({f"eso_bandwidth{j}": w for j, w in enumerate(args.eso_bandwidth, 1)})
     return overrides
 
 
@@ -181,8 +193,8 @@ def _simulate_settings(args: argparse.Namespace):
                            ("step", args.step), ("reading", args.reading))
         if value is not None
     ]  # fmt: skip
-    if args.eso_bandwidths is not None:
-        pairs += [(f"eso_bandwidth{j}", w) for j, w in enumerate(args.eso_bandwidths, 1)]
+    if args.eso_bandwidth is not None:
+        pairs += [(f"eso_bandwidth{j}", w) for j, w in enumerate(args.eso_bandwidth, 1)]
     pairs += [parse_set_option(text) for text in args.set_values]
     return merged_settings(base, pairs)
 
@@ -263,8 +275,8 @@ def _run_simulate_ssp(args: argparse.Namespace) -> int:
     from hha_experiments.progress import ProgressBar
     from hha_experiments.ssp_master import SspRun, run_ssp
 
-    unsupported = [flag for flag, value in (("--fmu", args.fmu), ("--eso-bandwidths",
-                   args.eso_bandwidths), ("--settings", args.settings), ("--reading",
+    unsupported = [flag for flag, value in (("--fmu", args.fmu), ("--eso-bandwidth",
+                   args.eso_bandwidth), ("--settings", args.settings), ("--reading",
                    args.reading)) if value is not None]  # fmt: skip
     if args.set_values:
         unsupported.append("--set")

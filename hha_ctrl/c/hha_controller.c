@@ -427,7 +427,7 @@ static int parameter_problem(const hha_controller_params *p, char *why, size_t n
     return HHA_CTRL_OK;
 }
 
-/* EsoConfig.from_bandwidths' gains and EsoConfig.__post_init__'s check of them. */
+/* EsoConfig.from_eso_bandwidth' gains and EsoConfig.__post_init__'s check of them. */
 static int observer_gains(const hha_controller_params *p, double g[3][3], char *why, size_t n) {
     for (int j = 0; j < 3; j++) bandwidth_gains(p->eso_bandwidth[j], g[j]);
     for (int j = 0; j < 3; j++)
