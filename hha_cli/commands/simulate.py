@@ -64,7 +64,7 @@ def _add_eso_options(parser: argparse.ArgumentParser) -> None:
         "--eso-bandwidth", type=positive_float, nargs=3, metavar=("W1", "W2", "W3"),
         default=None, help="ESO bandwidth w0 per joint, rad/s (default: the paper's 80 60 60)",
     )  # fmt: skip
-    parser.add_argument("--eso-bandwidths", action=_RenamedOption, nargs="*",
+    parser.add_argument("--eso-bandwidths", action=_RenamedOption, nargs="*", type=nonempty,
                         const="--eso-bandwidth", default=argparse.SUPPRESS,
                         help=argparse.SUPPRESS)  # fmt: skip
     parser.add_argument("--eso-discretization", choices=("euler", "zoh"), default="euler",
