@@ -29,28 +29,29 @@ def _number(text: str) -> float:
     return value
 
 
+def _at_least(value: float, text: str, low: float, strict: bool = False, unit: str = "") -> float:
+    """``value`` (read from ``text``) when it is >= ``low`` (> with ``strict``), else a
+    one-line refusal naming the bound and its unit."""
+    if value < low or (strict and value == low):
+        raise argparse.ArgumentTypeError(
+            f"must be {'>' if strict else '>='} {low:g}{unit}, got {text!r}"
+        )
+    return value
+
+
 def positive_float(text: str) -> float:
     """A finite number > 0."""
-    value = _number(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return value
+    return _at_least(_number(text), text, 0.0, strict=True)
 
 
 def nonnegative_float(text: str) -> float:
     """A finite number >= 0."""
-    value = _number(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
-    return value
+    return _at_least(_number(text), text, 0.0)
 
 
 def positive_int(text: str) -> int:
     """An integer >= 1."""
-    value = nonnegative_int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
-    return value
+    return int(_at_least(nonnegative_int(text), text, 1))
 
 
 def pixel_ratio(text: str) -> float:
@@ -63,10 +64,7 @@ def pixel_ratio(text: str) -> float:
 
 def stroke_position(text: str) -> float:
     """A finite number >= 0 (a slip-tube position, m; its stroke is checked later)."""
-    value = _number(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0 m, got {text!r}")
-    return value
+    return _at_least(_number(text), text, 0.0, unit=" m")
 
 
 def nonnegative_int(text: str) -> int:
@@ -75,9 +73,7 @@ def nonnegative_int(text: str) -> int:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
-    return value
+    return int(_at_least(value, text, 0))
 
 
 def port(text: str) -> int:
