@@ -42,16 +42,9 @@ and batches), :mod:`~hha_experiments.sweep.report` (summary),
 :mod:`~hha_experiments.sweep.plots`, :mod:`~hha_experiments.sweep.montecarlo` (the Monte
 Carlo figure) and :mod:`~hha_cli.commands.sweep`.
 
-* Execution: :class:`distributed.LocalCluster` with one worker process per core and
-  ``threads_per_worker=1`` (a pythonfmu FMU runs Python code: threads would only share
-  one GIL), started for the run and closed after it; or an existing cluster by scheduler
-  address. The FMU is read once on the client and sent to every worker once, inside a
-  :class:`FmuPlugin` (a ``WorkerPlugin``; the scheduler also hands it to workers that
-  join later). The plugin writes the bytes to the worker's local directory under their
-  SHA-256 and each task only carries that hash. Building on the workers instead would
-  need pythonfmu there and could produce a different FMU; scattering the bytes as data
-  would not reach workers that join later without a transfer per worker on first use.
-  Workers need ``hha-cosim`` installed (the code, not the FMU, is theirs).
+* Execution: on a local Dask cluster started for the run, or an existing one by scheduler
+  address; how the FMU reaches every worker once is written down in
+  :mod:`~hha_experiments.sweep.run`.
 * The table on disk is appended to and flushed after every case (an interrupted sweep
   loses at most the running cases) and rewritten at the end, one row per case id (the
   latest), spec order first, then rows of cases the spec no longer names.
