@@ -27,34 +27,6 @@ def restore_sys_path() -> object:
     sys.path[:] = saved
 
 
-@pytest.fixture(scope="session")
-def hha_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The HHA FMU, built once per test session into a temporary directory."""
-    from fmu.build import build_fmu
-
-    return build_fmu(tmp_path_factory.mktemp("fmu") / "HHA.fmu")
-
-
-@pytest.fixture(scope="session")
-def hha_fmu_dir(hha_fmu_path: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The session's HHA FMU extracted into a temporary directory (read-only use)."""
-    return _extracted(hha_fmu_path, tmp_path_factory)
-
-
-@pytest.fixture(scope="session")
-def native_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The native FMU (HHA_native), built once per test session."""
-    from fmu.native import build_native_fmu
-
-    return build_native_fmu(tmp_path_factory.mktemp("native_fmu") / "HHA_native.fmu")
-
-
-@pytest.fixture(scope="session")
-def native_fmu_dir(native_fmu_path: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The session's native FMU extracted into a temporary directory (read-only use)."""
-    return _extracted(native_fmu_path, tmp_path_factory)
-
-
 class HHAInstance:
     """One instance of an FMU (an :class:`~hha_experiments.fmu_session.FmuSession` on an
     extracted directory), with by-name helpers for the tests.
@@ -135,50 +107,68 @@ def _instances(unzip_dir: Path, kind: str = "pythonfmu-c"):
         instance.free()
 
 
-@pytest.fixture(scope="session")
-def controller_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The controller FMU (HHAController), built once per test session."""
-    from fmu.build import build_controller_fmu
-
-    return build_controller_fmu(tmp_path_factory.mktemp("fmu") / "HHAController.fmu")
-
-
-@pytest.fixture(scope="session")
-def demo_plant_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The demo plant FMU (MassDamper3), built once per test session."""
-    from fmu.build import build_demo_plant_fmu
-
-    return build_demo_plant_fmu(tmp_path_factory.mktemp("fmu") / "MassDamper3.fmu")
-
-
-@pytest.fixture(scope="session")
-def native_demo_plant_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The native demo plant FMU (MassDamper3_native), built once per test session."""
-    from fmu.native_twins import DEMO_PLANT, build_twin_fmu
-
-    return build_twin_fmu(DEMO_PLANT, tmp_path_factory.mktemp("fmu") / "MassDamper3_native.fmu")
-
-
-@pytest.fixture(scope="session")
-def native_controller_fmu_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The native controller FMU (HHAController_native), built once per test session."""
-    from fmu.native_twins import CONTROLLER, build_twin_fmu
-
-    return build_twin_fmu(CONTROLLER, tmp_path_factory.mktemp("fmu") / "HHAController_native.fmu")
+#: The FMUs built once per test session into temporary directories: fixture name ->
+#: (file name, module, build function, the module's twin spec passed first or None).
+SESSION_FMUS: dict[str, tuple[str, str, str, str | None]] = {
+    "hha_fmu_path": ("HHA.fmu", "fmu.build", "build_fmu", None),
+    "native_fmu_path": ("HHA_native.fmu", "fmu.native", "build_native_fmu", None),
+    "controller_fmu_path": ("HHAController.fmu", "fmu.build", "build_controller_fmu", None),
+    "demo_plant_fmu_path": ("MassDamper3.fmu", "fmu.build", "build_demo_plant_fmu", None),
+    "native_controller_fmu_path": (
+        "HHAController_native.fmu", "fmu.native_twins", "build_twin_fmu", "CONTROLLER"),
+    "native_demo_plant_fmu_path": (
+        "MassDamper3_native.fmu", "fmu.native_twins", "build_twin_fmu", "DEMO_PLANT"),
+}  # fmt: skip
+#: Extracted once per session (read-only use): fixture name -> the FMU's fixture.
+SESSION_DIRS: dict[str, str] = {"hha_fmu_dir": "hha_fmu_path", "native_fmu_dir": "native_fmu_path"}
+#: Factories ``make(instance_name) -> HHAInstance`` per session (all freed at the end):
+#: fixture name -> the FMU's fixture.
+SESSION_INSTANCES: dict[str, str] = {
+    "controller_instance": "controller_fmu_path",
+    "demo_plant_instance": "demo_plant_fmu_path",
+    "native_controller_instance": "native_controller_fmu_path",
+    "native_demo_plant_instance": "native_demo_plant_fmu_path",
+}
 
 
-@pytest.fixture(scope="session")
-def native_controller_instance(native_controller_fmu_path: Path,
-                               tmp_path_factory: pytest.TempPathFactory):  # fmt: skip
-    """Factory ``make(instance_name) -> HHAInstance`` of the native controller FMU."""
-    yield from _instances(_extracted(native_controller_fmu_path, tmp_path_factory))
+def _session_fmu(name: str) -> object:
+    file_name, module, function, spec = SESSION_FMUS[name]
+
+    def build(tmp_path_factory: pytest.TempPathFactory) -> Path:
+        from importlib import import_module
+
+        imported = import_module(module)
+        target = tmp_path_factory.mktemp(Path(file_name).stem) / file_name
+        args = (getattr(imported, spec), target) if spec else (target,)
+        return getattr(imported, function)(*args)
+
+    build.__doc__ = f"{file_name}, built once per test session."
+    return pytest.fixture(scope="session", name=name)(build)
 
 
-@pytest.fixture(scope="session")
-def native_demo_plant_instance(native_demo_plant_fmu_path: Path,
-                               tmp_path_factory: pytest.TempPathFactory):  # fmt: skip
-    """Factory ``make(instance_name) -> HHAInstance`` of the native demo plant FMU."""
-    yield from _instances(_extracted(native_demo_plant_fmu_path, tmp_path_factory))
+def _session_dir(name: str) -> object:
+    def extract(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Path:
+        return _extracted(request.getfixturevalue(SESSION_DIRS[name]), tmp_path_factory)
+
+    extract.__doc__ = f"The session's {SESSION_DIRS[name]} extracted (read-only use)."
+    return pytest.fixture(scope="session", name=name)(extract)
+
+
+def _session_instances(name: str) -> object:
+    def factory(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
+        path = request.getfixturevalue(SESSION_INSTANCES[name])
+        yield from _instances(_extracted(path, tmp_path_factory))
+
+    factory.__doc__ = f"Factory ``make(instance_name) -> HHAInstance`` of {name}'s FMU."
+    return pytest.fixture(scope="session", name=name)(factory)
+
+
+for _name in SESSION_FMUS:
+    globals()[_name] = _session_fmu(_name)
+for _name in SESSION_DIRS:
+    globals()[_name] = _session_dir(_name)
+for _name in SESSION_INSTANCES:
+    globals()[_name] = _session_instances(_name)
 
 
 def _extracted(path: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
@@ -187,18 +177,6 @@ def _extracted(path: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     with zipfile.ZipFile(path) as zf:
         zf.extractall(directory)
     return directory
-
-
-@pytest.fixture(scope="session")
-def controller_instance(controller_fmu_path: Path, tmp_path_factory: pytest.TempPathFactory):
-    """Factory ``make(instance_name) -> HHAInstance`` of the controller FMU (freed at the end)."""
-    yield from _instances(_extracted(controller_fmu_path, tmp_path_factory))
-
-
-@pytest.fixture(scope="session")
-def demo_plant_instance(demo_plant_fmu_path: Path, tmp_path_factory: pytest.TempPathFactory):
-    """Factory ``make(instance_name) -> HHAInstance`` of the demo plant FMU."""
-    yield from _instances(_extracted(demo_plant_fmu_path, tmp_path_factory))
 
 
 def _fmu_dir(request: pytest.FixtureRequest) -> Path:

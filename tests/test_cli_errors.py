@@ -14,6 +14,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from helpers import leaf_parsers
 
 from hha_cli import args as cli_args
 from hha_cli import build_parser, main
@@ -25,17 +26,6 @@ NUMBER_TYPES = (
 )  # fmt: skip
 INPUT_TYPES = (cli_args.input_file, cli_args.input_dir, fmu_argument)
 OUTPUT_TYPES = (cli_args.output_file, cli_args.output_dir)
-
-
-def _leaf_parsers(
-    parser: argparse.ArgumentParser, words: tuple[str, ...] = ()
-) -> Iterator[tuple[tuple[str, ...], argparse.ArgumentParser]]:
-    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
-    if not subs and words:
-        yield words, parser
-    for action in subs:
-        for name, sub in action.choices.items():
-            yield from _leaf_parsers(sub, (*words, name))
 
 
 def _bad_values(action: argparse.Action, tmp: Path) -> list[str]:
@@ -56,7 +46,7 @@ def _bad_values(action: argparse.Action, tmp: Path) -> list[str]:
 
 
 def _cases(tmp: Path) -> Iterator[tuple[list[str], str]]:
-    for words, parser in _leaf_parsers(build_parser()):
+    for words, parser in leaf_parsers(build_parser()):
         positionals = [a for a in parser._actions if not a.option_strings]
         for action in parser._actions:
             if action.nargs == 0 or isinstance(action, argparse._HelpAction):
@@ -154,7 +144,7 @@ def test_reading_help_names_the_presets_that_exist() -> None:
     assert expected == READINGS_HELP
     helps = {
         words: action.help
-        for words, parser in _leaf_parsers(build_parser())
+        for words, parser in leaf_parsers(build_parser())
         for action in parser._actions
         if "--reading" in action.option_strings
     }

@@ -13,6 +13,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from helpers import leaf_parsers
 
 from hha_cli import build_parser, main
 
@@ -30,15 +31,6 @@ FMU_COMMANDS = (
 )
 
 
-def _leaves(parser: argparse.ArgumentParser, words: tuple[str, ...] = ()):
-    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
-    if not subs and words:
-        yield words, parser
-    for action in subs:
-        for name, sub in action.choices.items():
-            yield from _leaves(sub, (*words, name))
-
-
 def _run(argv: list[str], capsys) -> tuple[int, str, str]:
     try:
         code = main(argv)
@@ -51,7 +43,7 @@ def _run(argv: list[str], capsys) -> tuple[int, str, str]:
 def test_every_option_of_every_subcommand_has_help() -> None:
     missing = [
         f"hha {' '.join(words)} {action.option_strings or action.dest}"
-        for words, parser in _leaves(build_parser())
+        for words, parser in leaf_parsers(build_parser())
         for action in parser._actions
         if not isinstance(action, argparse._HelpAction) and not (action.help or "").strip()
     ]

@@ -20,7 +20,6 @@ differently in C; the checks decide the same and the printed radius may differ i
 from __future__ import annotations
 
 import ctypes
-import importlib.util
 import math
 import os
 import re
@@ -31,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from helpers import load_script
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -161,12 +161,7 @@ def _closed_loop(values: dict[str, Any], seconds: float, plant=None,
 
 
 def test_regenerating_the_tables_gives_the_committed_file() -> None:
-    spec = importlib.util.spec_from_file_location(
-        "controller_tables", ROOT / "scripts" / "controller_tables.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_script("controller_tables")
     committed = (ROOT / "hha_ctrl" / "c" / "hha_controller_tables.c").read_text()
     assert module.generated() == committed, "run python scripts/controller_tables.py"
 

@@ -35,6 +35,17 @@ def balanced_run(instance, n_steps: int, t0_step: int = 0) -> list[list[float]]:
     return rows
 
 
+def ten_steps_and_a_reference(hha_instance) -> tuple[object, list[list[float]]]:
+    """An instance 10 balanced steps in, and the output rows of 20 such steps of a fresh
+    reference instance (what the first must go on to give once its bad input is gone)."""
+    instance = hha_instance()
+    instance.initialize()
+    balanced_run(instance, 10)
+    reference = hha_instance("reference")
+    reference.initialize()
+    return instance, balanced_run(reference, 20)
+
+
 def last_message(instance) -> str:
     assert instance.log, "no FMI log message"
     return instance.log[-1][1]
@@ -53,12 +64,7 @@ def assert_discarded_unchanged(instance, t: float, h: float, before: list[float]
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 @pytest.mark.parametrize("joint", [1, 2, 3])
 def test_non_finite_thrust_is_discarded_and_named(hha_instance, joint: int, bad: float) -> None:
-    instance = hha_instance()
-    instance.initialize()
-    balanced_run(instance, 10)
-    reference = hha_instance("reference")
-    reference.initialize()
-    expected = balanced_run(reference, 20)
+    instance, expected = ten_steps_and_a_reference(hha_instance)
 
     before = instance.get(*OUTPUTS)
     instance.set(**{f"tau{joint}": bad})
@@ -134,12 +140,7 @@ def test_non_physical_parameter_at_initialization(hha_instance, name, value, exp
 
 
 def test_bad_tunable_parameter_discards_until_fixed(hha_instance) -> None:
-    instance = hha_instance()
-    instance.initialize()
-    balanced_run(instance, 10)
-    reference = hha_instance("reference")
-    reference.initialize()
-    expected = balanced_run(reference, 20)
+    instance, expected = ten_steps_and_a_reference(hha_instance)
     instance.set(mass_scale=-2.0)
     before = instance.get(*OUTPUTS)
     message = assert_discarded_unchanged(instance, 10 * H, H, before)

@@ -3,21 +3,17 @@ produces."""
 
 from __future__ import annotations
 
-import importlib.util
 import shutil
 import subprocess
 from pathlib import Path
+
+from helpers import load_script
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_regenerating_dynamics_gives_committed_files() -> None:
-    spec = importlib.util.spec_from_file_location(
-        "derive_dynamics", ROOT / "scripts" / "derive_dynamics.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_script("derive_dynamics")
     files = module.generated_files()
     assert {p.relative_to(ROOT).as_posix() for p in files} == {
         "hha_plant/generated_dynamics.py", "hha_plant/c/hha_dynamics.c",
