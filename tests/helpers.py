@@ -1,13 +1,18 @@
-"""Helpers several test modules share: the command line's leaf parsers and the project's
-scripts loaded as modules."""
+"""Helpers several test modules share: the command line's leaf parsers, the project's
+scripts loaded as modules, waiting on a condition, a running dashboard simulation and a
+Dask worker's directory."""
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
-from collections.abc import Iterator
+import math
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -32,3 +37,41 @@ def load_script(name: str) -> ModuleType:
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def wait_until(condition: Callable[[], bool], timeout: float = 30.0) -> None:
+    """Poll ``condition`` until it holds; an AssertionError after ``timeout`` s (generous:
+    the machines the tests run on are loaded)."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError("condition not met in time")
+        time.sleep(0.01)
+
+
+@contextmanager
+def running_simulation(fmu_path: Path, rows: int) -> Iterator[tuple[Any, Any]]:
+    """A dashboard ``(SettingsStore, SimulationThread)`` running the smc-eso as fast as it
+    can (1 ms steps, 10 s of history) through the FMU at ``fmu_path``, once it has at least
+    ``rows`` rows; stopped (and checked to be) at the end."""
+    from dashboard.settings import DashboardSettings, RunState, SettingsStore
+    from dashboard.sim_thread import SimulationConfig, SimulationThread
+
+    store = SettingsStore(DashboardSettings(controller="smc-eso", speed=math.inf))
+    thread = SimulationThread(
+        store, SimulationConfig(step=1e-3, history=10.0, apply_interval=0.05, fmu_path=fmu_path)
+    )
+    thread.start()
+    try:
+        wait_until(lambda: store.status().state is RunState.RUNNING and thread.history.count > rows)
+        yield store, thread
+    finally:
+        thread.stop()
+    assert not thread.is_alive()
+
+
+class WorkerDirectory:
+    """What ``FmuPlugin.setup`` needs of a Dask worker: its local directory."""
+
+    def __init__(self, directory: Path) -> None:
+        self.local_directory = str(directory)

@@ -146,6 +146,13 @@ def test_a_csv_too_large_for_the_disk_is_refused_before_the_run(
     assert "plant FMU:" not in out
 
 
+#: What a run of the smc says it left out of :func:`_case`'s settings file.
+LEFT_OUT_FOR_SMC = (
+    "reading applies to fsmc-eso only; eso_bandwidth1 applies to smc-eso, fsmc-eso only; "
+    "left out for smc"
+)
+
+
 def _case(tmp: Path, controller: str = "fsmc-eso") -> Path:
     path = tmp / "case.toml"
     path.write_text(
@@ -163,10 +170,7 @@ def test_simulate_applies_what_applies_and_names_what_it_left_out(
                            "--controller", "smc"], capsys)  # fmt: skip
     assert code == 0, err
     lines = [line for line in (out + err).splitlines() if "left out" in line]
-    assert lines == [
-        "settings: reading applies to fsmc-eso only; eso_bandwidth1 applies to smc-eso, "
-        "fsmc-eso only; left out for smc"
-    ], out + err
+    assert lines == [f"settings: {LEFT_OUT_FOR_SMC}"], out + err
 
 
 def test_a_settings_file_with_keys_for_another_controller_loads(tmp_path: Path) -> None:
@@ -177,10 +181,7 @@ def test_a_settings_file_with_keys_for_another_controller_loads(tmp_path: Path) 
         "payload_mass": 0.5
     }
     assert run.left_out == (("reading", "tens/neighbour"), ("eso_bandwidth1", 70.0))
-    assert run.left_out_note() == (
-        "settings: reading applies to fsmc-eso only; eso_bandwidth1 applies to smc-eso, "
-        "fsmc-eso only; left out for smc"
-    )
+    assert run.left_out_note() == f"settings: {LEFT_OUT_FOR_SMC}"
 
 
 def test_an_option_typed_for_the_run_that_does_not_apply_is_still_refused(capsys) -> None:
@@ -193,10 +194,7 @@ def test_a_sweep_names_the_settings_it_leaves_out(tmp_path: Path, capsys) -> Non
                            "--controllers", "smc", "fsmc-eso", "--dry-run"], capsys)  # fmt: skip
     assert code == 0, err
     notes = [line for line in (out + err).splitlines() if "left out" in line]
-    assert notes == [
-        "sweep: reading applies to fsmc-eso only; eso_bandwidth1 applies to smc-eso, "
-        "fsmc-eso only; left out for smc"
-    ], out + err
+    assert notes == [f"sweep: {LEFT_OUT_FOR_SMC}"], out + err
 
 
 def test_the_dashboard_load_uses_the_same_rule(tmp_path: Path, hha_fmu_path: Path) -> None:

@@ -191,15 +191,26 @@ def test_claim_fsmc_eso_chatters_less_than_smc(metrics):
         assert fsmc.chattering / smc.chattering == pytest.approx(ratio, rel=REL)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="claim 'FSMC-ESO chatters least' (Fig. 9) fails under the default preset "
+#: The paper's claims that FSMC-ESO has the least of a metric, refuted under the default
+#: preset (each test below is a strict xfail: it fails loudly the day the claim holds).
+REFUTED_LEAST: dict[str, str] = {
+    "chattering": "claim 'FSMC-ESO chatters least' (Fig. 9) fails under the default preset "
     "split-m2/equal: TV(tau)/s over 1-4 s fsmc-eso 3.96e5, 4.34e5, 1.23e5 N/s vs smc-eso "
     "1.85e5, 2.24e5, 4.99e4 (its gain settles at about 17 m/s^2, above SMC-ESO's 3/7/4)",
+    "overshoot": "claim 'FSMC-ESO has the smallest overshoot' (Fig. 6) fails under the "
+    "default preset split-m2/equal: overshoot (mm) smc 0.168/0.162/0.024, smc-eso "
+    "0.818/0.129/0.065, fsmc-eso 0.215/0.207/0.224: not the smallest on any joint",
+}
+
+
+@pytest.mark.parametrize(
+    "metric",
+    [pytest.param(m, marks=pytest.mark.xfail(strict=True, reason=why))
+     for m, why in REFUTED_LEAST.items()],
 )
-def test_claim_fsmc_eso_chatters_least(metrics):
+def test_claim_fsmc_eso_has_the_least(metrics, metric: str):
     for smc, eso, fsmc in zip(metrics["smc"], metrics["smc-eso"], metrics["fsmc-eso"], strict=True):
-        assert fsmc.chattering < min(smc.chattering, eso.chattering)
+        assert getattr(fsmc, metric) < min(getattr(smc, metric), getattr(eso, metric))
 
 
 def test_measured_fsmc_eso_chattering_against_smc_eso(metrics):
@@ -208,17 +219,6 @@ def test_measured_fsmc_eso_chattering_against_smc_eso(metrics):
     for eso, fsmc, ratio in zip(metrics["smc-eso"], metrics["fsmc-eso"], (2.135, 1.938, 2.458),
                                 strict=True):  # fmt: skip
         assert fsmc.chattering / eso.chattering == pytest.approx(ratio, rel=REL)
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="claim 'FSMC-ESO has the smallest overshoot' (Fig. 6) fails under the default "
-    "preset split-m2/equal: overshoot (mm) smc 0.168/0.162/0.024, smc-eso 0.818/0.129/0.065, "
-    "fsmc-eso 0.215/0.207/0.224: not the smallest on any joint",
-)
-def test_claim_fsmc_eso_has_the_smallest_overshoot(metrics):
-    for smc, eso, fsmc in zip(metrics["smc"], metrics["smc-eso"], metrics["fsmc-eso"], strict=True):
-        assert fsmc.overshoot < min(smc.overshoot, eso.overshoot)
 
 
 def test_measured_overshoots_behind_the_xfail(metrics):

@@ -7,44 +7,30 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import running_simulation, wait_until
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dashboard.app import run_csv
 from dashboard.observer_report import analysis_markdown
 from dashboard.plots import TRACES, sampled, trace_arrays, window_metrics
-from dashboard.settings import DashboardSettings, RunState, SettingsStore
-from dashboard.sim_thread import SimulationConfig, SimulationThread
+from dashboard.settings import DashboardSettings, RunState
+from dashboard.sim_thread import SimulationThread
 from hha_experiments.metrics import estimated_disturbance
 from hha_experiments.results import COLUMNS, read_csv
 
 H = 1e-3
 
 
-def wait_until(condition: Callable[[], bool], timeout: float = 20.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError("condition not met in time")
-        time.sleep(0.02)
-
-
 @pytest.fixture
 def sim(hha_fmu_path: Path) -> Iterator[SimulationThread]:
-    store = SettingsStore(DashboardSettings(controller="smc-eso", speed=math.inf))
-    thread = SimulationThread(
-        store, SimulationConfig(step=H, history=10.0, apply_interval=0.05, fmu_path=hha_fmu_path)
-    )
-    thread.start()
-    wait_until(lambda: store.status().state is RunState.RUNNING and thread.history.count > 50)
-    yield thread
-    thread.stop()
-    assert not thread.is_alive()
+    with running_simulation(hha_fmu_path, 50) as running:
+        yield running[1]
 
 
 def test_rows_follow_the_step_grid_and_match_the_controller(sim: SimulationThread) -> None:

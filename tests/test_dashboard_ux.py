@@ -3,13 +3,13 @@ the observer rebuild, against the real FMU (no browser)."""
 
 from __future__ import annotations
 
-import math
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import running_simulation, wait_until
 
 from dashboard.app import run_csv
 from dashboard.plots import TRACES, PlotConfig, envelope_data, sampled
@@ -21,7 +21,7 @@ from dashboard.settings import (
     run_settings,
     settings_file_text,
 )
-from dashboard.sim_thread import SimulationConfig, SimulationThread
+from dashboard.sim_thread import SimulationThread
 from hha_cli import main
 from hha_experiments.results import RESULT_DTYPE, read_csv
 from hha_experiments.settings import parse_settings
@@ -29,25 +29,10 @@ from hha_experiments.settings import parse_settings
 H = 1e-3
 
 
-def wait_until(condition: Callable[[], bool], timeout: float = 30.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError("condition not met in time")
-        time.sleep(0.01)
-
-
 @pytest.fixture
 def store_and_sim(hha_fmu_path: Path) -> Iterator[tuple[SettingsStore, SimulationThread]]:
-    store = SettingsStore(DashboardSettings(controller="smc-eso", speed=math.inf))
-    thread = SimulationThread(
-        store, SimulationConfig(step=H, history=10.0, apply_interval=0.05, fmu_path=hha_fmu_path)
-    )
-    thread.start()
-    wait_until(lambda: store.status().state is RunState.RUNNING and thread.history.count > 20)
-    yield store, thread
-    thread.stop()
-    assert not thread.is_alive()
+    with running_simulation(hha_fmu_path, 20) as running:
+        yield running
 
 
 def test_saved_settings_rerun_by_hha_simulate_give_the_same_q(

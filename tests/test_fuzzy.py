@@ -276,6 +276,18 @@ def test_closed_form_centroid_equals_the_layer_cake(preset, e, de):
     assert lam == pytest.approx(moment / area, rel=1e-12, abs=1e-13 * hi)
 
 
+def _assert_moments_are_the_layer_cake(centroid, output, cuts: list[float]) -> None:
+    """``centroid.build(output).moments(cuts)`` (any cuts; all zero become one 1/2) equal
+    the layer-cake formula's: the area and the centroid within 1e-12 relative."""
+    lo, hi, _ = output.universe
+    if max(cuts) == 0.0:
+        cuts[3] = 0.5
+    moment, area = centroid.build(output).moments(cuts)
+    ref_moment, ref_area = layer_cake_moments(cuts, output.sets, lo, hi)
+    assert area == pytest.approx(ref_area, rel=1e-12, abs=1e-300)
+    assert moment / area == pytest.approx(ref_moment / ref_area, rel=1e-12)
+
+
 @pytest.mark.parametrize("reading", reading_names())
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.just(0.0) | st.floats(1e-12, 1.0), min_size=7, max_size=7))
@@ -283,14 +295,7 @@ def test_translate_moments_equal_the_layer_cake_for_any_cuts(reading, cuts):
     """Any activations (up to all seven sets, several above 1/2, so also the crossing of two
     edges below both cuts, which one 2 x 2 block of rules hardly ever gives): the upper
     envelope of the equal shapes equals the layer-cake formula."""
-    output = reading_output(reading, "equal")
-    lo, hi, _ = output.universe
-    if max(cuts) == 0.0:
-        cuts[3] = 0.5
-    moment, area = TranslateCentroid.build(output).moments(cuts)
-    ref_moment, ref_area = layer_cake_moments(cuts, output.sets, lo, hi)
-    assert area == pytest.approx(ref_area, rel=1e-12)
-    assert moment / area == pytest.approx(ref_moment / ref_area, rel=1e-12)
+    _assert_moments_are_the_layer_cake(TranslateCentroid, reading_output(reading, "equal"), cuts)
 
 
 _widths = st.floats(0.05, 20.0)
@@ -352,14 +357,9 @@ def test_partition_moments_equal_the_layer_cake_for_any_cuts(reading, cuts):
     the partition's closed form equals the layer-cake formula. (Activations are 0 or at
     least about 1e-16, the membership one ulp from a foot; subnormal ones would cost the
     layer cake its relative precision.)"""
-    output = reading_output(reading, "neighbour")
-    lo, hi, _ = output.universe
-    if max(cuts) == 0.0:
-        cuts[3] = 0.5
-    moment, area = PartitionCentroid.build(output).moments(cuts)
-    ref_moment, ref_area = layer_cake_moments(cuts, output.sets, lo, hi)
-    assert area == pytest.approx(ref_area, rel=1e-12, abs=1e-300)
-    assert moment / area == pytest.approx(ref_moment / ref_area, rel=1e-12)
+    _assert_moments_are_the_layer_cake(
+        PartitionCentroid, reading_output(reading, "neighbour"), cuts
+    )
 
 
 def test_discretization_error_is_second_order():

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import WorkerDirectory
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -266,20 +267,13 @@ def _case(controller: str, t_end: float = SHORT, **values: float):
     return case
 
 
-class _Worker:
-    """What FmuPlugin.setup needs of a Dask worker."""
-
-    def __init__(self, directory: Path) -> None:
-        self.local_directory = str(directory)
-
-
 def test_a_worker_reuses_one_instance_and_each_case_matches_a_fresh_run(
     hha_fmu_path: Path, tmp_path: Path
 ) -> None:
     from hha_experiments.sweep import run as sweep_run
 
     plugin = FmuPlugin(hha_fmu_path.read_bytes())
-    plugin.setup(_Worker(tmp_path))
+    plugin.setup(WorkerDirectory(tmp_path))
     try:
         # a diverging case, one with every plant setting changed, then the defaults again:
         # the reset must leave nothing of the earlier cases behind
@@ -293,7 +287,7 @@ def test_a_worker_reuses_one_instance_and_each_case_matches_a_fresh_run(
         instance = sweep_run._WORKER_INSTANCES[plugin.digest]
         assert instance.runs == len(cases) and instance.usable
     finally:
-        plugin.teardown(_Worker(tmp_path))
+        plugin.teardown(WorkerDirectory(tmp_path))
     assert plugin.digest not in sweep_run._WORKER_INSTANCES
     assert [r.status for r in reused] == ["diverged", "completed", "completed", "completed"]
     for case, got in zip(cases, reused, strict=True):
