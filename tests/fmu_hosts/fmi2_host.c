@@ -23,7 +23,6 @@
 #include "fmi2_host_common.h"
 
 #include <math.h>
-#include <stdarg.h>
 #include <stdint.h>
 
 static struct {
@@ -35,19 +34,6 @@ static struct {
     fmi2DoStepTYPE doStep;
     fmi2GetRealStatusTYPE getRealStatus;
 } fmi;
-
-static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
-                   fmi2String category, fmi2String message, ...) {
-    (void)env;
-    (void)instance;
-    char text[4096];
-    va_list args;
-    va_start(args, message);
-    vsnprintf(text, sizeof text, message, args);
-    va_end(args);
-    printf("LOG status=%d category=%s: %s\n", (int)status, category ? category : "", text);
-    fflush(stdout);
-}
 
 static int value_reference(const char *xml, const char *variable, fmi2ValueReference *vr) {
     char key[160], value[32];

@@ -1,11 +1,13 @@
 /*
  * What the C masters in this folder share: the FMI 2.0 types they call the FMU through
  * (as fmi2TypesPlatform.h / fmi2FunctionTypes.h declare them) and the reading of a
- * modelDescription.xml (the whole file, an attribute of an element). Include it after
- * fmi2_platform.h.
+ * modelDescription.xml (the whole file, an attribute of an element) and the logger.
+ * Include it after fmi2_platform.h.
  */
 #ifndef FMI2_HOST_COMMON_H
 #define FMI2_HOST_COMMON_H
+
+#include <stdarg.h>
 
 /* ---- FMI 2.0 types (fmi2TypesPlatform.h / fmi2FunctionTypes.h) ---- */
 typedef void *fmi2Component;
@@ -75,6 +77,27 @@ static inline int attribute(const char *element, const char *name, char *out, si
     memcpy(out, at, (size_t)(close - at));
     out[close - at] = '\0';
     return 1;
+}
+
+
+/* Whether a log line names the instance ("LOG <instance> status=<s>: <message>", for a
+ * master of several FMUs) or the category ("LOG status=<s> category=<c>: <message>"). */
+static int log_instance_names = 0;
+
+/* The FMU's log callback: one line on stdout per message, flushed. */
+static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
+                   fmi2String category, fmi2String message, ...) {
+    (void)env;
+    char text[4096];
+    va_list args;
+    va_start(args, message);
+    vsnprintf(text, sizeof text, message, args);
+    va_end(args);
+    if (log_instance_names)
+        printf("LOG %s status=%d: %s\n", instance ? instance : "", (int)status, text);
+    else
+        printf("LOG status=%d category=%s: %s\n", (int)status, category ? category : "", text);
+    fflush(stdout);
 }
 
 #endif
