@@ -91,22 +91,27 @@ def nonempty(text: str) -> str:
     return text
 
 
-def input_file(text: str) -> Path:
-    """An existing file."""
+def _existing(text: str, folder: bool) -> Path:
+    """The path ``text`` when it is an existing folder (``folder``) or file, else a one-line
+    refusal saying what it is instead."""
     path = Path(nonempty(text))
-    if not path.is_file():
-        what = "is a folder, not a file" if path.is_dir() else "does not exist"
+    if not (path.is_dir() if folder else path.is_file()):
+        other = path.exists() if folder else path.is_dir()
+        what = "does not exist"
+        if other:
+            what = "is a file, not a folder" if folder else "is a folder, not a file"
         raise argparse.ArgumentTypeError(f"{text!r} {what}")
     return path
+
+
+def input_file(text: str) -> Path:
+    """An existing file."""
+    return _existing(text, folder=False)
 
 
 def input_dir(text: str) -> Path:
     """An existing folder."""
-    path = Path(nonempty(text))
-    if not path.is_dir():
-        what = "is a file, not a folder" if path.exists() else "does not exist"
-        raise argparse.ArgumentTypeError(f"{text!r} {what}")
-    return path
+    return _existing(text, folder=True)
 
 
 def _check_writable_ancestor(path: Path, text: str) -> None:
@@ -160,6 +165,14 @@ FMU_HELP = (
     "or an FMU file with the plant's interface (default: the fastest available: native "
     "when it is built or a C compiler is found, else python)"
 )
+
+
+def add_fmu_option(
+    parser: argparse.ArgumentParser, default: str | None = None, help: str = FMU_HELP
+) -> None:
+    """``--fmu FMU`` (type :func:`fmu_argument`) on ``parser``: the plant FMU a command
+    runs, default the fastest available (``None``) unless ``default`` names one."""
+    parser.add_argument("--fmu", type=fmu_argument, default=default, metavar="FMU", help=help)
 
 
 def fmu_argument(text: str) -> str:

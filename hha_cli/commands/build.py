@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import argparse
 
-from hha_cli.args import fmu_argument, output_file, platform_list
+from hha_cli import args as cli_args
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -39,11 +39,11 @@ def _register_ssp(subparsers: argparse._SubParsersAction) -> None:
                      "MassDamper3.fmu) instead of the native ones (the default: "
                      "HHAController_native.fmu with HHA_native.fmu or MassDamper3_native.fmu, "
                      "no Python needed to run the SSP)")  # fmt: skip
-    ssp.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU",
+    ssp.add_argument("--fmu", type=cli_args.fmu_argument, default=None, metavar="FMU",
                      help="plant FMU of the HHA loop: 'native' (the default, "
                      "build/HHA_native.fmu), 'python' (build/HHA.fmu) or an FMU file with the "
                      "HHA plant's variables")  # fmt: skip
-    ssp.add_argument("-o", "--output", type=output_file, default=None, metavar="PATH",
+    ssp.add_argument("-o", "--output", type=cli_args.output_file, default=None, metavar="PATH",
                      help="SSP file to write, must end in .ssp (default: "
                      "build/HHA_closed_loop.ssp or build/MassDamper3_closed_loop.ssp)")  # fmt: skip
     ssp.set_defaults(func=_run_build_ssp)
@@ -89,12 +89,12 @@ def _register_build_fmu(subparsers: argparse._SubParsersAction) -> None:
     which.add_argument("--demo-plant", action="store_true",
                        help="build MassDamper3.fmu (3 mass-damper joints with a load)")  # fmt: skip
     parser.add_argument(
-        "-o", "--output", type=output_file, default=None, metavar="PATH",
+        "-o", "--output", type=cli_args.output_file, default=None, metavar="PATH",
         help="FMU file to write, must end in .fmu (default: build/<model identifier>.fmu "
         "in the project)",
     )  # fmt: skip
     parser.add_argument(
-        "--platforms", type=platform_list, default=None, metavar="LIST",
+        "--platforms", type=cli_args.platform_list, default=None, metavar="LIST",
         help="with --native: the FMI platforms to carry binaries for, comma-separated "
         "(linux64, win64, darwin64; each needs its compiler here: win64 the mingw-w64 "
         "cross compiler). Default: this host's and every one whose cross compiler is found",

@@ -10,17 +10,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from hha_cli.args import (
-    FMU_HELP,
-    fmu_argument,
-    input_file,
-    nonempty,
-    nonnegative_float,
-    output_dir,
-    output_file,
-    positive_float,
-    positive_int,
-)
+from hha_cli import args as cli_args
 from hha_cli.messages import refuse
 
 
@@ -31,31 +21,31 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="score the paper's claims for each reading of Fig. 5(c) (scorecard, sampling "
         "study, boundary-layer column)",
     )
-    p.add_argument("--reading", type=nonempty, default="all", metavar="NAME|all",
+    p.add_argument("--reading", type=cli_args.nonempty, default="all", metavar="NAME|all",
                    help="a reading (both shapes), READING/SHAPE, or all (default)")  # fmt: skip
-    p.add_argument("--step", type=positive_float, nargs="+", default=[0.001], metavar="H",
+    p.add_argument("--step", type=cli_args.positive_float, nargs="+", default=[0.001], metavar="H",
                    help="communication = controller steps, s; the scorecard is scored at the "
                    "first, the sampling study covers all (default 0.001; the study: "
                    "0.001 0.0005 0.0002 0.0001)")  # fmt: skip
-    p.add_argument("--boundary-layer", type=nonnegative_float, default=None, metavar="PHI",
+    p.add_argument("--boundary-layer", type=cli_args.nonnegative_float, default=None, metavar="PHI",
                    help="phi of the boundary-layer column, m/s (default 0.03 = K x 1 mm; "
                    "0: no column)")  # fmt: skip
-    p.add_argument("--jobs", type=positive_int, default=2, metavar="N",
+    p.add_argument("--jobs", type=cli_args.positive_int, default=2, metavar="N",
                    help="worker processes (default 2)")  # fmt: skip
-    p.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=FMU_HELP)
-    p.add_argument("--json", type=output_file, default=None, metavar="PATH",
+    cli_args.add_fmu_option(p)
+    p.add_argument("--json", type=cli_args.output_file, default=None, metavar="PATH",
                    help="write the scorecard as JSON")  # fmt: skip
-    p.add_argument("--markdown", type=output_file, default=None, metavar="PATH",
+    p.add_argument("--markdown", type=cli_args.output_file, default=None, metavar="PATH",
                    help="write the scorecard and sampling tables as Markdown")  # fmt: skip
-    p.add_argument("--readme", type=input_file, default=None, metavar="PATH",
+    p.add_argument("--readme", type=cli_args.input_file, default=None, metavar="PATH",
                    help="replace the scorecard block of this README with the tables")  # fmt: skip
-    p.add_argument("--figures", type=output_dir, default=None, metavar="DIR",
+    p.add_argument("--figures", type=cli_args.output_dir, default=None, metavar="DIR",
                    help="write claims_gains.png (needs runs) and claims_sampling.png "
                    "here")  # fmt: skip
-    p.add_argument("--tuned", type=input_file, default=None, metavar="PATH",
+    p.add_argument("--tuned", type=cli_args.input_file, default=None, metavar="PATH",
                    help="add the tuned-gains column from hha tune --controller all's "
                    "comparison.json (e.g. docs/tune/comparison.json)")  # fmt: skip
-    p.add_argument("--from-json", type=input_file, default=None, metavar="PATH",
+    p.add_argument("--from-json", type=cli_args.input_file, default=None, metavar="PATH",
                    help="do not run: make the tables (and the sampling figure) from this "
                    "JSON")  # fmt: skip
     p.set_defaults(func=_run_claims)

@@ -6,16 +6,7 @@ import argparse
 import sys
 import time
 
-from hha_cli.args import (
-    FMU_HELP,
-    fmu_argument,
-    input_dir,
-    input_file,
-    nonempty,
-    pixel_ratio,
-    port,
-    positive_float,
-)
+from hha_cli import args as cli_args
 from hha_cli.messages import refuse
 
 
@@ -26,31 +17,31 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="live 3D view, traces and gain tuning of the co-simulated arm in the browser",
     )
     dash.add_argument(
-        "--host", type=nonempty, default="127.0.0.1",
+        "--host", type=cli_args.nonempty, default="127.0.0.1",
         help="interface to listen on (default 127.0.0.1: this machine only; any other "
         "address is warned about, the dashboard has no authentication: use an SSH tunnel)",
     )  # fmt: skip
     dash.add_argument(
-        "--port", type=port, default=8080,
+        "--port", type=cli_args.port, default=8080,
         help="TCP port (default 8080); a port in use is refused, not replaced",
     )  # fmt: skip
-    dash.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=FMU_HELP)
+    cli_args.add_fmu_option(dash)
     dash.add_argument(
-        "--duration", type=positive_float, default=None, metavar="SECONDS",
+        "--duration", type=cli_args.positive_float, default=None, metavar="SECONDS",
         help="stop after this many wall-clock seconds (default: until Ctrl-C)",
     )  # fmt: skip
     dash.add_argument(
-        "--settings", type=input_file, default=None, metavar="FILE",
+        "--settings", type=cli_args.input_file, default=None, metavar="FILE",
         help="start from this settings file (TOML, as `hha simulate --settings`; its step "
         "becomes the dashboard's)",
     )  # fmt: skip
     dash.add_argument(
-        "--pareto", type=input_dir, default=None, metavar="DIR",
+        "--pareto", type=cli_args.input_dir, default=None, metavar="DIR",
         help="a folder of settings files (hha tune's OUT/pareto) offered in a dropdown that "
         "loads the chosen one into the running simulation",
     )  # fmt: skip
     dash.add_argument(
-        "--pixel-ratio", type=pixel_ratio, default=None, metavar="RATIO",
+        "--pixel-ratio", type=cli_args.pixel_ratio, default=None, metavar="RATIO",
         help="canvas pixels per CSS pixel of the 3D view, 0.1 to 4 (default: the browser's, "
         "lowered to 3/4 while frames are slow); 0.5 draws a quarter of the pixels, for a "
         "browser without a GPU; carried by the printed address",

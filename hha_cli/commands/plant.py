@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hha_cli.args import output_file, stroke_position
+from hha_cli import args as cli_args
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -14,11 +14,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "geometry", help="draw the arm's geometry (named points) at given slip-tube positions"
     )
     parser.add_argument(
-        "--out", type=output_file, default=Path("hha_geometry.png"), metavar="PNG",
+        "--out", type=cli_args.output_file, default=Path("hha_geometry.png"), metavar="PNG",
         help="image file to write (default: hha_geometry.png in the current folder)",
     )  # fmt: skip
     parser.add_argument(
-        "--q", type=stroke_position, nargs=3, metavar=("Q1", "Q2", "Q3"), default=None,
+        "--q", type=cli_args.stroke_position, nargs=3, metavar=("Q1", "Q2", "Q3"), default=None,
         help="slip-tube positions, m (default: the paper's desired pose at t = 0)",
     )  # fmt: skip
     parser.set_defaults(func=_run_geometry)

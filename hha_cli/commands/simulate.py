@@ -14,15 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from hha_cli.args import (
-    FMU_HELP,
-    fmu_argument,
-    input_file,
-    nonempty,
-    output_dir,
-    output_file,
-    positive_float,
-)
+from hha_cli import args as cli_args
 from hha_cli.messages import refuse
 from hha_vocabulary import CONTROLLER_NAMES
 
@@ -61,12 +53,13 @@ def _add_eso_options(parser: argparse.ArgumentParser) -> None:
     """``--eso-bandwidth W1 W2 W3`` and ``--eso-discretization`` (simulate, analyze); the
     old ``--eso-bandwidths`` is refused with the new name."""
     parser.add_argument(
-        "--eso-bandwidth", type=positive_float, nargs=3, metavar=("W1", "W2", "W3"),
+        "--eso-bandwidth", type=cli_args.positive_float, nargs=3, metavar=("W1", "W2", "W3"),
         default=None, help="ESO bandwidth w0 per joint, rad/s (default: the paper's 80 60 60)",
     )  # fmt: skip
-    parser.add_argument("--eso-bandwidths", action=_RenamedOption, nargs="*", type=nonempty,
-                        const="--eso-bandwidth", default=argparse.SUPPRESS,
-                        help=argparse.SUPPRESS)  # fmt: skip
+    parser.add_argument(
+        "--eso-bandwidths", action=_RenamedOption, nargs="*", type=cli_args.nonempty,
+        const="--eso-bandwidth", default=argparse.SUPPRESS, help=argparse.SUPPRESS,
+    )  # fmt: skip
     parser.add_argument("--eso-discretization", choices=("euler", "zoh"), default="euler",
                         help=_DISCRETIZATION_HELP)  # fmt: skip
 
@@ -79,33 +72,33 @@ def _register_simulate(subparsers: argparse._SubParsersAction) -> None:
         "--controller", choices=CONTROLLER_NAMES, default=None,
         help="controller (default fsmc-eso; with --ssp: the SSP's kind)",
     )  # fmt: skip
-    sim.add_argument("--t-end", type=positive_float, default=None, metavar="T",
+    sim.add_argument("--t-end", type=cli_args.positive_float, default=None, metavar="T",
                      help="end time, s (default 4; with --ssp: the SSP's stop time)")  # fmt: skip
-    sim.add_argument("--step", type=positive_float, default=None, metavar="H",
+    sim.add_argument("--step", type=cli_args.positive_float, default=None, metavar="H",
                      help="communication step, s (default 0.001; with --ssp: the "
                      "controller's sample_period)")  # fmt: skip
     sim.add_argument(
-        "--ssp", type=input_file, default=None, metavar="PATH",
+        "--ssp", type=cli_args.input_file, default=None, metavar="PATH",
         help="run this SSP (hha build-ssp) instead: Gauss-Seidel, controller FMU first, "
         "then the plant FMU",
     )  # fmt: skip
-    sim.add_argument("--out", type=output_file, default=None, metavar="CSV",
+    sim.add_argument("--out", type=cli_args.output_file, default=None, metavar="CSV",
                      help="write the run as CSV here")  # fmt: skip
-    sim.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=FMU_HELP)
+    cli_args.add_fmu_option(sim)
     _add_eso_options(sim)
     sim.add_argument(
-        "--settings", type=input_file, default=None, metavar="FILE",
+        "--settings", type=cli_args.input_file, default=None, metavar="FILE",
         help="a settings file (TOML; keys: controller, reading, t_end, step and the names of "
         "`hha sweep params`), e.g. saved by the dashboard",
     )  # fmt: skip
     sim.add_argument(
         "--set", action="append", default=[], metavar="NAME=VALUE", dest="set_values",
-        type=nonempty,
+        type=cli_args.nonempty,
         help="one setting (the settings file's names; repeatable; after --settings and the "
         "other options)",
     )  # fmt: skip
     sim.add_argument(
-        "--reading", type=nonempty, default=None, metavar="READING[/SHAPE]",
+        "--reading", type=cli_args.nonempty, default=None, metavar="READING[/SHAPE]",
         help=f"fuzzy preset of Fig. 5(c) for fsmc-eso ({READINGS_HELP})",
     )  # fmt: skip
     sim.add_argument(
@@ -123,10 +116,10 @@ def _register_others(subparsers: argparse._SubParsersAction) -> None:
     )
     ana.add_argument("--controller", choices=CONTROLLER_NAMES, default="fsmc-eso",
                      help="controller to analyse (default fsmc-eso)")  # fmt: skip
-    ana.add_argument("--step", type=positive_float, default=0.001, metavar="H",
+    ana.add_argument("--step", type=cli_args.positive_float, default=0.001, metavar="H",
                      help="controller step, s (default 0.001)")  # fmt: skip
     _add_eso_options(ana)
-    ana.add_argument("--out", type=output_dir, default=None, metavar="DIR",
+    ana.add_argument("--out", type=cli_args.output_dir, default=None, metavar="DIR",
                      help="directory for Bode/pole PNGs")  # fmt: skip
     ana.set_defaults(func=_run_analyze)
 
@@ -139,11 +132,10 @@ def _register_others(subparsers: argparse._SubParsersAction) -> None:
     )
     bench.add_argument("--quick", action="store_true", help="short runs (CI: keeps it alive)")
     bench.add_argument(
-        "--json", type=output_file, default=None, metavar="PATH",
+        "--json", type=cli_args.output_file, default=None, metavar="PATH",
         help="also write the figures as JSON",
     )
-    bench.add_argument("--fmu", type=fmu_argument, default="python", metavar="FMU",
-                       help=_BENCH_FMU_HELP)  # fmt: skip
+    cli_args.add_fmu_option(bench, default="python", help=_BENCH_FMU_HELP)
     bench.set_defaults(func=_run_bench)
 
 
@@ -151,15 +143,15 @@ def _register_figures(subparsers: argparse._SubParsersAction) -> None:
     fig = subparsers.add_parser(
         "figures", help="the paper's Figs. 6-9 and the metrics table from FMU co-simulations"
     )
-    fig.add_argument("--out", type=output_dir, default=Path("figures"), metavar="DIR",
+    fig.add_argument("--out", type=cli_args.output_dir, default=Path("figures"), metavar="DIR",
                      help="output directory (default figures)")  # fmt: skip
-    fig.add_argument("--t-end", type=positive_float, default=4.0, metavar="T",
+    fig.add_argument("--t-end", type=cli_args.positive_float, default=4.0, metavar="T",
                      help="end time of each run, s (default 4, the paper's)")  # fmt: skip
-    fig.add_argument("--step", type=positive_float, default=0.001, metavar="H",
+    fig.add_argument("--step", type=cli_args.positive_float, default=0.001, metavar="H",
                      help="communication = controller step, s (default 0.001)")  # fmt: skip
-    fig.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=FMU_HELP)
+    cli_args.add_fmu_option(fig)
     fig.add_argument(
-        "--reading", type=nonempty, default=None, metavar="READING[/SHAPE]",
+        "--reading", type=cli_args.nonempty, default=None, metavar="READING[/SHAPE]",
         help="FSMC-ESO's fuzzy preset of Fig. 5(c) (default: hha_ctrl.fuzzy's default, "
         "split-m2/equal; hha claims scores them all)",
     )  # fmt: skip

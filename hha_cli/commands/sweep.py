@@ -11,17 +11,7 @@ import time
 from pathlib import Path
 from typing import TextIO
 
-from hha_cli.args import (
-    FMU_HELP,
-    fmu_argument,
-    input_file,
-    nonempty,
-    nonnegative_int,
-    output_dir,
-    output_file,
-    positive_float,
-    positive_int,
-)
+from hha_cli import args as cli_args
 from hha_cli.commands.simulate import READINGS_HELP
 from hha_cli.messages import refuse
 from hha_vocabulary import CONTROLLER_NAMES
@@ -51,9 +41,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     _register_run(commands)
     report = commands.add_parser("report", help="summary (and plots) of a results table")
-    report.add_argument("table", type=input_file, metavar="TABLE",
+    report.add_argument("table", type=cli_args.input_file, metavar="TABLE",
                         help="results table written by `hha sweep run`")  # fmt: skip
-    report.add_argument("--plots", type=output_dir, default=None, metavar="DIR",
+    report.add_argument("--plots", type=cli_args.output_dir, default=None, metavar="DIR",
                         help="write the plots here")  # fmt: skip
     report.set_defaults(func=_report)
 
@@ -68,15 +58,15 @@ def _register_run(commands: argparse._SubParsersAction) -> None:
         "or NAME=START:STOP:NUM. Random: NAME=uniform:LOW:HIGH, NAME=loguniform:LOW:HIGH or "
         "NAME=normal:MEAN:STD. Parameter names: `hha sweep params`.",
     )  # fmt: skip
-    run.add_argument("--spec", type=input_file, default=None, metavar="FILE",
+    run.add_argument("--spec", type=cli_args.input_file, default=None, metavar="FILE",
                      help="TOML or JSON spec file (example: docs/examples/sweep.toml)")  # fmt: skip
     run.add_argument(
-        "--settings", type=input_file, default=None, metavar="FILE",
+        "--settings", type=cli_args.input_file, default=None, metavar="FILE",
         help="a settings file (as for `hha simulate --settings`): the base case that the grid "
         "and random axes vary; its controller, reading, t_end and step unless given otherwise",
     )  # fmt: skip
     run.add_argument(
-        "--reading", type=nonempty, default=None, metavar="READING[/SHAPE]",
+        "--reading", type=cli_args.nonempty, default=None, metavar="READING[/SHAPE]",
         help=f"fuzzy preset of Fig. 5(c) for the fsmc-eso cases ({READINGS_HELP})",
     )  # fmt: skip
     run.add_argument(
@@ -85,19 +75,19 @@ def _register_run(commands: argparse._SubParsersAction) -> None:
         "all three)",
     )  # fmt: skip
     run.add_argument(
-        "--grid", action="append", default=[], metavar="NAME=VALUES", type=nonempty,
+        "--grid", action="append", default=[], metavar="NAME=VALUES", type=cli_args.nonempty,
         help="a grid axis (repeatable)",
     )  # fmt: skip
     run.add_argument(
-        "--random", action="append", default=[], metavar="NAME=DIST:A:B", type=nonempty,
+        "--random", action="append", default=[], metavar="NAME=DIST:A:B", type=cli_args.nonempty,
         help="a random axis (repeatable; needs --samples)",
     )  # fmt: skip
     run.add_argument(
-        "--samples", type=nonnegative_int, default=None, metavar="N",
+        "--samples", type=cli_args.nonnegative_int, default=None, metavar="N",
         help="number of random samples",
     )
     run.add_argument(
-        "--seed", type=nonnegative_int, default=None, metavar="N",
+        "--seed", type=cli_args.nonnegative_int, default=None, metavar="N",
         help="seed of the random draws (0)",
     )
     _add_run_options(run)
@@ -106,14 +96,14 @@ def _register_run(commands: argparse._SubParsersAction) -> None:
 
 def _add_run_options(run: argparse.ArgumentParser) -> None:
     """The case, output and cluster options of ``hha sweep run``."""
-    run.add_argument("--t-end", type=positive_float, default=None, metavar="T",
+    run.add_argument("--t-end", type=cli_args.positive_float, default=None, metavar="T",
                      help="end time per case, s (4)")  # fmt: skip
     run.add_argument(
-        "--step", type=positive_float, default=None, metavar="H",
+        "--step", type=cli_args.positive_float, default=None, metavar="H",
         help="communication step, s (0.001)",
     )
     run.add_argument(
-        "--out", type=output_file, default=Path("sweep.csv"), metavar="CSV",
+        "--out", type=cli_args.output_file, default=Path("sweep.csv"), metavar="CSV",
         help="results table (default sweep.csv)",
     )
     run.add_argument(
@@ -124,19 +114,21 @@ def _add_run_options(run: argparse.ArgumentParser) -> None:
         "--retry-errors", action="store_true", help="with --resume: rerun cases that errored"
     )
     run.add_argument(
-        "--scheduler", type=nonempty, default=None, metavar="ADDRESS",
+        "--scheduler", type=cli_args.nonempty, default=None, metavar="ADDRESS",
         help="an existing Dask scheduler (e.g. tcp://host:8786) instead of a local cluster",
     )  # fmt: skip
     run.add_argument(
-        "--workers", type=nonnegative_int, default=None, metavar="N",
+        "--workers", type=cli_args.nonnegative_int, default=None, metavar="N",
         help="local worker processes (default: one per core; 0 = no Dask, in this process)",
     )  # fmt: skip
-    run.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU",
-                     help=FMU_HELP + "; the file is shipped to the Dask workers")  # fmt: skip
+    cli_args.add_fmu_option(
+        run, help=cli_args.FMU_HELP + "; the file is shipped to the Dask workers"
+    )
     run.add_argument("--engine", choices=("compiled", "fmu"), default=None, help=_ENGINE_HELP)
-    run.add_argument("--batch", type=positive_int, default=None, metavar="N", help=_BATCH_HELP)
+    run.add_argument("--batch", type=cli_args.positive_int, default=None, metavar="N",
+                     help=_BATCH_HELP)  # fmt: skip
     run.add_argument(
-        "--plots", type=output_dir, default=None, metavar="DIR",
+        "--plots", type=cli_args.output_dir, default=None, metavar="DIR",
         help="write the plots to this directory",
     )
     run.add_argument(

@@ -12,16 +12,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from hha_cli.args import (
-    FMU_HELP,
-    fmu_argument,
-    input_file,
-    nonempty,
-    nonnegative_int,
-    output_dir,
-    output_file,
-    positive_int,
-)
+from hha_cli import args as cli_args
 from hha_vocabulary import CONTROLLER_NAMES
 
 _CONTROLLERS = CONTROLLER_NAMES
@@ -41,34 +32,34 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--controller", required=True, choices=(*_CONTROLLERS, "all"),
                    help="the controller to tune; all: the three with the same rules and a "
                    "comparison (comparison.md/.json)")  # fmt: skip
-    p.add_argument("--trials", required=True, type=positive_int, metavar="N",
+    p.add_argument("--trials", required=True, type=cli_args.positive_int, metavar="N",
                    help="trials the study holds when done (a larger N extends a study)")
-    p.add_argument("--objectives", type=nonempty, default="rms,chattering,overshoot",
+    p.add_argument("--objectives", type=cli_args.nonempty, default="rms,chattering,overshoot",
                    metavar="LIST", help="comma-separated, of rms, chattering, overshoot, "
                    "peak_thrust (default rms,chattering,overshoot)")  # fmt: skip
-    p.add_argument("--params", type=nonempty, default=None, metavar="LIST",
+    p.add_argument("--params", type=cli_args.nonempty, default=None, metavar="LIST",
                    help="comma-separated gains: K, Lambda, k, eso_bandwidth (each per joint; "
                    "or K1.. for one joint), fuzzy_scale, boundary_layer (default: every gain "
                    "of the controller but the boundary layer)")  # fmt: skip
-    p.add_argument("--settings", type=input_file, default=None, metavar="FILE",
+    p.add_argument("--settings", type=cli_args.input_file, default=None, metavar="FILE",
                    help="the base case (TOML as for hha simulate): plant, initial state, "
                    "reading, t_end, step and fixed gains")  # fmt: skip
-    p.add_argument("--scheduler", type=nonempty, default=None, metavar="ADDRESS",
+    p.add_argument("--scheduler", type=cli_args.nonempty, default=None, metavar="ADDRESS",
                    help="an existing Dask scheduler (default: a local cluster)")
-    p.add_argument("--workers", type=nonnegative_int, default=None, metavar="N",
+    p.add_argument("--workers", type=cli_args.nonnegative_int, default=None, metavar="N",
                    help="local cluster workers (default one per core; 0: no Dask)")
-    p.add_argument("--batch", type=positive_int, default=8, metavar="N",
+    p.add_argument("--batch", type=cli_args.positive_int, default=8, metavar="N",
                    help="trials asked and run together (default 8; part of the study)")
     p.add_argument("--sampler", choices=("tpe", "nsga2"), default="tpe",
                    help="Optuna sampler (default tpe)")
-    p.add_argument("--study", type=output_file, default=None, metavar="PATH",
+    p.add_argument("--study", type=cli_args.output_file, default=None, metavar="PATH",
                    help="the study file (.db/.sqlite: SQLite, else an Optuna journal; "
                    "default OUT/study.log); an existing study resumes")  # fmt: skip
-    p.add_argument("--seed", type=nonnegative_int, default=0, metavar="S",
+    p.add_argument("--seed", type=cli_args.nonnegative_int, default=0, metavar="S",
                    help="sampler seed (default 0)")
-    p.add_argument("--out", type=output_dir, default=Path("tune-out"), metavar="DIR",
+    p.add_argument("--out", type=cli_args.output_dir, default=Path("tune-out"), metavar="DIR",
                    help="output folder (default tune-out)")
-    p.add_argument("--fmu", type=fmu_argument, default=None, metavar="FMU", help=FMU_HELP)
+    cli_args.add_fmu_option(p)
     p.set_defaults(func=_run_tune)
 
 
