@@ -175,6 +175,17 @@ def add_fmu_option(
     parser.add_argument("--fmu", type=fmu_argument, default=default, metavar="FMU", help=help)
 
 
+def add_settings_option(parser: argparse.ArgumentParser, help: str) -> None:
+    """``--settings FILE`` (an existing settings file, TOML) on ``parser``."""
+    parser.add_argument("--settings", type=input_file, default=None, metavar="FILE", help=help)
+
+
+def add_reading_option(parser: argparse.ArgumentParser, help: str) -> None:
+    """``--reading READING[/SHAPE]`` (a fuzzy preset of Fig. 5(c)) on ``parser``."""
+    parser.add_argument("--reading", type=nonempty, default=None, metavar="READING[/SHAPE]",
+                        help=help)  # fmt: skip
+
+
 def fmu_argument(text: str) -> str:
     """``argparse`` type of ``--fmu``: a name of :data:`FMU_CHOICES` or an existing file
     (refused while parsing, with a one-line reason)."""

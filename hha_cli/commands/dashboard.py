@@ -30,11 +30,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--duration", type=cli_args.positive_float, default=None, metavar="SECONDS",
         help="stop after this many wall-clock seconds (default: until Ctrl-C)",
     )  # fmt: skip
-    dash.add_argument(
-        "--settings", type=cli_args.input_file, default=None, metavar="FILE",
-        help="start from this settings file (TOML, as `hha simulate --settings`; its step "
+    cli_args.add_settings_option(
+        dash,
+        "start from this settings file (TOML, as `hha simulate --settings`; its step "
         "becomes the dashboard's)",
-    )  # fmt: skip
+    )
     dash.add_argument(
         "--pareto", type=cli_args.input_dir, default=None, metavar="DIR",
         help="a folder of settings files (hha tune's OUT/pareto) offered in a dropdown that "

@@ -86,21 +86,21 @@ def _register_simulate(subparsers: argparse._SubParsersAction) -> None:
                      help="write the run as CSV here")  # fmt: skip
     cli_args.add_fmu_option(sim)
     _add_eso_options(sim)
-    sim.add_argument(
-        "--settings", type=cli_args.input_file, default=None, metavar="FILE",
-        help="a settings file (TOML; keys: controller, reading, t_end, step and the names of "
+    cli_args.add_settings_option(
+        sim,
+        "a settings file (TOML; keys: controller, reading, t_end, step and the names of "
         "`hha sweep params`), e.g. saved by the dashboard",
-    )  # fmt: skip
+    )
     sim.add_argument(
         "--set", action="append", default=[], metavar="NAME=VALUE", dest="set_values",
         type=cli_args.nonempty,
         help="one setting (the settings file's names; repeatable; after --settings and the "
         "other options)",
     )  # fmt: skip
-    sim.add_argument(
-        "--reading", type=cli_args.nonempty, default=None, metavar="READING[/SHAPE]",
-        help=f"fuzzy preset of Fig. 5(c) for fsmc-eso ({READINGS_HELP})",
-    )  # fmt: skip
+    cli_args.add_reading_option(
+        sim,
+        f"fuzzy preset of Fig. 5(c) for fsmc-eso ({READINGS_HELP})",
+    )
     sim.add_argument(
         "--engine", choices=("fmu", "compiled"), default="fmu",
         help="fmu (default): co-simulate through the plant FMU; compiled: the same loop as "
@@ -150,11 +150,11 @@ def _register_figures(subparsers: argparse._SubParsersAction) -> None:
     fig.add_argument("--step", type=cli_args.positive_float, default=0.001, metavar="H",
                      help="communication = controller step, s (default 0.001)")  # fmt: skip
     cli_args.add_fmu_option(fig)
-    fig.add_argument(
-        "--reading", type=cli_args.nonempty, default=None, metavar="READING[/SHAPE]",
-        help="FSMC-ESO's fuzzy preset of Fig. 5(c) (default: hha_ctrl.fuzzy's default, "
+    cli_args.add_reading_option(
+        fig,
+        "FSMC-ESO's fuzzy preset of Fig. 5(c) (default: hha_ctrl.fuzzy's default, "
         "split-m2/equal; hha claims scores them all)",
-    )  # fmt: skip
+    )
     fig.set_defaults(func=_run_figures)
 
 

@@ -60,15 +60,15 @@ def _register_run(commands: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     run.add_argument("--spec", type=cli_args.input_file, default=None, metavar="FILE",
                      help="TOML or JSON spec file (example: docs/examples/sweep.toml)")  # fmt: skip
-    run.add_argument(
-        "--settings", type=cli_args.input_file, default=None, metavar="FILE",
-        help="a settings file (as for `hha simulate --settings`): the base case that the grid "
+    cli_args.add_settings_option(
+        run,
+        "a settings file (as for `hha simulate --settings`): the base case that the grid "
         "and random axes vary; its controller, reading, t_end and step unless given otherwise",
-    )  # fmt: skip
-    run.add_argument(
-        "--reading", type=cli_args.nonempty, default=None, metavar="READING[/SHAPE]",
-        help=f"fuzzy preset of Fig. 5(c) for the fsmc-eso cases ({READINGS_HELP})",
-    )  # fmt: skip
+    )
+    cli_args.add_reading_option(
+        run,
+        f"fuzzy preset of Fig. 5(c) for the fsmc-eso cases ({READINGS_HELP})",
+    )
     run.add_argument(
         "--controllers", nargs="+", choices=CONTROLLER_NAMES, default=None, metavar="NAME",
         help=f"controllers to sweep, of {', '.join(CONTROLLER_NAMES)} (default: the spec's, else "

@@ -41,9 +41,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="comma-separated gains: K, Lambda, k, eso_bandwidth (each per joint; "
                    "or K1.. for one joint), fuzzy_scale, boundary_layer (default: every gain "
                    "of the controller but the boundary layer)")  # fmt: skip
-    p.add_argument("--settings", type=cli_args.input_file, default=None, metavar="FILE",
-                   help="the base case (TOML as for hha simulate): plant, initial state, "
-                   "reading, t_end, step and fixed gains")  # fmt: skip
+    cli_args.add_settings_option(p, "the base case (TOML as for hha simulate): plant, initial "
+                                 "state, reading, t_end, step and fixed gains")  # fmt: skip
     p.add_argument("--scheduler", type=cli_args.nonempty, default=None, metavar="ADDRESS",
                    help="an existing Dask scheduler (default: a local cluster)")
     p.add_argument("--workers", type=cli_args.nonnegative_int, default=None, metavar="N",
