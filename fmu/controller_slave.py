@@ -23,7 +23,6 @@ import warnings
 from dataclasses import dataclass
 from typing import Any
 
-from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 try:  # the one host dependency the FMU does not carry: one line saying so, not a traceback
@@ -286,14 +285,11 @@ class HHAController(TableSlave):
     VARIABLES = VARIABLES
     STATE_FORMAT = "hha-controller-fmu-state/1"
 
-    author = "hha-cosim developers"
-    license = "MIT"
     description = (
         "Sliding-mode controllers of the 3-DOF hybrid humanoid arm (Wang, Shi, Wang 2014): "
         "SMC, SMC-ESO, FSMC-ESO; samples q, dq at each communication point and outputs "
         "the thrust tau to hold over the step"
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=4.0, step_size=0.001)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)

@@ -21,8 +21,6 @@ from __future__ import annotations
 
 import math
 
-from pythonfmu import DefaultExperiment
-
 from fmu.table_slave import TableSlave, Variable
 
 #: Default joint parameters: mass kg, damping N s/m, load N.
@@ -95,14 +93,11 @@ class MassDamper3(TableSlave):
     VARIABLES = VARIABLES
     STATE_FORMAT = "hha-mass-damper3-state/1"
 
-    author = "hha-cosim developers"
-    license = "MIT"
     description = (
         "Three decoupled mass-damper joints m q'' + c q' + f = tau with a constant load f "
         "(demo plant for the HHA controller FMU); exact solution over each step with the "
         "thrust held"
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=4.0, step_size=0.001)
 
     def _show_initial_state(self) -> None:
         """Before the first step the outputs show the initial state and the load."""

@@ -24,7 +24,6 @@ import os
 from collections.abc import MutableSequence
 from typing import Any
 
-from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 from fmu.table_slave import FMI_ATTRIBUTES, TableSlave, Value, Variable
@@ -168,15 +167,12 @@ class HHA(TableSlave):
     VARIABLES = VARIABLES
     STATE_FORMAT = STATE_FORMAT
 
-    author = "hha-cosim developers"
-    license = "MIT"
     description = (
         "3-DOF serial-parallel hybrid humanoid arm (Wang, Shi, Wang 2014): Lagrange "
         "dynamics M(q) q'' + C(q, q') q' + G(q) + D(q, q') = tau with the eq. (20) "
         "disturbance D, slip-tube positions q (m) driven by motor thrusts tau (N); "
         "fixed-step RK4 with thrust held over each communication step"
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=4.0, step_size=0.001)
 
     def __init__(self, **kwargs: Any) -> None:
         self._plant: ArmParams | None = _DEFAULT_PARAMS

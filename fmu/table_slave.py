@@ -34,7 +34,7 @@ from collections.abc import Callable, MutableSequence, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from pythonfmu import Boolean, Fmi2Slave, Integer, Real, String
+from pythonfmu import Boolean, DefaultExperiment, Fmi2Slave, Integer, Real, String
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 
 Value = float | int | bool | str
@@ -136,6 +136,15 @@ class TableSlave(Fmi2Slave):
     """The variable table, in value-reference order."""
     STATE_FORMAT: ClassVar[str] = "table-slave/1"
     """Tag of the serialized FMU state; bumped on incompatible change."""
+    author: ClassVar[str] = "hha-cosim developers"
+    """modelDescription.xml's author (every FMU of this project)."""
+    license: ClassVar[str] = "MIT"
+    """modelDescription.xml's license."""
+    default_experiment: ClassVar[DefaultExperiment] = DefaultExperiment(
+        start_time=0.0, stop_time=4.0, step_size=0.001
+    )
+    """The paper's scenario, 4 s at 1 ms (``hha_vocabulary.PAPER_T_END``, ``PAPER_STEP``;
+    typed here: the demo plant's FMU carries this module but not that package)."""
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
