@@ -29,12 +29,16 @@ from hha_experiments.cosim import CosimConfig, run_cosimulation
 from hha_experiments.metrics import joint_metrics, metrics_markdown
 
 
-def speed(repeats: int = 5, n: int = 3000) -> None:
-    rng = random.Random(0)
-    pts = [
+def _random_points(rng: random.Random, n: int) -> list[tuple[list[float], list[float]]]:
+    """``n`` random (e, e') points of three joints on the universes of Fig. 5(a), (b)."""
+    return [
         ([rng.uniform(-0.03, 0.03) for _ in range(3)], [rng.uniform(-1.8, 1.8) for _ in range(3)])
         for _ in range(n)
     ]
+
+
+def speed(repeats: int = 5, n: int = 3000) -> None:
+    pts = _random_points(random.Random(0), n)
     for reading in reading_names():
         for shape in SHAPES:
             row = []
@@ -110,11 +114,7 @@ def convergence(samples: tuple[int, ...] = (60001, 120001, 200001), n: int = 300
     scikit-fuzzy's to 1e-12) against the exact one, per preset and sample count."""
     import dataclasses
 
-    rng = random.Random(5)
-    pts = [
-        ([rng.uniform(-0.03, 0.03) for _ in range(3)], [rng.uniform(-1.8, 1.8) for _ in range(3)])
-        for _ in range(n)
-    ]
+    pts = _random_points(random.Random(5), n)
     for reading in reading_names():
         for shape in SHAPES:
             cfg = FuzzySchedulerConfig.from_reading(reading, shape)

@@ -389,15 +389,15 @@ def _raises(message: str):
 
 
 def _mu(x: float, abc: tuple[float, float, float]) -> float:
-    """Triangular membership from its definition: 1 at the peak, linear to 0 at the feet."""
+    """Triangular membership written another way than the library's case split: the
+    smaller of the rising and the falling ramp (a vertical side counts as 1), 0 off the
+    feet."""
     a, b, c = abc
-    if x == b:
-        return 1.0
-    if a < x < b:
-        return (x - a) / (b - a)
-    if b < x < c:
-        return (c - x) / (c - b)
-    return 0.0
+    if not a <= x <= c:
+        return 0.0
+    rise = (x - a) / (b - a) if b > a else 1.0
+    fall = (c - x) / (c - b) if c > b else 1.0
+    return min(rise, fall)
 
 
 def _polyline_centroid(vertices: list[tuple[float, float]]) -> tuple[float, float]:
