@@ -75,3 +75,17 @@ class WorkerDirectory:
 
     def __init__(self, directory: Path) -> None:
         self.local_directory = str(directory)
+
+
+@contextmanager
+def installed_plugin(fmu_bytes: bytes, directory: Path) -> Iterator[Any]:
+    """A sweep ``FmuPlugin`` of ``fmu_bytes`` set up on a worker whose local directory is
+    ``directory``, torn down at the end (also when the body fails)."""
+    from hha_experiments.sweep.run import FmuPlugin
+
+    plugin = FmuPlugin(fmu_bytes)
+    plugin.setup(WorkerDirectory(directory))
+    try:
+        yield plugin
+    finally:
+        plugin.teardown(WorkerDirectory(directory))

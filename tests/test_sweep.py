@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import WorkerDirectory
+from helpers import installed_plugin
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -16,7 +16,6 @@ from hha_experiments.sweep import (
     METRIC_FIELDS,
     PARAMETERS,
     ClusterConfig,
-    FmuPlugin,
     GridAxis,
     RandomAxis,
     SweepRunConfig,
@@ -272,9 +271,7 @@ def test_a_worker_reuses_one_instance_and_each_case_matches_a_fresh_run(
 ) -> None:
     from hha_experiments.sweep import run as sweep_run
 
-    plugin = FmuPlugin(hha_fmu_path.read_bytes())
-    plugin.setup(WorkerDirectory(tmp_path))
-    try:
+    with installed_plugin(hha_fmu_path.read_bytes(), tmp_path) as plugin:
         # a diverging case, one with every plant setting changed, then the defaults again:
         # the reset must leave nothing of the earlier cases behind
         cases = [
@@ -286,8 +283,6 @@ def test_a_worker_reuses_one_instance_and_each_case_matches_a_fresh_run(
         reused = [run_case_on_worker(c, plugin.digest) for c in cases]
         instance = sweep_run._WORKER_INSTANCES[plugin.digest]
         assert instance.runs == len(cases) and instance.usable
-    finally:
-        plugin.teardown(WorkerDirectory(tmp_path))
     assert plugin.digest not in sweep_run._WORKER_INSTANCES
     assert [r.status for r in reused] == ["diverged", "completed", "completed", "completed"]
     for case, got in zip(cases, reused, strict=True):

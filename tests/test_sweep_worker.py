@@ -4,39 +4,32 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from helpers import WorkerDirectory
+from helpers import installed_plugin
 
 from hha_experiments.sweep import run as sweep_run
-from hha_experiments.sweep.run import FmuPlugin, run_case_on_worker
+from hha_experiments.sweep.run import run_case_on_worker
 from hha_experiments.sweep.spec import SweepSpec, expand_cases
 
 
 def test_installing_the_fmu_prepares_the_instance_the_cases_use(
     native_fmu_path: Path, tmp_path: Path
 ) -> None:
-    plugin = FmuPlugin(native_fmu_path.read_bytes())
-    plugin.setup(WorkerDirectory(tmp_path))
-    try:
+    with installed_plugin(native_fmu_path.read_bytes(), tmp_path) as plugin:
         instance = sweep_run._WORKER_INSTANCES[plugin.digest]  # before any case
         assert instance.usable and instance.runs == 0
         (case,) = expand_cases(SweepSpec(controllers=("smc",), t_end=0.05))
         assert run_case_on_worker(case, plugin.digest).status == "completed"
         assert sweep_run._WORKER_INSTANCES[plugin.digest] is instance and instance.runs == 1
-    finally:
-        plugin.teardown(WorkerDirectory(tmp_path))
     assert plugin.digest not in sweep_run._WORKER_INSTANCES
 
 
 def test_an_fmu_that_cannot_be_instantiated_is_reported_by_each_case(tmp_path: Path) -> None:
-    plugin = FmuPlugin(b"not an FMU")
-    plugin.setup(WorkerDirectory(tmp_path))  # installing does not fail: the cases say why
-    try:
+    # installing does not fail: the cases say why
+    with installed_plugin(b"not an FMU", tmp_path) as plugin:
         assert plugin.digest not in sweep_run._WORKER_INSTANCES
         (case,) = expand_cases(SweepSpec(controllers=("smc",), t_end=0.05))
         result = run_case_on_worker(case, plugin.digest)
         assert result.status == "error" and result.message
-    finally:
-        plugin.teardown(WorkerDirectory(tmp_path))
 
 
 def test_a_task_without_a_result_becomes_an_error_row() -> None:
