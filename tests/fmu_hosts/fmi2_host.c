@@ -26,12 +26,7 @@
 #include <stdint.h>
 
 static struct {
-    fmi2InstantiateTYPE instantiate;
-    fmi2FreeInstanceTYPE freeInstance;
-    fmi2SetupExperimentTYPE setupExperiment;
-    fmi2ComponentTYPE enterInitializationMode, exitInitializationMode, terminate;
-    fmi2GetSetRealTYPE getReal, setReal;
-    fmi2DoStepTYPE doStep;
+    FMI2_HOST_FUNCTIONS
     fmi2GetRealStatusTYPE getRealStatus;
 } fmi;
 

@@ -46,6 +46,15 @@ typedef fmi2Status (*fmi2GetRealStatusTYPE)(fmi2Component, fmi2StatusKind, fmi2R
 typedef fmi2Status (*fmi2SetIntegerTYPE)(fmi2Component, const fmi2ValueReference[], size_t,
                                          const int[]);
 
+/* The functions both masters call, as members of their struct of an FMU's functions. */
+#define FMI2_HOST_FUNCTIONS                                                       \
+    fmi2InstantiateTYPE instantiate;                                              \
+    fmi2FreeInstanceTYPE freeInstance;                                            \
+    fmi2SetupExperimentTYPE setupExperiment;                                      \
+    fmi2ComponentTYPE enterInitializationMode, exitInitializationMode, terminate; \
+    fmi2GetSetRealTYPE getReal, setReal;                                          \
+    fmi2DoStepTYPE doStep;
+
 /* The whole file at `path`, NUL-terminated (malloc'd), or NULL. */
 static inline char *read_file(const char *path) {
     FILE *f = fopen(path, "rb");

@@ -66,12 +66,7 @@ typedef fmi2Status (*fmi2DeSerializeTYPE)(fmi2Component, const char[], size_t, f
 /* One loaded FMU: its library, functions, instance and model description text. */
 typedef struct {
     void *library;
-    fmi2InstantiateTYPE instantiate;
-    fmi2FreeInstanceTYPE freeInstance;
-    fmi2SetupExperimentTYPE setupExperiment;
-    fmi2ComponentTYPE enterInitializationMode, exitInitializationMode, terminate;
-    fmi2GetSetRealTYPE getReal, setReal;
-    fmi2DoStepTYPE doStep;
+    FMI2_HOST_FUNCTIONS
     fmi2SetIntegerTYPE setInteger;
     fmi2Component instance;
     char *xml;
