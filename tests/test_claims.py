@@ -27,7 +27,7 @@ from hha_experiments.metrics import chattering_amplitude
 
 ROOT = Path(__file__).resolve().parent.parent
 COMMITTED = ROOT / "hha_ctrl" / "results" / "claims.json"
-README = ROOT / "hha_ctrl" / "README.md"
+README = ROOT / "hha_experiments" / "README.md"
 
 
 def _run(controller: str, **over) -> dict:

@@ -18,7 +18,7 @@ import pytest
 from hha_cli import build_parser, main
 
 ROOT = Path(__file__).resolve().parent.parent
-USAGE_FILES = ("README.md", "dashboard/README.md", "hha_ctrl/README.md")
+USAGE_FILES = ("README.md", "dashboard/README.md", "hha_experiments/README.md")
 
 
 def _run(argv: list[str], capsys) -> tuple[int, str]:
@@ -182,3 +182,66 @@ def test_the_bench_numbers_in_docs_are_the_committed_run() -> None:
         row = next((line for line in text.splitlines() if line.startswith(head)), None)
         assert row is not None, head
         assert _cells(row)[1] == value, (row, value)
+
+
+#: The headings every package README opens with, in this order (after its title and a
+#: paragraph of purpose and layer): one layout, so a reader finds the same room in each.
+PACKAGE_README_LAYOUT = ("Where to start reading", "Files", "How it is tested")
+#: Folders below a package that hold build output, not sources.
+_NOT_SOURCES = {"_build", "__pycache__"}
+
+
+def _layer_packages() -> list[str]:
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    return list(config["tool"]["importlinter"]["root_packages"])
+
+
+def _source_files(package: Path) -> set[str]:
+    """Every .py, .c and .h file below ``package`` (its build output left out), relative."""
+    return {
+        p.relative_to(package).as_posix()
+        for p in package.rglob("*")
+        if p.suffix in {".py", ".c", ".h"} and not _NOT_SOURCES & set(p.parts)
+    }
+
+
+def _files_table(text: str) -> set[str]:
+    """The .py/.c/.h names in the first column of the ``## Files`` section's table rows."""
+    section = re.search(r"^## Files\n(.*?)(?=^## |\Z)", text, re.S | re.M)
+    assert section, "no ## Files section"
+    named: set[str] = set()
+    for row in re.findall(r"^\|([^|\n]*)\|", section.group(1), re.M):
+        named |= set(re.findall(r"`([\w./-]+\.(?:py|c|h))`", row))
+    return named
+
+
+@pytest.mark.parametrize("package", _layer_packages())
+def test_every_package_readme_has_the_layout_and_lists_its_files(package: str) -> None:
+    """Each package README opens with the same three sections, and its files table lists
+    every source file of the package (also in subfolders) and names none that is gone."""
+    readme = ROOT / package / "README.md"
+    assert readme.is_file(), f"{package}/README.md is missing"
+    text = readme.read_text(encoding="utf-8")
+    headings = re.findall(r"^## (.+)$", text, re.M)
+    assert tuple(headings[: len(PACKAGE_README_LAYOUT)]) == PACKAGE_README_LAYOUT, (
+        f"{package}/README.md opens with {headings[:3]}, not {PACKAGE_README_LAYOUT}"
+    )
+    named, present = _files_table(text), _source_files(ROOT / package)
+    assert not present - named, f"{package}/README.md does not list {sorted(present - named)}"
+    assert not named - present, f"{package}/README.md names missing {sorted(named - present)}"
+
+
+def test_the_readme_file_check_sees_an_unlisted_and_a_missing_file(tmp_path: Path) -> None:
+    """The check above fails both ways: a file the table leaves out, a name with no file."""
+    (tmp_path / "c").mkdir()
+    for name in ("__init__.py", "a.py", "c/b.h"):
+        (tmp_path / name).write_text("", encoding="utf-8")
+    (tmp_path / "_build").mkdir()
+    (tmp_path / "_build" / "x.c").write_text("", encoding="utf-8")
+    text = (
+        "## Files\n\n| file | what |\n|---|---|\n| `__init__.py`, `a.py` | `c/b.h` named here "
+        "does not count |\n| `gone.py` | y |\n## Next\n| `c/b.h` | another section |\n"
+    )
+    named, present = _files_table(text), _source_files(tmp_path)
+    assert present == {"__init__.py", "a.py", "c/b.h"}
+    assert present - named == {"c/b.h"} and named - present == {"gone.py"}
