@@ -108,16 +108,17 @@ def _instances(unzip_dir: Path, kind: str = "pythonfmu-c"):
 
 
 #: The FMUs built once per test session into temporary directories: fixture name ->
-#: (file name, module, build function, the module's twin spec passed first or None).
-SESSION_FMUS: dict[str, tuple[str, str, str, str | None]] = {
-    "hha_fmu_path": ("HHA.fmu", "fmu.build", "build_fmu", None),
-    "native_fmu_path": ("HHA_native.fmu", "fmu.native", "build_native_fmu", None),
-    "controller_fmu_path": ("HHAController.fmu", "fmu.build", "build_controller_fmu", None),
-    "demo_plant_fmu_path": ("MassDamper3.fmu", "fmu.build", "build_demo_plant_fmu", None),
+#: (folder, file name, module, build function, the module's twin spec passed first or None).
+SESSION_FMUS: dict[str, tuple[str, str, str, str, str | None]] = {
+    "hha_fmu_path": ("fmu", "HHA.fmu", "fmu.build", "build_fmu", None),
+    "native_fmu_path": ("native_fmu", "HHA_native.fmu", "fmu.native", "build_native_fmu", None),
+    "controller_fmu_path": (
+        "fmu", "HHAController.fmu", "fmu.build", "build_controller_fmu", None),
+    "demo_plant_fmu_path": ("fmu", "MassDamper3.fmu", "fmu.build", "build_demo_plant_fmu", None),
     "native_controller_fmu_path": (
-        "HHAController_native.fmu", "fmu.native_twins", "build_twin_fmu", "CONTROLLER"),
+        "fmu", "HHAController_native.fmu", "fmu.native_twins", "build_twin_fmu", "CONTROLLER"),
     "native_demo_plant_fmu_path": (
-        "MassDamper3_native.fmu", "fmu.native_twins", "build_twin_fmu", "DEMO_PLANT"),
+        "fmu", "MassDamper3_native.fmu", "fmu.native_twins", "build_twin_fmu", "DEMO_PLANT"),
 }  # fmt: skip
 #: Extracted once per session (read-only use): fixture name -> the FMU's fixture.
 SESSION_DIRS: dict[str, str] = {"hha_fmu_dir": "hha_fmu_path", "native_fmu_dir": "native_fmu_path"}
@@ -132,13 +133,13 @@ SESSION_INSTANCES: dict[str, str] = {
 
 
 def _session_fmu(name: str) -> object:
-    file_name, module, function, spec = SESSION_FMUS[name]
+    folder, file_name, module, function, spec = SESSION_FMUS[name]
 
     def build(tmp_path_factory: pytest.TempPathFactory) -> Path:
         from importlib import import_module
 
         imported = import_module(module)
-        target = tmp_path_factory.mktemp(Path(file_name).stem) / file_name
+        target = tmp_path_factory.mktemp(folder) / file_name
         args = (getattr(imported, spec), target) if spec else (target,)
         return getattr(imported, function)(*args)
 
