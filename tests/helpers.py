@@ -1,18 +1,23 @@
 """Helpers several test modules share: the command line's leaf parsers, the project's
-scripts loaded as modules, waiting on a condition, a running dashboard simulation and a
-Dask worker's directory."""
+scripts loaded as modules, waiting on a condition, a running dashboard simulation, a
+Dask worker's plugin and the skip of the compiled cores' tests under the Python core."""
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
 import math
+import os
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from types import ModuleType
 from typing import Any
+
+import pytest
+
+from hha_vocabulary import CTRL_CORE_VARIABLE
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -89,3 +94,11 @@ def installed_plugin(fmu_bytes: bytes, directory: Path) -> Iterator[Any]:
         yield plugin
     finally:
         plugin.teardown(WorkerDirectory(directory))
+
+
+def skip_under_python_core(reason: str) -> pytest.MarkDecorator:
+    """A ``pytestmark`` that skips a module of tests of the compiled cores when the run asks
+    for the Python reference alone (``HHA_CTRL_CORE=python``, e.g. the mutation tests):
+    ``tests/conftest.py`` builds no compiled core then, so there is none to hold."""
+    asked = os.environ.get(CTRL_CORE_VARIABLE, "").strip().lower()
+    return pytest.mark.skipif(asked == "python", reason=f"HHA_CTRL_CORE=python: {reason}")

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import skip_under_python_core
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -31,13 +32,7 @@ from hha_ctrl.fuzzy import (
 from hha_ctrl.nominal import MassDamperLoad
 from hha_plant import ArmParams, ParameterError, check_in_stroke, compiled, inverse_dynamics_of
 
-#: These tests hold the compiled cores to the Python reference; a run that asks for the
-#: Python reference alone (``HHA_CTRL_CORE=python``, e.g. the mutation tests) has no compiled
-#: core to hold (``tests/conftest.py`` does not build it then).
-pytestmark = pytest.mark.skipif(
-    os.environ.get(native.CORE_ENVIRONMENT_VARIABLE, "").strip().lower() == "python",
-    reason="HHA_CTRL_CORE=python: the Python reference alone was asked for",
-)
+pytestmark = skip_under_python_core("the Python reference alone was asked for")
 
 P = ArmParams()
 PYTHON = inverse_dynamics_of(P)

@@ -6,13 +6,12 @@ rows and divergence rows as the FMU engine has them; the command line's choice."
 from __future__ import annotations
 
 import math
-import os
 import re
 from pathlib import Path
 
 import pytest
+from helpers import skip_under_python_core
 
-from hha_ctrl import native
 from hha_experiments.sweep import (
     METRIC_COLUMNS,
     ClusterConfig,
@@ -27,10 +26,7 @@ from hha_experiments.sweep import (
 )
 from hha_experiments.sweep.compiled import batch_size, run_case_compiled
 
-pytestmark = pytest.mark.skipif(
-    os.environ.get(native.CORE_ENVIRONMENT_VARIABLE, "").strip().lower() == "python",
-    reason="HHA_CTRL_CORE=python: the compiled cores are not built in this run",
-)
+pytestmark = skip_under_python_core("the compiled cores are not built in this run")
 
 #: Completed, diverged (a 3 kg payload leaves a stroke) and error cases (K = 3000 1/s makes
 #: the sampled loop unstable at 1 ms: the controller refuses it) for every controller.

@@ -4,12 +4,10 @@ that varies payload and disturbance gain, and not for one that does not."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
-import pytest
+from helpers import skip_under_python_core
 
-from hha_ctrl import native
 from hha_experiments.sweep import ClusterConfig, RandomAxis, SweepRunConfig, SweepSpec, run_sweep
 from hha_experiments.sweep.montecarlo import (
     plot_monte_carlo,
@@ -18,10 +16,7 @@ from hha_experiments.sweep.montecarlo import (
     stroke_exits,
 )
 
-pytestmark = pytest.mark.skipif(
-    os.environ.get(native.CORE_ENVIRONMENT_VARIABLE, "").strip().lower() == "python",
-    reason="HHA_CTRL_CORE=python: the compiled engine is not built in this run",
-)
+pytestmark = skip_under_python_core("the compiled engine is not built in this run")
 
 
 def test_a_stroke_exit_is_read_from_the_message() -> None:
