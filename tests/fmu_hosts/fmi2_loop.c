@@ -21,41 +21,11 @@
  * binaries/win64/<id>.dll: see fmi2_platform.h).
  */
 #include "fmi2_platform.h"
+#include "fmi2_host_common.h"
 
 #include <math.h>
-#include <stdarg.h>
 
-/* ---- FMI 2.0 types (fmi2TypesPlatform.h / fmi2FunctionTypes.h) ---- */
-typedef void *fmi2Component;
-typedef void *fmi2ComponentEnvironment;
-typedef unsigned int fmi2ValueReference;
-typedef double fmi2Real;
-typedef int fmi2Boolean;
-typedef const char *fmi2String;
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
-typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
-typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String,
-                                   fmi2String, ...);
-typedef struct {
-    fmi2CallbackLogger logger;
-    void *(*allocateMemory)(size_t, size_t);
-    void (*freeMemory)(void *);
-    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
-    fmi2ComponentEnvironment componentEnvironment;
-} fmi2CallbackFunctions;
-
-typedef fmi2Component (*fmi2InstantiateTYPE)(fmi2String, fmi2Type, fmi2String, fmi2String,
-                                             const fmi2CallbackFunctions *, fmi2Boolean,
-                                             fmi2Boolean);
-typedef void (*fmi2FreeInstanceTYPE)(fmi2Component);
-typedef fmi2Status (*fmi2SetupExperimentTYPE)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real,
-                                              fmi2Boolean, fmi2Real);
-typedef fmi2Status (*fmi2ComponentTYPE)(fmi2Component);
-typedef fmi2Status (*fmi2GetSetRealTYPE)(fmi2Component, const fmi2ValueReference[], size_t,
-                                         fmi2Real[]);
-typedef fmi2Status (*fmi2DoStepTYPE)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
-typedef fmi2Status (*fmi2SetIntegerTYPE)(fmi2Component, const fmi2ValueReference[], size_t,
-                                         const int[]);
+/* The FMU state functions, which only this master calls. */
 typedef void *fmi2FMUstate;
 typedef fmi2Status (*fmi2StatePointerTYPE)(fmi2Component, fmi2FMUstate *); /* get, free */
 typedef fmi2Status (*fmi2SetFMUstateTYPE)(fmi2Component, fmi2FMUstate);
@@ -71,51 +41,6 @@ typedef struct {
     fmi2Component instance;
     char *xml;
 } Fmu;
-
-static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
-                   fmi2String category, fmi2String message, ...) {
-    (void)env;
-    (void)category;
-    char text[4096];
-    va_list args;
-    va_start(args, message);
-    vsnprintf(text, sizeof text, message, args);
-    va_end(args);
-    printf("LOG %s status=%d: %s\n", instance ? instance : "", (int)status, text);
-    fflush(stdout);
-}
-
-static char *read_file(const char *path) {
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long size = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *text = malloc((size_t)size + 1);
-    if (text && fread(text, 1, (size_t)size, f) != (size_t)size) {
-        free(text);
-        text = NULL;
-    }
-    if (text) text[size] = '\0';
-    fclose(f);
-    return text;
-}
-
-/* Copy the value of attribute `name` found in the element starting at `element`. */
-static int attribute(const char *element, const char *name, char *out, size_t size) {
-    if (!element) return 0;
-    const char *end = strchr(element, '>');
-    char key[128];
-    snprintf(key, sizeof key, " %s=\"", name);
-    const char *at = strstr(element, key);
-    if (!at || (end && at > end)) return 0;
-    at += strlen(key);
-    const char *close = strchr(at, '"');
-    if (!close || (size_t)(close - at) >= size) return 0;
-    memcpy(out, at, (size_t)(close - at));
-    out[close - at] = '\0';
-    return 1;
-}
 
 /* Value references of `count` variables named prefix1..prefix<count>. */
 static int references(const Fmu *fmu, const char *prefix, int count, fmi2ValueReference *vr) {
@@ -230,6 +155,7 @@ static int initialize(Fmu *fmu, int n, char **settings) {
 }
 
 int main(int argc, char **argv) {
+    log_instance_names = 1; /* two FMUs: say which one speaks */
     if (argc < 5) {
         fprintf(stderr, "usage: %s CONTROLLER_DIR PLANT_DIR STOP_TIME STEP_SIZE "
                 "[--roundtrip] [NAME=INTEGER ...]\n", argv[0]);
