@@ -64,8 +64,25 @@ def test_bench_quick_writes_every_documented_figure(tmp_path: Path, capsys) -> N
     for target in data["targets"].values():
         value, limit = target["value"], target["limit"]
         assert target["met"] == (value <= limit if target["sense"] == "<=" else value >= limit)
-    # issue #12: the sweep on two workers, with the load average beside it; issue #24: on
-    # the compiled engine (sweep.cases_per_s), the FMU's rate beside it
+    _check_sweeps_and_engine(data, native)
+    # every missed loop or sweep target comes with a profile whose parts add up to its run
+    profiled = {"loop_over_floor", "real_time_factor", "native_loop_us", "sweep_cases_per_s"}
+    missed = [k for k, t in data["targets"].items()
+              if t["judged"] and not t["met"] and k.split(".")[0] in profiled]  # fmt: skip
+    sweeps = {"sweep_cases_per_s", "compiled_sweep_cases_per_s"}
+    assert not any(data["targets"][k]["judged"] for k in sweeps)
+    assert all(t["judged"] for k, t in data["targets"].items() if k not in sweeps)
+    assert bool(data["profiles"]) == bool(missed)
+    for profile in data["profiles"]:
+        assert sum(profile["parts_s"].values()) <= profile["total_s"] * 1.001
+        assert sum(profile["parts_s"].values()) >= profile["total_s"] * 0.9
+    assert ("where the time went" in printed) == bool(data["profiles"])
+
+
+def _check_sweeps_and_engine(data: dict, native: dict) -> None:
+    """Issue #12: the sweep on two workers, with the load average beside it; issue #24: on
+    the compiled engine (sweep.cases_per_s), the FMU's rate beside it, and the engine's
+    per-step time per controller."""
     sweep = data["sweep"]
     assert sweep["engine"] == "compiled" and sweep["fmu_cases_per_s"] > 0
     assert sweep["workers"] == 2 and sweep["cases"] == 30 and sweep["completed"] == 30
@@ -80,18 +97,6 @@ def test_bench_quick_writes_every_documented_figure(tmp_path: Path, capsys) -> N
     for name, us in engine["us_per_step"].items():
         assert 0 < us < native["loop_us_per_step"][name], name  # no FMI: faster than via it
         assert engine["over_dostep"][name] == us / native["dostep_us"]
-    # every missed loop or sweep target comes with a profile whose parts add up to its run
-    profiled = {"loop_over_floor", "real_time_factor", "native_loop_us", "sweep_cases_per_s"}
-    missed = [k for k, t in data["targets"].items()
-              if t["judged"] and not t["met"] and k.split(".")[0] in profiled]  # fmt: skip
-    sweeps = {"sweep_cases_per_s", "compiled_sweep_cases_per_s"}
-    assert not any(data["targets"][k]["judged"] for k in sweeps)
-    assert all(t["judged"] for k, t in data["targets"].items() if k not in sweeps)
-    assert bool(data["profiles"]) == bool(missed)
-    for profile in data["profiles"]:
-        assert sum(profile["parts_s"].values()) <= profile["total_s"] * 1.001
-        assert sum(profile["parts_s"].values()) >= profile["total_s"] * 0.9
-    assert ("where the time went" in printed) == bool(data["profiles"])
 
 
 def test_bench_fuzzy_times_python_floats_on_distinct_points(monkeypatch) -> None:
