@@ -104,16 +104,11 @@ def bits(x: float) -> bytes:
 class Variable:
     """One model variable as the modelDescription declares it."""
 
-    vr: int
-    """Value reference."""
-    name: str
-    """Variable name."""
-    type: str
-    """``Real``, ``Integer``, ``Boolean`` or ``String``."""
-    kind: str
-    """``input``, ``output``, ``fixed``, ``tunable`` or ``calculated``."""
-    start: float | None
-    """Start value (None: calculated)."""
+    vr: int  # value reference
+    name: str  # variable name
+    type: str  # Real, Integer, Boolean or String
+    kind: str  # input, output, fixed, tunable or calculated
+    start: float | None  # start value (None: calculated)
 
     def __post_init__(self) -> None:
         if self.type not in TYPES or self.kind not in KINDS:
@@ -124,14 +119,10 @@ class Variable:
 class FmuSpec:
     """What the test reads from an extracted native FMU."""
 
-    directory: Path
-    """The extracted FMU."""
-    identifier: str
-    """Its model identifier."""
-    guid: str
-    """Its GUID."""
-    variables: tuple[Variable, ...]
-    """Every variable, by value reference."""
+    directory: Path  # the extracted FMU
+    identifier: str  # its model identifier
+    guid: str  # its GUID
+    variables: tuple[Variable, ...]  # every variable, by value reference
 
     def __post_init__(self) -> None:
         if any(v.vr != position for position, v in enumerate(self.variables)):

@@ -23,23 +23,9 @@ import pytest
 from hha_ctrl.config import default_config
 from hha_ctrl.fuzzy import reading_output
 from hha_experiments.cosim import CosimConfig, PlantSettings
-from hha_experiments.sweep.spec import (
-    PARAMETERS,
-    GridAxis,
-    RandomAxis,
-    SweepCase,
-    SweepSpec,
-    case_id,
-    controller_config,
-    cosim_config,
-    expand_cases,
-    linspace,
-    load_spec,
-    parse_grid_option,
-    parse_random_option,
-    scenario_config,
-    spec_from_mapping,
-)
+from hha_experiments.sweep import PARAMETERS, GridAxis, RandomAxis, SweepCase, SweepSpec
+from hha_experiments.sweep import spec as sw
+from hha_experiments.sweep.spec import case_id, linspace, load_spec, parse_grid_option
 from hha_plant.validators import ParameterError
 
 ALLOWED = (
@@ -255,7 +241,7 @@ def test_case_id_is_the_documented_hash() -> None:
 def test_cases_carry_end_time_step_and_the_fuzzy_reading() -> None:
     spec = SweepSpec(controllers=("smc", "fsmc-eso"), grid=(GridAxis("K", (20.0,)),),
                      t_end=2.0, step=2e-3, reading="literal")  # fmt: skip
-    smc, fsmc = expand_cases(spec)
+    smc, fsmc = sw.expand_cases(spec)
     assert smc == SweepCase(case_id("smc", {"K": 20.0}, 2.0, 2e-3), "smc", (("K", 20.0),),
                             2.0, 2e-3, "")  # fmt: skip
     assert fsmc == SweepCase(case_id("fsmc-eso", {"K": 20.0}, 2.0, 2e-3, "literal/equal"),
@@ -264,9 +250,9 @@ def test_cases_carry_end_time_step_and_the_fuzzy_reading() -> None:
 
 
 def test_controller_config_applies_the_reading() -> None:
-    cfg = controller_config("fsmc-eso", {"payload_mass": 1.0, "Lambda": 3.0}, "tens/neighbour")
+    cfg = sw.controller_config("fsmc-eso", {"payload_mass": 1.0, "Lambda": 3.0}, "tens/neighbour")
     assert cfg.fuzzy.output == reading_output("tens", "neighbour")
-    assert controller_config("fsmc-eso", {}) == default_config("fsmc-eso")
+    assert sw.controller_config("fsmc-eso", {}) == default_config("fsmc-eso")
 
 
 def test_scenario_config_maps_the_plant_parameters_and_initial_state() -> None:
@@ -278,14 +264,14 @@ def test_scenario_config_maps_the_plant_parameters_and_initial_state() -> None:
         plant=PlantSettings(payload_mass=0.5, mass_scale=1.1, disturbance_gain=0.3),
         record=True,
     )  # fmt: skip
-    assert scenario_config(values, 2.0, 2e-3) == expected
-    few = scenario_config({"q1_0": 0.3, "q3_0": 0.05, "dq2_0": 0.2}, 1.0, 1e-3, record=False)
+    assert sw.scenario_config(values, 2.0, 2e-3) == expected
+    few = sw.scenario_config({"q1_0": 0.3, "q3_0": 0.05, "dq2_0": 0.2}, 1.0, 1e-3, record=False)
     assert few == CosimConfig(t_end=1.0, initial_position=(0.3, 0.17, 0.05),
                               initial_velocity=(0.0, 0.2, 0.0), record=False)  # fmt: skip
     assert few.plant == PlantSettings()
-    (case,) = expand_cases(SweepSpec(controllers=("smc",), grid=(GridAxis("q2_0", (0.2,)),),
+    (case,) = sw.expand_cases(SweepSpec(controllers=("smc",), grid=(GridAxis("q2_0", (0.2,)),),
                                      t_end=2.0, step=2e-3))  # fmt: skip
-    assert cosim_config(case) == CosimConfig(t_end=2.0, step=2e-3,
+    assert sw.cosim_config(case) == CosimConfig(t_end=2.0, step=2e-3,
                                              initial_position=(0.22, 0.2, 0.10))  # fmt: skip
 
 
@@ -317,19 +303,19 @@ def test_grid_option_forms_and_messages() -> None:
 
 
 def test_random_option_forms_and_messages() -> None:
-    assert parse_random_option(" k = normal :5:0.5") == RandomAxis("k", "normal", (5.0, 0.5))
+    assert sw.parse_random_option(" k = normal :5:0.5") == RandomAxis("k", "normal", (5.0, 0.5))
     with _raises("--random 'k=uniform:1': expected NAME=DIST:A:B with DIST in "
                  "('uniform', 'loguniform', 'normal')"):  # fmt: skip
-        parse_random_option("k=uniform:1")
+        sw.parse_random_option("k=uniform:1")
     with _raises("--random 'k=uniform:1:2=3': could not convert string to float: '2=3'"):
-        parse_random_option("k=uniform:1:2=3")
+        sw.parse_random_option("k=uniform:1:2=3")
     with _raises("--random 'k=uniform:2:1': RandomAxis k: uniform needs low < high, "
                  "got (2.0, 1.0)"):  # fmt: skip
-        parse_random_option("k=uniform:2:1")
+        sw.parse_random_option("k=uniform:2:1")
 
 
 def test_spec_document_keys_reach_the_spec() -> None:
-    spec = spec_from_mapping({
+    spec = sw.spec_from_mapping({
         "controllers": "smc-eso", "samples": 2, "seed": 9, "t_end": 2.0, "step": 2e-3,
         "reading": "literal", "grid": {"K": 25, "k": [4, 6], "payload_mass":
                                        {"start": 0.0, "stop": 1.0, "num": 2}},
@@ -365,7 +351,7 @@ def test_spec_document_keys_reach_the_spec() -> None:
 def test_spec_document_refusals(data: dict, message: str) -> None:
     source = {} if "colour" in data else {"source": "doc"}
     with _raises(message):
-        spec_from_mapping(data, **source)
+        sw.spec_from_mapping(data, **source)
 
 
 def test_spec_files_toml_and_json(tmp_path: Path) -> None:

@@ -40,12 +40,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="a folder of settings files (hha tune's OUT/pareto) offered in a dropdown that "
         "loads the chosen one into the running simulation",
     )  # fmt: skip
-    dash.add_argument(
-        "--pixel-ratio", type=cli_args.pixel_ratio, default=None, metavar="RATIO",
-        help="canvas pixels per CSS pixel of the 3D view, 0.1 to 4 (default: the browser's, "
-        "lowered to 3/4 while frames are slow); 0.5 draws a quarter of the pixels, for a "
-        "browser without a GPU; carried by the printed address",
-    )  # fmt: skip
+    dash.add_argument("--pixel-ratio", type=cli_args.pixel_ratio, metavar="RATIO",
+                      help=PIXEL_RATIO_HELP)  # fmt: skip
     dash.set_defaults(func=_run_dashboard)
 
 
@@ -96,3 +92,11 @@ def _run_dashboard(args: argparse.Namespace) -> int:
     finally:
         dashboard.stop()
     return 0
+
+
+#: ``--pixel-ratio``'s help.
+PIXEL_RATIO_HELP = (
+    "canvas pixels per CSS pixel of the 3D view, 0.1 to 4 (default: the browser's, lowered "
+    "to 3/4 while frames are slow); 0.5 draws a quarter of the pixels, for a browser without "
+    "a GPU; carried by the printed address"
+)
