@@ -626,16 +626,17 @@ static int measurement_problem(const hha_controller *c, const double q[3], char 
  * back (a floating-point exception: with q inside the strokes, an overflow from a huge
  * dq or a), Python's float arithmetic goes on to an inf or NaN thrust: so does this, with
  * hha_inverse_dynamics' own sums, and thrust_problem refuses it as Python does. */
-static void nominal_thrust(const hha_controller *c, const double q[3], const double dq[3],
+static void nominal_thrust(hha_controller *c, const double q[3], const double dq[3],
                            const double a[3], double tau[3]) {
     const hha_controller_params *p = &c->params;
+    c->terms.valid = 0;
     if (p->nominal_model == HHA_CTRL_MASS_DAMPER_LOAD) {
         for (int i = 0; i < 3; i++)
             tau[i] = p->nominal_mass[i] * a[i] + p->nominal_damping[i] * dq[i] + p->nominal_load[i];
         return;
     }
     const double in[9] = {q[0], q[1], q[2], dq[0], dq[1], dq[2], a[0], a[1], a[2]};
-    if (hha_inverse_dynamics(&c->arm, in, tau) == HHA_ID_OK) return;
+    if (hha_inverse_dynamics_terms(&c->arm, in, tau, &c->terms) == HHA_ID_OK) return;
     double t[12];
     hha_dynamics_terms(q[0], q[1], q[2], dq[0], dq[1], dq[2], c->arm.c, c->arm.k, t);
     const double m[3][3] = {{t[0], t[1], t[2]}, {t[1], t[3], t[4]}, {t[2], t[4], t[5]}};

@@ -87,6 +87,8 @@ typedef struct {
     double observer[3][15]; /* per joint Ad row by row then Bd row by row (eso._flat_matrices) */
     hha_fuzzy fuzzy;        /* the scheduler's exact hot path (kind 3) */
     hha_plant arm;          /* the nominal arm (nominal_model 1) */
+    hha_terms terms;        /* the arm's dynamics terms the last step's thrust was made
+                               with, at its (q, dq) (valid 0: none, e.g. another model) */
     hha_controller_state state;
 } hha_controller;
 

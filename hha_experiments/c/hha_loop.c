@@ -23,24 +23,28 @@ static double sum_value(const hha_sum *a) { return a->s + a->c; }
 /* x > m or NaN: numpy's max propagates NaN. */
 static double max_nan(double m, double x) { return (x > m || isnan(x)) ? x : m; }
 
-/* metrics.estimated_disturbance for one row, minus D: -(M0(q) z3)_j - D_j, N. */
-static void estimate_error(const hha_plant *model, const double *row, double err[3]) {
+/* metrics.estimated_disturbance for one row, minus D: -(M0(q) z3)_j - D_j, N; known: the
+ * model's dynamics terms at the row's state, or NULL (then they are evaluated). */
+static void estimate_error(const hha_plant *model, const double *known, const double *row,
+                           double err[3]) {
     double t[12];
     const double *q = row + 1, *z3 = row + 19, *d = row + 22;
-    hha_dynamics_terms(q[0], q[1], q[2], 0.0, 0.0, 0.0, model->c, model->k, t);
+    if (known) memcpy(t, known, sizeof t);
+    else hha_dynamics_terms(q[0], q[1], q[2], 0.0, 0.0, 0.0, model->c, model->k, t);
     const double m[3][3] = {{t[0], t[1], t[2]}, {t[1], t[3], t[4]}, {t[2], t[4], t[5]}};
     for (int j = 0; j < 3; j++)
         err[j] = -(m[j][0] * z3[0] + m[j][1] * z3[1] + m[j][2] * z3[2]) - d[j];
 }
 
 /* One row into the accumulators (metrics._joint's terms, row by row). */
-static void accumulate(hha_loop_sums *a, const double *row, const hha_plant *model) {
+static void accumulate(hha_loop_sums *a, const double *row, const hha_plant *model,
+                       const double *known) {
     const double t = row[0], *e = row + 10, *tau = row + 13;
     const int after = t >= a->after - 1e-12, chat = t >= a->w_lo - 1e-12;
     const double hi = a->t_end < a->w_hi ? a->t_end : a->w_hi;
     const int window = t >= a->w_lo - 1e-12 && t <= hi + 1e-12;
     double err[3] = {0.0, 0.0, 0.0};
-    if (window && a->observed) estimate_error(model, row, err);
+    if (window && a->observed) estimate_error(model, known, row, err);
     for (int j = 0; j < 3; j++) {
         const double abs_e = fabs(e[j]);
         if (a->rows == 0) a->e0[j] = e[j], a->far[j] = -INFINITY, a->peak_tau[j] = -INFINITY;
@@ -109,11 +113,19 @@ static void record(double *row, double t, const double x[6], const hha_controlle
     }
 }
 
+/* The arm of the law's nominal model has the coefficients of *p (then the dynamics terms
+ * the law evaluates at a state are the ones *p gives there, the same doubles). */
+static int same_arm(const hha_controller *law, const hha_plant *p) {
+    return p && law->params.nominal_model == HHA_CTRL_HHA_ARM &&
+           memcmp(law->arm.c, p->c, sizeof p->c) == 0 && memcmp(law->arm.k, p->k, sizeof p->k) == 0;
+}
+
 int hha_loop_run(const hha_plant *plant, hha_controller *law, const hha_loop_config *cfg,
                  double *rows, hha_loop_sums *sums, const hha_plant *model,
                  hha_loop_result *r) {
     double x[6], d[3], scratch[HHA_LOOP_COLUMNS];
     const int observed = law->params.kind != HHA_CTRL_SMC;
+    const int shared_plant = same_arm(law, plant), shared_model = same_arm(law, model);
     memset(r, 0, sizeof *r);
     memcpy(x, cfg->x0, sizeof x);
     hha_disturbance(plant->gain, x, d); /* the FMU's outputs after initialization */
@@ -126,13 +138,15 @@ int hha_loop_run(const hha_plant *plant, hha_controller *law, const hha_loop_con
         const int code = hha_controller_step(law, t, x, x + 3, NULL, &out, r->why, sizeof r->why);
         if (code == HHA_CTRL_HELD) return r->status = HHA_LOOP_HELD;
         if (code != HHA_CTRL_OK) return r->status = HHA_LOOP_THRUST;
+        const hha_terms *known = law->terms.valid ? &law->terms : NULL; /* at x */
         double *row = rows ? rows + n * HHA_LOOP_COLUMNS : scratch;
         record(row, t, x, &out, observed, d);
         memcpy(r->tau, out.tau, sizeof r->tau);
-        if (sums) accumulate(sums, row, model);
+        if (sums) accumulate(sums, row, model, shared_model && known ? known->t : NULL);
         r->rows = n + 1;
         if (n == cfg->n_steps) return r->status = HHA_LOOP_COMPLETED;
-        r->step_code = hha_step(plant, t, cfg->h, cfg->substeps, out.tau, x, d, &r->failure);
+        r->step_code = hha_step_seeded(plant, t, cfg->h, cfg->substeps, out.tau, x, d,
+                                       &r->failure, shared_plant ? known : NULL);
         if (r->step_code != HHA_STEP_OK) return r->status = HHA_LOOP_REFUSED;
     }
 }

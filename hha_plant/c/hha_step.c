@@ -54,12 +54,42 @@ static void solve3(double a[3][3], const double *b, double *x) {
             b[2] * (a[0][0] * a[1][1] - a[0][1] * a[1][0])) * inv;
 }
 
-/* dynamics.accel_signed: accelerations with the Coulomb signs s given. */
-static void accel_signed(const hha_plant *p, const double *x, const double *tau,
-                         const double *s, double *acc) {
+/* The dynamics terms at a state, remembered: an evaluation at a state already seen (the
+ * same bits) with the same plant gives the same doubles, so it is copied instead of
+ * computed again. Kept are the states a step returns to (the start of each RK4 step, the
+ * points where the stick-slip search asks for the friction needed), never a state whose
+ * evaluation raised FE_INVALID or FE_DIVBYZERO (hha_step reads those flags per substep). */
+#define MEMO_SIZE 4
+
+typedef struct {
+    const hha_plant *p;
+    hha_terms memo[MEMO_SIZE];
+    int next; /* the entry the next store replaces */
+} plant_run;
+
+static void terms_at(plant_run *r, const double *x, int keep, double *t) {
+    if (keep)
+        for (int i = 0; i < MEMO_SIZE; i++)
+            if (r->memo[i].valid && memcmp(r->memo[i].x, x, sizeof r->memo[i].x) == 0) {
+                memcpy(t, r->memo[i].t, sizeof r->memo[i].t);
+                return;
+            }
+    hha_dynamics_terms(x[0], x[1], x[2], x[3], x[4], x[5], r->p->c, r->p->k, t);
+    if (!keep || fetestexcept(FE_INVALID | FE_DIVBYZERO)) return;
+    hha_terms *e = &r->memo[r->next];
+    r->next = (r->next + 1) % MEMO_SIZE;
+    e->valid = 1;
+    memcpy(e->x, x, sizeof e->x);
+    memcpy(e->t, t, sizeof e->t);
+}
+
+/* dynamics.accel_signed: accelerations with the Coulomb signs s given (keep: see
+ * terms_at). */
+static void accel_signed(plant_run *r, const double *x, const double *tau, const double *s,
+                         int keep, double *acc) {
     double t[12], b[3];
-    hha_dynamics_terms(x[0], x[1], x[2], x[3], x[4], x[5], p->c, p->k, t);
-    const double k = p->gain;
+    terms_at(r, x, keep, t);
+    const double k = r->p->gain;
     if (k != 0.0)
         for (int j = 0; j < 3; j++)
             t[6 + j] += k * (DIST[j][0] + DIST[j][1] * x[3 + j] + DIST[j][2] * sin(x[j]) +
@@ -70,11 +100,11 @@ static void accel_signed(const hha_plant *p, const double *x, const double *tau,
 
 /* dynamics.accel_stuck: accelerations (out[0..2]) with the stuck tubes held at rest, and
  * the ratio s* of friction needed to Coulomb force of each stuck tube (out[3..5]). */
-static void accel_stuck(const hha_plant *p, const double *x, const double *tau,
-                        const modes *m, double *out) {
+static void accel_stuck(plant_run *r, const double *x, const double *tau, const modes *m,
+                        int keep, double *out) {
     double t[12], f[3], rhs[3], rows[3][3], acc[3];
-    hha_dynamics_terms(x[0], x[1], x[2], x[3], x[4], x[5], p->c, p->k, t);
-    const double k = p->gain;
+    terms_at(r, x, keep, t);
+    const double k = r->p->gain;
     const double full[3][3] = {{t[0], t[1], t[2]}, {t[1], t[3], t[4]}, {t[2], t[4], t[5]}};
     for (int j = 0; j < 3; j++)
         f[j] = tau[j] - t[6 + j] - t[9 + j] -
@@ -99,23 +129,25 @@ static void accel_stuck(const hha_plant *p, const double *x, const double *tau,
 
 static int any_stuck(const modes *m) { return m->k[0] || m->k[1] || m->k[2]; }
 
-/* integrator._rk4_frozen: one RK4 step of length dt with the modes held. */
-static void rk4_frozen(const hha_plant *p, const double *x, double dt, const double *tau,
+/* integrator._rk4_frozen: one RK4 step of length dt with the modes held (its first
+ * stage at x remembered: every step of a search starts there). */
+static void rk4_frozen(plant_run *r, const double *x, double dt, const double *tau,
                        const modes *m, double *out) {
     double a[6], b[6], c[6], d[6], y[6];
     const int stuck = any_stuck(m);
-#define ACCEL(state, acc) \
-    (stuck ? accel_stuck(p, state, tau, m, acc) : accel_signed(p, state, tau, m->s, acc))
+#define ACCEL(state, keep, acc)                          \
+    (stuck ? accel_stuck(r, state, tau, m, keep, acc) \
+           : accel_signed(r, state, tau, m->s, keep, acc))
     const double half = 0.5 * dt;
-    ACCEL(x, a);
+    ACCEL(x, 1, a);
     for (int j = 0; j < 3; j++) y[j] = x[j] + half * x[3 + j], y[3 + j] = x[3 + j] + half * a[j];
-    ACCEL(y, b);
+    ACCEL(y, 0, b);
     for (int j = 0; j < 3; j++) b[3 + j] = y[3 + j]; /* w = v + dt/2 a */
     for (int j = 0; j < 3; j++) y[j] = x[j] + half * b[3 + j], y[3 + j] = x[3 + j] + half * b[j];
-    ACCEL(y, c);
+    ACCEL(y, 0, c);
     for (int j = 0; j < 3; j++) c[3 + j] = y[3 + j]; /* x = v + dt/2 b */
     for (int j = 0; j < 3; j++) y[j] = x[j] + dt * c[3 + j], y[3 + j] = x[3 + j] + dt * c[j];
-    ACCEL(y, d);
+    ACCEL(y, 0, d);
 #undef ACCEL
     const double sixth = dt / 6.0;
     for (int j = 0; j < 3; j++) {
@@ -126,18 +158,18 @@ static void rk4_frozen(const hha_plant *p, const double *x, double dt, const dou
 }
 
 /* integrator.stick_ratio */
-static double stick_ratio(const hha_plant *p, const double *x, const double *tau,
-                          const modes *m, int j) {
+static double stick_ratio(plant_run *r, const double *x, const double *tau, const modes *m,
+                          int j) {
     double out[6];
-    accel_stuck(p, x, tau, m, out);
+    accel_stuck(r, x, tau, m, 1, out);
     return out[3 + j];
 }
 
 /* integrator._modes_consistent */
-static int modes_consistent(const hha_plant *p, const double *x, const double *tau,
+static int modes_consistent(plant_run *r, const double *x, const double *tau,
                             const modes *m, const int *check, int n) {
     double acc[6];
-    accel_stuck(p, x, tau, m, acc);
+    accel_stuck(r, x, tau, m, 1, acc);
     for (int i = 0; i < n; i++) {
         const int j = check[i];
         if (m->k[j] ? fabs(acc[3 + j]) > 1.0 : acc[j] * m->s[j] <= 0.0) return 0;
@@ -147,7 +179,7 @@ static int modes_consistent(const hha_plant *p, const double *x, const double *t
 
 /* integrator.resolve_rest: the one consistent combination of modes of the tubes at
  * rest, tried in REST_MODES order per tube (the first tube slowest); else all held. */
-static modes resolve_rest(const hha_plant *p, const double *x, const double *tau, modes m,
+static modes resolve_rest(plant_run *r, const double *x, const double *tau, modes m,
                           const int *at_rest, int n) {
     int count = 1;
     for (int i = 0; i < n; i++) count *= 3;
@@ -158,49 +190,53 @@ static modes resolve_rest(const hha_plant *p, const double *x, const double *tau
             trial.s[at_rest[pos]] = mode;
             trial.k[at_rest[pos]] = mode == 0.0;
         }
-        if (modes_consistent(p, x, tau, &trial, at_rest, n)) return trial;
+        if (modes_consistent(r, x, tau, &trial, at_rest, n)) return trial;
     }
     for (int i = 0; i < n; i++) m.s[at_rest[i]] = 0.0, m.k[at_rest[i]] = 1;
     return m;
 }
 
-/* What an event search evaluates (the lambdas of integrator._first_event). */
+/* What an event search evaluates (the lambdas of integrator._first_event), and the state
+ * at the search's upper end hi (the state at the event time it returns: the RK4 step
+ * there is not made a second time). */
 typedef struct {
-    const hha_plant *p;
+    plant_run *r;
     const double *x, *tau;
     const modes *m;
     int j;
     int kind; /* 0: v_j(t), 1: v_j(t) / t, 2: slip margin |s*_j(t)| - 1 */
+    double x_hi[6];
 } event_fn;
 
 static double slip_margin(const event_fn *e, const double *xt) {
-    return fabs(stick_ratio(e->p, xt, e->tau, e->m, e->j)) - 1.0;
+    return fabs(stick_ratio(e->r, xt, e->tau, e->m, e->j)) - 1.0;
 }
 
-static double event_value(const event_fn *e, double t) {
-    double xt[6];
-    rk4_frozen(e->p, e->x, t, e->tau, e->m, xt);
+static double event_value(const event_fn *e, double t, double xt[6]) {
+    rk4_frozen(e->r, e->x, t, e->tau, e->m, xt);
     if (e->kind == 0) return xt[3 + e->j];
     if (e->kind == 1) return xt[3 + e->j] / t;
     return slip_margin(e, xt);
 }
 
-/* integrator.event_time: Illinois regula falsi for the root in (0, span]. */
-static double event_time(double f0, double f1, double span, const event_fn *e) {
+/* integrator.event_time: Illinois regula falsi for the root in (0, span]; e->x_hi starts
+ * as the state at span. */
+static double event_time(double f0, double f1, double span, event_fn *e) {
     double lo = 0.0, hi = span, f_lo = f0, f_hi = f1;
     int side = 0;
     for (int it = 0; it < 60; it++) {
         if (hi - lo <= EVENT_TIME_TOLERANCE * span) break;
-        double mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo);
+        double mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo), xt[6];
         if (!(lo < mid && mid < hi)) mid = 0.5 * (lo + hi);
-        const double f_mid = event_value(e, mid);
-        if (f_mid == 0.0) return mid;
+        const double f_mid = event_value(e, mid, xt);
+        if (f_mid == 0.0) return memcpy(e->x_hi, xt, sizeof xt), mid;
         if ((f_mid > 0) == (f_lo > 0)) {
             lo = mid, f_lo = f_mid;
             if (side == -1) f_hi *= 0.5;
             side = -1;
         } else {
             hi = mid, f_hi = f_mid;
+            memcpy(e->x_hi, xt, sizeof xt);
             if (side == 1) f_lo *= 0.5;
             side = 1;
         }
@@ -208,20 +244,21 @@ static double event_time(double f0, double f1, double span, const event_fn *e) {
     return hi;
 }
 
-/* integrator._first_event: earliest event time in (0, span], its joint and kind
- * (0 reversal, 1 breakaway); returns 0 if there is none. */
-static int first_event(const hha_plant *p, const double *x, const double *end, double span,
+/* integrator._first_event: earliest event time in (0, span], its joint, kind
+ * (0 reversal, 1 breakaway) and the state then (x_ev); returns 0 if there is none. */
+static int first_event(plant_run *r, const double *x, const double *end, double span,
                        const double *tau, const modes *m, double *t_ev, int *joint,
-                       int *kind) {
+                       int *kind, double *x_ev) {
     int found = 0;
     for (int j = 0; j < 3; j++) {
-        event_fn e = {p, x, tau, m, j, 0};
+        event_fn e = {r, x, tau, m, j, 0, {0}};
+        memcpy(e.x_hi, end, sizeof e.x_hi);
         double t_j;
         int k;
         if (!m->k[j] && end[3 + j] * m->s[j] < 0.0) {
             if (x[3 + j] == 0.0) {
                 double acc[6];
-                accel_stuck(p, x, tau, m, acc);
+                accel_stuck(r, x, tau, m, 1, acc);
                 e.kind = 1;
                 t_j = event_time(acc[j], end[3 + j] / span, span, &e);
             } else {
@@ -237,56 +274,59 @@ static int first_event(const hha_plant *p, const double *x, const double *end, d
         } else {
             continue;
         }
-        if (!found || t_j < *t_ev) *t_ev = t_j, *joint = j, *kind = k, found = 1;
+        if (!found || t_j < *t_ev) {
+            *t_ev = t_j, *joint = j, *kind = k, found = 1;
+            memcpy(x_ev, e.x_hi, sizeof e.x_hi);
+        }
     }
     return found;
 }
 
 /* integrator.after_event */
-static modes after_event(const hha_plant *p, double *x, const double *tau, modes m,
-                         int joint, int kind) {
+static modes after_event(plant_run *r, double *x, const double *tau, modes m, int joint,
+                         int kind) {
     if (kind == 0) {
         x[3 + joint] = 0.0;
         m.s[joint] = 0.0, m.k[joint] = 1;
     } else {
-        const double ratio = stick_ratio(p, x, tau, &m, joint);
+        const double ratio = stick_ratio(r, x, tau, &m, joint);
         m.s[joint] = ratio > 0 ? 1.0 : -1.0, m.k[joint] = 0;
     }
     int at_rest[3], n = 0;
     for (int j = 0; j < 3; j++)
         if (m.k[j]) at_rest[n++] = j;
-    return resolve_rest(p, x, tau, m, at_rest, n);
+    return resolve_rest(r, x, tau, m, at_rest, n);
 }
 
-/* integrator._substep: advance x by dt in place. */
-static void substep(const hha_plant *p, double *x, double dt, const double *tau) {
+/* integrator._substep: advance x by dt in place (the RK4 step to an event time is the
+ * one its search made last there: rk4_frozen(x, t_event) gives the same doubles). */
+static void substep(plant_run *r, double *x, double dt, const double *tau) {
     modes m = {{sign_of(x[3]), sign_of(x[4]), sign_of(x[5])}, {0, 0, 0}};
     double end[6];
-    if (p->gain == 0.0) {
-        rk4_frozen(p, x, dt, tau, &m, end);
+    if (r->p->gain == 0.0) {
+        rk4_frozen(r, x, dt, tau, &m, end);
         memcpy(x, end, sizeof end);
         return;
     }
     int at_rest[3], n = 0;
     for (int j = 0; j < 3; j++)
         if (m.s[j] == 0.0) at_rest[n++] = j;
-    if (n) m = resolve_rest(p, x, tau, m, at_rest, n);
+    if (n) m = resolve_rest(r, x, tau, m, at_rest, n);
     double remaining = dt;
     for (int i = 0; i < MAX_EVENTS_PER_SUBSTEP; i++) {
         double t_event, y[6];
         int joint, kind;
-        rk4_frozen(p, x, remaining, tau, &m, end);
-        if (!first_event(p, x, end, remaining, tau, &m, &t_event, &joint, &kind)) {
+        rk4_frozen(r, x, remaining, tau, &m, end);
+        if (!first_event(r, x, end, remaining, tau, &m, &t_event, &joint, &kind, y)) {
             memcpy(x, end, sizeof end);
             return;
         }
-        rk4_frozen(p, x, t_event, tau, &m, y);
         memcpy(x, y, sizeof y);
-        m = after_event(p, x, tau, m, joint, kind);
+        m = after_event(r, x, tau, m, joint, kind);
         remaining -= t_event;
         if (remaining <= EVENT_TIME_TOLERANCE * dt) return;
     }
-    rk4_frozen(p, x, remaining, tau, &m, end);
+    rk4_frozen(r, x, remaining, tau, &m, end);
     memcpy(x, end, sizeof end);
 }
 
@@ -316,9 +356,14 @@ static int check_state(const hha_plant *p, const double *x, int *joint) {
     return HHA_STEP_OK;
 }
 
-/* integrator.rk4_step */
 int hha_step(const hha_plant *p, double t, double h, int substeps, const double tau[3],
              double x[6], double d[3], hha_failure *why) {
+    return hha_step_seeded(p, t, h, substeps, tau, x, d, why, NULL);
+}
+
+/* integrator.rk4_step */
+int hha_step_seeded(const hha_plant *p, double t, double h, int substeps, const double tau[3],
+                    double x[6], double d[3], hha_failure *why, const hha_terms *seed) {
     if (!(isfinite(h) && h > 0) || substeps < 1 || !isfinite(tau[0]) || !isfinite(tau[1]) ||
         !isfinite(tau[2]))
         return HHA_STEP_BAD_ARGUMENT;
@@ -328,10 +373,12 @@ int hha_step(const hha_plant *p, double t, double h, int substeps, const double 
     memcpy(y, x, sizeof y);
     const double dt = h / substeps;
     int code = HHA_STEP_OK, joint = 0;
+    plant_run r = {p, {{0, {0}, {0}}}, 0};
+    if (seed && seed->valid) r.memo[0] = *seed, r.next = 1;
     for (int k = 0; k < substeps && code == HHA_STEP_OK; k++) {
         memcpy(before, y, sizeof y);
         feclearexcept(FE_INVALID | FE_DIVBYZERO);
-        substep(p, y, dt, tau);
+        substep(&r, y, dt, tau);
         if (fetestexcept(FE_INVALID | FE_DIVBYZERO)) { /* Python: ValueError, ZeroDivision */
             code = HHA_STEP_NOT_ASSEMBLED;
             if (why) why->t = t + k * dt, memcpy(why->x, before, sizeof before);
@@ -352,7 +399,13 @@ int hha_step(const hha_plant *p, double t, double h, int substeps, const double 
  * error (ValueError), a division by zero and a ** overflow (OverflowError); C flags
  * FE_INVALID, FE_DIVBYZERO, FE_OVERFLOW instead, so any of them hands the call back. */
 int hha_inverse_dynamics(const hha_plant *p, const double in[9], double tau[3]) {
+    return hha_inverse_dynamics_terms(p, in, tau, NULL);
+}
+
+int hha_inverse_dynamics_terms(const hha_plant *p, const double in[9], double tau[3],
+                               hha_terms *terms) {
     const double *q = in, *dq = in + 3, *a = in + 6;
+    if (terms) terms->valid = 0;
     for (int j = 0; j < 3; j++)
         if (!(p->lo[j] <= q[j] && q[j] <= p->hi[j])) return HHA_ID_LEFT_STROKE;
     const int watched = FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW;
@@ -368,5 +421,7 @@ int hha_inverse_dynamics(const hha_plant *p, const double in[9], double tau[3]) 
     fesetexceptflag(&saved, watched);
     if (raised) return HHA_ID_FP_EXCEPTION;
     memcpy(tau, out, sizeof out);
+    if (terms)
+        terms->valid = 1, memcpy(terms->x, in, sizeof terms->x), memcpy(terms->t, t, sizeof t);
     return HHA_ID_OK;
 }

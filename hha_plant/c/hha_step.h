@@ -27,6 +27,13 @@ void hha_plant_set(hha_plant *p, const double *c, double gain, const double *lo,
 /* sizeof(hha_plant), for callers that hold it as opaque memory (ctypes). */
 size_t hha_plant_size(void);
 
+/* dynamics_terms (hha_dynamics.h) at one state x, as a step may be handed them. */
+typedef struct {
+    int valid;    /* 1: t holds the terms at x, computed without a floating-point exception */
+    double x[6];  /* the state: q m, dq m/s */
+    double t[12]; /* M(q) entries, C(q, dq) dq, G(q) */
+} hha_terms;
+
 /* Why a step failed (codes returned by hha_step). */
 enum {
     HHA_STEP_OK = 0,
@@ -48,6 +55,12 @@ typedef struct {
 int hha_step(const hha_plant *p, double t, double h, int substeps, const double tau[3],
              double x[6], double d[3], hha_failure *why);
 
+/* hha_step with, in *seed (NULL allowed, or not valid), the dynamics terms of the plant *p
+ * (the same coefficients) at some state, e.g. the controller's nominal model's at the
+ * step's start: an evaluation there is copied, not made again (the same doubles). */
+int hha_step_seeded(const hha_plant *p, double t, double h, int substeps, const double tau[3],
+                    double x[6], double d[3], hha_failure *why, const hha_terms *seed);
+
 /* eq. (20): gain * (a + b dq + c sin(q) + e sgn(dq)) per joint, N (disturbance()). */
 void hha_disturbance(double gain, const double x[6], double d[3]);
 
@@ -65,5 +78,10 @@ enum {
  * arithmetic gives where C only flagged an exception). The caller's floating-point
  * exception flags are left as they were. */
 int hha_inverse_dynamics(const hha_plant *p, const double in[9], double tau[3]);
+
+/* hha_inverse_dynamics that also gives, when terms is not NULL, the dynamics terms it
+ * evaluated at (q, dq): valid when HHA_ID_OK is returned (no exception was flagged). */
+int hha_inverse_dynamics_terms(const hha_plant *p, const double in[9], double tau[3],
+                               hha_terms *terms);
 
 #endif
