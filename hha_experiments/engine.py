@@ -234,19 +234,40 @@ def law_values(
     return values
 
 
+#: Initialized controllers kept by :func:`_law` (oldest dropped first).
+MAX_LAW_IMAGES = 256
+_LAW_IMAGES: dict[tuple[str, str, str, str], tuple[bytes, int, str]] = {}
+
+
 def _law(library: ctypes.CDLL, config: ControllerConfig, step: float, nominal: object,
          fuzzy_scale: float) -> ctypes.Array:  # fmt: skip
     """A fresh ``hha_controller`` of ``config`` (init's refusal raises ParameterError, its
     warning is warned as the Python warns it), with Python's own observer matrices."""
+    key = (repr(config), repr(step), repr(nominal), repr(fuzzy_scale))  # exact: -0.0, 0.0
+    found = _LAW_IMAGES.get(key)
+    if found is None:
+        if len(_LAW_IMAGES) >= MAX_LAW_IMAGES:
+            _LAW_IMAGES.pop(next(iter(_LAW_IMAGES)))
+        found = _LAW_IMAGES[key] = _law_image(library, config, step, nominal, fuzzy_scale)
+    image, code, why = found
+    if code == native_law.ERROR:
+        raise ParameterError("controller", why)
+    if code == native_law.WARNING:
+        warnings.warn(why, UnstableObserverWarning, stacklevel=3)
+    return ctypes.create_string_buffer(image, len(image))
+
+
+def _law_image(library: ctypes.CDLL, config: ControllerConfig, step: float, nominal: object,
+               fuzzy_scale: float) -> tuple[bytes, int, str]:  # fmt: skip
+    """(the bytes of the ``hha_controller`` that init made, before its first step, init's
+    code, its message). :func:`_law` keeps them per controller (by the exact repr of its
+    arguments), so that a sweep's cases of one controller share one init: a copy of the
+    bytes is the controller init would make again (deterministic C, no pointers in it)."""
     params = native_law.params_from_values(library, law_values(config, step, nominal, fuzzy_scale))
     memory = ctypes.create_string_buffer(library.hha_controller_size())
     why = ctypes.create_string_buffer(1024)
     code = library.hha_controller_init(memory, ctypes.byref(params), why, 1024)
-    if code == native_law.ERROR:
-        raise ParameterError("controller", why.value.decode())
-    if code == native_law.WARNING:
-        warnings.warn(why.value.decode(), UnstableObserverWarning, stacklevel=3)
-    if config.observer is not None:
+    if code != native_law.ERROR and config.observer is not None:
         kind = config.observer.discretization
         flat = [
             x
@@ -254,7 +275,7 @@ def _law(library: ctypes.CDLL, config: ControllerConfig, step: float, nominal: o
             for x in (*o.ad[0], *o.ad[1], *o.ad[2], *o.bd[0], *o.bd[1], *o.bd[2])
         ]
         library.hha_controller_set_observer_matrices(memory, (ctypes.c_double * 45)(*flat))
-    return memory
+    return memory.raw, code, why.value.decode()
 
 
 # --------------------------------------------------------------------------- the run

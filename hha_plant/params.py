@@ -9,6 +9,7 @@ model (``payload_mass``, ``mass_scale``, ``disturbance_gain``).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, fields
 
@@ -188,30 +189,13 @@ class ArmParams:
         """Raise if the linkage is not assembled, or too near a singularity, anywhere in the
         stroke box (the upper loop depends on q1 + q2 only, the wrist on q3 only)."""
         c = self.coefficients
-        lo = self.q1_range[0] + self.q2_range[0]
-        hi = self.q1_range[1] + self.q2_range[1]
-        for i in range(201):
-            sigma = lo + (hi - lo) * i / 200
-            arg = _upper_acos_arg(sigma, c)
-            if abs(arg) > SINGULARITY_MARGIN:
-                raise ParameterError(
-                    "q1_range",
-                    f"ArmParams.q1_range/q2_range: the upper linkage is singular or not "
-                    f"assembled at q1 + q2 = {sigma:.4f} m (loop-closure argument {arg:.3f}, "
-                    f"allowed |.| <= {SINGULARITY_MARGIN}); narrow the strokes",
-                )
-        s_lo = self.l5 - self.forearm_motor_offset - self.q3_range[1]
-        s_hi = self.l5 - self.forearm_motor_offset - self.q3_range[0]
-        for i in range(201):
-            s = s_lo + (s_hi - s_lo) * i / 200
-            cos_theta = (s**2 + self.l10**2 - self.l11**2) / (2 * s * self.l10) if s > 0 else 2.0
-            if abs(cos_theta) > SINGULARITY_MARGIN:
-                raise ParameterError(
-                    "q3_range",
-                    f"ArmParams.q3_range: the wrist slider-crank is at or near a dead point "
-                    f"at q3 = {self.l5 - self.forearm_motor_offset - s:.4f} m "
-                    f"(cos(theta) = {cos_theta:.3f}, allowed |.| <= {SINGULARITY_MARGIN})"
-                )
+        numbers = (
+            *self.q1_range, *self.q2_range, *self.q3_range, c[2], c[3], c[4], c[7], self.l5,
+            self.forearm_motor_offset, self.l10, self.l11,
+        )  # fmt: skip
+        problem = _stroke_problem(numbers, tuple(math.copysign(1.0, x) for x in numbers))
+        if problem is not None:
+            raise ParameterError(*problem)
 
     @property
     def stroke_ranges(self) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
@@ -227,6 +211,40 @@ class ArmParams:
         current = {name: getattr(self, name) for name in known}
         current.update(changes)
         return ArmParams(**current)
+
+
+@functools.lru_cache(maxsize=256)
+def _stroke_problem(
+    numbers: tuple[float, ...], signs: tuple[float, ...]
+) -> tuple[str, str] | None:
+    """(field, message) of the first point of the stroke box where the linkage is singular
+    or not assembled, or None. ``numbers``: the three strokes' (min, max), the coefficients
+    xQ, h, l2, l6, then l5, forearm_motor_offset, l10, l11, m; the result depends on them
+    alone, so it is kept for the next arm of this geometry (a sweep's cases differ in masses
+    and gains); ``signs`` only tells -0.0 from 0.0 apart in the cache's key."""
+    del signs
+    q1_lo, q1_hi, q2_lo, q2_hi, q3_lo, q3_hi, xQ, h, l2, l6, l5, offset, l10, l11 = numbers
+    lo, hi = q1_lo + q2_lo, q1_hi + q2_hi
+    for i in range(201):
+        sigma = lo + (hi - lo) * i / 200
+        arg = _upper_acos_arg(sigma, (0.0, 0.0, xQ, h, l2, 0.0, 0.0, l6))
+        if abs(arg) > SINGULARITY_MARGIN:
+            return "q1_range", (
+                f"ArmParams.q1_range/q2_range: the upper linkage is singular or not "
+                f"assembled at q1 + q2 = {sigma:.4f} m (loop-closure argument {arg:.3f}, "
+                f"allowed |.| <= {SINGULARITY_MARGIN}); narrow the strokes"
+            )
+    s_lo, s_hi = l5 - offset - q3_hi, l5 - offset - q3_lo
+    for i in range(201):
+        s = s_lo + (s_hi - s_lo) * i / 200
+        cos_theta = (s**2 + l10**2 - l11**2) / (2 * s * l10) if s > 0 else 2.0
+        if abs(cos_theta) > SINGULARITY_MARGIN:
+            return "q3_range", (
+                f"ArmParams.q3_range: the wrist slider-crank is at or near a dead point "
+                f"at q3 = {l5 - offset - s:.4f} m "
+                f"(cos(theta) = {cos_theta:.3f}, allowed |.| <= {SINGULARITY_MARGIN})"
+            )
+    return None
 
 
 def _upper_acos_arg(sigma: float, c: tuple[float, ...]) -> float:

@@ -169,6 +169,25 @@ def test_the_options_a_run_can_take_stay_bit_for_bit(fmu_path: Path) -> None:
     assert got.result.completed and len(got.result.data) == 1501
 
 
+def test_a_controller_kept_from_its_init_starts_afresh_each_run(fmu_path: Path) -> None:
+    """A controller's init is made once and copied per run: a second run (or one after
+    another controller's) starts from the state init makes, not where the last run left
+    its copy, and a refusal of init is raised again on every run."""
+    from hha_ctrl.config import apply_overrides
+    from hha_plant.validators import ParameterError
+
+    scenario = CosimConfig(t_end=0.5)
+    configs = (default_config("fsmc-eso"), apply_overrides(default_config("fsmc-eso"), {"K": 25.0}))
+    refs = [_cosim(fmu_path, SlidingModeController(c), scenario).data for c in configs]
+    for _ in range(2):
+        for config, ref in zip(configs, refs, strict=True):
+            _assert_same_rows(ref, run_compiled(config, scenario).result.data)
+    fast = apply_overrides(default_config("smc-eso"), {"eso_bandwidth": 2500.0})
+    for _ in range(2):
+        with pytest.raises(ParameterError, match=r"observer unstable at step h = 0\.001 s"):
+            run_compiled(fast, scenario)
+
+
 def test_what_the_compiled_engine_cannot_run_is_refused_in_one_line() -> None:
     from hha_ctrl.config import ControllerConfig
     from hha_ctrl.controllers import make_controller

@@ -50,6 +50,22 @@ def test_singular_stroke_is_rejected() -> None:
         P.replace(q3_range=(0.01, 0.14))
 
 
+def test_the_stroke_check_kept_for_a_geometry_is_that_geometry_s() -> None:
+    """The check's verdict is kept per geometry (a sweep's arms differ in masses and gains):
+    a refused geometry is refused again with the same words, masses or gains changed, and
+    a geometry between two others is checked anew."""
+    bad = {"q3_range": (0.01, 0.14)}
+    with pytest.raises(ValueError, match="wrist slider-crank") as first:
+        P.replace(**bad)
+    for change in ({}, {"payload_mass": 0.5}, {"mass_scale": 1.3, "disturbance_gain": 0.2}):
+        with pytest.raises(ValueError, match="wrist slider-crank") as again:
+            P.replace(**bad, **change)
+        assert str(again.value) == str(first.value)
+    assert P.replace(q3_range=(0.03, 0.14)).q3_range == (0.03, 0.14)
+    with pytest.raises(ValueError, match=r"dead point at q3 = 0\.02"):
+        P.replace(q3_range=(0.02, 0.14))
+
+
 def test_stroke_is_regular_everywhere_inside() -> None:
     for i in range(21):
         for j in range(21):

@@ -580,8 +580,10 @@ static void paper_trajectory(double t, double qd[3], double vd[3], double ad[3])
     static const double offset[3] = {0.25, 0.15, 0.09}, amplitude[3] = {-0.05, 0.05, 0.03};
     const double w = 3.141592653589793, phase[3] = {0.0, 0.0, 3.141592653589793 / 2};
     const double w2 = w * w;
+    double s = 0.0, co = 0.0;
     for (int i = 0; i < 3; i++) {
-        double s = sin(w * t + phase[i]), co = cos(w * t + phase[i]);
+        if (i == 0 || phase[i] != phase[i - 1]) /* joints 1 and 2: one argument, one sincos */
+            s = sin(w * t + phase[i]), co = cos(w * t + phase[i]);
         qd[i] = offset[i] + amplitude[i] * s;
         vd[i] = amplitude[i] * w * co;
         ad[i] = -amplitude[i] * w2 * s;
@@ -656,7 +658,7 @@ int hha_controller_step(hha_controller *c, double t, const double q[3], const do
                         const double *trajectory, hha_controller_output *out, char *why,
                         size_t why_size) {
     const hha_controller_params *p = &c->params;
-    say(why, why_size, "%s", "");
+    if (why != NULL && why_size > 0) why[0] = '\0'; /* say's "" without vsnprintf's cost */
     if (input_problem(c, q, dq, trajectory, why, why_size)) return HHA_CTRL_ERROR;
     if (measurement_problem(c, q, why, why_size)) {
         c->state.last.held_steps += 1;

@@ -9,6 +9,7 @@ the dashboard use too. Choices (case ids, random draws): see the package docstri
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -508,7 +509,14 @@ def controller_config(
     overrides: dict[str, object] = {k: v for k, v in values.items() if applies(k, controller)}
     if reading:
         overrides["reading"] = reading
-    return apply_overrides(default_config(controller), overrides)
+    return apply_overrides(paper_config(controller), overrides)
+
+
+@functools.cache
+def paper_config(controller: str) -> ControllerConfig:
+    """``default_config(controller)``, made once (a frozen config: shared safely; the
+    fuzzy scheduler's takes about a millisecond to build, which every case would pay)."""
+    return default_config(controller)
 
 
 def scenario_config(
