@@ -83,7 +83,10 @@ typedef struct {
 /* Run the loop: *plant is the plant (hha_plant_set), *law a fresh hha_controller
  * (hha_controller_init; its state advances), rows NULL or room for (n_steps + 1) rows,
  * sums NULL or accumulators to fill, model the arm of the ESO estimate -M0(q) z3
- * (metrics.estimated_disturbance's nominal; needed with sums). Returns the status. */
+ * (metrics.estimated_disturbance's nominal; needed with sums). Returns the status.
+ * Where the law's nominal arm has the coefficients of *plant (of *model), the dynamics
+ * terms its thrust was made with at the step's state are handed to hha_step_seeded (to the
+ * estimate) instead of being evaluated there again: the same doubles. */
 int hha_loop_run(const hha_plant *plant, hha_controller *law, const hha_loop_config *cfg,
                  double *rows, hha_loop_sums *sums, const hha_plant *model,
                  hha_loop_result *result);
