@@ -26,6 +26,17 @@ fi
 export HHA_CTRL_CORE=python
 jobs="${JOBS:-2}"
 rm -rf mutants  # a fresh run: mutmut would otherwise reuse results cached in mutants/
+# The masters' tests run the native FMUs (C: no mutant changes them). Build them once for
+# the run; every mutant's test session takes them from here (tests/conftest.py).
+export HHA_PREBUILT_FMUS="$PWD/build/mutation-fmus"
+mkdir -p "$HHA_PREBUILT_FMUS"
+.venv/bin/python -c 'import sys; from pathlib import Path
+from fmu.native import build_native_fmu
+from fmu.native_twins import CONTROLLER, DEMO_PLANT, build_twin_fmu
+d = Path(sys.argv[1])
+build_native_fmu(d / "HHA_native.fmu")
+build_twin_fmu(DEMO_PLANT, d / "MassDamper3_native.fmu")
+build_twin_fmu(CONTROLLER, d / "HHAController_native.fmu")' "$HHA_PREBUILT_FMUS"
 start=$(date +%s)
 .venv/bin/mutmut run --max-children "$jobs" "$@"
 echo "[mutation] run took $(( $(date +%s) - start )) s with $jobs parallel test processes"

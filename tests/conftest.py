@@ -132,12 +132,31 @@ SESSION_INSTANCES: dict[str, str] = {
 }
 
 
+#: A directory of native FMUs built beforehand (``scripts/mutation.sh`` sets it: each mutant
+#: runs the tests in a fresh session, and the C does not change between mutants).
+PREBUILT_FMUS = "HHA_PREBUILT_FMUS"
+
+
+def _prebuilt(file_name: str) -> Path | None:
+    """``$HHA_PREBUILT_FMUS/<file_name>`` if that variable is set (the file must exist)."""
+    directory = os.environ.get(PREBUILT_FMUS)
+    if not directory:
+        return None
+    path = Path(directory) / file_name
+    if not path.is_file():
+        raise FileNotFoundError(f"{PREBUILT_FMUS}={directory} holds no {file_name}")
+    return path
+
+
 def _session_fmu(name: str) -> object:
     folder, file_name, module, function, spec = SESSION_FMUS[name]
 
     def build(tmp_path_factory: pytest.TempPathFactory) -> Path:
         from importlib import import_module
 
+        prebuilt = _prebuilt(file_name) if name.startswith("native_") else None
+        if prebuilt is not None:  # the native FMUs only: C, the same under every mutant
+            return prebuilt
         imported = import_module(module)
         target = tmp_path_factory.mktemp(folder) / file_name
         args = (getattr(imported, spec), target) if spec else (target,)
