@@ -78,3 +78,163 @@ def test_pack_row_writes_the_columns_in_their_order() -> None:
     pack_row(memoryview(rows).cast("B"), 1, values[0], *groups)
     assert [rows[1][name] for name in COLUMNS] == list(values)
     assert all(rows[0][name] == 0.0 for name in COLUMNS)
+
+
+def test_the_logger_keeps_the_latest_messages_as_the_fmu_passes_them() -> None:
+    from hha_experiments.fmu_session import MAX_RECORDS, logging_callbacks
+
+    records: list[LogRecord] = []
+    callbacks = logging_callbacks(records)
+    callbacks.logger(None, b"inst", 2, b"cat", b"first %s")
+    callbacks.logger(None, b"inst", 0, b"cat", None)
+    callbacks.logger(None, b"inst", 3, b"cat", b"\xffbad")
+    assert records == [(2, "first %s"), (0, ""), (3, "\ufffdbad")]
+    assert type(records[0].status) is int
+    for k in range(MAX_RECORDS + 5):
+        callbacks.logger(None, b"inst", 1, b"cat", f"m{k}".encode())
+    assert len(records) == MAX_RECORDS
+    assert records[0] == (1, "m5") and records[-1] == (1, f"m{MAX_RECORDS + 4}")
+    assert MAX_RECORDS == 10_000
+
+
+def test_problems_are_the_last_messages_at_or_above_a_status(native_fmu_path: Path) -> None:
+    with FmuSession(native_fmu_path) as session:
+        session.records[:] = [LogRecord(1, "w1"), LogRecord(0, "ok"), LogRecord(2, "d"),
+                              LogRecord(3, ""), LogRecord(3, "e1"), LogRecord(4, "f")]  # fmt: skip
+        assert session.problems() == "d e1 f"
+        assert session.problems(last=4) == "w1 d e1 f"
+        assert session.problems(last=1, at_least=2) == "f"
+        assert session.problems(last=9, at_least=3) == "e1 f"
+        assert session.problems(last=9, at_least=0) == "w1 ok d e1 f"
+
+
+def test_values_by_type_and_the_start_values_of_a_run(native_controller_fmu_path: Path) -> None:
+    with FmuSession(native_controller_fmu_path) as session:
+        session.set({"kind": "2", "use_trajectory_inputs": "true", "surface_gain1": "12.5"})
+        assert session.slave.getInteger([session.vr["kind"]]) == [2]
+        assert session.slave.getBoolean([session.vr["use_trajectory_inputs"]]) == [True]
+        assert session.get_real(["surface_gain1"]) == [12.5]
+        session.set({"use_trajectory_inputs": 0})
+        assert session.slave.getBoolean([session.vr["use_trajectory_inputs"]]) == [False]
+        session.initialize(0.5, {"surface_gain2": 7.0}, stop_time=2.0)
+        assert session.get_real(["surface_gain1", "surface_gain2"]) == [12.5, 7.0] and session.state == INITIALIZED
+
+
+class _Var:
+    def __init__(self, name: str, type_: str) -> None:
+        self.name, self.type = name, type_
+
+
+@pytest.mark.parametrize(
+    ("type_", "value", "typed"),
+    [("Real", "1.5", 1.5), ("Real", 2, 2.0), ("Integer", "3", 3), ("Enumeration", 4.0, 4),
+     ("Boolean", "true", True), ("Boolean", "1", True), ("Boolean", "false", False),
+     ("Boolean", "0", False), ("Boolean", 1, True), ("Boolean", 0.0, False)],
+)  # fmt: skip
+def test_a_value_takes_its_variables_python_type(type_: str, value: object, typed: object) -> None:
+    from hha_experiments.fmu_session import _typed
+
+    out = _typed(_Var("v", type_), value)
+    assert out == typed and type(out) is type(typed)
+
+
+def test_values_a_variable_cannot_take_are_refused_by_name() -> None:
+    from hha_experiments.fmu_session import _typed
+
+    with pytest.raises(ValueError, match=r"^b: not a Boolean value: 'yes'$"):
+        _typed(_Var("b", "Boolean"), "yes")
+    with pytest.raises(ValueError, match=r"^s: unsupported variable type String$"):
+        _typed(_Var("s", "String"), "x")
+
+
+def test_close_initializes_and_terminates_before_it_frees(native_fmu_path: Path) -> None:
+    """The pythonfmu workaround (module docstring), in call order."""
+    calls: list[str] = []
+    session = FmuSession(native_fmu_path)
+    for name in ("setupExperiment", "enterInitializationMode", "exitInitializationMode",
+                 "terminate", "freeInstance"):  # fmt: skip
+        original = getattr(session.slave, name)
+
+        def spy(*args, _original=original, _name=name, **kwargs):
+            calls.append(_name)
+            return _original(*args, **kwargs)
+
+        setattr(session.slave, name, spy)
+    session.close()
+    assert calls == ["setupExperiment", "enterInitializationMode", "exitInitializationMode",
+                     "terminate", "freeInstance"]  # fmt: skip
+    assert session.state == FREED
+    calls.clear()
+    session.close()
+    assert calls == []
+
+
+def test_a_terminated_session_is_freed_without_another_terminate(native_fmu_path: Path) -> None:
+    calls: list[str] = []
+    session = FmuSession(native_fmu_path)
+    session.initialize()
+    session.terminate()
+    session.terminate()  # only an initialized instance is terminated
+    original = session.slave.terminate
+    session.slave.terminate = lambda: calls.append("terminate") or original()
+    free = session.slave.freeInstance
+    session.slave.freeInstance = lambda: calls.append("free") or free()
+    session.close()
+    assert calls == ["free"]
+
+
+def test_a_failed_reset_closes_the_session(native_fmu_path: Path) -> None:
+    session = FmuSession(native_fmu_path)
+    directory = session.unzip_dir
+
+    def refuse() -> None:
+        raise RuntimeError("reset refused")
+
+    session.slave.reset = refuse
+    session.reset()
+    assert session.state == FREED and not session.usable and not directory.exists()
+
+
+def test_a_refusal_without_a_message_names_fmpys_error(native_fmu_path: Path) -> None:
+    with FmuSession(native_fmu_path, logging_on=False) as session:
+        session.initialize()
+        session.records.clear()
+        with pytest.raises(FmuCallError) as err:
+            session.do_step(0.0, -1.0)
+        assert str(err.value).startswith(f"{native_fmu_path.name} refused to step at "
+                                         "t = 0.000000 s: ")  # fmt: skip
+        assert str(err.value) != f"{native_fmu_path.name} refused to step at t = 0.000000 s: "
+        assert err.value.status in (2, 3)
+
+
+def test_a_failed_instantiation_removes_the_extracted_files(
+    native_fmu_path: Path, tmp_path: Path, monkeypatch
+) -> None:
+    from fmpy.fmi2 import FMU2Slave
+
+    made: list[Path] = []
+    extract = __import__("fmpy").extract
+
+    def recording_extract(*args, **kwargs):
+        made.append(Path(extract(*args, **kwargs)))
+        return str(made[-1])
+
+    def refuse(self, *args, **kwargs) -> None:
+        raise RuntimeError("cannot instantiate")
+
+    monkeypatch.setattr("fmpy.extract", recording_extract)
+    monkeypatch.setattr(FMU2Slave, "instantiate", refuse)
+    with pytest.raises(RuntimeError, match="cannot instantiate"):
+        FmuSession(native_fmu_path)
+    assert len(made) == 1 and not made[0].exists()
+    kept = tmp_path / "kept"
+    with pytest.raises(RuntimeError, match="cannot instantiate"):
+        FmuSession(native_fmu_path, kept)
+    assert (kept / "modelDescription.xml").is_file()  # a directory the caller gave is kept
+
+
+def test_a_given_unzip_directory_is_kept_after_close(native_fmu_path: Path, tmp_path: Path) -> None:
+    with FmuSession(native_fmu_path, tmp_path / "x", instance_name="named") as session:
+        assert session.unzip_dir == tmp_path / "x" and session.runs == 0
+        assert session.slave.instanceName == "named"
+    assert (tmp_path / "x" / "modelDescription.xml").is_file()
