@@ -199,6 +199,16 @@ def settings_from_mapping(
     """
     if fit:
         return _fitted(data, source)
+    try:
+        return _settings(data)
+    except ParameterError as exc:
+        if source == "settings":
+            raise
+        raise ParameterError(exc.field, f"{source}: {exc}") from exc
+
+
+def _settings(data: Mapping[str, object]) -> RunSettings:
+    """:func:`settings_from_mapping` without the source's name in the errors."""
     kwargs: dict[str, object] = {}
     values: dict[str, float] = {}
     for key, value in data.items():
@@ -211,12 +221,7 @@ def settings_from_mapping(
         else:
             raise ParameterError(key, _unknown(key))
     kwargs["values"] = tuple((n, values[n]) for n in PARAMETERS if n in values)
-    try:
-        return RunSettings(**kwargs)  # type: ignore[arg-type]
-    except ParameterError as exc:
-        if source == "settings":
-            raise
-        raise ParameterError(exc.field, f"{source}: {exc}") from exc
+    return RunSettings(**kwargs)  # type: ignore[arg-type]
 
 
 def _fitted(data: Mapping[str, object], source: str) -> RunSettings:
