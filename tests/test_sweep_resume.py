@@ -1,0 +1,142 @@
+"""The sweep runner in this process (``hha_experiments.sweep.run``, ``workers=0``) on the
+native plant FMU (C: the same FMU under every mutant of the runner): a new table, the
+refusal of an existing one, resume, ``--retry-errors``, a table of another FMU, error rows,
+the progress calls and the outcome's numbers."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from hha_experiments.sweep.run import (
+    ClusterConfig,
+    SweepOutcome,
+    SweepRunConfig,
+    fmu_digest,
+    run_case,
+    run_sweep,
+)
+from hha_experiments.sweep.spec import GridAxis, SweepSpec, expand_cases
+from hha_experiments.sweep.table import read_results, write_results
+
+SPEC = SweepSpec(controllers=("smc",), grid=(GridAxis("mass_scale", (0.9, 1.1, 1.2)),),
+                 t_end=0.02)  # fmt: skip
+
+
+def _run(out: Path, fmu: Path, spec: SweepSpec = SPEC, **kwargs) -> SweepOutcome:
+    config = SweepRunConfig(out=out, fmu_path=fmu, cluster=ClusterConfig(workers=0), **kwargs)
+    return run_sweep(spec, config)
+
+
+def test_a_new_table_then_resume_and_retry_errors(native_fmu_path: Path, tmp_path: Path) -> None:
+    out = tmp_path / "deep" / "sweep.csv"
+    seen: list[tuple[str, int, int]] = []
+    first = run_sweep(SPEC, SweepRunConfig(out=out, fmu_path=native_fmu_path,
+                                           cluster=ClusterConfig(workers=0)),
+                      lambda r, done, total: seen.append((r.case.case_id, done, total)))  # fmt: skip
+    cases = expand_cases(SPEC)
+    assert seen == [(c.case_id, n, 3) for n, c in enumerate(cases, start=1)]
+    assert (first.cases, first.ran, first.skipped, first.workers) == (3, 3, 0, 0)
+    assert first.path == out and [r["status"] for r in first.table.rows] == ["completed"] * 3
+    digest = fmu_digest(native_fmu_path.read_bytes())
+    assert all(r["fmu_sha256"] == digest for r in first.table.rows)
+    assert first.run_seconds > 0 and first.startup_seconds >= 0
+    assert 0 < first.case_seconds <= first.run_seconds * 1.5
+    assert first.cases_per_second == pytest.approx(3 / first.run_seconds)
+    on_disk = read_results(out)
+    assert on_disk.columns == first.table.columns
+    assert [r["elapsed_s"] for r in on_disk.rows] == [r["elapsed_s"] for r in first.table.rows]
+    with pytest.raises(ValueError, match=rf"^{out} exists; pass resume \(--resume\) to "
+                       r"continue it$"):  # fmt: skip
+        _run(out, native_fmu_path)
+    # the middle case recorded as an error, the last lost (an interrupted sweep)
+    rows = [dict(first.table.rows[0]), dict(first.table.rows[1], status="error",
+                                            message="boom")]  # fmt: skip
+    write_results(out, first.table.columns, rows)
+    resumed = _run(out, native_fmu_path, resume=True)
+    assert (resumed.ran, resumed.skipped) == (1, 2)
+    assert [r["status"] for r in resumed.table.rows] == ["completed", "error", "completed"]
+    assert resumed.table.rows[0]["elapsed_s"] == first.table.rows[0]["elapsed_s"]  # kept
+    retried = _run(out, native_fmu_path, resume=True, retry_errors=True)
+    assert (retried.ran, retried.skipped) == (1, 2)
+    assert [r["status"] for r in retried.table.rows] == ["completed"] * 3
+    assert [r["case_id"] for r in read_results(out).rows] == [c.case_id for c in cases]
+    nothing = _run(out, native_fmu_path, resume=True, retry_errors=True)
+    assert (nothing.ran, nothing.skipped) == (0, 3) and nothing.cases_per_second == 0.0
+    assert math.isnan(nothing.overhead_per_case)
+
+
+def test_a_resumed_table_keeps_its_other_rows_and_columns(
+    native_fmu_path: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "sweep.csv"
+    other = SweepSpec(controllers=("smc",), grid=(GridAxis("payload_mass", (0.3,)),), t_end=0.02)
+    old = _run(out, native_fmu_path, other)
+    now = _run(out, native_fmu_path, resume=True)
+    assert "payload_mass" in now.table.columns and "mass_scale" in now.table.columns
+    ids = [c.case_id for c in expand_cases(SPEC)]
+    assert [r["case_id"] for r in now.table.rows] == [*ids, old.table.rows[0]["case_id"]]
+    assert now.table.rows[-1]["payload_mass"] == 0.3 and now.cases == 3
+
+
+def test_an_empty_table_is_a_new_one_and_another_fmus_table_is_refused(
+    native_fmu_path: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "sweep.csv"
+    write_results(out, ["case_id", "status"], [])
+    assert _run(out, native_fmu_path).ran == 3  # no rows: nothing to continue
+    rows = [dict(r, fmu_sha256="f" * 64) for r in read_results(out).rows]
+    write_results(out, read_results(out).columns, rows)
+    digest = fmu_digest(native_fmu_path.read_bytes())
+    with pytest.raises(ValueError, match=rf"^{out} holds results of another FMU \(sha256 "
+                       rf"{'f' * 16}, now {digest[:16]}\); write the new sweep to another "
+                       r"table$"):  # fmt: skip
+        _run(out, native_fmu_path, resume=True)
+    missing = tmp_path / "missing.fmu"
+    with pytest.raises(ValueError, match=f"^SweepRunConfig.fmu_path: no FMU file at {missing}$"):
+        _run(tmp_path / "new.csv", missing)
+
+
+def test_a_case_that_fails_is_an_error_row_and_the_sweep_goes_on(
+    native_fmu_path: Path, tmp_path: Path
+) -> None:
+    # w0 = 2500 rad/s at h = 1 ms: the Euler observer is unstable, the controller refuses it
+    spec = SweepSpec(controllers=("smc-eso",), grid=(GridAxis("eso_bandwidth", (2500.0, 60.0)),),
+                     t_end=0.02)  # fmt: skip
+    outcome = _run(tmp_path / "t.csv", native_fmu_path, spec)
+    rows = {r["eso_bandwidth"]: r for r in outcome.table.rows}
+    assert rows[2500.0]["status"] == "error" and "bandwidth" in rows[2500.0]["message"]
+    assert str(rows[2500.0]["message"]).startswith("ValueError: ESO joint 1: bandwidth")
+    assert math.isnan(rows[2500.0]["t_reached"]) and math.isnan(rows[2500.0]["rms_error_1"])
+    assert rows[60.0]["status"] == "completed" and rows[60.0]["t_reached"] == 0.02
+
+
+def test_run_case_turns_divergence_and_exceptions_into_rows(
+    native_fmu_path: Path, tmp_path: Path
+) -> None:
+    (case,) = expand_cases(SweepSpec(controllers=("smc",), t_end=0.02))
+    ok = run_case(case, native_fmu_path)
+    assert ok.status == "completed" and ok.message == "completed" and ok.t_reached == 0.02
+    assert ok.metrics is not None and len(ok.metrics) == 3 and ok.elapsed > 0
+    assert [m.joint for m in ok.metrics] == [1, 2, 3]
+    (far,) = expand_cases(SweepSpec(controllers=("smc",), t_end=0.5,
+                                    base=(("mass_scale", 0.05),)))  # fmt: skip
+    bad = tmp_path / "bad.fmu"
+    bad.write_bytes(b"not an FMU")
+    broken = run_case(case, bad)
+    assert broken.status == "error" and broken.metrics is None and math.isnan(broken.t_reached)
+    assert broken.message.startswith(("BadZipFile: ", "ValueError: ", "Exception: "))
+    assert far.case_id != case.case_id
+
+
+def test_cluster_settings_are_checked() -> None:
+    for bad in (-1, 1.5, True, "2"):
+        with pytest.raises(ValueError, match=rf"^ClusterConfig.workers must be an integer >= 0, "
+                           rf"got {bad!r}$"):  # fmt: skip
+            ClusterConfig(workers=bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="^ClusterConfig.scheduler must be an address, got an "
+                       "empty string$"):  # fmt: skip
+        ClusterConfig(scheduler=" ")
+    assert ClusterConfig(workers=0).workers == 0 and ClusterConfig(scheduler="tcp://h:1").scheduler
