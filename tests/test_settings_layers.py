@@ -219,3 +219,43 @@ def test_a_file_that_cannot_be_read_or_parsed_is_named(tmp_path: Path) -> None:
              "the parameters of `hha sweep params`")  # fmt: skip
     _refused(lambda: parse_settings('controller = "pid"\n', "x.toml"), "controller",
              "x.toml: settings: controller must be one of smc, smc-eso, fsmc-eso, got 'pid'")
+
+
+def test_a_parameter_for_other_controllers_names_them_all_and_the_reading_reaches_the_law(
+) -> None:
+    _refused(lambda: RunSettings(controller="fsmc-eso", values=(("Lambda1", 9.0),)), "Lambda1",
+             "settings: Lambda1 does not apply to the fsmc-eso controller (only to smc, "
+             "smc-eso)")  # fmt: skip
+    from hha_ctrl.fuzzy import READINGS
+
+    literal = RunSettings(reading="literal").controller_config()
+    peaks = tuple(sorted(s[1] for s in literal.fuzzy.output.sets))  # type: ignore[union-attr]
+    assert peaks == READINGS["literal"].peaks != READINGS["split-m2"].peaks
+
+
+def test_the_default_source_adds_no_prefix_and_set_pairs_keep_the_files_controller() -> None:
+    _refused(lambda: parse_settings('controller = "pid"\n'), "controller",
+             "settings: controller must be one of smc, smc-eso, fsmc-eso, got 'pid'")
+    base = parse_settings(FILE)  # smc-eso, with Lambda1 (smc, smc-eso) and eso_bandwidth2
+    s = merged_settings(base, [("K", 30.0)])
+    assert s.controller == "smc-eso" and s.left_out == ()
+    assert s.parameters == {"Lambda1": 9.0, "eso_bandwidth2": 60.0, "K": 30.0,
+                            "payload_mass": 0.1}  # fmt: skip
+
+
+def test_settings_files_are_read_as_utf8_whatever_the_locale(tmp_path: Path) -> None:
+    """A settings file is UTF-8 (TOML's own rule), also where the locale's encoding is not
+    (here ASCII: the C locale without coercion, in a child interpreter)."""
+    import os
+    import subprocess
+    import sys
+
+    path = tmp_path / "s.toml"
+    path.write_text("# \u00b5 = 1e-6\nK1 = 25.0\n", encoding="utf-8")
+    code = ("import sys\nfrom hha_experiments.settings import load_settings\n"
+            "print(load_settings(sys.argv[1]).parameters)\n")  # fmt: skip
+    env = os.environ | {"LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0",
+                        "PYTHONCOERCECLOCALE": "0"}  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code, str(path)], env=env, text=True,
+                         capture_output=True, timeout=120, check=True).stdout  # fmt: skip
+    assert out.strip() == "{'K1': 25.0}"
