@@ -238,3 +238,66 @@ def test_a_given_unzip_directory_is_kept_after_close(native_fmu_path: Path, tmp_
         assert session.unzip_dir == tmp_path / "x" and session.runs == 0
         assert session.slave.instanceName == "named"
     assert (tmp_path / "x" / "modelDescription.xml").is_file()
+
+
+def test_the_experiment_setup_by_default_and_with_a_stop_time(native_fmu_path: Path) -> None:
+    calls: list[dict] = []
+    with FmuSession(native_fmu_path) as session:
+        assert session.slave.instanceName == "hha"  # the default instance name
+        original = session.slave.setupExperiment
+
+        def spy(**kwargs):
+            calls.append(kwargs)
+            return original(**kwargs)
+
+        session.slave.setupExperiment = spy
+        session.initialize()
+        session.do_step(0.0, 1e-3)
+        assert session.problems() == ""  # the run starts at t = 0 s
+        session.reset()
+        session.initialize(0.5, stop_time=2.0)
+    assert calls == [{"startTime": 0.0}, {"startTime": 0.5, "stopTime": 2.0}]
+
+
+def test_refused_setup_and_set_calls_name_what_was_refused(native_fmu_path: Path) -> None:
+    from fmpy.fmi1 import FMICallException
+
+    with FmuSession(native_fmu_path) as session:
+        def refuse(**_kwargs) -> None:
+            raise FMICallException("fmi2SetupExperiment", 3)
+
+        session.slave.setupExperiment = refuse
+        with pytest.raises(FmuCallError, match=r"^HHA_native\.fmu refused to initialize: ") as err:
+            session.initialize()
+        assert err.value.status == 3
+
+        def refuse_real(*_args) -> None:
+            raise FMICallException("fmi2SetReal", 2)
+
+        session.slave.setReal = refuse_real
+        with pytest.raises(FmuCallError, match=r"^HHA_native\.fmu refused to set q1_0: "):
+            session.set({"q1_0": 0.2})
+
+
+def test_close_frees_the_instance_even_when_initialize_and_terminate_fail(
+    native_fmu_path: Path,
+) -> None:
+    session = FmuSession(native_fmu_path)
+    directory = session.unzip_dir
+    freed: list[bool] = []
+    free = session.slave.freeInstance
+
+    def fail(*_args, **_kwargs) -> None:
+        raise RuntimeError("refused")
+
+    session.slave.enterInitializationMode = fail
+    session.slave.freeInstance = lambda: freed.append(True) or free()
+    session.close()  # nothing escapes
+    assert freed == [True] and session.state == FREED and not directory.exists()
+    other = FmuSession(native_fmu_path)
+    other.initialize()
+    other.slave.terminate = fail
+    free_other = other.slave.freeInstance
+    other.slave.freeInstance = lambda: freed.append(True) or free_other()
+    other.close()
+    assert freed == [True, True] and other.state == FREED
