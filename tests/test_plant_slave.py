@@ -214,3 +214,17 @@ def test_the_table_names_units_and_bounds() -> None:
     assert [v.name for v in VARIABLES][-5:] == ["payload_mass", "mass_scale",
                                                "disturbance_gain", "substeps", "plant_core"]  # fmt: skip
     assert HHA.STATE_FORMAT == "hha-fmu-state/2"
+
+
+def test_values_stored_as_doubles_for_the_compiled_step_read_back_as_their_type(
+    monkeypatch, resources: Path
+) -> None:
+    plant = _plant(monkeypatch, "auto", resources, substeps=2)
+    assert plant.get_string([VR["plant_core"]]) == ["c"]
+    (n,) = plant.get_integer([VR["substeps"]])
+    assert n == 2 and type(n) is int
+    getter = plant.vars[VR["substeps"]].getter()
+    assert getter == 2 and type(getter) is int
+    assert type(plant.vars[VR["q1"]].getter()) is float
+    values = plant._get_fmu_state()["values"]
+    assert type(values[VR["substeps"]]) is int and type(values[VR["q1"]]) is float

@@ -38,9 +38,12 @@ class Toy(TableSlave):
     def __init__(self, **kwargs: Any) -> None:
         self.changed: list[str] = []
         self.calls = 0
+        self.shown = 0
+        self.checked: list[tuple[float, float]] = []
         super().__init__(**kwargs)
 
     def _show_initial_state(self) -> None:
+        self.shown += 1
         self.write(("y", "z"), (10.0 * self.value("k"), -10.0 * self.value("k")))
 
     def _parameter_changed(self, var: Variable) -> None:
@@ -53,6 +56,7 @@ class Toy(TableSlave):
         return None if k > 0 else f"k = {k!r} must be > 0"
 
     def _check_inputs(self, t: float, h: float) -> str | None:
+        self.checked.append((t, h))
         u = self.value("u")
         return None if math.isfinite(u) else f"u = {u!r} m is not finite"
 
@@ -65,7 +69,7 @@ class Toy(TableSlave):
         return None
 
     def _calculated(self, var: Variable) -> str:
-        return f"toy {self.value('n')}"
+        return f"{var.description[:3]} {self.value('n')}"
 
     def _extra_state(self) -> dict[str, Any]:
         return {"calls": self.calls}
@@ -80,7 +84,8 @@ class Toy(TableSlave):
 
 
 def _toy(initialized: bool = False) -> Toy:
-    slave = Toy(instance_name="toy", resources=None)
+    """A new instance of a class made now (the base's class set-up runs in the test)."""
+    slave = type("Toy", (Toy,), {})(instance_name="toy", resources=None)
     if initialized:
         slave.setup_experiment(0.0)
         slave.enter_initialization_mode()
@@ -114,8 +119,8 @@ def test_each_variable_is_registered_with_its_kinds_attributes_at_its_position()
         assert registered.getter() == slave._read(vr)
         assert (registered.setter is None) == (var.kind == "calculated")
     slave.vars[N].setter(7)  # the registered setter is the checked set
-    assert slave.get_integer([N]) == [7] and slave.get_string([LABEL]) == ["toy 7"]
-    assert slave.vars[LABEL].getter() == "toy 7"
+    assert slave.get_integer([N]) == [7] and slave.get_string([LABEL]) == ["lab 7"]
+    assert slave.vars[LABEL].getter() == "lab 7"
     # a discrete flag on a parameter changes nothing
     fixed = Variable("p", "fixed", "Real", "1", "p", discrete=True)
     assert fixed.registration() == Variable("p", "fixed", "Real", "1", "p").registration()
@@ -153,7 +158,7 @@ def test_a_getter_of_the_wrong_type_or_an_unknown_reference_logs_and_yields_the_
     ]
     assert slave.get_boolean([-1]) == [False]
     assert _messages(slave) == _error("fmi2GetBoolean: valueReference -1 is not a Boolean variable")
-    assert slave.get_string([U, LABEL, len(TOY)]) == ["", "toy 3", ""]
+    assert slave.get_string([U, LABEL, len(TOY)]) == ["", "lab 3", ""]
     assert [m for _, m in _messages(slave)] == [
         "fmi2GetString: valueReference 0 is not a String variable",
         f"fmi2GetString: valueReference {len(TOY)} is not a String variable"]  # fmt: skip
@@ -366,12 +371,12 @@ def _corrupt(**change: Any) -> dict[str, Any]:
       "the state is incomplete or has wrong types"),
      (_corrupt(extra={"calls": "many"}), "calls must be an integer"),
      (_corrupt(extra={"calls": "boom"}), "unexpected KeyError: 'boom'"),
-     (Toy._fmu_state_from_bytes(b"\xff"),
+     (b"\xff",
       "cannot decode the serialized state: 'utf-8' codec can't decode byte 0xff in "
       "position 0: invalid start byte"),
-     (Toy._fmu_state_from_bytes(b"{"), "cannot decode the serialized state: Expecting "
+     (b"{", "cannot decode the serialized state: Expecting "
       "property name enclosed in double quotes: line 1 column 2 (char 1)"),
-     (Toy._fmu_state_from_bytes(b"[1]"), "unknown state format None")],
+     (b"[1]", "unknown state format None")],
 )  # fmt: skip
 def test_a_malformed_state_is_refused_by_name_and_changes_nothing(
     state: object, problem: str
@@ -379,7 +384,74 @@ def test_a_malformed_state_is_refused_by_name_and_changes_nothing(
     slave = _toy(initialized=True)
     slave.set_real([U], [0.25])
     before = slave._get_fmu_state()
+    if isinstance(state, bytes):  # serialized: decoded here, under the test
+        state = Toy._fmu_state_from_bytes(state)
     slave._set_fmu_state(state)  # type: ignore[arg-type]
     assert _messages(slave) == _error(f"fmi2SetFMUstate: {problem}; state unchanged")
     assert slave._get_fmu_state() == before and slave.calls == 0
     assert slave.do_step(0.0, 0.5) and slave.get_real([Y]) == [20.25]
+
+
+def test_the_hooks_run_when_the_base_says() -> None:
+    slave = _toy()
+    assert slave.shown == 1  # after instantiation
+    slave.set_real([K], [3.0])
+    slave.set_real([U], [2.0])  # an input: no
+    assert slave.shown == 2
+    slave.enter_initialization_mode()
+    assert slave.shown == 3
+    slave.exit_initialization_mode()
+    assert slave.shown == 4  # after a successful _initialize
+    slave.set_integer([N], [4])  # stepping: the outputs are the model's now
+    assert slave.shown == 4
+    assert slave.do_step(0.0, 0.25) and slave.checked == [(0.0, 0.25)]
+    failed = _toy()
+    failed.set_real([K], [-1.0])
+    failed.enter_initialization_mode()
+    shown = failed.shown
+    failed.exit_initialization_mode()
+    assert failed.shown == shown  # not after a failed one
+
+
+def test_a_fresh_instance_starts_at_time_zero_with_no_error() -> None:
+    slave = _toy()
+    state = slave._get_fmu_state()
+    assert state["time"] == 0.0 and state["init_error"] is None and state["steps"] == 0
+    slave.enter_initialization_mode()  # no fmi2SetupExperiment
+    slave.exit_initialization_mode()
+    assert slave.do_step(0.0, 0.1) is True and _messages(slave) == []
+
+
+def test_the_time_tolerance_at_its_edges() -> None:
+    slave = _toy(initialized=True)
+    assert slave.do_step(1e-9, 0.25) is True  # exactly 1e-9 s off: no warning
+    assert _messages(slave) == []
+    slave = _toy(initialized=True)
+    assert slave.do_step(1.5e-9, 0.25) is True  # 1.5e-9 s off at t < 1 s: a warning
+    assert [s for s, _ in _messages(slave)] == [Fmi2Status.warning]
+
+
+def test_the_registered_setter_names_set_and_log_keeps_the_category() -> None:
+    slave = _toy()
+    slave.get_real([U])  # the first FMI call ends the hold of construction messages
+    slave.vars[Y].setter(5.0)
+    assert _messages(slave) == _error("set: y is an output and cannot be set; ignored")
+    slave.log("note", Fmi2Status.warning, "myCategory")
+    (message,) = slave.log_queue
+    assert (message.msg, message.status, message.category) == ("note", Fmi2Status.warning,
+                                                               "myCategory")  # fmt: skip
+
+
+def test_a_calculated_variable_may_come_first() -> None:
+    class First(TableSlave):
+        VARIABLES = (Variable("label", "calculated", "String", None, "label"),
+                     Variable("u", "input", "Real", "m", "u", start=1.0))  # fmt: skip
+
+        def _calculated(self, var: Variable) -> str:
+            return "first"
+
+    slave = First(instance_name="first", resources=None)
+    assert slave.get_string([0]) == ["first"]
+    slave.set_string([0], ["x"])
+    assert [m.msg for m in slave.log_queue] == [
+        "fmi2SetString: label is a calculated parameter and cannot be set; ignored"]
