@@ -101,8 +101,8 @@ def test_the_defaults_are_the_papers_controllers() -> None:
     assert DEFAULTS["kind"] == 3 and DEFAULTS["eso_discretization"] == 1
     assert FUZZY_READINGS[DEFAULTS["fuzzy_reading"] - 1] == "split-m2"
     assert FUZZY_SHAPES[DEFAULTS["fuzzy_shape"] - 1] == "equal"
-    assert DISCRETIZATIONS == ("euler", "zoh") and NOMINAL_MODELS == ("hha-arm",
-                                                                       "mass-damper-load")  # fmt: skip
+    assert DISCRETIZATIONS == ("euler", "zoh")
+    assert NOMINAL_MODELS == ("hha-arm", "mass-damper-load")
 
 
 def test_every_parameter_reaches_the_controller() -> None:

@@ -110,10 +110,11 @@ def test_a_file_that_is_not_the_plant_fmu_is_refused(
     with pytest.raises(ParameterError, match=f"^no FMU file at {missing}$") as err:
         CoSimulation(missing, make_controller("smc"))
     assert err.value.field == "fmu_path"
-    with pytest.raises(ParameterError, match=r"is not the HHA FMU: no variable\(s\) "
-                       r"\['D1', 'q1_0', 'dq1_0'\]$"):  # fmt: skip
-        with CoSimulation(native_controller_fmu_path, make_controller("smc")):
-            pass
+    not_the_plant = r"is not the HHA FMU: no variable\(s\) \['D1', 'q1_0', 'dq1_0'\]$"
+    with pytest.raises(ParameterError, match=not_the_plant), CoSimulation(
+        native_controller_fmu_path, make_controller("smc")
+    ):
+        pass
     with FmuSession(native_controller_fmu_path) as session:
         with pytest.raises(ParameterError, match=r"no variable\(s\) \['D1', 'q1_0', 'dq1_0'\]"):
             CoSimulation(native_fmu_path, make_controller("smc"), session=session)
@@ -163,8 +164,8 @@ def test_reset_and_a_new_controller_start_from_the_measured_state(native_fmu_pat
         assert sim.plant == changed
         sim.set_plant(PlantSettings(mass_scale=1.1))
         assert sim.plant == PlantSettings(payload_mass=0.2, mass_scale=1.1, disturbance_gain=0.0)
-        with pytest.raises(ParameterError, match="^substeps is fixed after initialization; "
-                           "reset$"):  # fmt: skip
+        with pytest.raises(ParameterError, match=r"^substeps is fixed after initialization; "
+                           r"reset$"):  # fmt: skip
             sim.set_plant(PlantSettings(substeps=2))
         sim.set_plant(PlantSettings(substeps=None))
         sim.run(until=0.01)
@@ -284,20 +285,20 @@ def test_a_refused_initialization_names_the_fmus_messages(native_fmu_path: Path)
             raise FMICallException("fmi2EnterInitializationMode", 3)
 
         session.slave.enterInitializationMode = refuse
-        with pytest.raises(ParameterError, match=r"^the FMU refused the start values: "
-                           r"HHA_native\.fmu refused to initialize: no initialization today; "
-                           r"no initialization today$") as err:  # fmt: skip
-            with CoSimulation(native_fmu_path, make_controller("smc"), CosimConfig(t_end=0.01),
-                              session=session):  # fmt: skip
-                pass
+        refused = (r"^the FMU refused the start values: HHA_native\.fmu refused to "
+                   r"initialize: no initialization today; no initialization today$")
+        with pytest.raises(ParameterError, match=refused) as err, CoSimulation(
+            native_fmu_path, make_controller("smc"), CosimConfig(t_end=0.01), session=session
+        ):
+            pass
         assert err.value.field == "plant"
         assert isinstance(err.value.__cause__, ValueError)
 
 
 def test_the_stroke_model_is_the_default_arms_for_another_nominal_model() -> None:
-    from hha_experiments.cosim import _stroke_model
-
     from types import SimpleNamespace
+
+    from hha_experiments.cosim import _stroke_model
 
     arm = ArmParams(payload_mass=0.3)
     assert _stroke_model(SimpleNamespace(nominal=arm)) is arm  # type: ignore[arg-type]

@@ -117,7 +117,8 @@ def test_values_by_type_and_the_start_values_of_a_run(native_controller_fmu_path
         session.set({"use_trajectory_inputs": 0})
         assert session.slave.getBoolean([session.vr["use_trajectory_inputs"]]) == [False]
         session.initialize(0.5, {"surface_gain2": 7.0}, stop_time=2.0)
-        assert session.get_real(["surface_gain1", "surface_gain2"]) == [12.5, 7.0] and session.state == INITIALIZED
+        assert session.get_real(["surface_gain1", "surface_gain2"]) == [12.5, 7.0]
+        assert session.state == INITIALIZED
 
 
 class _Var:

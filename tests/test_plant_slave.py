@@ -136,8 +136,9 @@ def test_the_core_choice_is_logged(monkeypatch, tmp_path: Path, env: str,
     assert plant.get_string([VR["plant_core"]]) == ["python"]
 
 
-def test_a_compiled_step_that_does_not_load_falls_back_to_python(monkeypatch,
-                                                                tmp_path: Path) -> None:  # fmt: skip
+def test_a_compiled_step_that_does_not_load_falls_back_to_python(
+    monkeypatch, tmp_path: Path
+) -> None:
     target = tmp_path / "binaries" / native_core.platform_tag()
     target.mkdir(parents=True)
     (target / native_core.library_name()).write_bytes(b"not a library")
@@ -211,8 +212,8 @@ def test_the_table_names_units_and_bounds() -> None:
     assert by_name["substeps"].start == 1 and by_name["substeps"].min == 1
     assert by_name["payload_mass"].min == 0.0 and by_name["disturbance_gain"].min == 0.0
     assert by_name["D2"].initial_dependencies == ("q2_0", "dq2_0", "disturbance_gain")
-    assert [v.name for v in VARIABLES][-5:] == ["payload_mass", "mass_scale",
-                                               "disturbance_gain", "substeps", "plant_core"]  # fmt: skip
+    assert [v.name for v in VARIABLES][-5:] == [
+        "payload_mass", "mass_scale", "disturbance_gain", "substeps", "plant_core"]
     assert HHA.STATE_FORMAT == "hha-fmu-state/2"
 
 

@@ -44,7 +44,7 @@ def test_the_defaults_are_the_papers_fsmc_eso_run() -> None:
     assert s.mapping() == {"controller": "fsmc-eso", "t_end": 4.0, "step": 0.001}
     assert s.left_out_note() == ""
     assert RUN_KEYS == ("controller", "reading", "t_end", "step")
-    assert SETTINGS_KEYS == (*RUN_KEYS, *PARAMETERS)
+    assert (*RUN_KEYS, *PARAMETERS) == SETTINGS_KEYS
 
 
 def test_the_mapping_file_text_and_command_line_of_a_run() -> None:
@@ -63,7 +63,8 @@ def test_the_mapping_file_text_and_command_line_of_a_run() -> None:
     assert s.command_line("my run.toml") == "hha simulate --settings 'my run.toml'"
     assert shlex.split(s.command_line())[2:4] == ["--set", "controller=fsmc-eso"]
     assert parse_settings(s.to_toml()) == s
-    assert RunSettings(controller="smc").to_toml() == 'controller = "smc"\nt_end = 4.0\nstep = 0.001\n'
+    smc = RunSettings(controller="smc")
+    assert smc.to_toml() == 'controller = "smc"\nt_end = 4.0\nstep = 0.001\n'
 
 
 def test_the_run_reaches_the_scenario_and_the_controller() -> None:
@@ -191,7 +192,8 @@ def test_set_options_are_name_equals_value() -> None:
     assert parse_set_option("reading= literal ") == ("reading", "literal")
     assert parse_set_option("controller=smc=x") == ("controller", "smc=x")
     assert parse_set_option("t_end=1e-1") == ("t_end", 0.1)
-    assert parse_set_option("step=2") == ("step", 2.0) and type(parse_set_option("step=2")[1]) is float
+    assert parse_set_option("step=2") == ("step", 2.0)
+    assert type(parse_set_option("step=2")[1]) is float
     _refused(lambda: parse_set_option("K2"), "set", "--set 'K2': expected NAME=VALUE")
     _refused(lambda: parse_set_option(" =3"), "set", "--set ' =3': expected NAME=VALUE")
     _refused(lambda: parse_set_option("K2=abc"), "K2", "--set K2: expected a number, got 'abc'")
@@ -215,8 +217,8 @@ def test_a_file_that_cannot_be_read_or_parsed_is_named(tmp_path: Path) -> None:
     assert err.value.field == "settings"
     assert str(err.value).startswith(f"{bad}: not a valid TOML file (")
     _refused(lambda: parse_settings("colour = 1\n", "x.toml"), "colour",
-             "x.toml: settings: unknown key 'colour'; allowed: controller, reading, t_end, step and "
-             "the parameters of `hha sweep params`")  # fmt: skip
+             "x.toml: settings: unknown key 'colour'; allowed: controller, reading, t_end, "
+             "step and the parameters of `hha sweep params`")  # fmt: skip
     _refused(lambda: parse_settings('controller = "pid"\n', "x.toml"), "controller",
              "x.toml: settings: controller must be one of smc, smc-eso, fsmc-eso, got 'pid'")
 

@@ -33,9 +33,8 @@ def _run(out: Path, fmu: Path, spec: SweepSpec = SPEC, **kwargs) -> SweepOutcome
 def test_a_new_table_then_resume_and_retry_errors(native_fmu_path: Path, tmp_path: Path) -> None:
     out = tmp_path / "deep" / "sweep.csv"
     seen: list[tuple[str, int, int]] = []
-    first = run_sweep(SPEC, SweepRunConfig(out=out, fmu_path=native_fmu_path,
-                                           cluster=ClusterConfig(workers=0)),
-                      lambda r, done, total: seen.append((r.case.case_id, done, total)))  # fmt: skip
+    config = SweepRunConfig(out=out, fmu_path=native_fmu_path, cluster=ClusterConfig(workers=0))
+    first = run_sweep(SPEC, config, lambda r, n, total: seen.append((r.case.case_id, n, total)))
     cases = expand_cases(SPEC)
     assert seen == [(c.case_id, n, 3) for n, c in enumerate(cases, start=1)]
     assert (first.cases, first.ran, first.skipped, first.workers) == (3, 3, 0, 0)
@@ -136,7 +135,7 @@ def test_cluster_settings_are_checked() -> None:
         with pytest.raises(ValueError, match=rf"^ClusterConfig.workers must be an integer >= 0, "
                            rf"got {bad!r}$"):  # fmt: skip
             ClusterConfig(workers=bad)  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="^ClusterConfig.scheduler must be an address, got an "
-                       "empty string$"):  # fmt: skip
+    with pytest.raises(ValueError, match=r"^ClusterConfig\.scheduler must be an address, got an "
+                       r"empty string$"):  # fmt: skip
         ClusterConfig(scheduler=" ")
     assert ClusterConfig(workers=0).workers == 0 and ClusterConfig(scheduler="tcp://h:1").scheduler

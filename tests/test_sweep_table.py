@@ -69,8 +69,8 @@ def test_the_csv_round_trips_exactly_and_the_last_row_of_a_case_wins(tmp_path: P
     a, b = _case(k1=20.0), _case(k1=0.1 + 0.2)
     columns = table_columns(["K1"])
     first = result_row(CaseResult(a, "error", "x, \"quoted\"", math.nan, None, 0.25), "h")
-    second = result_row(CaseResult(b, "completed", "", 4.0,
-                                   tuple(_metrics(j, 1 / 3) for j in (1, 2, 3)), 1.5), "h")  # fmt: skip
+    metrics = tuple(_metrics(j, 1 / 3) for j in (1, 2, 3))
+    second = result_row(CaseResult(b, "completed", "", 4.0, metrics, 1.5), "h")
     again = {k: v for k, v in first.items() if k != "K1"} | {"status": "diverged",
                                                               "t_reached": 1.25}  # fmt: skip
     path = tmp_path / "sweep.csv"
