@@ -1,9 +1,10 @@
 """Per-module score of the last mutation run (``scripts/mutation.sh``), from ``mutants/``.
 
 Mutants a stopped run did not reach ("not checked") are left out of the counts. A mutant is
-*killed* when a selected test failed on it, or *timeout* when the tests ran
-more than mutmut's limit (15x the clean time: the mutant made the code loop); both count
-as detected. *survived* (the tests passed) and *no tests* (no selected test calls the
+*killed* when a selected test failed on it or the test process crashed on it (a
+segfault), or *timeout* when the tests ran more than mutmut's limit (15x the clean time:
+the mutant made the code loop); all count as detected. *survived* (the tests passed) and
+*no tests* (no selected test calls the
 mutated function) count against the score: score = detected / all mutants.
 
     python scripts/mutation_report.py              the table (Markdown)
@@ -20,8 +21,11 @@ from pathlib import Path
 #: mutmut's exit-code meaning (mutmut.stats.status_by_exit_code, 3.x).
 STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests",
           34: "skipped", 36: "timeout", 24: "timeout", -24: "timeout", 152: "timeout",
-          255: "timeout", 37: "type check", None: "not checked"}  # fmt: skip
-DETECTED = ("killed", "timeout", "type check")
+          255: "timeout", 37: "type check", -11: "segfault", -9: "segfault",
+          None: "not checked"}  # fmt: skip
+#: A segfault is the test process crashing on the mutant (e.g. a ctypes array one element
+#: short handed to the FMU): the tests noticed it.
+DETECTED = ("killed", "timeout", "type check", "segfault")
 
 
 def module_results(root: Path) -> dict[str, dict[str, str]]:
@@ -44,6 +48,7 @@ def table(results: dict[str, dict[str, str]]) -> str:
     for source, statuses in results.items():
         values = [v for v in statuses.values() if v != "not checked"]
         row = {k: values.count(k) for k in ("killed", "timeout", "survived", "no tests")}
+        row["killed"] += values.count("segfault")
         detected = sum(values.count(k) for k in DETECTED)
         n = len(values)
         if n == 0:
