@@ -332,3 +332,124 @@ def test_the_state_check_words(native_fmu_path: Path) -> None:
         "t = 1.250000 s")  # fmt: skip
     assert "not finite" in _check_state(0.0, (math.nan, 0.17, 0.1), (0.0,) * 3, p)
     assert isinstance(CosimResult, type) and COLUMNS[0] == "time"
+
+
+def test_more_words_of_the_scenarios_checks() -> None:
+    with pytest.raises(ParameterError, match=r"^CosimConfig\.t_start must be a finite number "
+                       r"\(s\), got nan$"):  # fmt: skip
+        CosimConfig(t_start=math.nan)
+    with pytest.raises(ParameterError, match=r"^CosimConfig: t_end - t_start = 1\.0105 s must "):
+        CosimConfig(t_end=2.0105, t_start=1.0)
+    with pytest.raises(ParameterError, match="positive multiple"):
+        CosimConfig(t_end=1.0 + 1.5e-9, step=0.5)  # off by more than 1e-9 s at t_end < 1 s
+
+
+def test_the_callers_words_fields_and_arguments(native_fmu_path: Path,
+                                                native_controller_fmu_path: Path) -> None:  # fmt: skip
+    with pytest.raises(ParameterError) as err:
+        with CoSimulation(native_controller_fmu_path, make_controller("smc")):
+            pass
+    assert err.value.field == "fmu_path"
+    seen: list[int] = []
+    r = simulate("smc", native_fmu_path, CosimConfig(t_end=0.01, step=2e-3),
+                 lambda n, t: seen.append(n))  # fmt: skip
+    assert r.completed and seen == [0, 1, 2, 3, 4] and len(r.data) == 6
+    seen.clear()
+    run_cosimulation(native_fmu_path, make_controller("smc"), CosimConfig(t_end=0.003),
+                     lambda n, t: seen.append(n))  # fmt: skip
+    assert seen == [0, 1, 2]
+    cfg = CosimConfig(t_end=math.inf, t_start=1.0)
+    with CoSimulation(native_fmu_path, make_controller("smc"), cfg) as sim:
+        with pytest.raises(ParameterError) as err:
+            sim.run()
+        assert err.value.field == "until"
+        sim.run(until=1.005)
+        assert sim.n == 5
+        with pytest.raises(ParameterError) as err:
+            sim.set_plant(PlantSettings(substeps=2))
+        assert err.value.field == "substeps"
+
+
+def test_a_run_with_substeps_may_change_its_tunables(native_fmu_path: Path) -> None:
+    cfg = CosimConfig(t_end=0.01, plant=PlantSettings(substeps=3))
+    with CoSimulation(native_fmu_path, make_controller("smc"), cfg) as sim:
+        sim.set_plant(PlantSettings(mass_scale=1.1))
+        sim.set_plant(PlantSettings(substeps=3))  # the same value is no change
+        assert sim.plant == PlantSettings(mass_scale=1.1, substeps=3) and sim.run().completed
+
+
+def test_the_swap_starts_every_joint_from_the_measured_state(native_fmu_path: Path) -> None:
+    cfg = CosimConfig(t_end=0.01)
+    with CoSimulation(native_fmu_path, make_controller("smc"), cfg) as sim:
+        sim.run(until=0.005)
+        sim.set_controller(make_controller("smc-eso"))
+        q = [float(sim._fmu.out[i]) for i in range(6)]
+        r = sim.run()
+    fresh = make_controller("smc-eso")
+    fresh.reset(tuple(q[:3]), tuple(q[3:]))
+    s = fresh.step(0.005, tuple(q[:3]), tuple(q[3:]))
+    row = r.data[5]
+    assert [row[f"tau{j}"] for j in (1, 2, 3)] == list(s.thrust)
+    assert [row[f"z3{j}"] for j in (1, 2, 3)] == list(s.disturbance_estimate)
+
+
+def test_a_closed_or_unopened_run_does_not_step(native_fmu_path: Path) -> None:
+    sim = CoSimulation(native_fmu_path, make_controller("smc"), CosimConfig(t_end=0.01))
+    assert sim.step() is False  # not entered
+    with sim:
+        sim.run(until=0.003)
+    assert sim.step() is False and sim.message == ""  # closed, not finished
+    sim.close()  # again: nothing to do
+
+
+def test_a_callers_session_is_reset_even_when_terminate_fails(native_fmu_path: Path) -> None:
+    with FmuSession(native_fmu_path) as session:
+        with CoSimulation(native_fmu_path, make_controller("smc"), CosimConfig(t_end=0.003),
+                          session=session) as sim:  # fmt: skip
+            def fail() -> None:
+                raise RuntimeError("terminate refused")
+
+            session.slave.terminate = fail
+            assert sim.run().completed
+        assert session.state == INSTANTIATED
+
+
+def test_a_refused_step_names_the_last_messages_and_state(native_fmu_path: Path) -> None:
+    cfg = CosimConfig(t_end=0.01)
+    with CoSimulation(native_fmu_path, make_controller("smc"), cfg) as sim:
+        sim.run(until=0.002)
+        sim._fmu.session.records.append(LogRecord(1, "an earlier warning"))
+        sim._fmu.session.slave.setReal([sim._fmu.session.vr["mass_scale"]], [-1.0])
+        assert not sim.step()
+        log = sim._fmu.log
+    q = tuple(round(float(sim.data[f"q{j}"][-1]), 6) for j in (1, 2, 3))
+    dq = tuple(round(float(sim.data[f"dq{j}"][-1]), 6) for j in (1, 2, 3))
+    tau = tuple(round(float(sim.data[f"tau{j}"][-1]), 3) for j in (1, 2, 3))
+    assert len(log) >= 2 and log[0] == "an earlier warning"
+    assert sim.message == (f"diverged: the FMU refused the step at t = 0.002000 s "
+                           f"({' '.join(m for m in log[-3:] if m)}); last state q = {q} m, "
+                           f"dq = {dq} m/s, thrust {tau} N")  # fmt: skip
+
+
+def test_a_thrust_not_finite_on_the_first_joint_ends_the_run(native_fmu_path: Path) -> None:
+    controller = make_controller("smc")
+    original = controller.step
+    controller.step = lambda t, q, dq: original(t, q, dq)._replace(  # type: ignore[method-assign]
+        thrust=(math.inf, 1.0, 2.0))
+    r = run_cosimulation(native_fmu_path, controller, CosimConfig(t_end=0.01))
+    assert r.message.startswith("diverged: the smc controller's thrust is (inf, 1.0, 2.0) N")
+
+
+def test_a_refused_initialization_joins_every_message(native_fmu_path: Path) -> None:
+    from fmpy.fmi1 import FMICallException
+
+    with FmuSession(native_fmu_path) as session:
+        def refuse() -> None:
+            session.records.extend([LogRecord(2, "first"), LogRecord(3, "second")])
+            raise FMICallException("fmi2EnterInitializationMode", 3)
+
+        session.slave.enterInitializationMode = refuse
+        with pytest.raises(ParameterError, match=r"; first second$"), CoSimulation(
+            native_fmu_path, make_controller("smc"), CosimConfig(t_end=0.01), session=session
+        ):
+            pass
