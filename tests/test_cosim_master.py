@@ -344,11 +344,12 @@ def test_more_words_of_the_scenarios_checks() -> None:
         CosimConfig(t_end=1.0 + 1.5e-9, step=0.5)  # off by more than 1e-9 s at t_end < 1 s
 
 
-def test_the_callers_words_fields_and_arguments(native_fmu_path: Path,
-                                                native_controller_fmu_path: Path) -> None:  # fmt: skip
-    with pytest.raises(ParameterError) as err:
-        with CoSimulation(native_controller_fmu_path, make_controller("smc")):
-            pass
+def test_the_callers_words_fields_and_arguments(
+    native_fmu_path: Path, native_controller_fmu_path: Path
+) -> None:
+    controller = make_controller("smc")
+    with pytest.raises(ParameterError) as err, CoSimulation(native_controller_fmu_path, controller):
+        pass
     assert err.value.field == "fmu_path"
     seen: list[int] = []
     r = simulate("smc", native_fmu_path, CosimConfig(t_end=0.01, step=2e-3),
