@@ -151,3 +151,13 @@ def test_pending_cases_skip_finished_ones_and_errors_only_without_retry() -> Non
     assert pending_cases(cases, rows) == [cases[2]]
     assert pending_cases(cases, rows, retry_errors=True) == [cases[1], cases[2]]
     assert pending_cases(cases[::-1], [], retry_errors=True) == cases[::-1]  # spec order
+
+
+def test_a_message_with_line_breaks_round_trips(tmp_path: Path) -> None:
+    """csv's own quoting, not the platform's newline translation, decides the bytes."""
+    case = _case()
+    message = "RuntimeError: first line\r\nsecond line\rthird\n"
+    row = result_row(CaseResult(case, "error", message, math.nan, None, 0.1), "h")
+    path = tmp_path / "sweep.csv"
+    write_results(path, table_columns(["K1"]), [row])
+    assert read_results(path).rows[0]["message"] == message
