@@ -229,3 +229,14 @@ def test_values_stored_as_doubles_for_the_compiled_step_read_back_as_their_type(
     assert type(plant.vars[VR["q1"]].getter()) is float
     values = plant._get_fmu_state()["values"]
     assert type(values[VR["substeps"]]) is int and type(values[VR["q1"]]) is float
+
+
+def test_a_restored_state_steps_on_the_python_core(monkeypatch) -> None:
+    plant = _plant(monkeypatch, "python", payload_mass=0.3)
+    _tau(plant, (30.0, 40.0, 20.0))
+    assert plant.do_step(0.0, 1e-3) is True
+    state = plant._get_fmu_state()
+    assert plant.do_step(1e-3, 1e-3) is True
+    after = _get(plant, OUT)
+    plant._set_fmu_state(state)
+    assert plant.do_step(1e-3, 1e-3) is True and _get(plant, OUT) == after
