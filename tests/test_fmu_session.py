@@ -302,3 +302,17 @@ def test_close_frees_the_instance_even_when_initialize_and_terminate_fail(
     other.slave.freeInstance = lambda: freed.append(True) or free_other()
     other.close()
     assert freed == [True, True] and other.state == FREED
+
+
+def test_a_free_that_fails_still_closes_the_session(native_fmu_path: Path) -> None:
+    session = FmuSession(native_fmu_path)
+    directory = session.unzip_dir
+    free = session.slave.freeInstance
+
+    def fail() -> None:
+        free()
+        raise RuntimeError("free refused")
+
+    session.slave.freeInstance = fail
+    session.close()  # nothing escapes
+    assert session.state == FREED and not directory.exists()
