@@ -10,6 +10,7 @@ import math
 from typing import Any
 
 import pytest
+from inprocess_slave import initialized
 
 from fmu.controller_slave import (
     DISCRETIZATIONS,
@@ -54,10 +55,7 @@ def _set(slave: HHAController, values: dict[str, Any]) -> None:
 def _controller(**params: Any) -> HHAController:
     slave = HHAController(instance_name="ctrl", resources=None)
     _set(slave, params)
-    slave.setup_experiment(0.0)
-    slave.enter_initialization_mode()
-    slave.exit_initialization_mode()
-    return slave
+    return initialized(slave)
 
 
 def _messages(slave: HHAController) -> list[tuple[str, str]]:

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from inprocess_slave import drained, initialized
 from scipy.linalg import expm
 
 from fmu.demo_plant_slave import (
@@ -27,16 +28,10 @@ VR = {v.name: vr for vr, v in enumerate(VARIABLES)}
 def _plant(**params: float) -> MassDamper3:
     plant = MassDamper3(instance_name="demo", resources=None)
     plant.set_real([VR[n] for n in params], list(params.values()))
-    plant.setup_experiment(0.0)
-    plant.enter_initialization_mode()
-    plant.exit_initialization_mode()
-    return plant
+    return initialized(plant)
 
 
-def _messages(plant: MassDamper3) -> list[str]:
-    out = [m.msg for m in plant.log_queue]
-    plant.log_queue.clear()
-    return out
+_messages = drained
 
 
 def _get(plant: MassDamper3, *names: str) -> list[float]:

@@ -12,6 +12,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from inprocess_slave import drained, initialized
 
 from fmu.hha_slave import HHA, VARIABLES
 from hha_plant import PAPER_INITIAL_POSITION, ArmParams, disturbance, native_core, rk4_step
@@ -40,16 +41,10 @@ def _plant(monkeypatch, core: str, resources: Path | None = None, **params: floa
             plant.set_integer([VR[name]], [int(value)])
         else:
             plant.set_real([VR[name]], [value])
-    plant.setup_experiment(0.0)
-    plant.enter_initialization_mode()
-    plant.exit_initialization_mode()
-    return plant
+    return initialized(plant)
 
 
-def _messages(plant: HHA) -> list[str]:
-    out = [m.msg for m in plant.log_queue]
-    plant.log_queue.clear()
-    return out
+_messages = drained
 
 
 def _get(plant: HHA, names: list[str]) -> list[float]:
