@@ -114,7 +114,7 @@ def test_every_parameter_reaches_the_controller() -> None:
     controller, nominal = build_controller(values)
     expected = ControllerConfig(surface_gain=(11.0, 12.0, 13.0), reaching_gain=(4.0, 5.0, 6.0),
                                 switching=FixedGain((7.0, 8.0, 9.0)),
-                                observer=EsoConfig.from_bandwidths((50.0, 60.0, 70.0), "zoh"),
+                                observer=EsoConfig.from_eso_bandwidth((50.0, 60.0, 70.0), "zoh"),
                                 boundary_layer=0.01)  # fmt: skip
     assert controller.config == expected and controller.step_size == 2e-3
     assert nominal == ArmParams(payload_mass=0.3, mass_scale=1.2)

@@ -155,7 +155,8 @@ def test_a_compiled_step_that_does_not_load_falls_back_to_python(
     [({"q1_0": 0.5}, "q1_0 = 0.5 m is outside the stroke range [0.185, 0.315] m"),
      ({"q3_0": math.nan}, "q3_0 = nan m is outside the stroke range"),
      ({"dq2_0": math.inf}, "dq2_0 = inf m/s is not a finite number"),
-     ({"substeps": 0}, "substeps = 0 is not allowed: it must be an integer >= 1"),
+     ({"substeps": 0}, "substeps = 0 is not allowed: it must be an integer from 1 to 1000"),
+     ({"substeps": 1001}, "substeps = 1001 is not allowed: it must be an integer from 1 to 1000"),
      ({"mass_scale": -1.0}, "mass_scale = -1.0 is not allowed: "),
      ({"payload_mass": -0.5}, "payload_mass = -0.5 is not allowed: ")],
 )  # fmt: skip

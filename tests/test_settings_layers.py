@@ -76,7 +76,7 @@ def test_the_run_reaches_the_scenario_and_the_controller() -> None:
     assert s.cosim_config(record=False).record is False
     config = s.controller_config()
     assert config.switching.switching_gain[0] == 9.0  # type: ignore[union-attr]
-    assert config.surface_gain == (22.0, 22.0, 22.0) and config.observer.bandwidths[1] == 60.0
+    assert config.surface_gain == (22.0, 22.0, 22.0) and config.observer.eso_bandwidth[1] == 60.0
     assert RunSettings().controller_config() == default_config("fsmc-eso")
 
 
