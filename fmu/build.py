@@ -38,16 +38,16 @@ from typing import Any
 #: Model identifier (and file stem) of the FMU.
 MODEL_IDENTIFIER = "HHA"
 
-_PACKAGE_DIR = Path(__file__).resolve().parent
-_PLANT_DIR = _PACKAGE_DIR.parent / "hha_plant"
-_SLAVE_SCRIPT = _PACKAGE_DIR / "hha_slave.py"
+PACKAGE_DIR = Path(__file__).resolve().parent
+_PLANT_DIR = PACKAGE_DIR.parent / "hha_plant"
+_SLAVE_SCRIPT = PACKAGE_DIR / "hha_slave.py"
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)  # earliest zip timestamp: no build time in the file
 _GUID_NAMESPACE = uuid.UUID("6f1d3a52-1f7e-5c1a-9a59-3e2f1c0b8d47")
 
 
 def project_root() -> Path:
     """The source checkout containing ``fmu/`` if there is one, else the working directory."""
-    root = _PACKAGE_DIR.parent
+    root = PACKAGE_DIR.parent
     return root if (root / "pyproject.toml").is_file() else Path.cwd()
 
 
@@ -62,9 +62,9 @@ class CoreWarning(UserWarning):
 
 def source_files() -> list[Path]:
     """The files the FMU is built from; a newer one makes ``ensure_fmu`` rebuild."""
-    files = sorted(_PACKAGE_DIR.glob("*.py")) + sorted(_PLANT_DIR.glob("*.py"))
-    files += sorted((_PLANT_DIR / "c").glob("*.[ch]")) + sorted((_PACKAGE_DIR / "c").glob("*.[ch]"))
-    readme = _PACKAGE_DIR / "README.md"
+    files = sorted(PACKAGE_DIR.glob("*.py")) + sorted(_PLANT_DIR.glob("*.py"))
+    files += sorted((_PLANT_DIR / "c").glob("*.[ch]")) + sorted((PACKAGE_DIR / "c").glob("*.[ch]"))
+    readme = PACKAGE_DIR / "README.md"
     return [*files, readme] if readme.is_file() else files
 
 
@@ -144,15 +144,15 @@ def build_python_fmu(
             folder = stage / name
             folder.mkdir()
             for source in sources:  # subpackages keep their folders
-                target = folder / source.relative_to(_PACKAGE_DIR.parent / name)
+                target = folder / source.relative_to(PACKAGE_DIR.parent / name)
                 target.parent.mkdir(parents=True, exist_ok=True)
                 shutil.copy2(source, target)
             project_files.append(folder)
         project_files += list(resource_folders)
         documentation = Path(tmp) / "documentation"
         documentation.mkdir()
-        if (_PACKAGE_DIR / "README.md").is_file():
-            shutil.copy2(_PACKAGE_DIR / "README.md", documentation / "README.md")
+        if (PACKAGE_DIR / "README.md").is_file():
+            shutil.copy2(PACKAGE_DIR / "README.md", documentation / "README.md")
         raw = Path(tmp) / "raw.fmu"
         try:
             FmuBuilder.build_FMU(
@@ -180,7 +180,7 @@ def _finalize(raw: Path, variables: Sequence[Any], dest: Path, script: str,
     xml_name = "modelDescription.xml"
     placeholder = "{00000000-0000-0000-0000-000000000000}"
     draft = complete_model_description(
-        entries[xml_name], variables, guid=placeholder, version=_project_version(),
+        entries[xml_name], variables, guid=placeholder, version=project_version(),
         generation_date=_generation_date(),
     )  # fmt: skip
     digest = hashlib.sha256()
@@ -266,7 +266,7 @@ def _forget_staged_modules(stage: Path) -> None:
             del sys.modules[name]
 
 
-def _project_version() -> str | None:
+def project_version() -> str | None:
     try:
         from importlib.metadata import PackageNotFoundError, version
     except ImportError:  # pragma: no cover - always there on Python >= 3.8
@@ -308,8 +308,8 @@ CONTROLLER_IDENTIFIER = "HHAController"
 #: Model identifier (and file stem) of the demo plant FMU.
 DEMO_PLANT_IDENTIFIER = "MassDamper3"
 _PROJECT_PACKAGES = ("fmu", "hha_ctrl", "hha_plant", "hha_vocabulary")
-_CONTROLLER_SCRIPT = _PACKAGE_DIR / "controller_slave.py"
-_DEMO_PLANT_SCRIPT = _PACKAGE_DIR / "demo_plant_slave.py"
+_CONTROLLER_SCRIPT = PACKAGE_DIR / "controller_slave.py"
+_DEMO_PLANT_SCRIPT = PACKAGE_DIR / "demo_plant_slave.py"
 
 
 def runtime_modules(script: Path) -> dict[str, list[Path]]:
@@ -317,7 +317,7 @@ def runtime_modules(script: Path) -> dict[str, list[Path]]:
     subpackages included) that ``script``'s imports reach, transitively and with each
     package's ``__init__.py``: top-level package name -> sorted files. What an FMU built
     from ``script`` must carry."""
-    root = _PACKAGE_DIR.parent
+    root = PACKAGE_DIR.parent
     reached: set[Path] = set()
     todo = [Path(script)]
     while todo:
@@ -397,7 +397,7 @@ def build_demo_plant_fmu(dest: Path) -> Path:
 
 def _ensure(path: Path, script: Path, builder: Any) -> Path:
     sources = [script, *(f for files in runtime_modules(script).values() for f in files),
-               _PACKAGE_DIR / "build.py", _PACKAGE_DIR / "model_description.py"]  # fmt: skip
+               PACKAGE_DIR / "build.py", PACKAGE_DIR / "model_description.py"]  # fmt: skip
     if path.is_file() and path.stat().st_mtime >= max(f.stat().st_mtime for f in sources):
         return path
     return builder(path)

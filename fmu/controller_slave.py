@@ -173,8 +173,8 @@ VARIABLES: tuple[Variable, ...] = _variables()
 _Q = ("q1", "q2", "q3")
 _DQ = ("dq1", "dq2", "dq3")
 _REF = tuple(f"{p}{j}" for p in ("qd", "dqd", "ddqd") for j in _J)
-_OUTPUTS = tuple(f"{p}{j}" for p in ("tau", "S", "z3", "lambda", "e", "qref") for j in _J)
-_HELD = (*_OUTPUTS, "held_steps")
+CONTROLLER_OUTPUTS = tuple(f"{p}{j}" for p in ("tau", "S", "z3", "lambda", "e", "qref") for j in _J)
+_HELD = (*CONTROLLER_OUTPUTS, "held_steps")
 
 
 def samples_in_step(h: float, period: float) -> int | None:
@@ -209,7 +209,7 @@ def parameter_problem(values: dict[str, Any]) -> str | None:
         if var.type_name != "Real":
             continue
         low = 0.0 if var.min is not None else None
-        positive = var.name.startswith(_POSITIVE)
+        positive = var.name.startswith(POSITIVE_PARAMETERS)
         finite = math.isfinite(v)
         if not finite or (positive and v <= 0) or (low is not None and v < low):
             bound = " > 0" if positive else (" >= 0" if low is not None else "")
@@ -218,8 +218,8 @@ def parameter_problem(values: dict[str, Any]) -> str | None:
     return None
 
 
-_POSITIVE = ("sample_period", "surface_gain", "reaching_gain", "switching_gain", "eso_bandwidth",
-             "nominal_mass_scale", "nominal_mass")  # fmt: skip
+POSITIVE_PARAMETERS = ("sample_period", "surface_gain", "reaching_gain", "switching_gain",
+                       "eso_bandwidth", "nominal_mass_scale", "nominal_mass")  # fmt: skip
 
 
 def _triple(values: dict[str, Any], prefix: str) -> tuple[float, float, float]:
@@ -369,7 +369,9 @@ class HHAController(TableSlave):
         if not all(math.isfinite(x) for x in tau):
             return f"the thrust is not finite: tau = {tau} N"
         z3 = s.disturbance_estimate if observer is not None else (0.0, 0.0, 0.0)
-        self.write(_OUTPUTS, (*tau, *s.surface, *z3, *s.switching_gain, *s.error, *s.desired))
+        self.write(
+            CONTROLLER_OUTPUTS, (*tau, *s.surface, *z3, *s.switching_gain, *s.error, *s.desired)
+        )
         self._observer_state = observer.state if observer is not None else None
         return None
 

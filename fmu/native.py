@@ -236,7 +236,7 @@ def model_description_xml(slave: Any, identifier: str, guid: str, sources: Seque
     ``attributes(var) -> (causality, variability, initial)``, ``sources`` as its
     SourceFiles, completed by ``fmu.model_description`` (units, bounds, structure).
     ``info`` overrides attributes of the root (modelName, description)."""
-    from fmu.build import _project_version
+    from fmu.build import project_version
     from fmu.model_description import complete_model_description
 
     root = ET.Element("fmiModelDescription", {
@@ -275,7 +275,7 @@ def model_description_xml(slave: Any, identifier: str, guid: str, sources: Seque
         ET.SubElement(ET.SubElement(elements, "ScalarVariable", attrib), var.type_name)
     ET.SubElement(root, "ModelStructure")
     return complete_model_description(ET.tostring(root), variables, guid=guid,
-                                      version=_project_version())  # fmt: skip
+                                      version=project_version())  # fmt: skip
 
 
 def binary_path(identifier: str, platform: str) -> str:
@@ -305,7 +305,7 @@ def package_native_fmu(dest: Path, identifier: str, sources: Mapping[str, bytes]
     documentation. Raises ``ValueError`` (bad path or platform) and
     ``fmu.compiler.CompilerNotFoundError`` (one line: what to install) when a platform has
     no compiler; nothing is written then."""
-    from fmu.build import _PACKAGE_DIR, write_zip
+    from fmu.build import PACKAGE_DIR, write_zip
 
     dest = Path(dest)
     if dest.suffix != ".fmu":
@@ -327,7 +327,7 @@ def package_native_fmu(dest: Path, identifier: str, sources: Mapping[str, bytes]
                                            sanitize)  # fmt: skip
             entries[binary] = library.read_bytes()
     entries["modelDescription.xml"] = model_description
-    entries["documentation/README.md"] = (_PACKAGE_DIR / "README.md").read_bytes()
+    entries["documentation/README.md"] = (PACKAGE_DIR / "README.md").read_bytes()
     write_zip(entries, dest)
     return dest
 

@@ -23,7 +23,7 @@ BEGIN = re.compile(r"<!-- BEGIN hha usage(?::(?P<commands>[^>]*))? -->\n")
 END = "<!-- END hha usage -->"
 
 
-def _leaves(
+def usage_leaves(
     parser: argparse.ArgumentParser, words: tuple[str, ...] = ()
 ) -> Iterator[tuple[str, argparse.ArgumentParser]]:
     subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
@@ -31,7 +31,7 @@ def _leaves(
         yield " ".join(words), parser
     for action in subs:
         for name, sub in action.choices.items():
-            yield from _leaves(sub, (*words, name))
+            yield from usage_leaves(sub, (*words, name))
 
 
 def usage_lines(commands: Sequence[str] = ()) -> list[str]:
@@ -40,7 +40,7 @@ def usage_lines(commands: Sequence[str] = ()) -> list[str]:
     from hha_cli import build_parser
 
     out = []
-    for name, parser in _leaves(build_parser()):
+    for name, parser in usage_leaves(build_parser()):
         if commands and name not in commands:
             continue
         formatter = argparse.HelpFormatter(parser.prog, width=10_000)

@@ -164,31 +164,31 @@ class CosimResult:
         return column(self.data, prefix)
 
 
-def _stroke_model(controller: SlidingModeController) -> ArmParams:
+def stroke_model(controller: SlidingModeController) -> ArmParams:
     """Whose strokes bound the HHA FMU's state: the controller's arm model, or the
     default arm's when the controller believes another model (e.g. a mass-damper)."""
     nominal = controller.nominal
     return nominal if isinstance(nominal, ArmParams) else ArmParams()
 
 
-def _stroke_bounds(p: ArmParams) -> tuple[float, float, float, float, float, float]:
+def stroke_bounds(p: ArmParams) -> tuple[float, float, float, float, float, float]:
     """(lo1, hi1, lo2, hi2, lo3, hi3) of ``p``'s strokes, m: read once per controller,
     not per step."""
     (lo1, hi1), (lo2, hi2), (lo3, hi3) = p.stroke_ranges
     return (lo1, hi1, lo2, hi2, lo3, hi3)
 
 
-def _state_ok(q: Vector3, dq: Vector3, b: tuple[float, ...]) -> bool:
-    """True if q is inside the strokes ``b`` (:func:`_stroke_bounds`) and dq is finite:
+def state_ok(q: Vector3, dq: Vector3, b: tuple[float, ...]) -> bool:
+    """True if q is inside the strokes ``b`` (:func:`stroke_bounds`) and dq is finite:
     the usual case in six comparisons (a nan q fails its own)."""
     isfinite = math.isfinite
     return (b[0] <= q[0] <= b[1] and b[2] <= q[1] <= b[3] and b[4] <= q[2] <= b[5]
             and isfinite(dq[0]) and isfinite(dq[1]) and isfinite(dq[2]))  # fmt: skip
 
 
-def _check_state(t: float, q: Vector3, dq: Vector3, p: ArmParams) -> str | None:
+def check_state(t: float, q: Vector3, dq: Vector3, p: ArmParams) -> str | None:
     """Why the state cannot go on (not finite, out of a stroke), or None: the words for a
-    state that :func:`_state_ok`, the per-step test, refused."""
+    state that :func:`state_ok`, the per-step test, refused."""
     if not all(math.isfinite(x) for x in (*q, *dq)):
         return f"plant state is not finite at t = {t:.6f} s: q = {q} m, dq = {dq} m/s"
     joint = outside_stroke(q, p.stroke_ranges)
@@ -319,13 +319,13 @@ class CoSimulation:
         self.observer = observer
         self._fmu = _Fmu(Path(fmu_path), session)
         self._plant = cfg.plant
-        self._stroke = _stroke_model(controller)
+        self._stroke = stroke_model(controller)
         self._n_steps = cfg.n_steps
         capacity = (self._n_steps + 1) if cfg.record and self._n_steps is not None else 1024
         self._rows = np.zeros(capacity if cfg.record else 1, dtype=RESULT_DTYPE)
         self._memory = memoryview(self._rows).cast("B")  # the rows' bytes, for pack_row
         self._t0, self._h = cfg.t_start, cfg.step
-        self._bounds = _stroke_bounds(self._stroke)
+        self._bounds = stroke_bounds(self._stroke)
         self._count = 0
         self._open = False
         self.n = 0
@@ -422,8 +422,8 @@ class CoSimulation:
         t = self._t0 + n * self._h
         self._fmu.read()
         q, dq = (o[0], o[1], o[2]), (o[3], o[4], o[5])
-        if not _state_ok(q, dq, self._bounds):
-            problem = _check_state(t, q, dq, self._stroke)
+        if not state_ok(q, dq, self._bounds):
+            problem = check_state(t, q, dq, self._stroke)
             if problem is not None:
                 return self._stop(f"diverged: {problem}")
         signals = self.controller.step(t, q, dq)
@@ -520,8 +520,8 @@ class CoSimulation:
         o = self._fmu.out
         controller.reset((o[0], o[1], o[2]), (o[3], o[4], o[5]))
         self.controller = controller
-        self._stroke = _stroke_model(controller)
-        self._bounds = _stroke_bounds(self._stroke)
+        self._stroke = stroke_model(controller)
+        self._bounds = stroke_bounds(self._stroke)
 
 
 def run_cosimulation(

@@ -425,7 +425,7 @@ def run_compiled(
     law = _law(library, config, h, nominal, fuzzy_scale)
     loop = LoopConfig(t0=cfg.t_start, h=cfg.step, n_steps=n, substeps=cfg.plant.substeps or 1)
     loop.x0[:] = [*cfg.initial_position, *cfg.initial_velocity]
-    strokes = default_arm().stroke_ranges  # cosim._stroke_model: the arm's
+    strokes = default_arm().stroke_ranges  # cosim.stroke_model: the arm's
     loop.lo[:], loop.hi[:] = [r[0] for r in strokes], [r[1] for r in strokes]
     data = np.zeros(n + 1 if rows else 0, dtype=RESULT_DTYPE)
     sums = _sums(cfg, n, config.observer is not None) if with_metrics else None

@@ -165,7 +165,7 @@ class FmuSession:
             if variable is None:
                 raise ValueError(f"{self.path.name} has no variable {name!r}")
             vr = [variable.valueReference]
-            typed = _typed(variable, value)
+            typed = typed_values(variable, value)
             with self._refusal(f"set {name}"):
                 if variable.type == "Real":
                     self.slave.setReal(vr, [typed])
@@ -247,7 +247,7 @@ class FmuSession:
                                int(getattr(exc, "status", 3))) from exc  # fmt: skip
 
 
-def _typed(variable: Any, value: Any) -> Any:
+def typed_values(variable: Any, value: Any) -> Any:
     """``value`` (SSV text or a number) as the Python value of ``variable``'s FMI type."""
     if variable.type == "Real":
         return float(value)

@@ -65,7 +65,7 @@ _FROM_STEPS: dict[str, frozenset[str]] = {
 }
 
 
-def _cumulative(stats: pstats.Stats, key: str) -> float:
+def cumulative_time(stats: pstats.Stats, key: str) -> float:
     """Cumulative time (callees included) of the functions ``_FUNCTIONS[key]``, s (for
     the keys of ``_FROM_STEPS`` only the calls from the master's steps)."""
     file_ends, names = _FUNCTIONS[key]
@@ -86,7 +86,7 @@ def _cumulative(stats: pstats.Stats, key: str) -> float:
 
 def loop_parts(stats: pstats.Stats, total: float) -> tuple[tuple[str, float], ...]:
     """A co-simulation's time by part, s: the callees' time taken out of their callers'."""
-    c = {key: _cumulative(stats, key) for key in _FUNCTIONS}
+    c = {key: cumulative_time(stats, key) for key in _FUNCTIONS}
     inside = c["nominal"] + c["fuzzy"] + c["eso"] + c["trajectory"]
     return (
         ("plant FMU step (fmi2DoStep)", c["do_step"]),
@@ -104,7 +104,7 @@ def loop_parts(stats: pstats.Stats, total: float) -> tuple[tuple[str, float], ..
 
 def case_parts(stats: pstats.Stats, total: float) -> tuple[tuple[str, float], ...]:
     """A sweep case's time by part, s."""
-    c = {key: _cumulative(stats, key) for key in _FUNCTIONS}
+    c = {key: cumulative_time(stats, key) for key in _FUNCTIONS}
     named = c["construction"] + c["lifecycle"] + c["master"] + c["metrics"]
     return (
         ("controller construction (gain checks, ESO discretization)", c["construction"]),

@@ -46,7 +46,7 @@ def _num(x: float) -> str:
 
 
 def _param_table() -> list[str]:
-    from fmu.controller_slave import _POSITIVE, VARIABLES
+    from fmu.controller_slave import POSITIVE_PARAMETERS, VARIABLES
 
     lines = ["const hha_ctrl_param hha_ctrl_params[] = {"]
     count = 0
@@ -60,7 +60,7 @@ def _param_table() -> list[str]:
         kind = {"Integer": "I", "Boolean": "B", "Real": "R"}[var.type_name]
         lo, hi = (var.min, var.max) if kind == "I" else (0, 0)
         low = int(kind == "R" and var.min is not None)
-        positive = int(kind == "R" and var.name.startswith(_POSITIVE))
+        positive = int(kind == "R" and var.name.startswith(POSITIVE_PARAMETERS))
         lines.append(
             f"    {{{_c_string(var.name)}, '{kind}', offsetof(hha_controller_params, {field}), "
             f"{lo}, {hi}, {low}, {positive}, {_c_string(var.unit or '')},\n"

@@ -231,13 +231,13 @@ class Fmi:
         return buffer.raw
 
 
-_CTYPE = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int,
+CTYPES = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int,
           "String": ctypes.c_char_p}  # fmt: skip
 
 
 def fmi_values(type_: str, values: Sequence[float]) -> Any:
     """A C array of ``values`` for fmi2Set<type_>."""
-    array = _CTYPE[type_] * max(len(values), 1)
+    array = CTYPES[type_] * max(len(values), 1)
     if type_ == "String":
         return array(*[b"x" for _ in values])
     return array(*[float(x) if type_ == "Real" else int(x) for x in values])
@@ -351,7 +351,7 @@ class HostileMaster(RuleBasedStateMachine):
     # ------------------------------------------------------------ the checks
 
     def read(self, i: int, type_: str, vrs: Sequence[int]) -> tuple[int, list[Any]]:
-        out = (_CTYPE[type_] * max(len(vrs), 1))()
+        out = (CTYPES[type_] * max(len(vrs), 1))()
         array = (ctypes.c_uint * max(len(vrs), 1))(*vrs)
         status = self.call(i, f"fmi2Get{type_}", array, len(vrs), out)
         return status, list(out)[:len(vrs)]
@@ -541,7 +541,7 @@ class HostileMaster(RuleBasedStateMachine):
     def get_values(self, i: int, type_: str, data: st.DataObject) -> None:
         vrs = self.value_references(type_, data, 4)
         if not self.allowed(i, "fmi2Get"):
-            out = (_CTYPE[type_] * max(len(vrs), 1))()
+            out = (CTYPES[type_] * max(len(vrs), 1))()
             return self.refused(i, f"fmi2Get{type_}", (ctypes.c_uint * max(len(vrs), 1))(*vrs),
                                 len(vrs), out)  # fmt: skip
         before = self.fmi.state_bytes(self.c[i])

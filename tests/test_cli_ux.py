@@ -109,9 +109,9 @@ def test_a_progress_bar_writes_plain_lines_into_a_pipe() -> None:
 def test_the_first_sweep_progress_line_shows_no_rate() -> None:
     from types import SimpleNamespace
 
-    from hha_cli.commands.sweep import _SweepProgress
+    from hha_cli.commands.sweep import SweepProgress
 
-    progress = _SweepProgress(stream=io.StringIO())
+    progress = SweepProgress(stream=io.StringIO())
     progress(SimpleNamespace(status="completed"), 1, 10)
     first = progress.bar.stream.getvalue()  # type: ignore[union-attr]
     assert "1/10 cases" in first and "cases/s" not in first, first

@@ -145,7 +145,7 @@ def test_an_endless_recorded_run_grows_without_losing_a_row(native_fmu_path: Pat
 def test_profile_counts_the_fmu_calls_of_the_steps_only(native_fmu_path: Path) -> None:
     """The start values of every run go through fmi2SetReal too; the profile's FMU
     value exchange is what the steps called (so the parts add up to the run)."""
-    from hha_experiments.profile import _cumulative, loop_parts, profiled
+    from hha_experiments.profile import cumulative_time, loop_parts, profiled
 
     def many_starts() -> None:
         with CoSimulation(native_fmu_path, make_controller("smc"), CosimConfig()) as sim:
@@ -154,7 +154,7 @@ def test_profile_counts_the_fmu_calls_of_the_steps_only(native_fmu_path: Path) -
                 sim.reset()
 
     stats, total = profiled(many_starts)
-    assert _cumulative(stats, "get_set") <= _cumulative(stats, "master")
-    assert _cumulative(stats, "do_step") <= _cumulative(stats, "master")
+    assert cumulative_time(stats, "get_set") <= cumulative_time(stats, "master")
+    assert cumulative_time(stats, "do_step") <= cumulative_time(stats, "master")
     parts = dict(loop_parts(stats, total))
     assert sum(parts.values()) <= total * 1.001

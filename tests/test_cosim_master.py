@@ -298,39 +298,39 @@ def test_a_refused_initialization_names_the_fmus_messages(native_fmu_path: Path)
 def test_the_stroke_model_is_the_default_arms_for_another_nominal_model() -> None:
     from types import SimpleNamespace
 
-    from hha_experiments.cosim import _stroke_model
+    from hha_experiments.cosim import stroke_model
 
     arm = ArmParams(payload_mass=0.3)
-    assert _stroke_model(SimpleNamespace(nominal=arm)) is arm  # type: ignore[arg-type]
+    assert stroke_model(SimpleNamespace(nominal=arm)) is arm  # type: ignore[arg-type]
     other = SimpleNamespace(nominal=object())  # e.g. a mass-damper nominal model
-    assert _stroke_model(other) == ArmParams()  # type: ignore[arg-type]
+    assert stroke_model(other) == ArmParams()  # type: ignore[arg-type]
 
 
 def test_the_state_check_words(native_fmu_path: Path) -> None:
-    from hha_experiments.cosim import _check_state, _state_ok, _stroke_bounds
+    from hha_experiments.cosim import check_state, state_ok, stroke_bounds
 
     p = ArmParams()
-    b = _stroke_bounds(p)
+    b = stroke_bounds(p)
     assert b == tuple(x for r in p.stroke_ranges for x in r)
     q = (0.22, 0.17, 0.10)
-    assert _state_ok(q, (0.0, 0.0, 0.0), b) and _check_state(0.5, q, (0.0,) * 3, p) is None
+    assert state_ok(q, (0.0, 0.0, 0.0), b) and check_state(0.5, q, (0.0,) * 3, p) is None
     for j in range(3):
         for edge in (0, 1):
             at = list(q)
             at[j] = b[2 * j + edge]
-            assert _state_ok(tuple(at), (0.0,) * 3, b)
+            assert state_ok(tuple(at), (0.0,) * 3, b)
             at[j] = math.nextafter(at[j], -1.0 if edge == 0 else 1.0)
-            assert not _state_ok(tuple(at), (0.0,) * 3, b)
+            assert not state_ok(tuple(at), (0.0,) * 3, b)
         dq = [0.0, 0.0, 0.0]
         dq[j] = math.nan
-        assert not _state_ok(q, tuple(dq), b)
-        assert _check_state(0.5, q, tuple(dq), p) == (
+        assert not state_ok(q, tuple(dq), b)
+        assert check_state(0.5, q, tuple(dq), p) == (
             f"plant state is not finite at t = 0.500000 s: q = {q} m, dq = {tuple(dq)} m/s")
     lo, hi = p.stroke_ranges[2]
-    assert _check_state(1.25, (0.22, 0.17, 1.0), (0.0,) * 3, p) == (
+    assert check_state(1.25, (0.22, 0.17, 1.0), (0.0,) * 3, p) == (
         f"q3 = 1.000000 m left the stroke range [{lo}, {hi}] m of slip tube S3 at "
         "t = 1.250000 s")  # fmt: skip
-    assert "not finite" in _check_state(0.0, (math.nan, 0.17, 0.1), (0.0,) * 3, p)
+    assert "not finite" in check_state(0.0, (math.nan, 0.17, 0.1), (0.0,) * 3, p)
     assert isinstance(CosimResult, type) and COLUMNS[0] == "time"
 
 

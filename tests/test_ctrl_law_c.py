@@ -34,7 +34,7 @@ from helpers import load_script
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from fmu.controller_slave import _OUTPUTS, VARIABLES, HHAController, build_controller
+from fmu.controller_slave import CONTROLLER_OUTPUTS, VARIABLES, HHAController, build_controller
 from hha_ctrl import native, native_law
 from hha_ctrl.config import apply_overrides
 from hha_ctrl.controllers import SlidingModeController
@@ -95,7 +95,7 @@ def _fmu_step(slave: HHAController, t: float, q, dq, ref=None) -> tuple[str | No
     if ref is not None:
         slave.write(_REF, tuple(ref))
     problem = slave._compute(t, float(slave.value("sample_period")))
-    return problem, (*slave.values(_OUTPUTS), slave.value("held_steps"))
+    return problem, (*slave.values(CONTROLLER_OUTPUTS), slave.value("held_steps"))
 
 
 _ARM = ArmParams()

@@ -62,11 +62,11 @@ def test_the_example_sweep_spec_ships_and_runs_dry(tmp_path: Path, capsys) -> No
 
 
 def test_the_fastest_fmu_is_the_default_where_the_readme_says_so() -> None:
-    from hha_cli.usage import _leaves
+    from hha_cli.usage import usage_leaves
 
     own_default = {"bench", "build-ssp"}  # the README names these two as exceptions
     seen = set()
-    for name, parser in _leaves(build_parser()):
+    for name, parser in usage_leaves(build_parser()):
         for action in parser._actions:
             if "--fmu" in action.option_strings and name not in own_default:
                 seen.add(name)

@@ -133,19 +133,19 @@ class _Var:
      ("Boolean", "0", False), ("Boolean", 1, True), ("Boolean", 0.0, False)],
 )  # fmt: skip
 def test_a_value_takes_its_variables_python_type(type_: str, value: object, typed: object) -> None:
-    from hha_experiments.fmu_session import _typed
+    from hha_experiments.fmu_session import typed_values
 
-    out = _typed(_Var("v", type_), value)
+    out = typed_values(_Var("v", type_), value)
     assert out == typed and type(out) is type(typed)
 
 
 def test_values_a_variable_cannot_take_are_refused_by_name() -> None:
-    from hha_experiments.fmu_session import _typed
+    from hha_experiments.fmu_session import typed_values
 
     with pytest.raises(ValueError, match=r"^b: not a Boolean value: 'yes'$"):
-        _typed(_Var("b", "Boolean"), "yes")
+        typed_values(_Var("b", "Boolean"), "yes")
     with pytest.raises(ValueError, match=r"^s: unsupported variable type String$"):
-        _typed(_Var("s", "String"), "x")
+        typed_values(_Var("s", "String"), "x")
 
 
 def test_close_initializes_and_terminates_before_it_frees(native_fmu_path: Path) -> None:

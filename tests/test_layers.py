@@ -7,7 +7,8 @@ second contract keeps FMI, Dask and web libraries out of the plant and the contr
 ``./test.sh`` runs it before pytest; the tests here run it too, show that it catches a
 planted upward import, and hold the contract to the folders. No function (or method) in
 any Python file of the project, outside generated code, is longer than
-:data:`MAX_FUNCTION_LINES` lines.
+:data:`MAX_FUNCTION_LINES` lines, and no module takes a ``_private`` name from another
+project module.
 """
 
 from __future__ import annotations
@@ -111,3 +112,71 @@ def test_the_length_check_sees_a_long_function(tmp_path: Path) -> None:
     source = "def f():\n" + "".join(lines) + "\n\ndef g():\n" + "".join(lines[1:])
     (tmp_path / "long.py").write_text(source)  # f: 61 lines, g: 60
     assert long_functions(tmp_path / "long.py", tmp_path) == ["long.py:1 f (61)"]
+
+
+def _is_project_module(dotted: str, root: Path) -> bool:
+    """``dotted`` names a module of the project (a package folder, a file, or a test helper
+    module such as ``fmi_state_machine``), not a name inside one."""
+    for base in (root, root / "tests"):
+        path = base.joinpath(*dotted.split("."))
+        if (path / "__init__.py").is_file() or path.with_suffix(".py").is_file():
+            return True
+    return False
+
+
+def _private(name: str) -> bool:
+    return name.startswith("_") and not name.startswith("__")
+
+
+def _imported_privates(tree: ast.AST, where: Path, root: Path) -> tuple[list[str], set[str]]:
+    """The ``_private`` names imported from project modules, and the names bound to
+    imported project modules."""
+    found, modules = [], set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module != "__future__":
+            if not _is_project_module(node.module, root):
+                continue
+            found += [f"{where}:{node.lineno} from {node.module} import {a.name}"
+                      for a in node.names if _private(a.name)]  # fmt: skip
+            modules |= {a.asname or a.name for a in node.names
+                        if _is_project_module(f"{node.module}.{a.name}", root)}  # fmt: skip
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                if not _is_project_module(a.name, root):
+                    continue
+                if any(_private(part) for part in a.name.split(".")):
+                    found.append(f"{where}:{node.lineno} import {a.name}")
+                modules.add(a.asname or a.name.split(".")[0])
+    return found, modules
+
+
+def private_imports(path: Path, root: Path = ROOT) -> list[str]:
+    """Where ``path`` takes a ``_private`` name from another project module: ``from m import
+    _x``, a ``_private`` module in an import, or ``m._x`` on an imported project module."""
+    tree = ast.parse(path.read_text())
+    found, modules = _imported_privates(tree, path.relative_to(root), root)
+    return found + [
+        f"{path.relative_to(root)}:{node.lineno} {node.value.id}.{node.attr}"
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Attribute) and _private(node.attr)
+        and isinstance(node.value, ast.Name) and node.value.id in modules
+    ]  # fmt: skip
+
+
+def test_no_module_takes_a_private_name_from_another() -> None:
+    found = [f for p in python_files() for f in private_imports(p)]
+    assert not found, "private names taken from other modules: " + ", ".join(found)
+
+
+def test_the_private_name_check_sees_each_form(tmp_path: Path) -> None:
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "__init__.py").write_text("")
+    (tmp_path / "pkg" / "mod.py").write_text("_hidden = 1\nshown = 2\n")
+    (tmp_path / "use.py").write_text(
+        "import argparse\nfrom pkg.mod import _hidden, shown\nfrom pkg import mod\n"
+        "import pkg.mod as m\nx = mod._hidden + m._hidden + mod.shown\n"
+        "y = argparse._SubParsersAction\n"
+    )
+    assert private_imports(tmp_path / "use.py", tmp_path) == [
+        "use.py:2 from pkg.mod import _hidden", "use.py:5 mod._hidden", "use.py:5 m._hidden",
+    ]

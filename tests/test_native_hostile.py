@@ -212,9 +212,9 @@ def _boundaries(vrs: list[int], n: int) -> list[int]:
 def _access(fmi, c: int, type_: str, vr: int, value: float) -> tuple[int, float, int]:
     """fmi2Get<type_> and fmi2Set<type_> of one value reference: (get status, value got,
     set status)."""
-    from fmi_state_machine import _CTYPE, fmi_values
+    from fmi_state_machine import CTYPES, fmi_values
 
-    array, out = (ctypes.c_uint * 1)(vr), (_CTYPE[type_] * 1)()
+    array, out = (ctypes.c_uint * 1)(vr), (CTYPES[type_] * 1)()
     got = fmi(f"fmi2Get{type_}", c, array, 1, out)
     return got, out[0], fmi(f"fmi2Set{type_}", c, array, 1, fmi_values(type_, [value]))
 

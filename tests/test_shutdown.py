@@ -31,6 +31,8 @@ HHA = [sys.executable, "-c", "import sys, hha_cli; sys.exit(hha_cli.main())"]
 #: over: a command that does not stop at all still fails, a slow machine does not.
 STOP_WITHIN = 5.0  # s
 DEADLINE = 60.0  # s
+#: Cases of the interrupted sweep.
+CASES = 60
 
 
 def _start(args: list[str], log: Path) -> subprocess.Popen:
@@ -67,6 +69,12 @@ def _stop_and_check(proc: subprocess.Popen, sig: signal.Signals, log: Path) -> f
     proc.send_signal(sig)
     try:
         proc.wait(timeout=DEADLINE)
+    except subprocess.TimeoutExpired:
+        time.sleep(1.0)  # the command's own stack dump of a stop that hangs (after 20 s)
+        raise AssertionError(
+            f"no stop within {DEADLINE:g} s of {sig.name}; its output:\n"
+            + log.read_text(errors="replace")
+        ) from None
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
@@ -107,7 +115,9 @@ def test_sweep_stops_with_its_cluster_and_resumes(
 ) -> None:
     out = tmp_path / "sweep.csv"
     log = tmp_path / "sweep.log"
-    args = ["sweep", "run", "--controllers", "smc", "--grid", "payload_mass=0:0.5:12",
+    # 60 cases: enough that the stop lands before the last one on a fast machine (with 12,
+    # all of them were once done before a loaded machine delivered the signal)
+    args = ["sweep", "run", "--controllers", "smc", "--grid", f"payload_mass=0:0.5:{CASES}",
             "--t-end", "0.3", "--workers", "1", "--fmu", str(hha_fmu_path),
             "--out", str(out)]  # fmt: skip
     proc = _start(args, log)
@@ -121,10 +131,10 @@ def test_sweep_stops_with_its_cluster_and_resumes(
         rows = list(csv.reader(f))
     assert all(len(row) == len(rows[0]) for row in rows[1:]), "a partial row"
     done = len(read_results(out).rows)
-    assert 1 <= done < 12
+    assert 1 <= done < CASES
     resumed = subprocess.run(
         [*HHA, *args, "--resume", "--dry-run"], capture_output=True, text=True, timeout=120
     )
     assert resumed.returncode == 0, resumed.stderr
-    assert f"12 cases, {done} already in" in resumed.stdout
+    assert f"{CASES} cases, {done} already in" in resumed.stdout
     print(f"sweep stopped by {sig.name} in {elapsed:.2f} s with {done} whole rows")

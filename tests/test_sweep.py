@@ -113,7 +113,7 @@ def test_existing_scheduler_and_workers_that_join_later_get_the_fmu(
         with Client(cluster) as client:
             cluster.scale(2)
             client.wait_for_workers(2, timeout=60)
-            installed = client.run(lambda: sorted(sweep._WORKER_FMUS))
+            installed = client.run(lambda: sorted(sweep.WORKER_FMUS))
     digest = outcome.table.rows[0]["fmu_sha256"]
     assert len(installed) == 2 and all(v == [digest] for v in installed.values())
 
@@ -281,9 +281,9 @@ def test_a_worker_reuses_one_instance_and_each_case_matches_a_fresh_run(
             _case("fsmc-eso", dq2_0=0.02),
         ]
         reused = [run_case_on_worker(c, plugin.digest) for c in cases]
-        instance = sweep_run._WORKER_INSTANCES[plugin.digest]
+        instance = sweep_run.WORKER_INSTANCES[plugin.digest]
         assert instance.runs == len(cases) and instance.usable
-    assert plugin.digest not in sweep_run._WORKER_INSTANCES
+    assert plugin.digest not in sweep_run.WORKER_INSTANCES
     assert [r.status for r in reused] == ["diverged", "completed", "completed", "completed"]
     for case, got in zip(cases, reused, strict=True):
         fresh = run_case(case, hha_fmu_path)  # its own extraction and instance

@@ -144,10 +144,10 @@ def test_a_study_of_another_definition_is_refused(tmp_path, capsys):
 def test_progress_lines_carry_the_best_values_so_far(capsys):
     """Not a terminal (pytest's stderr): one plain line per batch, with the best value of
     each objective among the feasible trials."""
-    from hha_cli.commands.tune import _Progress
+    from hha_cli.commands.tune import TuneProgress
     from hha_experiments.tune.study import TuneState
 
-    progress, state = _Progress("smc", 4, batch=2), TuneState(_config(), 4)
+    progress, state = TuneProgress("smc", 4, batch=2), TuneState(_config(), 4)
     for record in ({"feasible": True, "values": [0.5, 2.0]},
                    {"feasible": False, "values": [math.inf, math.inf]},
                    {"feasible": True, "values": [0.7, 1.5]},

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import sys
 import time
 
@@ -90,9 +91,15 @@ def _run_dashboard(args: argparse.Namespace) -> int:
         while deadline is None or time.monotonic() < deadline:
             time.sleep(0.2)
     finally:
+        # a stop that takes longer than this shows where each thread is (on stderr)
+        faulthandler.dump_traceback_later(STOP_REPORT_AFTER)
         dashboard.stop()
     return 0
 
+
+#: Seconds after a stop request (Ctrl-C, SIGTERM) at which a stop still under way prints
+#: every thread's stack: a hang says where it is.
+STOP_REPORT_AFTER = 20.0
 
 #: ``--pixel-ratio``'s help.
 PIXEL_RATIO_HELP = (

@@ -214,7 +214,7 @@ def _dry_run(args: argparse.Namespace, spec: object) -> int:
     return 0
 
 
-class _SweepProgress:
+class SweepProgress:
     """The command line's progress bar, counting diverged and failed cases.
 
     The rate counts the cases finished after the first one over the time since it
@@ -314,7 +314,7 @@ def _run_sweep(args: argparse.Namespace, spec: object, run: object) -> int:
     from hha_experiments.sweep.report import format_summary, summarize
     from hha_experiments.sweep.run import run_sweep
 
-    bar = _SweepProgress()
+    bar = SweepProgress()
     try:
         outcome = run_sweep(spec, run, bar)  # type: ignore[arg-type]
     except (ValueError, OSError) as exc:  # bad spec/table; scheduler unreachable (OSError)

@@ -110,7 +110,7 @@ def _applies(name: str, controller: str) -> bool:
     return name in PARAMETERS and controller in PARAMETERS[name].controllers
 
 
-class _Progress:
+class TuneProgress:
     """The bar (a terminal) or one plain line per batch (otherwise), with the best value
     of each objective among the feasible trials so far."""
 
@@ -142,7 +142,7 @@ def _tune_one(config: Any, args: argparse.Namespace, fmu_path: Path, out: Path
     from hha_experiments.tune.study import run_tune
 
     study = args.study or (args.out / "study.log")
-    progress = _Progress(config.controller, args.trials, config.batch)
+    progress = TuneProgress(config.controller, args.trials, config.batch)
     start = time.perf_counter()
     try:
         outcome = run_tune(config, args.trials, study, fmu_path,

@@ -17,7 +17,7 @@ typedef struct {
     size_t offset;           /* of its int or double in hha_controller_params */
     int min, max;            /* Integer: allowed range */
     int low;                 /* Real: has min (then it must be >= 0) */
-    int positive;            /* Real: must be > 0 (_POSITIVE) */
+    int positive;            /* Real: must be > 0 (POSITIVE_PARAMETERS) */
     const char *unit;        /* Real: unit */
     const char *description; /* Integer: description */
 } hha_ctrl_param;

@@ -88,7 +88,7 @@ void hha_loop_metrics(const hha_loop_sums *a, double out[HHA_LOOP_METRICS * 3]) 
 
 /* ------------------------------------------------------------------ the loop */
 
-/* cosim._state_ok, then _check_state's verdict: 0, HHA_LOOP_NOT_FINITE or LEFT_STROKE. */
+/* cosim.state_ok, then check_state's verdict: 0, HHA_LOOP_NOT_FINITE or LEFT_STROKE. */
 static int state_problem(const hha_loop_config *cfg, const double x[6], int *joint) {
     int inside = 1;
     for (int j = 0; j < 3; j++) inside &= cfg->lo[j] <= x[j] && x[j] <= cfg->hi[j];

@@ -5,7 +5,7 @@
  *
  * Per communication step n, at t = t0 + n h (never accumulated), as CoSimulation.step:
  *   1. the state x (q m, dq m/s) and the plant's D (N) as the FMU would report them;
- *   2. stop if q is outside the strokes lo..hi or dq is not finite (cosim._state_ok);
+ *   2. stop if q is outside the strokes lo..hi or dq is not finite (cosim.state_ok);
  *   3. the law's step (a held or refused step stops the run), one row recorded;
  *   4. at n = n_steps stop as completed, else hha_step(t, h, substeps) with the thrust held
  *      (a refused step stops the run, the state stays the step's start).

@@ -42,7 +42,7 @@ from hha_experiments.sweep.spec import (
 from hha_experiments.sweep.table import (
     CaseResult,
     ResultTable,
-    _cell,
+    format_cell,
     pending_cases,
     read_results,
     result_row,
@@ -92,9 +92,9 @@ def run_case(case: SweepCase, fmu_path: Path, instance: FmuSession | None = None
 # --------------------------------------------------------------------------- FMU on workers
 
 #: FMU files written by :class:`FmuPlugin` in this (worker) process: SHA-256 -> path.
-_WORKER_FMUS: dict[str, Path] = {}
+WORKER_FMUS: dict[str, Path] = {}
 #: The one instance of each FMU that this (worker) process reuses: SHA-256 -> instance.
-_WORKER_INSTANCES: dict[str, FmuSession] = {}
+WORKER_INSTANCES: dict[str, FmuSession] = {}
 
 
 def fmu_digest(content: bytes) -> str:
@@ -125,14 +125,14 @@ class FmuPlugin(WorkerPlugin):
             tmp = directory / f".{self.digest}.{os.getpid()}.tmp"
             tmp.write_bytes(self.content)
             os.replace(tmp, path)
-        _WORKER_FMUS[self.digest] = path
+        WORKER_FMUS[self.digest] = path
         prepare_worker(self.digest, path)
 
     def teardown(self, worker: Any) -> None:
         """Free this FMU's instance and forget the path (the worker's local directory is
         removed with the worker)."""
-        _WORKER_FMUS.pop(self.digest, None)
-        instance = _WORKER_INSTANCES.pop(self.digest, None)
+        WORKER_FMUS.pop(self.digest, None)
+        instance = WORKER_INSTANCES.pop(self.digest, None)
         if instance is not None:
             instance.close()
 
@@ -141,14 +141,14 @@ def worker_instance(digest: str, path: Path) -> FmuSession:
     """This process's instance of the FMU ``digest`` (at ``path``): extracted next to the
     file and instantiated on first use, then reused by every case; a new one when the last
     reset failed."""
-    instance = _WORKER_INSTANCES.get(digest)
+    instance = WORKER_INSTANCES.get(digest)
     if instance is not None and instance.usable:
         return instance
     if instance is not None:
         instance.close()
     directory = path.parent / f"{digest}-{os.getpid()}-{time.monotonic_ns()}"
     directory.mkdir(parents=True)
-    _WORKER_INSTANCES[digest] = instance = FmuSession(path, directory)
+    WORKER_INSTANCES[digest] = instance = FmuSession(path, directory)
     return instance
 
 
@@ -165,7 +165,7 @@ def prepare_worker(digest: str, path: Path) -> None:
 
 def run_case_on_worker(case: SweepCase, digest: str) -> CaseResult:
     """:func:`run_case` with the FMU that :class:`FmuPlugin` placed on this worker."""
-    path = _WORKER_FMUS.get(digest)
+    path = WORKER_FMUS.get(digest)
     if path is None:
         return CaseResult(
             case, "error", f"RuntimeError: FMU {digest[:16]} is not installed on this worker",
@@ -181,7 +181,7 @@ def run_case_on_worker(case: SweepCase, digest: str) -> CaseResult:
     result = run_case(case, path, instance)
     if result.status == "error" and instance.runs != runs:
         # an exception while the FMU was in use: do not trust its state
-        _WORKER_INSTANCES.pop(digest, None)
+        WORKER_INSTANCES.pop(digest, None)
         instance.close()
     return result
 
@@ -359,7 +359,7 @@ def run_sweep(
             row = result_row(result, digest)
             results[result.case.case_id] = row
             case_seconds[0] += result.elapsed if math.isfinite(result.elapsed) else 0.0
-            writer.writerow([_cell(row.get(c)) for c in columns])
+            writer.writerow([format_cell(row.get(c)) for c in columns])
             f.flush()
             if progress is not None:
                 progress(result, n_done, len(todo))
@@ -402,7 +402,7 @@ def _run_here(
         instance.close()
 
 
-def _lost(case: SweepCase, failure: object) -> CaseResult:
+def lost_case_result(case: SweepCase, failure: object) -> CaseResult:
     """The error result of a task that did not return one (lost worker, unpicklable
     result, ...): ``failure`` is Dask's (type, exception, traceback) or the exception."""
     exc = failure[1] if isinstance(failure, tuple) and len(failure) == 3 else failure
@@ -460,7 +460,10 @@ def _run_on_dask(
             # results gathered by the client's event loop as they finish (not one
             # blocking round trip per case from this thread)
             for fut, value in as_completed(futures, with_results=True, raise_errors=False):
-                result = value if isinstance(value, CaseResult) else _lost(case_of[fut.key], value)
+                result = (
+                    value if isinstance(value, CaseResult)
+                    else lost_case_result(case_of[fut.key], value)
+                )  # fmt: skip
                 n_done += 1
                 record(result, n_done)
                 fut.release()

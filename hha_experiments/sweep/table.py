@@ -82,7 +82,7 @@ def result_row(result: CaseResult, fmu_sha256: str) -> dict[str, str | float]:
     return row
 
 
-def _cell(value: str | float | None) -> str:
+def format_cell(value: str | float | None) -> str:
     if value is None:
         return ""
     if isinstance(value, str):
@@ -149,7 +149,7 @@ def write_results(path: Path, columns: Sequence[str], rows: Iterable[Mapping[str
             writer = csv.writer(f)
             writer.writerow(columns)
             for row in rows:
-                writer.writerow([_cell(row.get(c)) for c in columns])
+                writer.writerow([format_cell(row.get(c)) for c in columns])
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
