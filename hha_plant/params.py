@@ -193,7 +193,7 @@ class ArmParams:
             *self.q1_range, *self.q2_range, *self.q3_range, c[2], c[3], c[4], c[7], self.l5,
             self.forearm_motor_offset, self.l10, self.l11,
         )  # fmt: skip
-        problem = _stroke_problem(numbers, tuple(math.copysign(1.0, x) for x in numbers))
+        problem = stroke_problem(numbers, tuple(math.copysign(1.0, x) for x in numbers))
         if problem is not None:
             raise ParameterError(*problem)
 
@@ -214,7 +214,7 @@ class ArmParams:
 
 
 @functools.lru_cache(maxsize=256)
-def _stroke_problem(
+def stroke_problem(
     numbers: tuple[float, ...], signs: tuple[float, ...]
 ) -> tuple[str, str] | None:
     """(field, message) of the first point of the stroke box where the linkage is singular

@@ -27,6 +27,17 @@ def restore_sys_path() -> object:
     sys.path[:] = saved
 
 
+@pytest.fixture(autouse=True)
+def fresh_stroke_checks() -> None:
+    """Each test checks its arms' stroke boxes itself: the verdicts that
+    ``hha_plant.params.stroke_problem`` keeps per geometry are dropped before the test (a
+    verdict made at collection, before a mutation test switches its mutant on, would
+    otherwise hide the mutant)."""
+    from hha_plant.params import stroke_problem
+
+    stroke_problem.cache_clear()
+
+
 class HHAInstance:
     """One instance of an FMU (an :class:`~hha_experiments.fmu_session.FmuSession` on an
     extracted directory), with by-name helpers for the tests.
