@@ -8,6 +8,7 @@ import argparse
 import importlib.util
 import math
 import os
+import signal
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -102,3 +103,21 @@ def skip_under_python_core(reason: str) -> pytest.MarkDecorator:
     ``tests/conftest.py`` builds no compiled core then, so there is none to hold."""
     asked = os.environ.get(CTRL_CORE_VARIABLE, "").strip().lower()
     return pytest.mark.skipif(asked == "python", reason=f"HHA_CTRL_CORE=python: {reason}")
+
+
+HEAP_MESSAGES = ("corrupted double-linked list", "free(): corrupted", "double free",
+                 "corrupted size vs. prev_size", "malloc(): ")  # fmt: skip
+
+
+def known_defect_or_fail(run, what: str) -> None:
+    """Record a crash after the run's last step as pythonfmu's known teardown defect (an
+    expected failure with its signal and message), anything else as a failure."""
+    lines = run.stdout.splitlines()
+    died = run.returncode in (-signal.SIGABRT, -signal.SIGSEGV, 134, 139)
+    message = next((m for m in HEAP_MESSAGES if m in run.stderr), None)
+    if not (died and (message is not None or run.returncode in (-signal.SIGSEGV, 139))):
+        pytest.fail(f"exit {run.returncode}: {run.stderr[-2000:]}")
+    stage = "after freeing the instances" if "FREED" in lines else "while freeing them"
+    pytest.xfail(f"{what}: the run is right, then the process died {stage} (exit "
+                 f"{run.returncode}, {message or 'segmentation fault'}): pythonfmu 0.7's "
+                 "teardown defect, PythonFMU #228; the native FMUs have none")

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 from cleanroom import PROJECT_PACKAGES, ROOM_FMUS, CleanRoom, RoomFmu
+from helpers import known_defect_or_fail
 
 HOSTS = Path(__file__).resolve().parent / "fmu_hosts"
 #: What a run that stops by itself may take and print at most (issue: fmpy printed 54 MB
@@ -386,5 +387,8 @@ def test_c_loop_host_under_env_i(clean_room: CleanRoom, c_hosts: dict[str, Path]
     ctrl, plant = _unzipped(controller_fmu_path, tmp_path), _unzipped(hha_fmu_path, tmp_path)
     run = clean_room.c_host(c_hosts["fmi2_loop"], str(ctrl), str(plant), "0.5", "0.001",
                             python=True, pythonpath=True, timeout=120)  # fmt: skip
-    _clean(run)
     assert sum(line.startswith("ROW ") for line in run.stdout.splitlines()) >= 500
+    assert "TERMINATED" in run.stdout.splitlines(), run.stderr[-2000:]
+    if run.returncode != 0:  # seen once in a loaded run: free(): corrupted unsorted chunks
+        known_defect_or_fail(run, "two pythonfmu FMUs in one C host under env -i")
+    _clean(run)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import known_defect_or_fail
 
 H = 1e-3
 Q0 = (0.22, 0.17, 0.10)
@@ -320,26 +321,6 @@ def test_c_master_runs_the_closed_loop_of_both_fmus(
 
 #: What glibc prints when pythonfmu 0.7's teardown corrupts the heap (fmu/README.md: its
 #: instance frees the logger before the slave; PythonFMU issues #228 and #213).
-HEAP_MESSAGES = ("corrupted double-linked list", "free(): corrupted", "double free",
-                 "corrupted size vs. prev_size", "malloc(): ")  # fmt: skip
-
-
-def known_defect_or_fail(run, what: str) -> None:
-    """Record a crash after the run's last step as pythonfmu's known teardown defect (an
-    expected failure with its signal and message), anything else as a failure."""
-    import signal
-
-    lines = run.stdout.splitlines()
-    died = run.returncode in (-signal.SIGABRT, -signal.SIGSEGV, 134, 139)
-    message = next((m for m in HEAP_MESSAGES if m in run.stderr), None)
-    if not (died and (message is not None or run.returncode in (-signal.SIGSEGV, 139))):
-        pytest.fail(f"exit {run.returncode}: {run.stderr[-2000:]}")
-    stage = "after freeing the instances" if "FREED" in lines else "while freeing them"
-    pytest.xfail(f"{what}: the run is right, then the process died {stage} (exit "
-                 f"{run.returncode}, {message or 'segmentation fault'}): pythonfmu 0.7's "
-                 "teardown defect, PythonFMU #228; the native FMUs have none")
-
-
 def test_a_step_of_whole_sample_periods_runs_the_law_at_each_sample(controller_instance,
                                                                      measured) -> None:  # fmt: skip
     """A communication step of 3 sample periods equals 3 steps of one period with the

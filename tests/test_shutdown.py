@@ -25,7 +25,11 @@ import pytest
 
 from hha_experiments.sweep import read_results
 
-HHA = [sys.executable, "-c", "import sys, hha_cli; sys.exit(hha_cli.main())"]
+#: The command as a terminal starts it in the foreground: SIGINT raises KeyboardInterrupt
+#: even where this test runs with SIGINT ignored (a background job of a shell, where the
+#: interpreter would otherwise inherit SIG_IGN and Ctrl-C would not reach the command).
+HHA = [sys.executable, "-c", "import signal, sys, hha_cli; "
+       "signal.signal(signal.SIGINT, signal.default_int_handler); sys.exit(hha_cli.main())"]
 #: What a stop takes on an otherwise idle machine (printed); the assertion allows DEADLINE,
 #: since another job on the same cores can slow every process of the command many times
 #: over: a command that does not stop at all still fails, a slow machine does not.
