@@ -193,7 +193,7 @@ class ArmParams:
             *self.q1_range, *self.q2_range, *self.q3_range, c[2], c[3], c[4], c[7], self.l5,
             self.forearm_motor_offset, self.l10, self.l11,
         )  # fmt: skip
-        problem = stroke_problem(numbers, tuple(math.copysign(1.0, x) for x in numbers))
+        problem = stroke_problem(numbers)
         if problem is not None:
             raise ParameterError(*problem)
 
@@ -214,15 +214,13 @@ class ArmParams:
 
 
 @functools.lru_cache(maxsize=256)
-def stroke_problem(
-    numbers: tuple[float, ...], signs: tuple[float, ...]
-) -> tuple[str, str] | None:
+def stroke_problem(numbers: tuple[float, ...]) -> tuple[str, str] | None:
     """(field, message) of the first point of the stroke box where the linkage is singular
     or not assembled, or None. ``numbers``: the three strokes' (min, max), the coefficients
     xQ, h, l2, l6, then l5, forearm_motor_offset, l10, l11, m; the result depends on them
     alone, so it is kept for the next arm of this geometry (a sweep's cases differ in masses
-    and gains); ``signs`` only tells -0.0 from 0.0 apart in the cache's key."""
-    del signs
+    and gains). An arm with a -0.0 where another has 0.0 shares its verdict: the two can
+    differ only in the sign of a zero printed in the message."""
     q1_lo, q1_hi, q2_lo, q2_hi, q3_lo, q3_hi, xQ, h, l2, l6, l5, offset, l10, l11 = numbers
     lo, hi = q1_lo + q2_lo, q1_hi + q2_hi
     for i in range(201):
