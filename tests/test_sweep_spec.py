@@ -392,3 +392,32 @@ def test_spec_files_are_read_as_utf8_whatever_the_locale(tmp_path: Path) -> None
                          capture_output=True, text=True, check=False)  # fmt: skip
     assert out.returncode == 0, out.stderr
     assert out.stdout.splitlines() == ["1.0", "ValueError True"]
+
+
+def test_left_out_names_per_controller_what_does_not_apply_in_order() -> None:
+    """The reading first, then the base case's keys, then the axes, each once; only the
+    controllers that leave something out appear."""
+    spec = SweepSpec(
+        controllers=("smc", "smc-eso", "fsmc-eso"), reading="tens/neighbour",
+        base=(("Lambda", 3.0), ("payload_mass", 0.2)),
+        grid=(GridAxis("eso_bandwidth", (50.0, 60.0)), GridAxis("Lambda", (2.0,))),
+        random=(RandomAxis("fuzzy_scale", "uniform", (0.9, 1.1)),), samples=2,
+    )  # fmt: skip
+    assert spec.left_out() == {
+        "smc": ("reading", "eso_bandwidth", "fuzzy_scale"),
+        "smc-eso": ("reading", "fuzzy_scale"),
+        "fsmc-eso": ("Lambda",),
+    }
+    plain = SweepSpec(controllers=("smc",), base=(("payload_mass", 0.2),))
+    assert plain.left_out() == {}
+
+
+def test_left_out_note_groups_the_keys_by_the_controllers_they_apply_to() -> None:
+    assert sw.left_out_note(("reading", "eso_bandwidth", "fuzzy_scale"), "smc") == (
+        "settings: reading, fuzzy_scale apply to fsmc-eso only; eso_bandwidth applies to "
+        "smc-eso, fsmc-eso only; left out for smc"
+    )
+    assert sw.left_out_note(["Lambda"], "fsmc-eso", "--set") == (
+        "--set: Lambda applies to smc, smc-eso only; left out for fsmc-eso"
+    )
+    assert sw.left_out_note([], "smc") == ""
