@@ -142,9 +142,25 @@ def _fmu(request: pytest.FixtureRequest, fmu: RoomFmu) -> Path:
     return request.getfixturevalue(fmu.fixture)
 
 
-def _clean(run) -> None:
+def _clean(run, pythonfmu: bool = False) -> None:
+    """The run exited 0 with no crash report. For a pythonfmu FMU (``pythonfmu``), a run
+    that printed its result and then died at exit with a heap message is pythonfmu 0.7's
+    teardown defect (seen once in a fresh-clone run with one pythonfmu FMU alone in the
+    process): recorded as an expected failure, anything else fails."""
+    if pythonfmu and run.returncode != 0:
+        _result(run)
+        known_defect_or_fail(run, "one pythonfmu FMU in fmpy, at the process's exit")
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-3000:]
     assert not run.crashed, run.crashed
+
+
+def _result(run) -> dict:
+    """The snippet's JSON result; a failure showing the run's output when it printed none
+    (call it before :func:`_clean`, so that a right result is checked before an exit)."""
+    try:
+        return run.json()
+    except (ValueError, IndexError):
+        pytest.fail(f"no result (exit {run.returncode}): {run.stdout[-2000:]}{run.stderr[-3000:]}")
 
 
 def test_the_room_has_fmpy_and_numpy_but_not_this_project(clean_room: CleanRoom) -> None:
@@ -175,14 +191,14 @@ def test_simulate_fmu_with_zero_inputs_ends_by_itself(
     discarded step, which the discard message names)."""
     run = clean_room.python_snippet(SIMULATE, str(_fmu(request, fmu)), "1.0", "none",
                                     timeout=_stop_timeout(request))  # fmt: skip
-    _clean(run)
-    result = run.json()
+    result = _result(run)
     if fmu.leaves_stroke_at is None:
         assert result["time"] == pytest.approx(1.0, abs=1e-9)
-        return
-    assert result["time"] == pytest.approx(fmu.leaves_stroke_at, abs=1e-9)
-    assert result["messages"] < 50, result
-    assert result["time"] == _discarded_step_start(result["last"])
+    else:
+        assert result["time"] == pytest.approx(fmu.leaves_stroke_at, abs=1e-9)
+        assert result["messages"] < 50, result
+        assert result["time"] == _discarded_step_start(result["last"])
+    _clean(run, fmu.pythonfmu)
 
 
 @pytest.mark.parametrize("fmu", _params(lambda f: f.plant and f.leaves_stroke_at is not None))
@@ -191,10 +207,10 @@ def test_simulate_fmu_with_a_thrust_that_leaves_the_stroke(
 ) -> None:
     run = clean_room.python_snippet(SIMULATE, str(_fmu(request, fmu)), "1.0", "3000",
                                     timeout=_stop_timeout(request))  # fmt: skip
-    _clean(run)
-    result = run.json()
+    result = _result(run)
     assert any("q1 = " in m and "left the stroke range" in m for m in result["last"])
     assert result["time"] == _discarded_step_start(result["last"]) < 0.1
+    _clean(run, fmu.pythonfmu)
 
 
 def test_controller_with_a_step_that_is_not_its_sample_period_ends_by_itself(
@@ -204,9 +220,9 @@ def test_controller_with_a_step_that_is_not_its_sample_period_ends_by_itself(
     canHandleVariableCommunicationStepSize = false): fmpy ends the run at once."""
     run = clean_room.python_snippet(SIMULATE, str(controller_fmu_path), "1.0", "none", "0.0015",
                                     timeout=STOP_SECONDS)  # fmt: skip
-    _clean(run)
-    result = run.json()
+    result = _result(run)
     assert result["time"] == _discarded_step_start(result["last"]) == 0.0
+    _clean(run, pythonfmu=True)
 
 
 STATUS = r"""
