@@ -7,8 +7,8 @@ Data flow (one direction each way):
 * the :class:`dashboard.sim_thread.SimulationThread` reads the store every step and
   appends rows to its history ring;
 * a publisher thread reads the ring and draws: the arm at ``frame_rate`` (15 Hz), the
-  traces, wrist trails and the desired pose's ghost at ``plot_rate`` (5 Hz), the
-  readouts at ``readout_rate``;
+  traces, wrist trails and the desired pose's ghost at ``plot_rate`` (5 Hz), both shared
+  among the open tabs (:mod:`dashboard.budget`), the readouts at ``readout_rate``;
 * an analysis thread has ``hha_ctrl.analysis.analyze`` (python-control, about 0.2 s)
   run in a worker process (:mod:`dashboard.observer_report`) for the observer settings
   once they have been still for ``analysis_delay`` s.
@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 import viser
 
+from dashboard.budget import draw_intervals
 from dashboard.controls import Note, NumberControl, Range
 from dashboard.observer_report import analysis_markdown
 from dashboard.plots import PlotConfig, TracePanel, sampled, window_metrics
@@ -158,10 +159,12 @@ class DashboardConfig:
     plots: PlotConfig = field(default_factory=PlotConfig)
     """Rolling window and sampling of the traces."""
     frame_rate: float = 15.0
-    """3D pose updates per wall-clock s (every update makes each tab render 3D frames
-    for a while: the drawing budget, see the README's frame rates)."""
+    """3D pose updates per wall-clock s, shared among the open tabs (each of N tabs gets
+    frame_rate / N: :mod:`dashboard.budget`). Every update makes each tab render 3D frames
+    for a while: the drawing budget, see the README's frame rates."""
     plot_rate: float = 5.0
-    """Trace, trail and desired-pose (ghost) updates per wall-clock s."""
+    """Trace, trail and desired-pose (ghost) updates per wall-clock s, shared among the
+    open tabs as ``frame_rate`` is."""
     readout_rate: float = 2.0
     """Status and metrics updates per wall-clock s."""
     analysis_delay: float = 0.4
@@ -649,25 +652,26 @@ class Dashboard:
     # -- drawing -------------------------------------------------------------------------
     def _publish_loop(self) -> None:
         cfg = self.config
-        frame_dt = 1.0 / cfg.frame_rate
         next_plot = next_readout = 0.0
         last_time = math.nan
         while not self._stop.is_set():
             start = time.monotonic()
+            # the budget is for all tabs together (dashboard.budget)
+            every = draw_intervals(cfg.frame_rate, cfg.plot_rate, len(self.server.get_clients()))
             try:
                 row = self.sim.history.latest()
                 if row is not None and row["time"] != last_time:
                     last_time = float(row["time"])
                     self._draw_arm(row)
                 if start >= next_plot:
-                    next_plot = start + 1.0 / cfg.plot_rate
+                    next_plot = start + every.traces
                     self._draw_traces(row)
                 if start >= next_readout:
                     next_readout = start + 1.0 / cfg.readout_rate
                     self._update_readouts()
             except Exception as exc:  # drawing must never stop; show what went wrong
                 self.refused_md.content = f"**Drawing error:** {type(exc).__name__}: {exc}"
-            self._stop.wait(max(0.0, frame_dt - (time.monotonic() - start)))
+            self._stop.wait(max(0.0, every.pose - (time.monotonic() - start)))
 
     def _draw_arm(self, row: np.void) -> None:
         """The measured pose (at ``frame_rate``), and the payload sphere if it changed."""
