@@ -39,6 +39,7 @@ import viser
 from dashboard.budget import draw_intervals
 from dashboard.controls import Note, NumberControl, Range
 from dashboard.observer_report import analysis_markdown
+from dashboard.page_script import page_script_html
 from dashboard.plots import PlotConfig, TracePanel, sampled, window_metrics
 from dashboard.scene import ArmScene, Body, WristTrails
 from dashboard.settings import (
@@ -183,6 +184,11 @@ class DashboardConfig:
     count: 0.5 draws a quarter of them, for browsers without a GPU); None: viser's own
     (the screen's, lowered to 3/4 of it while frames are slow). Carried by :attr:`url`
     (viser's ``fixedDpr`` query parameter): a page opened without it uses viser's."""
+    software_pixel_ratio: float | None = 0.5
+    """The pixel ratio a page switches itself to when its browser draws WebGL in software
+    (no GPU) and its address sets none (:mod:`dashboard.page_script`), canvas pixels per
+    CSS pixel in [0.1, 4]; None: it keeps viser's. Measured: two tabs at 8 frames/s at the
+    screen's ratio, 15 at 0.5, on a 2-core machine without a GPU."""
 
     def __post_init__(self) -> None:
         if not (isinstance(self.port, int) and 0 <= self.port <= 65535):
@@ -194,13 +200,14 @@ class DashboardConfig:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ValueError(f"DashboardConfig.{name} must be a finite number > 0, got {v!r}")
-        ratio = self.pixel_ratio
-        if ratio is not None and not (
-            isinstance(ratio, int | float) and math.isfinite(ratio) and 0.1 <= ratio <= 4
-        ):
-            raise ValueError(
-                f"DashboardConfig.pixel_ratio must be None or a number in [0.1, 4], got {ratio!r}"
-            )
+        for name in ("pixel_ratio", "software_pixel_ratio"):
+            ratio = getattr(self, name)
+            if ratio is not None and not (
+                isinstance(ratio, int | float) and math.isfinite(ratio) and 0.1 <= ratio <= 4
+            ):
+                raise ValueError(
+                    f"DashboardConfig.{name} must be None or a number in [0.1, 4], got {ratio!r}"
+                )
 
     def address(self, port: int) -> str:
         """The page's address for a server on ``port`` (with the pixel ratio, if set)."""
@@ -349,6 +356,7 @@ class Dashboard:
         gui.main_panel.dock_left()
         _, settings = self.store.snapshot()
         self.status_md = gui.add_markdown("**starting**")
+        self.page_script = gui.add_html(page_script_html(self.config.software_pixel_ratio))
         self.fmu_md = gui.add_markdown(self._fmu_text())
         self.run_buttons = gui.add_button_group("Run", ("Pause", "Resume", "Reset"))
         self.run_buttons.on_click(self._on_run_button)

@@ -45,6 +45,7 @@ def measure(fmu: Path, controller: str, tabs: int, seconds: float, rates: dict) 
     from playwright.sync_api import sync_playwright
 
     from dashboard.app import Dashboard, DashboardConfig
+    from dashboard.page_script import SETTLED
     from dashboard.settings import DashboardSettings
     from dashboard.sim_thread import SimulationConfig
 
@@ -60,6 +61,7 @@ def measure(fmu: Path, controller: str, tabs: int, seconds: float, rates: dict) 
                 page = browser.new_context(viewport={"width": 1600, "height": 1000}).new_page()
                 page.add_init_script(COUNTER)
                 page.goto(dash.url)
+                page.wait_for_function(SETTLED, timeout=60_000)  # after its pixel-ratio switch
                 page.wait_for_selector("canvas", timeout=60_000)
                 page.get_by_text("tracking error").first.wait_for(timeout=60_000)
                 pages.append(page)

@@ -63,18 +63,21 @@ def take(out: Path, fmu: Path, controller: str, seconds: float) -> None:
     from playwright.sync_api import sync_playwright
 
     from dashboard.app import Dashboard, DashboardConfig
+    from dashboard.page_script import SETTLED
     from dashboard.settings import DashboardSettings
     from dashboard.sim_thread import SimulationConfig
 
     cfg = DashboardConfig(
         port=_free_port(), simulation=SimulationConfig(fmu_path=fmu),
         initial=DashboardSettings(controller=controller),
+        pixel_ratio=1.0,  # crisp, as with a GPU (not the software-WebGL switch to 0.5)
     )  # fmt: skip
     with Dashboard(cfg) as dash, sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         try:
             page = browser.new_context(viewport=VIEWPORT).new_page()
             page.goto(dash.url)
+            page.wait_for_function(SETTLED, timeout=60_000)
             page.wait_for_selector("canvas", timeout=60_000)
             _wait(lambda: dash.store.status().time > seconds, 120, f"{seconds:g} simulated s")
             _wait(lambda: "analysis pending" not in page.locator("body").inner_text(), 60,

@@ -52,6 +52,7 @@ def main() -> int:
     from playwright.sync_api import sync_playwright
 
     from dashboard.app import Dashboard, DashboardConfig
+    from dashboard.page_script import SETTLED
     from dashboard.sim_thread import SimulationConfig
     from fmu.select import resolve_fmu
 
@@ -68,6 +69,7 @@ def main() -> int:
             context = browser.new_context(viewport={"width": 1280, "height": 800})
             page = context.new_page()
             page.goto(dash.url)
+            page.wait_for_function(SETTLED, timeout=60000)  # after its pixel-ratio switch
             page.wait_for_selector("canvas", timeout=60000)
             page.get_by_text("tracking error").first.wait_for(timeout=60000)
             time.sleep(args.hold)

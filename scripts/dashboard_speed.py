@@ -84,12 +84,15 @@ class _Browser:
             return self
         from playwright.sync_api import sync_playwright
 
+        from dashboard.page_script import SETTLED
+
         self._pw = sync_playwright().start()
         self._browser = self._pw.chromium.launch(
             executable_path=str(CHROMIUM), args=["--headless", "--no-sandbox", "--disable-gpu"]
         )
         page = self._browser.new_context(viewport={"width": 1600, "height": 1000}).new_page()
         page.goto(self.url)
+        page.wait_for_function(SETTLED, timeout=60_000)  # after its pixel-ratio switch
         page.wait_for_selector("canvas", timeout=30_000)
         return self
 

@@ -19,6 +19,7 @@ from playwright.sync_api import Browser, Page, sync_playwright
 from playwright.sync_api import Error as PlaywrightError
 
 from dashboard.app import Dashboard, DashboardConfig
+from dashboard.page_script import SETTLED
 from dashboard.settings import RunState
 from dashboard.sim_thread import SimulationConfig
 
@@ -39,6 +40,13 @@ def wait_until(condition: Callable[[], bool], timeout: float = 60.0, what: str =
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out waiting for {what or 'a condition'}")
         time.sleep(0.05)
+
+
+def open_page(pg: Page, address: str) -> None:
+    """Open the dashboard at ``address`` and wait until the page stays (a software-WebGL
+    browser, as here, first reopens it at the lower pixel ratio: dashboard.page_script)."""
+    pg.goto(address)
+    pg.wait_for_function(SETTLED, timeout=120000)
 
 
 def free_port() -> int:
@@ -78,7 +86,7 @@ def browser() -> Iterator[Browser]:
 def page(browser: Browser, dashboard: Dashboard) -> Iterator[Page]:
     context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
     pg = context.new_page()
-    pg.goto(dashboard.url)
+    open_page(pg, dashboard.url)
     yield pg
     context.close()
 
@@ -191,7 +199,7 @@ def test_second_tab_sees_and_steers_the_same_run(
     context = browser.new_context(viewport=VIEWPORT)
     other = context.new_page()
     try:
-        other.goto(dashboard.url)
+        open_page(other, dashboard.url)
         other.get_by_text("Controller").first.wait_for(timeout=120000)  # slow when loaded
         ctrl = control_id(other, "Controller")
         wait_until(
@@ -358,8 +366,8 @@ def number_box(page: Page, label: str):  # type: ignore[no-untyped-def]
 
 def test_typed_values_are_refused_reverted_and_explained(page: Page, dashboard: Dashboard) -> None:
     """A refused, an empty and an out-of-range value typed into K2's box: afterwards the
-    box (or, for the empty box, which the browser does not send, the thumb) and the run
-    agree, and the reason shows in the Controller panel beside the box."""
+    box and the run agree (the emptied box shows the running value again once left), and
+    a refusal's reason shows in the Controller panel beside the box."""
     store = dashboard.store
     choose(page, "Controller", "smc")
     wait_until(lambda: store.status().controller == "smc", what="smc in use")
@@ -384,11 +392,10 @@ def test_typed_values_are_refused_reverted_and_explained(page: Page, dashboard: 
         assert near is not None and 0 < near["y"] - at["y"] < 400
         assert near["y"] + near["height"] <= VIEWPORT["height"]
     box.fill("")
-    box.press("Tab")
-    time.sleep(1.0)  # nothing is sent for an empty box: the run must not change
+    box.press("Tab")  # leaving the empty box: the page types the running value back
+    wait_until(lambda: box.input_value() == f"{running:g}", what="the emptied box refilled")
+    wait_until(agree, what="the box and the run agree after the empty box")
     assert store.snapshot()[1].surface_gain[1] == running
-    assert slider_shows(page, "K2 (1/s)") == running
-    assert store.status().controller_config.surface_gain[1] == running
     box.fill("45")
     box.press("Tab")
     wait_until(lambda: store.status().controller_config.surface_gain[1] == 45.0, what="K2 = 45")
@@ -423,7 +430,7 @@ def test_copy_button_copies_the_command(browser: Browser, dashboard: Dashboard) 
     context.grant_permissions(["clipboard-read", "clipboard-write"], origin=dashboard.url)
     pg = context.new_page()
     try:
-        pg.goto(dashboard.url)
+        open_page(pg, dashboard.url)
         button = pg.get_by_role("button", name="Copy command")
         button.wait_for(timeout=120000)
         button.scroll_into_view_if_needed()
@@ -463,16 +470,46 @@ def test_a_pixel_ratio_on_the_address_sets_the_canvas_resolution(
     context = browser.new_context(viewport=VIEWPORT)
     try:
         pg = context.new_page()
-        pg.goto(address)
+        open_page(pg, address)
         pg.wait_for_selector("canvas", timeout=120000)
+        wait_until(lambda: abs(_canvas_ratio(pg) - 0.5) < 0.01, what="the canvas at half")
+    finally:
+        context.close()
 
-        def ratio() -> float:  # of the 3D view: the widest canvas holding pixels
-            return pg.evaluate(
-                "() => { const c = Array.from(document.querySelectorAll('canvas'))"
-                ".filter(c => c.width > 0).sort((a, b) => b.clientWidth - a.clientWidth)[0];"
-                " return c ? c.width / c.clientWidth : 0; }"
-            )
 
-        wait_until(lambda: abs(ratio() - 0.5) < 0.01, what="a 3D canvas at half resolution")
+def _canvas_ratio(pg: Page) -> float:
+    """Canvas pixels per CSS pixel of the 3D view (the widest canvas holding pixels)."""
+    return pg.evaluate(
+        "() => { const c = Array.from(document.querySelectorAll('canvas'))"
+        ".filter(c => c.width > 0).sort((a, b) => b.clientWidth - a.clientWidth)[0];"
+        " return c ? c.width / c.clientWidth : 0; }"
+    )
+
+
+def test_a_software_webgl_page_reopens_itself_at_the_lower_pixel_ratio(
+    browser: Browser, dashboard: Dashboard
+) -> None:
+    """This headless Chromium draws WebGL in software (SwiftShader): a page opened at the
+    plain address reopens itself once at ``software_pixel_ratio`` (0.5); an address that
+    sets a ratio (``--pixel-ratio 1``) is kept as it is."""
+    import dataclasses
+
+    context = browser.new_context(viewport=VIEWPORT)
+    try:
+        pg = context.new_page()
+        renderer = pg.evaluate(
+            "() => { const gl = document.createElement('canvas').getContext('webgl');"
+            " const i = gl.getExtension('WEBGL_debug_renderer_info');"
+            " return gl.getParameter(i.UNMASKED_RENDERER_WEBGL); }"
+        )
+        assert "SwiftShader" in renderer, renderer  # what the switch is for
+        open_page(pg, dashboard.url)
+        assert "fixedDpr=0.5" in pg.url and dashboard.config.software_pixel_ratio == 0.5
+        pg.wait_for_selector("canvas", timeout=120000)
+        wait_until(lambda: abs(_canvas_ratio(pg) - 0.5) < 0.01, what="the canvas at 0.5")
+        kept = dataclasses.replace(dashboard.config, pixel_ratio=1.0).address(dashboard.port)
+        open_page(pg, kept)
+        assert pg.url.endswith("fixedDpr=1")
+        wait_until(lambda: abs(_canvas_ratio(pg) - 1.0) < 0.01, what="the canvas at 1")
     finally:
         context.close()

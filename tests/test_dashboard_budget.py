@@ -21,7 +21,9 @@ def test_all_tabs_together_get_the_configured_rates() -> None:
         assert tabs / every.traces == pytest.approx(4.0)
 
 
-@pytest.mark.parametrize(("frame_rate", "plot_rate"), [(0.0, 5.0), (15.0, -1.0), (float("nan"), 5.0)])
+@pytest.mark.parametrize(
+    ("frame_rate", "plot_rate"), [(0.0, 5.0), (15.0, -1.0), (float("nan"), 5.0)]
+)
 def test_a_rate_that_is_not_positive_is_refused(frame_rate: float, plot_rate: float) -> None:
     with pytest.raises(ValueError, match="rates must be > 0"):
         draw_intervals(frame_rate, plot_rate, 1)

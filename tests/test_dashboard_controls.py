@@ -213,3 +213,22 @@ def test_the_pixel_ratio_rides_on_the_address_and_bad_ones_are_refused() -> None
     for bad in (0.0, 0.05, 4.5, math.nan, math.inf, "0.5"):
         with pytest.raises(ValueError, match="pixel_ratio must be None or a number in"):
             DashboardConfig(pixel_ratio=bad)  # type: ignore[arg-type]
+        with pytest.raises(ValueError, match="software_pixel_ratio must be None or a number"):
+            DashboardConfig(software_pixel_ratio=bad)  # type: ignore[arg-type]
+    assert DashboardConfig().software_pixel_ratio == 0.5
+    assert DashboardConfig(software_pixel_ratio=None).software_pixel_ratio is None
+
+
+def test_the_page_script_carries_its_ratio_and_survives_html_quoting() -> None:
+    import html
+    import re
+
+    from dashboard.page_script import SOFTWARE_RENDERERS, page_script, page_script_html
+
+    assert "const ratio = 0.5;" in page_script(0.5)
+    assert "const ratio = null;" in page_script(None)
+    assert all(json_name in page_script(0.75) for json_name in
+               (f'"{n}"' for n in SOFTWARE_RENDERERS))  # fmt: skip
+    element = page_script_html(0.75)
+    onload = re.search(r'onload="([^"]*)"', element)
+    assert onload is not None and html.unescape(onload.group(1)) == page_script(0.75)
