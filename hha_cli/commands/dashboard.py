@@ -103,7 +103,7 @@ STOP_REPORT_AFTER = 20.0
 
 #: ``--pixel-ratio``'s help.
 PIXEL_RATIO_HELP = (
-    "canvas pixels per CSS pixel of the 3D view, 0.1 to 4 (default: the browser's, lowered "
-    "to 3/4 while frames are slow); 0.5 draws a quarter of the pixels, for a browser without "
-    "a GPU; carried by the printed address"
+    "canvas pixels per CSS pixel of the 3D view, 0.1 to 4, carried by the printed address "
+    "(default: the browser's, lowered to 3/4 while frames are slow; a browser without a GPU "
+    "switches itself to 0.5, a quarter of the pixels); give 1 for a crisp view in any browser"
 )
