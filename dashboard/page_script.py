@@ -39,10 +39,12 @@ _PIXEL = "data:image/gif;base64,R0lGODlhAQABAIAAAAAAAP///yH5BAEAAAAALAAAAAABAAEA
 _SCRIPT = """(() => {
   if (window.hhaPage) return;
   window.hhaPage = 'running';
-  const thumbOf = (box) => {
+  const thumbOf = (box) => { /* the thumb of the slider this box belongs to, or null */
     for (let n = box.parentElement, i = 0; n && i < 5; n = n.parentElement, i++) {
-      const thumb = n.querySelector('[role="slider"]');
-      if (thumb) return thumb;
+      const thumbs = n.querySelectorAll('[role="slider"]');
+      if (thumbs.length === 0) continue;
+      const boxes = n.querySelectorAll('input[type="text"]');
+      return thumbs.length === 1 && boxes.length === 1 ? thumbs[0] : null;
     }
     return null;
   };
