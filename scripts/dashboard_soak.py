@@ -88,6 +88,18 @@ def main() -> int:
                 flush=True,
             )
         browser.close()
+    slope, n = second_half_trend(samples)
+    print(
+        f"RSS first {samples[0][1]:.1f} MiB, last {samples[-1][1]:.1f} MiB, "
+        f"max {max(r for _, r in samples):.1f} MiB; second-half trend {slope * 1024:+.1f} KiB "
+        f"per tab cycle over {n} cycles; {time.monotonic() - t_start:.0f} s in all"
+    )
+    return 0
+
+
+def second_half_trend(samples: list[tuple[int, float]]) -> tuple[float, int]:
+    """The least-squares slope of RSS (MiB per tab cycle) over the second half of the
+    (cycle, RSS MiB) samples, and how many samples that half holds."""
     half = samples[len(samples) // 2 :]
     n = len(half)
     mean_c = sum(c for c, _ in half) / n
@@ -95,12 +107,7 @@ def main() -> int:
     slope = sum((c - mean_c) * (r - mean_r) for c, r in half) / sum(
         (c - mean_c) ** 2 for c, _ in half
     )
-    print(
-        f"RSS first {samples[0][1]:.1f} MiB, last {samples[-1][1]:.1f} MiB, "
-        f"max {max(r for _, r in samples):.1f} MiB; second-half trend {slope * 1024:+.1f} KiB "
-        f"per tab cycle over {n} cycles; {time.monotonic() - t_start:.0f} s in all"
-    )
-    return 0
+    return slope, n
 
 
 if __name__ == "__main__":
