@@ -34,6 +34,8 @@ _NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
 }
+#: The namespace of the SSD's own elements (``System``, ``DefaultExperiment``, ...).
+SSD_NAMESPACE = _NS["ssd"]
 for _prefix, _uri in _NS.items():
     ET.register_namespace(_prefix, _uri)
 _J = (1, 2, 3)

@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import math
 import shutil
+import xml.etree.ElementTree as ET
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -146,22 +148,29 @@ def run_ssp(
         values.update(run.parameters)
         step = float(values.get(f"{controller.name}.sample_period",
                                 controller.variables["sample_period"].start))  # fmt: skip
-        t_end = run.t_end if run.t_end is not None else _stop_time(ssd)
-        config = CosimConfig(t_end=t_end, step=step, record=True)
+        t_end = run.t_end if run.t_end is not None else _stop_time(path)
+        config = CosimConfig(t_end=t_end, step=step)
         _initialize(components, values, config.t_start)
         order = [controller, *(c for c in components if c is not controller)]
         data, completed, message = _loop(order, config, hook)
     finally:
         _free(components)
         shutil.rmtree(ssp_dir, ignore_errors=True)
-    name = {v: k for k, v in KIND_NUMBERS.items()}.get(int(values.get(
-        f"{controller.name}.kind", 3)), "controller")  # fmt: skip
+    kind = values.get(f"{controller.name}.kind", controller.variables["kind"].start)
+    name = {v: k for k, v in KIND_NUMBERS.items()}.get(int(kind), "controller")
     return CosimResult(data, completed, message, name, config)
 
 
-def _stop_time(ssd: Any) -> float:
-    experiment = getattr(ssd, "defaultExperiment", None)
-    stop = getattr(experiment, "stopTime", None) if experiment is not None else None
+def _stop_time(path: Path) -> float:
+    """The SSD's ``DefaultExperiment`` stopTime, s (4 s without one). Read here: fmpy
+    0.3.32's ``read_ssd`` leaves the element out (its ``defaultExperiment`` is always
+    None); the schema has checked the SSD, so stopTime is a number if present."""
+    from fmu.ssp import SSD_NAME, SSD_NAMESPACE
+
+    with zipfile.ZipFile(path) as archive:
+        root = ET.fromstring(archive.read(SSD_NAME))
+    experiment = root.find(f"{{{SSD_NAMESPACE}}}DefaultExperiment")
+    stop = experiment.get("stopTime") if experiment is not None else None
     return float(stop) if stop is not None else 4.0
 
 

@@ -123,3 +123,236 @@ def test_the_extracted_files_are_removed_after_the_run(native_ssp: Path, monkeyp
     with pytest.raises(ValueError):
         run_ssp(native_ssp, SspRun(parameters={"controller.gain": 1.0}))
     assert len(made) >= 2 and not any(p.exists() for p in made)
+
+
+# -- SSDs that fmu/ssp.py does not write: the archive's SSD edited under the test ----------
+
+_SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
+_SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
+
+
+def _edited(ssp: Path, dest: Path, edit) -> Path:
+    """A copy of the archive ``ssp`` at ``dest`` whose SSD ``edit(root)`` has changed."""
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    import fmu.ssp  # noqa: F401  (registers the ssd/ssv/ssc prefixes)
+
+    with zipfile.ZipFile(ssp) as archive:
+        entries = {name: archive.read(name) for name in archive.namelist()}
+    root = ET.fromstring(entries["SystemStructure.ssd"])
+    edit(root)
+    entries["SystemStructure.ssd"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    with zipfile.ZipFile(dest, "w") as archive:
+        for name, data in entries.items():
+            archive.writestr(name, data)
+    return dest
+
+
+def _system(root):
+    return root.find(f"{_SSD}System")
+
+
+def _drop_parameter(name: str):
+    def edit(root) -> None:
+        params = root.find(f".//{_SSV}Parameters")
+        (p,) = [p for p in params if p.get("name") == name]
+        params.remove(p)
+
+    return edit
+
+
+def _binding(prefix: str | None, values: dict[str, float]):
+    """An ssd:ParameterBindings element with one inline set of Real ``values``."""
+    import xml.etree.ElementTree as ET
+
+    bindings = ET.Element(f"{_SSD}ParameterBindings")
+    binding = ET.SubElement(bindings, f"{_SSD}ParameterBinding",
+                            {} if prefix is None else {"prefix": prefix})  # fmt: skip
+    pset = ET.SubElement(ET.SubElement(binding, f"{_SSD}ParameterValues"),
+                         f"{_SSV}ParameterSet", version="1.0", name="test")  # fmt: skip
+    params = ET.SubElement(pset, f"{_SSV}Parameters")
+    for name, value in values.items():
+        p = ET.SubElement(params, f"{_SSV}Parameter", name=name)
+        ET.SubElement(p, f"{_SSV}Real", value=repr(value))
+    return bindings
+
+
+def _component(root, name: str):
+    (c,) = [c for c in _system(root).find(f"{_SSD}Elements") if c.get("name") == name]
+    return c
+
+
+def test_the_ssds_stop_time_is_the_default_span(native_ssp: Path, tmp_path: Path) -> None:
+    """The DefaultExperiment's stopTime sets the span (fmpy's reader skips the element, so
+    the master reads it); 4 s without the element or without its stopTime."""
+
+    def stop_at(value: str | None):
+        def edit(root) -> None:
+            experiment = root.find(f"{_SSD}DefaultExperiment")
+            if value is None:
+                root.remove(experiment)
+            else:
+                experiment.set("stopTime", value)
+
+        return edit
+
+    short = run_ssp(_edited(native_ssp, tmp_path / "short.ssp", stop_at("0.003")))
+    assert short.completed and short.config.t_end == 0.003 and len(short.data) == 4
+
+    def no_stop(root) -> None:
+        del root.find(f"{_SSD}DefaultExperiment").attrib["stopTime"]
+
+    for name, edit in (("none", stop_at(None)), ("no-stop", no_stop)):
+        result = run_ssp(_edited(native_ssp, tmp_path / f"{name}.ssp", edit))
+        assert result.config.t_end == 4.0 and len(result.data) == 4001, name
+
+
+def test_bindings_on_components_and_with_a_prefix(native_ssp: Path, tmp_path: Path) -> None:
+    """A component's own binding names its variables bare; a binding's prefix goes before
+    every name of its set (on the system: ``plant.``; on a component: part of the name)."""
+    from fmpy.ssp.ssd import read_ssd
+
+    from hha_experiments.ssp_master import ssd_parameters
+
+    def edit(root) -> None:
+        plant = _component(root, "plant")
+        connectors = list(plant).index(plant.find(f"{_SSD}Connectors"))
+        plant.insert(connectors + 1, _binding(None, {"q2_0": 0.19}))
+        controller = _component(root, "controller")
+        controller.append(_binding("surface_", {"gain1": 7.5}))
+        (binding,) = _binding("plant.", {"dq3_0": 0.01})  # a second one on the system
+        _system(root).find(f"{_SSD}ParameterBindings").append(binding)
+
+    ssp = _edited(native_ssp, tmp_path / "bound.ssp", edit)
+    values = ssd_parameters(read_ssd(str(ssp)))
+    assert values["plant.q2_0"] == "0.19" and values["controller.surface_gain1"] == "7.5"
+    assert values["plant.dq3_0"] == "0.01" and values["plant.q1_0"] == "0.22"
+    result = run_ssp(ssp, SspRun(t_end=0.002))
+    assert (result.data["q2"][0], result.data["dq3"][0]) == (0.19, 0.01)
+
+
+def test_the_sample_period_and_the_kind_default_to_the_controller_fmus(
+    native_ssp: Path, tmp_path: Path
+) -> None:
+    """Without them in the SSD: the FMU's start values (1 ms, kind 3 = fsmc-eso)."""
+
+    def edit(root) -> None:
+        _drop_parameter("controller.sample_period")(root)
+        _drop_parameter("controller.kind")(root)
+
+    result = run_ssp(_edited(native_ssp, tmp_path / "bare.ssp", edit), SspRun(t_end=0.003))
+    assert result.completed and result.config.step == 1e-3 and len(result.data) == 4
+    assert result.controller == "fsmc-eso"
+
+
+def test_every_component_instance_is_named_after_its_element(
+    native_ssp: Path, monkeypatch
+) -> None:
+    from hha_experiments import ssp_master
+
+    names: list[str | None] = []
+    session = ssp_master.FmuSession
+
+    def recording(path, **kwargs):
+        made = session(path, **kwargs)
+        names.append(made.slave.instanceName)
+        return made
+
+    monkeypatch.setattr(ssp_master, "FmuSession", recording)
+    run_ssp(native_ssp, SspRun(t_end=0.002))
+    assert names == ["controller", "plant"]
+
+
+def test_systems_the_master_cannot_run_are_refused_by_name(
+    native_ssp: Path, tmp_path: Path
+) -> None:
+    import xml.etree.ElementTree as ET
+
+    def nested(root) -> None:
+        ET.SubElement(_system(root).find(f"{_SSD}Elements"), f"{_SSD}System", name="inner")
+
+    def leaving(end: str | None, start: str | None):
+        def edit(root) -> None:
+            attrs = {"startConnector": "q1", "endConnector": "q1"}
+            attrs |= {"endElement": end} if end else {}
+            attrs |= {"startElement": start} if start else {}
+            ET.SubElement(_system(root).find(f"{_SSD}Connections"), f"{_SSD}Connection", attrs)
+
+        return edit
+
+    def no_controller(root) -> None:
+        controller = _component(root, "controller")
+        controller.set("source", _component(root, "plant").get("source"))
+
+    cases = [
+        (nested, r"^SSD element 'inner' is not a component \(nested systems are not "
+         r"supported\)$"),
+        (leaving(None, "plant"), r"^connection .* leaves the system \(not supported\)$"),
+        (leaving("controller", None), r"^connection .* leaves the system \(not supported\)$"),
+        (leaving("controller", "ghost"), r"^connection .* leaves the system"),
+        (no_controller, r"^the SSP has no component with the FMU HHAController or "
+         r"HHAController_native$"),
+    ]  # fmt: skip
+    for i, (edit, message) in enumerate(cases):
+        with pytest.raises(ValueError, match=message):
+            run_ssp(_edited(native_ssp, tmp_path / f"{i}.ssp", edit), SspRun(t_end=0.002))
+
+
+def test_a_dotted_variable_name_and_a_refused_initialization_are_named(
+    native_ssp: Path, monkeypatch
+) -> None:
+    """The component is the text before the first dot; a component that refuses to
+    initialize is named with the FMU's words (the native plant defers its refusals to the
+    step, so its instance refuses here by hand)."""
+    from fmpy.fmi1 import FMICallException
+
+    from hha_experiments import ssp_master
+    from hha_experiments.fmu_session import LogRecord
+
+    with pytest.raises(ValueError, match=r"^component 'controller' has no variable 'a\.b'$"):
+        run_ssp(native_ssp, SspRun(parameters={"controller.a.b": 1.0}))
+    session = ssp_master.FmuSession
+
+    def refusing(path, **kwargs):
+        made = session(path, **kwargs)
+        if kwargs["instance_name"] == "plant":
+            def refuse() -> None:
+                made.records.append(LogRecord(3, "no plant today"))
+                raise FMICallException("fmi2EnterInitializationMode", 3)
+
+            made.slave.enterInitializationMode = refuse
+        return made
+
+    monkeypatch.setattr(ssp_master, "FmuSession", refusing)
+    with pytest.raises(ValueError, match=r"^plant failed to initialize: HHA_native\.fmu "
+                       r"refused to initialize: no plant today$"):  # fmt: skip
+        run_ssp(native_ssp, SspRun(t_end=0.002))
+
+
+def test_a_kind_the_controller_refuses_ends_the_run_under_no_name(native_ssp: Path) -> None:
+    """The run is named after the controller's kind; a kind the FMU does not know (it
+    refuses it at the first step) leaves the name "controller"."""
+    result = run_ssp(native_ssp, SspRun(t_end=0.002, parameters={"controller.kind": 4}))
+    assert not result.completed and result.controller == "controller"
+    assert "kind = 4 is not allowed" in result.message
+
+
+def test_extracted_files_already_gone_do_not_end_the_run(native_ssp: Path, monkeypatch) -> None:
+    """The SSP's extracted directory removed during the run (each FMU runs from its own
+    copy): the run completes, and the cleanup does not fail on the missing directory."""
+    import shutil
+
+    import fmpy
+
+    made: list[Path] = []
+    extract = fmpy.extract
+
+    def recording(*args, **kwargs):
+        made.append(Path(extract(*args, **kwargs)))
+        return str(made[-1])
+
+    monkeypatch.setattr(fmpy, "extract", recording)
+    result = run_ssp(native_ssp, SspRun(t_end=0.002),
+                     lambda n, t: shutil.rmtree(made[0]) if n == 0 else None)  # fmt: skip
+    assert result.completed and len(result.data) == 3 and not made[0].exists()
