@@ -123,14 +123,14 @@ class CosimConfig:
                     f"CosimConfig: t_end - t_start = {t1 - t0:g} s must be a positive multiple "
                     f"of step = {h:g} s",
                 )
-        try:
-            vector3("CosimConfig", "initial_position", self.initial_position, unit="m")
-            vector3("CosimConfig", "initial_velocity", self.initial_velocity, unit="m/s")
-        except ParameterError as exc:
-            value = getattr(self, exc.field)
-            raise ParameterError(
-                exc.field, f"CosimConfig.{exc.field} must be 3 finite numbers, got {value!r}"
-            ) from exc
+        for name in ("initial_position", "initial_velocity"):
+            value = getattr(self, name)
+            try:
+                vector3("CosimConfig", name, value)
+            except ParameterError as exc:  # one line for the vector, not its entry
+                raise ParameterError(
+                    name, f"CosimConfig.{name} must be 3 finite numbers, got {value!r}"
+                ) from exc
 
     @property
     def n_steps(self) -> int | None:
@@ -224,10 +224,11 @@ class _Fmu:
 
         vr = self.session.vr
         out = [vr[f"{p}{i}"] for p in ("q", "dq", "D") for i in (1, 2, 3)]
-        self.vr_out = (fmi2ValueReference * 9)(*out)
-        self.out = (fmi2Real * 9)()
-        self.vr_tau = (fmi2ValueReference * 3)(*(vr[f"tau{i}"] for i in (1, 2, 3)))
-        self.tau = (fmi2Real * 3)()
+        tau = [vr[f"tau{i}"] for i in (1, 2, 3)]
+        self.vr_out = (fmi2ValueReference * len(out))(*out)
+        self.out = (fmi2Real * len(out))()
+        self.vr_tau = (fmi2ValueReference * len(tau))(*tau)
+        self.tau = (fmi2Real * len(tau))()
 
     def open(self) -> None:
         """Open a session of our own (unless one was given); the hot path's handles."""
@@ -276,7 +277,7 @@ class _Fmu:
 
     def read(self) -> None:
         """Outputs q, dq, D into ``self.out`` (one low-level call, no allocation)."""
-        self.get_real(self.component, self.vr_out, 9, self.out)
+        self.get_real(self.component, self.vr_out, len(self.vr_out), self.out)
 
     def reset(self) -> None:
         self.session.reset()
@@ -451,7 +452,7 @@ class CoSimulation:
         if k == len(self._rows):
             self._grow()
         pack_row(self._memory, k, t, q, dq, s.desired, s.error, s.thrust, s.surface,
-                 s.disturbance_estimate, self._fmu.out[6:9], s.switching_gain)  # fmt: skip
+                 s.disturbance_estimate, self._fmu.out[6:], s.switching_gain)  # fmt: skip
         self._count += 1
 
     def _grow(self) -> None:
@@ -464,7 +465,7 @@ class CoSimulation:
         buf = fmu.tau
         buf[0], buf[1], buf[2] = tau
         try:
-            fmu.set_real(fmu.component, fmu.vr_tau, 3, buf)
+            fmu.set_real(fmu.component, fmu.vr_tau, len(buf), buf)
             fmu.do_step(fmu.component, t, self._h, 1)
         except fmu.call_error as exc:
             detail = " ".join(m for m in fmu.log[-3:] if m) or str(exc)

@@ -388,10 +388,13 @@ def test_the_swap_starts_every_joint_from_the_measured_state(native_fmu_path: Pa
         r = sim.run()
     fresh = make_controller("smc-eso")
     fresh.reset(tuple(q[:3]), tuple(q[3:]))
-    s = fresh.step(0.005, tuple(q[:3]), tuple(q[3:]))
-    row = r.data[5]
-    assert [row[f"tau{j}"] for j in (1, 2, 3)] == list(s.thrust)
-    assert [row[f"z3{j}"] for j in (1, 2, 3)] == list(s.disturbance_estimate)
+    assert len(r.data) == 11
+    for row in r.data[5:]:  # the observer, started at the measured state, through the rest
+        qk = tuple(float(row[f"q{j}"]) for j in (1, 2, 3))
+        dqk = tuple(float(row[f"dq{j}"]) for j in (1, 2, 3))
+        s = fresh.step(float(row["time"]), qk, dqk)
+        assert [row[f"tau{j}"] for j in (1, 2, 3)] == list(s.thrust)
+        assert [row[f"z3{j}"] for j in (1, 2, 3)] == list(s.disturbance_estimate)
 
 
 def test_a_closed_or_unopened_run_does_not_step(native_fmu_path: Path) -> None:
@@ -454,3 +457,47 @@ def test_a_refused_initialization_joins_every_message(native_fmu_path: Path) -> 
             native_fmu_path, make_controller("smc"), CosimConfig(t_end=0.01), session=session
         ):
             pass
+
+
+def test_a_run_not_yet_entered_is_at_its_start_with_its_rows_allocated_once(
+    native_fmu_path: Path,
+) -> None:
+    """Before entering: step 0 at t_start, no rows, not finished; a recorded run of n steps
+    holds its n + 1 rows from the start (no growing on the way), an unrecorded one one."""
+    cfg = CosimConfig(t_end=0.51, t_start=0.5)
+    sim = CoSimulation(native_fmu_path, make_controller("smc"), cfg)
+    assert (sim.n, sim.time, sim.completed, sim.message, sim.finished) == (0, 0.5, False, "",
+                                                                           False)  # fmt: skip
+    assert sim.last_row is None and len(sim.data) == 0 and len(sim._rows) == 11
+    r = sim.result()
+    assert (r.message, r.completed, len(r.data)) == ("running", False, 0)
+    with sim:
+        assert len(sim.run().data) == 11 and len(sim._rows) == 11
+    latest = CoSimulation(native_fmu_path, make_controller("smc"),
+                          CosimConfig(t_end=0.01, record=False))  # fmt: skip
+    assert len(latest._rows) == 1
+    with latest:
+        assert len(latest.run().data) == 1 and len(latest._rows) == 1
+
+
+def test_a_refused_step_names_the_last_three_messages_or_the_call(native_fmu_path: Path) -> None:
+    from fmpy.fmi1 import FMICallException
+
+    cfg = CosimConfig(t_end=0.01)
+    with CoSimulation(native_fmu_path, make_controller("smc"), cfg) as sim:
+        sim.run(until=0.002)
+        sim._fmu.session.records.extend(LogRecord(1, f"warning {i}") for i in range(4))
+        sim._fmu.session.slave.setReal([sim._fmu.session.vr["mass_scale"]], [-1.0])
+        assert not sim.step()
+        log = sim._fmu.log
+    assert len(log) == 5 and log[:4] == [f"warning {i}" for i in range(4)]
+    assert sim.message.startswith(f"diverged: the FMU refused the step at t = 0.002000 s "
+                                  f"(warning 2 warning 3 {log[4]}); last state q = (")  # fmt: skip
+    with CoSimulation(native_fmu_path, make_controller("smc"), cfg) as sim:
+        def refuse(*_args: object) -> int:  # a refusal the FMU logged nothing about
+            raise FMICallException("fmi2DoStep", 3)
+
+        sim._fmu.do_step = refuse
+        assert not sim.step()
+    assert sim.message.startswith("diverged: the FMU refused the step at t = 0.000000 s "
+                                  "(fmi2DoStep failed with status 3 (error).); last state q = (")
