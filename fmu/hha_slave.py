@@ -94,7 +94,7 @@ def _joint_variables() -> list[Variable]:
             "disturbance_gain",
             initial_dependencies=(f"q{j}_0", f"dq{j}_0", "disturbance_gain"),
         ))  # fmt: skip
-    for j, q0 in zip((1, 2, 3), PAPER_INITIAL_POSITION, strict=True):
+    for j, q0 in enumerate(PAPER_INITIAL_POSITION, start=1):
         lo, hi = _stroke(j - 1)
         out.append(_real(
             f"q{j}_0", "fixed", "m",
@@ -197,9 +197,10 @@ class HHA(TableSlave):
                      Fmi2Status.warning)  # fmt: skip
             return values
         store = (ctypes.c_double * _N_STORED)(*values[:_N_STORED])
-        self._tau_ptr = ctypes.byref(store, 8 * _TAU[0])
-        self._x_ptr = ctypes.byref(store, 8 * _Q[0])
-        self._d_ptr = ctypes.byref(store, 8 * _D[0])
+        size = ctypes.sizeof(ctypes.c_double)  # byte offsets of tau, (q, dq) and D
+        self._tau_ptr = ctypes.byref(store, size * _TAU[0])
+        self._x_ptr = ctypes.byref(store, size * _Q[0])
+        self._d_ptr = ctypes.byref(store, size * _D[0])
         self._why = native_core.FailureStruct()
         self._why_ptr = ctypes.byref(self._why)
         self._core_name = "c"
@@ -211,11 +212,11 @@ class HHA(TableSlave):
         """The compiled step's file if this instance should load it, else None (logged)."""
         tag = native_core.platform_tag()
         try:
-            choice = core_choice(CORE_ENVIRONMENT_VARIABLE)
+            python = core_choice(CORE_ENVIRONMENT_VARIABLE) == "python"
         except ValueError as exc:  # an FMU cannot refuse to instantiate over it: say so
             self.log(f"{exc}; taking auto", Fmi2Status.warning)
-            choice = "auto"
-        if choice == "python":
+            python = False
+        if python:
             self.log(f"plant core: python ({CORE_ENVIRONMENT_VARIABLE}=python)")
             return None
         library = None
@@ -235,9 +236,9 @@ class HHA(TableSlave):
     def _show_initial_state(self) -> None:
         """Copy the initial-state parameters to the outputs (before the first step)."""
         r = self._values
-        for vr_q, vr_q0, vr_dq, vr_dq0 in zip(_Q, _Q0, _DQ, _DQ0, strict=True):
-            r[vr_q] = r[vr_q0]
-            r[vr_dq] = r[vr_dq0]
+        for j in range(3):
+            r[_Q[j]] = r[_Q0[j]]
+            r[_DQ[j]] = r[_DQ0[j]]
         gain = r[_VR["disturbance_gain"]]
         try:
             d = disturbance((r[_Q[0]], r[_Q[1]], r[_Q[2]]), (r[_DQ[0]], r[_DQ[1]], r[_DQ[2]]),

@@ -494,9 +494,10 @@ class TableSlave(Fmi2Slave):
         """The mode, time, step count, values and pending error of ``state``; the values
         in place (a compiled step may point into the storage)."""
         self._mode, self._time, self._steps = state["mode"], float(state["time"]), state["steps"]
-        for vr, (var, x) in enumerate(zip(type(self).VARIABLES, state["values"], strict=True)):
+        values = state["values"]  # one per variable: _state_problem or _get_fmu_state made it
+        for vr, var in enumerate(type(self).VARIABLES):
             if var.kind != "calculated":
-                self._values[vr] = _PY_TYPE[var.type_name](x)
+                self._values[vr] = _PY_TYPE[var.type_name](values[vr])
         self._init_error = state["init_error"]
 
     def _state_problem(self, state: object) -> str | None:
@@ -510,28 +511,27 @@ class TableSlave(Fmi2Slave):
                 state["mode"] in _MODES
                 and isinstance(state["steps"], int)
                 and isinstance(state["time"], int | float)
-                and len(state["values"]) == len(table)
                 and all(_storable(v, x) for v, x in zip(table, state["values"], strict=True))
                 and (state["init_error"] is None or isinstance(state["init_error"], str))
                 and isinstance(state["extra"], dict)
             )
-        except (KeyError, TypeError):
+        except (KeyError, TypeError, ValueError):  # ValueError: not one value per variable
             ok = False
         return None if ok else "the state is incomplete or has wrong types"
 
     @staticmethod
     def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
         """fmi2SerializeFMUstate: JSON, floats by repr (bit-exact; NaN/inf as extensions)."""
-        return json.dumps(state, separators=(",", ":")).encode("utf-8")
+        return json.dumps(state, separators=(",", ":")).encode()  # UTF-8
 
     @staticmethod
     def _fmu_state_from_bytes(data: bytes) -> dict[str, Any]:
         """fmi2DeSerializeFMUstate; undecodable bytes give a state fmi2SetFMUstate rejects."""
         try:
-            state = json.loads(data.decode("utf-8"))
+            state = json.loads(data.decode())  # UTF-8
         except (UnicodeDecodeError, ValueError) as exc:
-            return {"format": None, "problem": f"cannot decode the serialized state: {exc}"}
-        return state if isinstance(state, dict) else {"format": None}
+            return {"problem": f"cannot decode the serialized state: {exc}"}
+        return state if isinstance(state, dict) else {}  # no format: refused as unknown
 
 
 def _storable(var: Variable, x: object) -> bool:

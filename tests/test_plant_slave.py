@@ -99,35 +99,60 @@ def test_the_compiled_core_gives_the_python_cores_doubles(monkeypatch, resources
     assert c.do_step(t + h, h) is True and _get(c, OUT) == after == _get(py, OUT)
 
 
+@pytest.mark.parametrize(("substeps", "when"), [(1, "0.001000"), (4, "0.000250")])
 def test_a_step_the_compiled_core_refuses_carries_the_python_plants_words(
-    monkeypatch, resources: Path
+    monkeypatch, resources: Path, substeps: int, when: str
 ) -> None:
-    c = _plant(monkeypatch, "auto", resources, q1_0=0.3149, dq1_0=2.0)
-    py = _plant(monkeypatch, "python", None, q1_0=0.3149, dq1_0=2.0)
+    """The same words on both cores, with the substep where the tube left its stroke."""
+    c = _plant(monkeypatch, "auto", resources, q1_0=0.3149, dq1_0=2.0, substeps=substeps)
+    py = _plant(monkeypatch, "python", None, q1_0=0.3149, dq1_0=2.0, substeps=substeps)
     _messages(c), _messages(py)
     before = _get(c, OUT)
     assert c.do_step(0.0, 1e-3) is False and py.do_step(0.0, 1e-3) is False
     words_c, words_py = _messages(c)[0], _messages(py)[0]
-    assert words_c == words_py and "stroke" in words_c
+    assert words_c == words_py and "stroke" in words_c and f"at t = {when} s" in words_c
+    assert _get(c, OUT) == before
+
+
+def test_a_step_only_the_compiled_core_refuses_names_its_code_joint_and_time(
+    monkeypatch, resources: Path
+) -> None:
+    """A failure of the compiled step that the Python plant does not share (by design
+    none: the two compute the same doubles) is still reported, with the C core's record
+    of it (here a core whose step fails with code 3 on joint 2 at t = 0.4 ms)."""
+    c = _plant(monkeypatch, "auto", resources, substeps=2)
+    _messages(c)
+    before = _get(c, OUT)
+
+    def failing(plant, t, h, substeps, tau, x, d, why) -> int:
+        c._why.joint, c._why.t = 1, t + 0.4e-3
+        return 3
+
+    monkeypatch.setattr(c._core, "step", failing)
+    assert c.do_step(0.0, 1e-3) is False
+    (message,) = _messages(c)
+    assert message.endswith("the compiled plant step failed (code 3, joint 2, at t = 0.000400 s) "
+                            "where the Python plant did not; step discarded, state unchanged")
     assert _get(c, OUT) == before
 
 
 @pytest.mark.parametrize(
-    ("env", "messages"),
-    [("python", ["plant core: python (HHA_FMU_CORE=python)"]),
+    ("env", "messages", "statuses"),
+    [("python", ["plant core: python (HHA_FMU_CORE=python)"], ["ok"]),
      ("fast", ["HHA_FMU_CORE='fast' is not a core; allowed: auto, c, python (or unset); "
                "taking auto",
-               "plant core: python (this FMU carries no compiled step for platform linux64)"]),
-     ("", ["plant core: python (this FMU carries no compiled step for platform linux64)"])],
+               "plant core: python (this FMU carries no compiled step for platform linux64)"],
+      ["warning", "warning"]),
+     ("", ["plant core: python (this FMU carries no compiled step for platform linux64)"],
+      ["warning"])],
 )  # fmt: skip
 def test_the_core_choice_is_logged(monkeypatch, tmp_path: Path, env: str,
-                                   messages: list[str]) -> None:  # fmt: skip
+                                   messages: list[str], statuses: list[str]) -> None:  # fmt: skip
     monkeypatch.setenv("HHA_FMU_CORE", env)
     plant = HHA(instance_name="p", resources=str(tmp_path))  # no binaries there
     plant.get_real([0])
     assert [m.msg for m in plant.log_queue] == messages
-    warned = [m.status.name for m in plant.log_queue]
-    assert warned[-1] == ("ok" if env == "python" else "warning")
+    assert [m.status.name for m in plant.log_queue] == statuses
     assert plant.get_string([VR["plant_core"]]) == ["python"]
 
 

@@ -360,6 +360,10 @@ def _corrupt(**change: Any) -> dict[str, Any]:
      (_corrupt(time="0.5"), "the state is incomplete or has wrong types"),
      (_corrupt(values=[1.0] * 7), "the state is incomplete or has wrong types"),
      (_corrupt(values=[1.0] * 9), "the state is incomplete or has wrong types"),
+     (_corrupt(values=[1.5, 21.5, -21.5, 2.0, 3, True, None]),  # each storable, one short
+      "the state is incomplete or has wrong types"),
+     (_corrupt(values=[1.5, 21.5, -21.5, 2.0, 3, True, None, 0.0, 1.0]),  # one too many
+      "the state is incomplete or has wrong types"),
      (_corrupt(values=[1.0, "y", 1.0, 2.0, 3, True, None, 0.0]),
       "the state is incomplete or has wrong types"),
      (_corrupt(values=[1.0, 1.0, 1.0, 2.0, 3, True, "label", 0.0]),
@@ -455,3 +459,15 @@ def test_a_calculated_variable_may_come_first() -> None:
     slave.set_string([0], ["x"])
     assert [m.msg for m in slave.log_queue] == [
         "fmi2SetString: label is a calculated parameter and cannot be set; ignored"]
+
+
+def test_writing_names_and_values_of_different_lengths_is_refused() -> None:
+    """``write`` is for the model's own code: a value without a name (or a name without a
+    value) is a bug there and raises (once the pairs before it are written)."""
+    slave = _toy(initialized=True)
+    before = slave.get_real([Y, Z])
+    with pytest.raises(ValueError, match="zip"):
+        slave.write(("y",), (1.0, 2.0))
+    with pytest.raises(ValueError, match="zip"):
+        slave.write(("y", "z"), (1.0,))
+    assert slave.get_real([Y, Z]) == [1.0, before[1]]
