@@ -88,7 +88,7 @@ def ssd_parameters(ssd: Any) -> dict[str, Any]:
             for p in pset.parameters:
                 out[prefix + p.name] = p.value
     for element in ssd.system.elements:
-        for binding in getattr(element, "parameterBindings", []):
+        for binding in getattr(element, "parameterBindings", []):  # none: a signal dictionary
             for pset in binding.parameterValues:
                 for p in pset.parameters:
                     out[f"{element.name}.{(binding.prefix or '')}{p.name}"] = p.value
@@ -178,7 +178,7 @@ def _instantiate(ssd: Any, ssp_dir: str, components: list[_Component]) -> None:
     for element in ssd.system.elements:
         if not hasattr(element, "source"):
             raise ValueError(f"SSD element {element.name!r} is not a component (nested "
-                             "systems are not supported)")  # fmt: skip
+                             "systems and signal dictionaries are not supported)")  # fmt: skip
         session = FmuSession(Path(ssp_dir) / element.source, instance_name=element.name)
         components.append(_Component(element.name, session))
     by_name = {c.name: c for c in components}
@@ -215,7 +215,9 @@ def _initialize(components: list[_Component], values: dict[str, Any], t0: float)
 
 
 _PLANT_ROW = tuple(f"{p}{j}" for p in ("q", "dq") for j in _J)
-_CONTROLLER_ROW = tuple(f"{p}{j}" for p in ("qref", "e", "tau", "S", "z3", "lambda") for j in _J)
+#: The controller's recorded outputs (``<name>1..3``), in the order of the row's columns.
+_CONTROLLER_OUTPUTS = ("qref", "e", "tau", "S", "z3", "lambda")
+_CONTROLLER_ROW = tuple(f"{p}{j}" for p in _CONTROLLER_OUTPUTS for j in _J)
 
 
 def _prepare(order: list[_Component]) -> None:
@@ -294,17 +296,17 @@ def _loop(order: list[_Component], cfg: CosimConfig, hook: Any) -> tuple[np.ndar
 def _row_writer(controller: _Component, plant: _Component) -> Any:
     """``row(buffer, k, t)``: row ``k`` from the buffers (the plant's q, dq (and D) at t,
     the controller's outputs of the sample at t)."""
-    p = [plant.reads[n] for n in _PLANT_ROW]
-    d = [plant.reads[n] for n in ("D1", "D2", "D3")] if "D1" in plant.reads else None
-    c = [controller.reads[n] for n in _CONTROLLER_ROW]
-    nan: Vector3 = (math.nan,) * 3
+    p = [[plant.reads[f"{n}{j}"] for j in _J] for n in ("q", "dq")]
+    c = [[controller.reads[f"{n}{j}"] for j in _J] for n in _CONTROLLER_OUTPUTS]
+    d = [plant.reads[f"D{j}"] for j in _J] if "D1" in plant.reads else None
+    nan: Vector3 = (math.nan, math.nan, math.nan)
 
     def row(buffer: memoryview, k: int, t: float) -> None:
         pb, cb = plant.buffer, controller.buffer
-        x, y = [pb[i] for i in p], [cb[i] for i in c]
+        q, dq = ([pb[i] for i in joints] for joints in p)
+        qd, e, tau, s, z3, lam = ([cb[i] for i in joints] for joints in c)
         dist = [pb[i] for i in d] if d is not None else nan
-        pack_row(buffer, k, t, x[0:3], x[3:6], y[0:3], y[3:6], y[6:9], y[9:12], y[12:15],
-                 dist, y[15:18])  # fmt: skip
+        pack_row(buffer, k, t, q, dq, qd, e, tau, s, z3, dist, lam)
 
     return row
 

@@ -272,6 +272,10 @@ def test_systems_the_master_cannot_run_are_refused_by_name(
     def nested(root) -> None:
         ET.SubElement(_system(root).find(f"{_SSD}Elements"), f"{_SSD}System", name="inner")
 
+    def signals(root) -> None:  # an element without parameter bindings in fmpy's reader
+        elements = _system(root).find(f"{_SSD}Elements")
+        ET.SubElement(elements, f"{_SSD}SignalDictionaryReference", name="signals", dictionary="d")
+
     def leaving(end: str | None, start: str | None):
         def edit(root) -> None:
             attrs = {"startConnector": "q1", "endConnector": "q1"}
@@ -286,8 +290,10 @@ def test_systems_the_master_cannot_run_are_refused_by_name(
         controller.set("source", _component(root, "plant").get("source"))
 
     cases = [
-        (nested, r"^SSD element 'inner' is not a component \(nested systems are not "
-         r"supported\)$"),
+        (nested, r"^SSD element 'inner' is not a component \(nested systems and signal "
+         r"dictionaries are not supported\)$"),
+        (signals, r"^SSD element 'signals' is not a component \(nested systems and signal "
+         r"dictionaries are not supported\)$"),
         (leaving(None, "plant"), r"^connection .* leaves the system \(not supported\)$"),
         (leaving("controller", None), r"^connection .* leaves the system \(not supported\)$"),
         (leaving("controller", "ghost"), r"^connection .* leaves the system"),
@@ -356,3 +362,97 @@ def test_extracted_files_already_gone_do_not_end_the_run(native_ssp: Path, monke
     result = run_ssp(native_ssp, SspRun(t_end=0.002),
                      lambda n, t: shutil.rmtree(made[0]) if n == 0 else None)  # fmt: skip
     assert result.completed and len(result.data) == 3 and not made[0].exists()
+
+
+def _with_shadow(feeds_controller: bool):
+    """A second HHA plant, ``shadow``, between the controller and the plant: it steps with
+    no thrust (unconnected), or it takes the controller's thrust and feeds the controller
+    its q and dq in place of the plant (so it and the plant, alike, move alike)."""
+    import copy
+    import xml.etree.ElementTree as ET
+
+    def edit(root) -> None:
+        elements = _system(root).find(f"{_SSD}Elements")
+        plant = _component(root, "plant")
+        shadow = copy.deepcopy(plant)
+        shadow.set("name", "shadow")
+        elements.insert(list(elements).index(plant), shadow)
+        if not feeds_controller:
+            return
+        connections = _system(root).find(f"{_SSD}Connections")
+        for c in list(connections):
+            if c.get("startElement") == "plant":
+                c.set("startElement", "shadow")
+            else:
+                ET.SubElement(connections, f"{_SSD}Connection", dict(c.attrib, endElement="shadow"))
+
+    return edit
+
+
+def test_the_recorded_plant_is_the_last_component_and_any_output_may_feed(
+    native_ssp: Path, tmp_path: Path
+) -> None:
+    """With a third component: the rows are the last component's (a shadow plant at rest
+    before it changes nothing), and an output nobody records (the shadow's q, dq feeding
+    the controller) reaches its input."""
+    reference = run_ssp(native_ssp, SspRun(t_end=0.01))
+    for feeds in (False, True):
+        result = run_ssp(_edited(native_ssp, tmp_path / f"{feeds}.ssp", _with_shadow(feeds)),
+                         SspRun(t_end=0.01))  # fmt: skip
+        assert result.completed and len(result.data) == 11, feeds
+        for column in COLUMNS:
+            assert np.array_equal(result.data[column], reference.data[column]), (feeds, column)
+
+
+def test_a_plant_without_a_disturbance_output_records_nan(
+    native_ssp: Path, monkeypatch
+) -> None:
+    """A plant FMU without ``D1..D3`` (the project's plants all have them: here the plant's
+    session hides them from the master) gives NaN columns D and the same other columns."""
+    from hha_experiments import ssp_master
+
+    reference = run_ssp(native_ssp, SspRun(t_end=0.01))
+    session = ssp_master.FmuSession
+
+    def without_d(path, **kwargs):
+        made = session(path, **kwargs)
+        for j in (1, 2, 3):
+            made.variables.pop(f"D{j}", None)
+        return made
+
+    monkeypatch.setattr(ssp_master, "FmuSession", without_d)
+    result = run_ssp(native_ssp, SspRun(t_end=0.01))
+    assert result.completed and len(result.data) == 11
+    for column in COLUMNS:
+        if column.startswith("D"):
+            assert np.isnan(result.data[column]).all(), column
+        else:
+            assert np.array_equal(result.data[column], reference.data[column]), column
+
+
+def test_a_refused_steps_words_are_the_fmus_last_messages_of_any_status(
+    native_ssp: Path, monkeypatch
+) -> None:
+    """The last three messages whatever their status (the plant's core choice is an OK
+    message), or "no message" when the FMU logged none."""
+    from hha_experiments import ssp_master
+    from hha_experiments.fmu_session import FmuCallError
+
+    result = run_ssp(native_ssp, SspRun(t_end=0.01, parameters={"plant.mass_scale": -1.0}))
+    assert result.message.startswith("stopped: plant refused the step at t = 0.000000 s "
+                                     "(plant core: c (native FMU HHA_native) ")  # fmt: skip
+    session = ssp_master.FmuSession
+
+    def silent(path, **kwargs):
+        made = session(path, **kwargs)
+        if kwargs["instance_name"] == "plant":
+            def refuse(t: float, h: float) -> None:
+                made.records.clear()
+                raise FmuCallError("refused", 3)
+
+            made.do_step = refuse
+        return made
+
+    monkeypatch.setattr(ssp_master, "FmuSession", silent)
+    quiet = run_ssp(native_ssp, SspRun(t_end=0.01))
+    assert quiet.message == "stopped: plant refused the step at t = 0.000000 s (no message)"
