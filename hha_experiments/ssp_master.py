@@ -32,6 +32,7 @@ import shutil
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass, field
+from operator import itemgetter
 from pathlib import Path
 from typing import Any
 
@@ -295,18 +296,20 @@ def _loop(order: list[_Component], cfg: CosimConfig, hook: Any) -> tuple[np.ndar
 
 def _row_writer(controller: _Component, plant: _Component) -> Any:
     """``row(buffer, k, t)``: row ``k`` from the buffers (the plant's q, dq (and D) at t,
-    the controller's outputs of the sample at t)."""
-    p = [[plant.reads[f"{n}{j}"] for j in _J] for n in ("q", "dq")]
-    c = [[controller.reads[f"{n}{j}"] for j in _J] for n in _CONTROLLER_OUTPUTS]
-    d = [plant.reads[f"D{j}"] for j in _J] if "D1" in plant.reads else None
+    the controller's outputs of the sample at t), each triple by one ``itemgetter``."""
+
+    def triple(c: _Component, name: str) -> itemgetter[Any]:
+        return itemgetter(*(c.reads[f"{name}{j}"] for j in _J))
+
+    q, dq = triple(plant, "q"), triple(plant, "dq")
+    qd, e, tau, s, z3, lam = (triple(controller, n) for n in _CONTROLLER_OUTPUTS)
+    d = triple(plant, "D") if "D1" in plant.reads else None
     nan: Vector3 = (math.nan, math.nan, math.nan)
 
     def row(buffer: memoryview, k: int, t: float) -> None:
         pb, cb = plant.buffer, controller.buffer
-        q, dq = ([pb[i] for i in joints] for joints in p)
-        qd, e, tau, s, z3, lam = ([cb[i] for i in joints] for joints in c)
-        dist = [pb[i] for i in d] if d is not None else nan
-        pack_row(buffer, k, t, q, dq, qd, e, tau, s, z3, dist, lam)
+        pack_row(buffer, k, t, q(pb), dq(pb), qd(cb), e(cb), tau(cb), s(cb), z3(cb),
+                 nan if d is None else d(pb), lam(cb))  # fmt: skip
 
     return row
 
