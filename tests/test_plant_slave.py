@@ -125,7 +125,8 @@ def test_a_step_only_the_compiled_core_refuses_names_its_code_joint_and_time(
     before = _get(c, OUT)
 
     def failing(plant, t, h, substeps, tau, x, d, why) -> int:
-        c._why.joint, c._why.t = 1, t + 0.4e-3
+        record = why._obj  # the failure record, filled through its pointer as the C step does
+        record.joint, record.t = 1, t + 0.4e-3
         return 3
 
     monkeypatch.setattr(c._core, "step", failing)
@@ -223,6 +224,19 @@ def test_outputs_before_the_first_step_show_the_initial_state(monkeypatch) -> No
     plant.set_real([VR["dq1_0"]], [math.inf])
     assert _get(plant, ["D1", "D2", "D3"]) == list(disturbance(q, (math.inf, 0.0, 0.1), 2.0))
     assert _get(plant, ["dq1"]) == [math.inf]
+    plant.set_real([VR["q2_0"]], [math.inf])  # sin(inf) is no number: D unknown, nan
+    d = _get(plant, ["D1", "D2", "D3"])
+    assert _get(plant, ["q2"]) == [math.inf] and all(math.isnan(x) for x in d)
+
+
+def test_the_most_substeps_are_allowed(monkeypatch) -> None:
+    plant = _plant(monkeypatch, "python", substeps=1000)
+    assert _messages(plant) == ["plant core: python (HHA_FMU_CORE=python)"]
+    _tau(plant, (30.0, 40.0, 20.0))
+    assert plant.do_step(0.0, 1e-3) is True
+    result = rk4_step(0.0, PAPER_INITIAL_POSITION, (0.0, 0.0, 0.0), (30.0, 40.0, 20.0), 1e-3,
+                      ArmParams(), 1000)  # fmt: skip
+    assert _get(plant, OUT[:6]) == [*result.q, *result.dq]
 
 
 def test_the_table_names_units_and_bounds() -> None:
