@@ -165,23 +165,28 @@ def test_a_message_with_line_breaks_round_trips(tmp_path: Path) -> None:
 
 def test_tables_are_utf8_whatever_the_locale(tmp_path: Path) -> None:
     """A table is written and read as UTF-8, also where the locale's encoding is not (here
-    ASCII: the C locale without coercion, in a child interpreter)."""
+    ASCII: the C locale without coercion, in a child interpreter that reads this process's
+    table and writes its own). Both functions also run here, so that a mutation run maps
+    this test to them (it sees calls in the test's own process only)."""
     import subprocess
     import sys
 
-    path = tmp_path / "sweep.csv"
+    columns, text = ["case_id", "status", "message"], "\u00b5 \u03bb"
+    ours, theirs = tmp_path / "ours.csv", tmp_path / "theirs.csv"
+    write_results(ours, columns, [{"case_id": "a", "status": "error", "message": text}])
     code = (
         "import sys\nfrom pathlib import Path\n"
         "from hha_experiments.sweep.table import read_results, write_results\n"
-        "path = Path(sys.argv[1])\n"
-        "write_results(path, ['case_id', 'status', 'message'],\n"
-        "              [{'case_id': 'a', 'status': 'error', 'message': '\\u00b5 \\u03bb'}])\n"
-        "print(ascii(read_results(path).rows[0]['message']))\n"
+        "table = read_results(sys.argv[1])\n"
+        "write_results(Path(sys.argv[2]), table.columns, table.rows)\n"
+        "print(ascii(table.rows[0]['message']))\n"
     )
     env = os.environ | {"LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0",
                         "PYTHONCOERCECLOCALE": "0"}  # fmt: skip
-    out = subprocess.run([sys.executable, "-c", code, str(path)], env=env, text=True,
-                         capture_output=True, timeout=120, check=False)  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code, str(ours), str(theirs)], env=env,
+                         text=True, capture_output=True, timeout=120, check=False)  # fmt: skip
     assert out.returncode == 0, out.stderr
     assert out.stdout.splitlines() == ["'\\xb5 \\u03bb'"]
-    assert path.read_bytes() == "case_id,status,message\r\na,error,\u00b5 \u03bb\r\n".encode()
+    expected = f"case_id,status,message\r\na,error,{text}\r\n".encode()
+    assert ours.read_bytes() == theirs.read_bytes() == expected
+    assert read_results(theirs).rows[0]["message"] == text
