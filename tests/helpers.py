@@ -1,6 +1,7 @@
 """Helpers several test modules share: the command line's leaf parsers, the project's
 scripts loaded as modules, waiting on a condition, a running dashboard simulation, a
-Dask worker's plugin and the skip of the compiled cores' tests under the Python core."""
+Dask worker's plugin, the skip of the compiled cores' tests under the Python core and a
+child interpreter under the C locale."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ import importlib.util
 import math
 import os
 import signal
+import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -121,3 +124,17 @@ def known_defect_or_fail(run, what: str) -> None:
     pytest.xfail(f"{what}: the run is right, then the process died {stage} (exit "
                  f"{run.returncode}, {message or 'segmentation fault'}): pythonfmu 0.7's "
                  "teardown defect, PythonFMU #228; the native FMUs have none")
+
+
+#: The C locale without UTF-8 mode or locale coercion: the locale's encoding is ASCII.
+C_LOCALE = {"LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0", "PYTHONCOERCECLOCALE": "0"}
+
+
+def run_in_c_locale(code: str, *args: str) -> list[str]:
+    """The lines ``python -c code args...`` prints in a child interpreter under
+    :data:`C_LOCALE` (for the checks that a file is UTF-8 whatever the locale); the child
+    must succeed."""
+    out = subprocess.run([sys.executable, "-c", code, *args], env=os.environ | C_LOCALE,
+                         text=True, capture_output=True, timeout=120, check=False)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    return out.stdout.splitlines()

@@ -108,7 +108,9 @@ def test_bad_runs_and_files_are_refused(tmp_path: Path) -> None:
         run_ssp(junk)
 
 
-def test_the_extracted_files_are_removed_after_the_run(native_ssp: Path, monkeypatch) -> None:
+@pytest.fixture
+def extracted(monkeypatch) -> list[Path]:
+    """The directories that ``fmpy.extract`` makes during the test, in order."""
     import fmpy
 
     made: list[Path] = []
@@ -119,10 +121,30 @@ def test_the_extracted_files_are_removed_after_the_run(native_ssp: Path, monkeyp
         return str(made[-1])
 
     monkeypatch.setattr(fmpy, "extract", recording)
+    return made
+
+
+def _changed_sessions(monkeypatch, change) -> None:
+    """Every component's FmuSession that the SSP master opens goes through
+    ``change(session, instance_name)`` first."""
+    from hha_experiments import ssp_master
+
+    session = ssp_master.FmuSession
+
+    def changed(path, **kwargs):
+        made = session(path, **kwargs)
+        change(made, kwargs["instance_name"])
+        return made
+
+    monkeypatch.setattr(ssp_master, "FmuSession", changed)
+
+
+def test_the_extracted_files_are_removed_after_the_run(native_ssp: Path,
+                                                       extracted: list[Path]) -> None:  # fmt: skip
     run_ssp(native_ssp, SspRun(t_end=0.002))
     with pytest.raises(ValueError):
         run_ssp(native_ssp, SspRun(parameters={"controller.gain": 1.0}))
-    assert len(made) >= 2 and not any(p.exists() for p in made)
+    assert len(extracted) >= 2 and not any(p.exists() for p in extracted)
 
 
 # -- SSDs that fmu/ssp.py does not write: the archive's SSD edited under the test ----------
@@ -249,17 +271,8 @@ def test_the_sample_period_and_the_kind_default_to_the_controller_fmus(
 def test_every_component_instance_is_named_after_its_element(
     native_ssp: Path, monkeypatch
 ) -> None:
-    from hha_experiments import ssp_master
-
     names: list[str | None] = []
-    session = ssp_master.FmuSession
-
-    def recording(path, **kwargs):
-        made = session(path, **kwargs)
-        names.append(made.slave.instanceName)
-        return made
-
-    monkeypatch.setattr(ssp_master, "FmuSession", recording)
+    _changed_sessions(monkeypatch, lambda made, _name: names.append(made.slave.instanceName))
     run_ssp(native_ssp, SspRun(t_end=0.002))
     assert names == ["controller", "plant"]
 
@@ -313,24 +326,20 @@ def test_a_dotted_variable_name_and_a_refused_initialization_are_named(
     step, so its instance refuses here by hand)."""
     from fmpy.fmi1 import FMICallException
 
-    from hha_experiments import ssp_master
     from hha_experiments.fmu_session import LogRecord
 
     with pytest.raises(ValueError, match=r"^component 'controller' has no variable 'a\.b'$"):
         run_ssp(native_ssp, SspRun(parameters={"controller.a.b": 1.0}))
-    session = ssp_master.FmuSession
 
-    def refusing(path, **kwargs):
-        made = session(path, **kwargs)
-        if kwargs["instance_name"] == "plant":
-            def refuse() -> None:
-                made.records.append(LogRecord(3, "no plant today"))
-                raise FMICallException("fmi2EnterInitializationMode", 3)
+    def refusing(made, name: str) -> None:
+        def refuse() -> None:
+            made.records.append(LogRecord(3, "no plant today"))
+            raise FMICallException("fmi2EnterInitializationMode", 3)
 
+        if name == "plant":
             made.slave.enterInitializationMode = refuse
-        return made
 
-    monkeypatch.setattr(ssp_master, "FmuSession", refusing)
+    _changed_sessions(monkeypatch, refusing)
     with pytest.raises(ValueError, match=r"^plant failed to initialize: HHA_native\.fmu "
                        r"refused to initialize: no plant today$"):  # fmt: skip
         run_ssp(native_ssp, SspRun(t_end=0.002))
@@ -344,24 +353,16 @@ def test_a_kind_the_controller_refuses_ends_the_run_under_no_name(native_ssp: Pa
     assert "kind = 4 is not allowed" in result.message
 
 
-def test_extracted_files_already_gone_do_not_end_the_run(native_ssp: Path, monkeypatch) -> None:
+def test_extracted_files_already_gone_do_not_end_the_run(
+    native_ssp: Path, extracted: list[Path]
+) -> None:
     """The SSP's extracted directory removed during the run (each FMU runs from its own
     copy): the run completes, and the cleanup does not fail on the missing directory."""
     import shutil
 
-    import fmpy
-
-    made: list[Path] = []
-    extract = fmpy.extract
-
-    def recording(*args, **kwargs):
-        made.append(Path(extract(*args, **kwargs)))
-        return str(made[-1])
-
-    monkeypatch.setattr(fmpy, "extract", recording)
     result = run_ssp(native_ssp, SspRun(t_end=0.002),
-                     lambda n, t: shutil.rmtree(made[0]) if n == 0 else None)  # fmt: skip
-    assert result.completed and len(result.data) == 3 and not made[0].exists()
+                     lambda n, t: shutil.rmtree(extracted[0]) if n == 0 else None)  # fmt: skip
+    assert result.completed and len(result.data) == 3 and not extracted[0].exists()
 
 
 def _with_shadow(feeds_controller: bool):
@@ -409,18 +410,13 @@ def test_a_plant_without_a_disturbance_output_records_nan(
 ) -> None:
     """A plant FMU without ``D1..D3`` (the project's plants all have them: here the plant's
     session hides them from the master) gives NaN columns D and the same other columns."""
-    from hha_experiments import ssp_master
-
     reference = run_ssp(native_ssp, SspRun(t_end=0.01))
-    session = ssp_master.FmuSession
 
-    def without_d(path, **kwargs):
-        made = session(path, **kwargs)
+    def without_d(made, _name: str) -> None:
         for j in (1, 2, 3):
             made.variables.pop(f"D{j}", None)
-        return made
 
-    monkeypatch.setattr(ssp_master, "FmuSession", without_d)
+    _changed_sessions(monkeypatch, without_d)
     result = run_ssp(native_ssp, SspRun(t_end=0.01))
     assert result.completed and len(result.data) == 11
     for column in COLUMNS:
@@ -435,24 +431,20 @@ def test_a_refused_steps_words_are_the_fmus_last_messages_of_any_status(
 ) -> None:
     """The last three messages whatever their status (the plant's core choice is an OK
     message), or "no message" when the FMU logged none."""
-    from hha_experiments import ssp_master
     from hha_experiments.fmu_session import FmuCallError
 
     result = run_ssp(native_ssp, SspRun(t_end=0.01, parameters={"plant.mass_scale": -1.0}))
     assert result.message.startswith("stopped: plant refused the step at t = 0.000000 s "
                                      "(plant core: c (native FMU HHA_native) ")  # fmt: skip
-    session = ssp_master.FmuSession
 
-    def silent(path, **kwargs):
-        made = session(path, **kwargs)
-        if kwargs["instance_name"] == "plant":
-            def refuse(t: float, h: float) -> None:
-                made.records.clear()
-                raise FmuCallError("refused", 3)
+    def silent(made, name: str) -> None:
+        def refuse(t: float, h: float) -> None:
+            made.records.clear()
+            raise FmuCallError("refused", 3)
 
+        if name == "plant":
             made.do_step = refuse
-        return made
 
-    monkeypatch.setattr(ssp_master, "FmuSession", silent)
+    _changed_sessions(monkeypatch, silent)
     quiet = run_ssp(native_ssp, SspRun(t_end=0.01))
     assert quiet.message == "stopped: plant refused the step at t = 0.000000 s (no message)"

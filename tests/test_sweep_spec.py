@@ -10,15 +10,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import re
-import subprocess
-import sys
 import zlib
 from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import run_in_c_locale
 
 from hha_ctrl.config import default_config
 from hha_ctrl.fuzzy import reading_output
@@ -386,12 +384,7 @@ def test_spec_files_are_read_as_utf8_whatever_the_locale(tmp_path: Path) -> None
         "try:\n    load_spec(sys.argv[2])\n"
         "except ValueError as exc:\n    print(type(exc).__name__, '\\u03bb' in str(exc))\n"
     )
-    env = os.environ | {"LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0",
-                        "PYTHONCOERCECLOCALE": "0"}  # fmt: skip
-    out = subprocess.run([sys.executable, "-c", code, str(toml), str(js)], env=env,
-                         capture_output=True, text=True, check=False)  # fmt: skip
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.splitlines() == ["1.0", "ValueError True"]
+    assert run_in_c_locale(code, str(toml), str(js)) == ["1.0", "ValueError True"]
 
 
 def test_left_out_names_per_controller_what_does_not_apply_in_order() -> None:

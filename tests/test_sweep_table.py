@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import run_in_c_locale
 
 from hha_experiments.metrics import JointMetrics
 from hha_experiments.sweep.spec import PARAMETERS, SweepCase, case_id
@@ -168,9 +169,6 @@ def test_tables_are_utf8_whatever_the_locale(tmp_path: Path) -> None:
     ASCII: the C locale without coercion, in a child interpreter that reads this process's
     table and writes its own). Both functions also run here, so that a mutation run maps
     this test to them (it sees calls in the test's own process only)."""
-    import subprocess
-    import sys
-
     columns, text = ["case_id", "status", "message"], "\u00b5 \u03bb"
     ours, theirs = tmp_path / "ours.csv", tmp_path / "theirs.csv"
     write_results(ours, columns, [{"case_id": "a", "status": "error", "message": text}])
@@ -181,12 +179,7 @@ def test_tables_are_utf8_whatever_the_locale(tmp_path: Path) -> None:
         "write_results(Path(sys.argv[2]), table.columns, table.rows)\n"
         "print(ascii(table.rows[0]['message']))\n"
     )
-    env = os.environ | {"LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0",
-                        "PYTHONCOERCECLOCALE": "0"}  # fmt: skip
-    out = subprocess.run([sys.executable, "-c", code, str(ours), str(theirs)], env=env,
-                         text=True, capture_output=True, timeout=120, check=False)  # fmt: skip
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.splitlines() == ["'\\xb5 \\u03bb'"]
+    assert run_in_c_locale(code, str(ours), str(theirs)) == ["'\\xb5 \\u03bb'"]
     expected = f"case_id,status,message\r\na,error,{text}\r\n".encode()
     assert ours.read_bytes() == theirs.read_bytes() == expected
     assert read_results(theirs).rows[0]["message"] == text
