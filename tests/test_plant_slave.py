@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import shutil
 from pathlib import Path
+from typing import Any
 
 import pytest
 from inprocess_slave import drained, initialized
@@ -124,7 +125,8 @@ def test_a_step_only_the_compiled_core_refuses_names_its_code_joint_and_time(
     _messages(c)
     before = _get(c, OUT)
 
-    def failing(plant, t, h, substeps, tau, x, d, why) -> int:
+    def failing(plant: object, t: float, h: float, substeps: int, tau: object, x: object,
+                d: object, why: Any) -> int:  # fmt: skip
         record = why._obj  # the failure record, filled through its pointer as the C step does
         record.joint, record.t = 1, t + 0.4e-3
         return 3

@@ -5,13 +5,17 @@ master, the SSD's values and the run's overrides, the hook, and every refusal's 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
+from xml.etree.ElementTree import Element
 
 import numpy as np
 import pytest
 
 from hha_ctrl.controllers import make_controller
 from hha_experiments.cosim import CosimConfig, run_cosimulation
+from hha_experiments.fmu_session import FmuSession
 from hha_experiments.results import COLUMNS
 from hha_experiments.ssp_master import KIND_NUMBERS, SspRun, run_ssp
 
@@ -109,7 +113,7 @@ def test_bad_runs_and_files_are_refused(tmp_path: Path) -> None:
 
 
 @pytest.fixture
-def extracted(monkeypatch) -> list[Path]:
+def extracted(monkeypatch: pytest.MonkeyPatch) -> list[Path]:
     """The directories that ``fmpy.extract`` makes during the test, in order."""
     import fmpy
 
@@ -124,14 +128,15 @@ def extracted(monkeypatch) -> list[Path]:
     return made
 
 
-def _changed_sessions(monkeypatch, change) -> None:
+def _changed_sessions(monkeypatch: pytest.MonkeyPatch,
+                      change: Callable[[FmuSession, str], object]) -> None:  # fmt: skip
     """Every component's FmuSession that the SSP master opens goes through
     ``change(session, instance_name)`` first."""
     from hha_experiments import ssp_master
 
     session = ssp_master.FmuSession
 
-    def changed(path, **kwargs):
+    def changed(path: Path, **kwargs: Any) -> FmuSession:
         made = session(path, **kwargs)
         change(made, kwargs["instance_name"])
         return made
@@ -151,9 +156,11 @@ def test_the_extracted_files_are_removed_after_the_run(native_ssp: Path,
 
 _SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
 _SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
+#: A change made to an SSD's root element in place.
+Edit = Callable[[Element], None]
 
 
-def _edited(ssp: Path, dest: Path, edit) -> Path:
+def _edited(ssp: Path, dest: Path, edit: Edit) -> Path:
     """A copy of the archive ``ssp`` at ``dest`` whose SSD ``edit(root)`` has changed."""
     import xml.etree.ElementTree as ET
     import zipfile
@@ -171,12 +178,12 @@ def _edited(ssp: Path, dest: Path, edit) -> Path:
     return dest
 
 
-def _system(root):
+def _system(root: Element) -> Element:
     return root.find(f"{_SSD}System")
 
 
-def _drop_parameter(name: str):
-    def edit(root) -> None:
+def _drop_parameter(name: str) -> Edit:
+    def edit(root: Element) -> None:
         params = root.find(f".//{_SSV}Parameters")
         (p,) = [p for p in params if p.get("name") == name]
         params.remove(p)
@@ -184,7 +191,7 @@ def _drop_parameter(name: str):
     return edit
 
 
-def _binding(prefix: str | None, values: dict[str, float]):
+def _binding(prefix: str | None, values: dict[str, float]) -> Element:
     """An ssd:ParameterBindings element with one inline set of Real ``values``."""
     import xml.etree.ElementTree as ET
 
@@ -200,7 +207,7 @@ def _binding(prefix: str | None, values: dict[str, float]):
     return bindings
 
 
-def _component(root, name: str):
+def _component(root: Element, name: str) -> Element:
     (c,) = [c for c in _system(root).find(f"{_SSD}Elements") if c.get("name") == name]
     return c
 
@@ -209,8 +216,8 @@ def test_the_ssds_stop_time_is_the_default_span(native_ssp: Path, tmp_path: Path
     """The DefaultExperiment's stopTime sets the span (fmpy's reader skips the element, so
     the master reads it); 4 s without the element or without its stopTime."""
 
-    def stop_at(value: str | None):
-        def edit(root) -> None:
+    def stop_at(value: str | None) -> Edit:
+        def edit(root: Element) -> None:
             experiment = root.find(f"{_SSD}DefaultExperiment")
             if value is None:
                 root.remove(experiment)
@@ -222,7 +229,7 @@ def test_the_ssds_stop_time_is_the_default_span(native_ssp: Path, tmp_path: Path
     short = run_ssp(_edited(native_ssp, tmp_path / "short.ssp", stop_at("0.003")))
     assert short.completed and short.config.t_end == 0.003 and len(short.data) == 4
 
-    def no_stop(root) -> None:
+    def no_stop(root: Element) -> None:
         del root.find(f"{_SSD}DefaultExperiment").attrib["stopTime"]
 
     for name, edit in (("none", stop_at(None)), ("no-stop", no_stop)):
@@ -237,7 +244,7 @@ def test_bindings_on_components_and_with_a_prefix(native_ssp: Path, tmp_path: Pa
 
     from hha_experiments.ssp_master import ssd_parameters
 
-    def edit(root) -> None:
+    def edit(root: Element) -> None:
         plant = _component(root, "plant")
         connectors = list(plant).index(plant.find(f"{_SSD}Connectors"))
         plant.insert(connectors + 1, _binding(None, {"q2_0": 0.19}))
@@ -259,7 +266,7 @@ def test_the_sample_period_and_the_kind_default_to_the_controller_fmus(
 ) -> None:
     """Without them in the SSD: the FMU's start values (1 ms, kind 3 = fsmc-eso)."""
 
-    def edit(root) -> None:
+    def edit(root: Element) -> None:
         _drop_parameter("controller.sample_period")(root)
         _drop_parameter("controller.kind")(root)
 
@@ -282,15 +289,15 @@ def test_systems_the_master_cannot_run_are_refused_by_name(
 ) -> None:
     import xml.etree.ElementTree as ET
 
-    def nested(root) -> None:
+    def nested(root: Element) -> None:
         ET.SubElement(_system(root).find(f"{_SSD}Elements"), f"{_SSD}System", name="inner")
 
-    def signals(root) -> None:  # an element without parameter bindings in fmpy's reader
+    def signals(root: Element) -> None:  # an element without parameter bindings in fmpy's reader
         elements = _system(root).find(f"{_SSD}Elements")
         ET.SubElement(elements, f"{_SSD}SignalDictionaryReference", name="signals", dictionary="d")
 
-    def leaving(end: str | None, start: str | None):
-        def edit(root) -> None:
+    def leaving(end: str | None, start: str | None) -> Edit:
+        def edit(root: Element) -> None:
             attrs = {"startConnector": "q1", "endConnector": "q1"}
             attrs |= {"endElement": end} if end else {}
             attrs |= {"startElement": start} if start else {}
@@ -298,7 +305,7 @@ def test_systems_the_master_cannot_run_are_refused_by_name(
 
         return edit
 
-    def no_controller(root) -> None:
+    def no_controller(root: Element) -> None:
         controller = _component(root, "controller")
         controller.set("source", _component(root, "plant").get("source"))
 
@@ -331,7 +338,7 @@ def test_a_dotted_variable_name_and_a_refused_initialization_are_named(
     with pytest.raises(ValueError, match=r"^component 'controller' has no variable 'a\.b'$"):
         run_ssp(native_ssp, SspRun(parameters={"controller.a.b": 1.0}))
 
-    def refusing(made, name: str) -> None:
+    def refusing(made: FmuSession, name: str) -> None:
         def refuse() -> None:
             made.records.append(LogRecord(3, "no plant today"))
             raise FMICallException("fmi2EnterInitializationMode", 3)
@@ -365,14 +372,14 @@ def test_extracted_files_already_gone_do_not_end_the_run(
     assert result.completed and len(result.data) == 3 and not extracted[0].exists()
 
 
-def _with_shadow(feeds_controller: bool):
+def _with_shadow(feeds_controller: bool) -> Edit:
     """A second HHA plant, ``shadow``, between the controller and the plant: it steps with
     no thrust (unconnected), or it takes the controller's thrust and feeds the controller
     its q and dq in place of the plant (so it and the plant, alike, move alike)."""
     import copy
     import xml.etree.ElementTree as ET
 
-    def edit(root) -> None:
+    def edit(root: Element) -> None:
         elements = _system(root).find(f"{_SSD}Elements")
         plant = _component(root, "plant")
         shadow = copy.deepcopy(plant)
@@ -412,7 +419,7 @@ def test_a_plant_without_a_disturbance_output_records_nan(
     session hides them from the master) gives NaN columns D and the same other columns."""
     reference = run_ssp(native_ssp, SspRun(t_end=0.01))
 
-    def without_d(made, _name: str) -> None:
+    def without_d(made: FmuSession, _name: str) -> None:
         for j in (1, 2, 3):
             made.variables.pop(f"D{j}", None)
 
@@ -437,7 +444,7 @@ def test_a_refused_steps_words_are_the_fmus_last_messages_of_any_status(
     assert result.message.startswith("stopped: plant refused the step at t = 0.000000 s "
                                      "(plant core: c (native FMU HHA_native) ")  # fmt: skip
 
-    def silent(made, name: str) -> None:
+    def silent(made: FmuSession, name: str) -> None:
         def refuse(t: float, h: float) -> None:
             made.records.clear()
             raise FmuCallError("refused", 3)
