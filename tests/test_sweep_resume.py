@@ -6,6 +6,7 @@ the progress calls and the outcome's numbers."""
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import pytest
@@ -139,3 +140,133 @@ def test_cluster_settings_are_checked() -> None:
                        r"empty string$"):  # fmt: skip
         ClusterConfig(scheduler=" ")
     assert ClusterConfig(workers=0).workers == 0 and ClusterConfig(scheduler="tcp://h:1").scheduler
+
+
+def test_an_interrupted_sweep_keeps_every_finished_case_on_disk(
+    native_fmu_path: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "sweep.csv"
+    cases = expand_cases(SPEC)
+
+    def interrupt(result, n: int, total: int) -> None:
+        if n == 2:
+            raise KeyboardInterrupt
+
+    config = SweepRunConfig(out=out, fmu_path=native_fmu_path, cluster=ClusterConfig(workers=0))
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(SPEC, config, interrupt)
+    kept = read_results(out)
+    assert [r["case_id"] for r in kept.rows] == [c.case_id for c in cases[:2]]
+    assert [r["status"] for r in kept.rows] == ["completed"] * 2
+    assert all(r["fmu_sha256"] == fmu_digest(native_fmu_path.read_bytes()) for r in kept.rows)
+    resumed = _run(out, native_fmu_path, resume=True)
+    assert (resumed.ran, resumed.skipped) == (1, 2)
+    assert [r["elapsed_s"] for r in resumed.table.rows[:2]] == [r["elapsed_s"] for r in kept.rows]
+
+
+def test_a_table_of_the_other_engine_is_refused_and_one_without_the_column_is_the_fmus(
+    native_fmu_path: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "sweep.csv"
+    first = _run(out, native_fmu_path)
+    rows = [dict(r, engine="compiled") for r in first.table.rows]
+    write_results(out, first.table.columns, rows)
+    with pytest.raises(ValueError, match=rf"^{out} holds results of the compiled engine; "
+                       r"continue it with --engine compiled or write this sweep to another "
+                       r"table$"):  # fmt: skip
+        _run(out, native_fmu_path, resume=True)
+    columns = [c for c in first.table.columns if c != "engine"]  # a table of before the engines
+    write_results(out, columns, [{k: v for k, v in r.items() if k != "engine"}
+                                 for r in first.table.rows[:2]])  # fmt: skip
+    resumed = _run(out, native_fmu_path, resume=True)
+    assert (resumed.ran, resumed.skipped) == (1, 2)
+
+
+def test_a_run_without_an_fmu_file_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match=r"^SweepRunConfig.fmu_path: no FMU file at None$"):
+        run_sweep(SPEC, SweepRunConfig(out=tmp_path / "t.csv", fmu_path=None))
+    assert not (tmp_path / "t.csv").exists()
+
+
+def test_run_settings_are_checked() -> None:
+    with pytest.raises(ValueError, match=r"^SweepRunConfig.engine must be fmu or compiled, got "
+                       r"'native'$"):  # fmt: skip
+        SweepRunConfig(out=Path("t.csv"), fmu_path=None, engine="native")
+    for bad in (0, -1, 1.5, True, "2"):
+        with pytest.raises(ValueError, match=rf"^SweepRunConfig.batch must be an integer >= 1, "
+                           rf"got {bad!r}$"):  # fmt: skip
+            SweepRunConfig(out=Path("t.csv"), fmu_path=None, batch=bad)  # type: ignore[arg-type]
+    ok = SweepRunConfig(out=Path("t.csv"), fmu_path=None, engine="compiled", batch=1)
+    assert (ok.engine, ok.batch, ok.resume, ok.retry_errors) == ("compiled", 1, False, False)
+    assert SweepRunConfig(out=Path("t.csv"), fmu_path=None).cluster == ClusterConfig()
+
+
+def _outcome(ran: int, workers: int, run_seconds: float, case_seconds: float) -> SweepOutcome:
+    from hha_experiments.sweep.table import ResultTable
+
+    return SweepOutcome(table=ResultTable((), ()), path=Path("t.csv"), cases=ran, ran=ran,
+                        skipped=0, workers=workers, startup_seconds=0.0,
+                        run_seconds=run_seconds, case_seconds=case_seconds)  # fmt: skip
+
+
+def test_the_outcomes_rates() -> None:
+    assert _outcome(4, 0, 2.0, 1.0).cases_per_second == 2.0
+    assert math.isnan(_outcome(4, 0, 0.0, 1.0).cases_per_second)  # nothing measured
+    assert _outcome(4, 0, 2.0, 1.0).overhead_per_case == 0.25  # (2 s x 1 - 1 s) / 4
+    assert _outcome(4, 3, 2.0, 1.0).overhead_per_case == 1.25  # (2 s x 3 - 1 s) / 4
+    assert math.isnan(_outcome(4, 3, 2.0, math.nan).overhead_per_case)
+    assert math.isnan(_outcome(0, 3, 2.0, 0.0).overhead_per_case)
+
+
+def test_the_outcomes_times_are_within_the_calls_wall_time(
+    native_fmu_path: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "sweep.csv"
+    before = time.perf_counter()
+    outcome = _run(out, native_fmu_path)
+    wall = time.perf_counter() - before
+    assert outcome.startup_seconds >= 0.0 and outcome.run_seconds > 0.0
+    assert outcome.startup_seconds + outcome.run_seconds <= wall
+    elapsed = sum(float(r["elapsed_s"]) for r in outcome.table.rows)
+    assert outcome.case_seconds == pytest.approx(elapsed) and 0.0 < elapsed <= wall
+    nothing = _run(out, native_fmu_path, resume=True)
+    assert nothing.startup_seconds == 0.0 and nothing.case_seconds == 0.0
+
+
+def test_a_cases_warnings_are_in_its_message(
+    native_fmu_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import warnings
+
+    from hha_experiments.sweep import run as sweep_run
+
+    original = sweep_run.cosim_config
+
+    def warning(case):
+        warnings.warn("first", UserWarning, stacklevel=1)
+        warnings.warn("second", RuntimeWarning, stacklevel=1)
+        return original(case)
+
+    monkeypatch.setattr(sweep_run, "cosim_config", warning)
+    (case,) = expand_cases(SweepSpec(controllers=("smc",), t_end=0.02))
+    result = run_case(case, native_fmu_path)
+    assert result.status == "completed"
+    assert result.message == "completed [UserWarning: first; RuntimeWarning: second]"
+
+
+def test_a_diverging_case_and_the_wall_time_of_each_outcome(
+    native_fmu_path: Path, tmp_path: Path
+) -> None:
+    (far,) = expand_cases(SweepSpec(controllers=("smc",), t_end=0.6,
+                                    base=(("payload_mass", 3.0),)))  # fmt: skip
+    (refused,) = expand_cases(SweepSpec(controllers=("smc-eso",), t_end=0.02,
+                                        base=(("eso_bandwidth", 2500.0),)))  # fmt: skip
+    before = time.perf_counter()
+    diverged = run_case(far, native_fmu_path)
+    error = run_case(refused, native_fmu_path)
+    wall = time.perf_counter() - before
+    assert diverged.status == "diverged" and diverged.message.startswith("diverged")
+    assert 0.0 < diverged.t_reached < 0.5 and diverged.metrics is None
+    assert error.status == "error" and error.metrics is None
+    assert diverged.elapsed > 0.0 and error.elapsed > 0.0
+    assert diverged.elapsed + error.elapsed <= wall
