@@ -82,7 +82,7 @@ def _vector(prefix: str, kind: str, unit: str, text: str, starts: Any = (None,) 
             min=minimum,
             discrete=discrete,
         )
-        for j, s in zip(_J, starts, strict=True)
+        for j, s in enumerate(starts, start=1)
     ]
 
 
@@ -181,7 +181,9 @@ def samples_in_step(h: float, period: float) -> int | None:
     """How many samples of ``period`` (s) the communication step ``h`` (s) holds, or None
     when it is not a whole multiple of it (to 1e-9 relative)."""
     r = h / period
-    n = round(r) if math.isfinite(r) and r < 2**31 else 0
+    if not (math.isfinite(r) and r < 2**31):
+        return None
+    n = round(r)
     return n if n >= 1 and abs(h - n * period) <= 1e-9 * n * period else None
 
 
@@ -356,7 +358,7 @@ class HHAController(TableSlave):
         q, dq = self.values(_Q), self.values(_DQ)
         if isinstance(controller.trajectory, InputTrajectory):
             r = self.values(_REF)
-            controller.trajectory.point = (r[0:3], r[3:6], r[6:9])  # type: ignore[assignment]
+            controller.trajectory.point = (r[:3], r[3:6], r[6:])  # type: ignore[assignment]
         problem = measurement_problem(self._nominal, q)  # type: ignore[arg-type]
         if problem is not None:
             self.write(("held_steps",), (int(self.value("held_steps")) + 1,))

@@ -120,7 +120,10 @@ def test_every_parameter_reaches_the_controller() -> None:
     assert nominal == ArmParams(payload_mass=0.3, mass_scale=1.2)
     smc, _ = build_controller({**values, "kind": 1, "switching_gain_smc1": 3.0,
                                "switching_gain_smc2": 2.0, "switching_gain_smc3": 1.0})  # fmt: skip
-    assert smc.config.switching == FixedGain((3.0, 2.0, 1.0)) and smc.config.observer is None
+    assert smc.config == ControllerConfig(surface_gain=(11.0, 12.0, 13.0),
+                                          reaching_gain=(4.0, 5.0, 6.0),
+                                          switching=FixedGain((3.0, 2.0, 1.0)),
+                                          boundary_layer=0.01)  # fmt: skip
     fuzzy, _ = build_controller({**values, "kind": 3, "fuzzy_reading": 2, "fuzzy_shape": 1,
                                  "fuzzy_defuzzification": 2})  # fmt: skip
     assert fuzzy.config.switching == FuzzySchedulerConfig.from_reading(
@@ -141,19 +144,26 @@ def test_every_parameter_reaches_the_controller() -> None:
     ("name", "value", "message"),
     [("kind", 4, "kind = 4 is not allowed: it must be an integer in 1..3 (Controller (1 = smc, "
       "2 = smc-eso, 3 = fsmc-eso))"),
-     ("kind", 0, "kind = 0 is not allowed: it must be an integer in 1..3"),
-     ("fuzzy_reading", 5, "fuzzy_reading = 5 is not allowed: it must be an integer in 1..4"),
-     ("nominal_model", 3, "nominal_model = 3 is not allowed: it must be an integer in 1..2"),
+     ("kind", 0, "kind = 0 is not allowed: it must be an integer in 1..3 (Controller (1 = smc, "
+      "2 = smc-eso, 3 = fsmc-eso))"),
+     ("fuzzy_reading", 5, "fuzzy_reading = 5 is not allowed: it must be an integer in 1..4 "
+      "(Reading of the fuzzy output sets of Fig. 5(c) (kind 3) (1 = tens, 2 = literal, "
+      "3 = split-m2, 4 = split-m50))"),
+     ("nominal_model", 3, "nominal_model = 3 is not allowed: it must be an integer in 1..2 "
+      "(Nominal model M0, C0, G0 the controller believes (1 = hha-arm, 2 = mass-damper-load))"),
      ("sample_period", 0.0, "sample_period = 0.0 s is not allowed: it must be a finite number > 0"),
      ("surface_gain2", -1.0, "surface_gain2 = -1.0 1/s is not allowed: it must be a finite "
       "number > 0"),
      ("reaching_gain3", math.inf, "reaching_gain3 = inf 1/s is not allowed: it must be a "
       "finite number > 0"),
-     ("switching_gain_smc1", 0.0, "switching_gain_smc1 = 0.0 m/s2 is not allowed"),
-     ("eso_bandwidth1", -5.0, "eso_bandwidth1 = -5.0 rad/s is not allowed"),
+     ("switching_gain_smc1", 0.0, "switching_gain_smc1 = 0.0 m/s2 is not allowed: it must be "
+      "a finite number > 0"),
+     ("eso_bandwidth1", -5.0, "eso_bandwidth1 = -5.0 rad/s is not allowed: it must be a finite "
+      "number > 0"),
      ("nominal_mass_scale", 0.0, "nominal_mass_scale = 0.0 1 is not allowed: it must be a "
       "finite number > 0"),
-     ("nominal_mass2", -1.0, "nominal_mass2 = -1.0 kg is not allowed"),
+     ("nominal_mass2", -1.0, "nominal_mass2 = -1.0 kg is not allowed: it must be a finite "
+      "number > 0"),
      ("boundary_layer", -0.1, "boundary_layer = -0.1 m/s is not allowed: it must be a finite "
       "number >= 0"),
      ("nominal_damping1", -0.1, "nominal_damping1 = -0.1 N.s/m is not allowed: it must be a "
@@ -164,12 +174,9 @@ def test_every_parameter_reaches_the_controller() -> None:
       "number")],
 )  # fmt: skip
 def test_a_bad_parameter_is_refused_by_name(name: str, value: Any, message: str) -> None:
-    problem = parameter_problem({**DEFAULTS, name: value})
-    assert problem is not None and problem.startswith(message)
-    if not message.endswith(")") and "integer" not in message:
-        assert problem == message or problem.startswith(message)
+    assert parameter_problem({**DEFAULTS, name: value}) == message  # the whole message
     slave = _controller(**{name: value})
-    assert _messages(slave)[-1][1].startswith(f"fmi2ExitInitializationMode: {message}")
+    assert _messages(slave)[-1] == ("error", f"fmi2ExitInitializationMode: {message}")
     assert slave.do_step(0.0, H) is False
     assert f"initialization failed: {message}" in _messages(slave)[0][1]
 
@@ -206,10 +213,24 @@ def test_a_controller_that_cannot_run_is_refused_and_warnings_are_logged(monkeyp
     [(1e-3, 1e-3, 1), (3e-3, 1e-3, 3), (0.3, 0.1, 3), (1e-3 * (1 + 5e-10), 1e-3, 1),
      (1e-3 * (1 + 2e-9), 1e-3, None), (1.5e-3, 1e-3, None), (0.4e-3, 1e-3, None),
      (math.inf, 1e-3, None), (1.0, 1e-12, None), (2.0**31 * 1e-3, 1e-3, None),
-     ((2.0**31 - 1) * 1e-3, 1e-3, 2**31 - 1), (math.nan, 1e-3, None)],
+     ((2.0**31 - 1) * 1e-3, 1e-3, 2**31 - 1), (math.nan, 1e-3, None),
+     # the tolerance grows with the samples: 5e-10 of 3 samples is in, 2e-9 is not
+     (3e-3 * (1 + 5e-10), 1e-3, 3), (3e-3 * (1 + 2e-9), 1e-3, None)],
 )  # fmt: skip
 def test_samples_in_a_step(h: float, period: float, n: int | None) -> None:
     assert samples_in_step(h, period) == n
+
+
+#: A sample period, s, whose tolerance for 5 samples, 1e-9 * 5 * EXACT_PERIOD, rounds to
+#: 2**-20 exactly (checked by the test), so that a step can be off by exactly the tolerance.
+EXACT_PERIOD = 190.73486328125
+
+
+def test_a_step_off_by_exactly_the_tolerance_is_whole() -> None:
+    h = 5 * EXACT_PERIOD + 2.0**-20
+    assert abs(h - 5 * EXACT_PERIOD) == 1e-9 * 5 * EXACT_PERIOD == 2.0**-20
+    assert samples_in_step(h, EXACT_PERIOD) == 5
+    assert samples_in_step(h + 2.0**-20, EXACT_PERIOD) is None
 
 
 def test_a_step_of_several_samples_runs_the_law_at_each() -> None:
@@ -254,10 +275,12 @@ def test_a_thrust_that_is_not_finite_is_refused_with_the_observer_kept() -> None
     q, dq = _measured(3)
     slave.set_real([VR[f"{p}{j}"] for p in ("q", "dq") for j in (1, 2, 3)], [*q, dq[0], 1e308,
                                                                               dq[2]])  # fmt: skip
+    saved = slave._get_fmu_state()
     assert slave.do_step(3 * H, 2 * H) is False
     assert "the thrust is not finite: tau = (" in _messages(slave)[0][1]
     assert slave._controller.observer.state == state
     assert slave.get_real([VR[o] for o in OUTPUTS]) == before
+    assert slave._get_fmu_state() == saved  # the observer state it would save too
 
 
 def test_trajectory_inputs_replace_the_built_in_trajectory() -> None:
@@ -321,6 +344,12 @@ def test_the_state_round_trips_with_the_observer_into_another_instance() -> None
         assert _messages(slave) == [("error", "fmi2SetFMUstate: the observer state must be 3 "
                                      "joints x (z1, z2, z3); state unchanged")]  # fmt: skip
         assert slave._get_fmu_state() == before
+
+
+def test_a_new_instance_saves_no_observer_state() -> None:
+    """fmi2GetFMUstate is allowed before initialization: no observer has run."""
+    slave = HHAController(instance_name="ctrl", resources=None)
+    assert slave._get_fmu_state()["extra"] == {"observer": None}
 
 
 def test_a_parameter_set_between_steps_rebuilds_the_controller() -> None:
