@@ -119,7 +119,7 @@ class FmuPlugin(WorkerPlugin):
         """Write ``<local_directory>/hha-fmu/<sha256>.fmu`` (atomically) if missing, then
         prepare the worker for its cases (:func:`prepare_worker`)."""
         directory = Path(worker.local_directory) / "hha-fmu"
-        directory.mkdir(parents=True, exist_ok=True)
+        directory.mkdir(exist_ok=True)  # (the worker's local directory exists)
         path = directory / f"{self.digest}.fmu"
         if not path.is_file() or fmu_digest(path.read_bytes()) != self.digest:
             tmp = directory / f".{self.digest}.{os.getpid()}.tmp"
@@ -147,7 +147,7 @@ def worker_instance(digest: str, path: Path) -> FmuSession:
     if instance is not None:
         instance.close()
     directory = path.parent / f"{digest}-{os.getpid()}-{time.monotonic_ns()}"
-    directory.mkdir(parents=True)
+    directory.mkdir()  # (next to the FMU file)
     WORKER_INSTANCES[digest] = instance = FmuSession(path, directory)
     return instance
 
@@ -288,7 +288,7 @@ ProgressCallback = Callable[[CaseResult, int, int], None]
 
 
 def _existing_rows(
-    out: Path, resume: bool, digest: str, engine: str = "fmu"
+    out: Path, resume: bool, digest: str, engine: str
 ) -> tuple[tuple[str, ...], tuple[dict[str, str | float], ...]]:
     """The columns and rows of the table ``out`` that a resumed sweep continues (none for a
     new table); refuses a table with rows without ``resume``, one of the other ``engine``
@@ -450,11 +450,10 @@ def _run_on_dask(
 
     with dask_client(cluster_config, content) as (client, digest, workers):
         start = time.perf_counter()
+        case_of = {f"hha-case-{c.case_id}": c for c in todo}  # the task keys
         futures = client.map(
-            run_case_on_worker, list(todo), digest=digest, pure=False,
-            key=[f"hha-case-{c.case_id}" for c in todo],
-        )  # fmt: skip
-        case_of = {fut.key: case for fut, case in zip(futures, todo, strict=True)}
+            run_case_on_worker, list(todo), digest=digest, pure=False, key=list(case_of)
+        )
         n_done = 0
         try:
             # results gathered by the client's event loop as they finish (not one
