@@ -270,3 +270,24 @@ def test_a_diverging_case_and_the_wall_time_of_each_outcome(
     assert error.status == "error" and error.metrics is None
     assert diverged.elapsed > 0.0 and error.elapsed > 0.0
     assert diverged.elapsed + error.elapsed <= wall
+
+
+def test_a_sweep_in_this_process_replaces_an_instance_whose_reset_failed(
+    native_fmu_path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from hha_experiments.fmu_session import FmuSession
+
+    original = FmuSession.reset
+    resets: list[FmuSession] = []
+
+    def failing_once(session: FmuSession) -> None:
+        resets.append(session)
+        if len(resets) == 1:
+            session.close()  # what a failed fmi2Reset leaves: an unusable session
+            return
+        original(session)
+
+    monkeypatch.setattr(FmuSession, "reset", failing_once)
+    outcome = _run(tmp_path / "t.csv", native_fmu_path)
+    assert [r["status"] for r in outcome.table.rows] == ["completed"] * 3
+    assert len(resets) == 3 and resets[1] is not resets[0] and resets[2] is resets[1]

@@ -1,4 +1,6 @@
-"""A sweep worker is prepared when the FMU is installed, not by its first case."""
+"""The sweep's worker side in this process: a worker is prepared when the FMU is installed,
+not by its first case; the FMU file under its digest, the reused instance and when it is
+replaced, and the error rows of a task without a result."""
 
 from __future__ import annotations
 
@@ -48,7 +50,8 @@ def test_a_task_without_a_result_becomes_an_error_row() -> None:
         failure = (type(exc), exc, exc.__traceback__)
     for value in (failure, KeyError("k")):
         result = lost_case_result(case, value)
-        assert result.case is case and result.status == "error"
+        assert result.case is case and result.status == "error" and result.metrics is None
+        assert math.isnan(result.t_reached) and math.isnan(result.elapsed)  # nothing measured
         assert result.message == (
             "RuntimeError: worker lost" if value is failure else "KeyError: 'k'"
         )
