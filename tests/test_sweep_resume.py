@@ -265,7 +265,8 @@ def test_a_diverging_case_and_the_wall_time_of_each_outcome(
     diverged = run_case(far, native_fmu_path)
     error = run_case(refused, native_fmu_path)
     wall = time.perf_counter() - before
-    assert diverged.status == "diverged" and diverged.message.startswith("diverged")
+    assert (diverged.case, diverged.status) == (far, "diverged")
+    assert diverged.message.startswith("diverged")
     assert 0.0 < diverged.t_reached < 0.5 and diverged.metrics is None
     assert error.status == "error" and error.metrics is None
     assert diverged.elapsed > 0.0 and error.elapsed > 0.0
@@ -291,3 +292,42 @@ def test_a_sweep_in_this_process_replaces_an_instance_whose_reset_failed(
     outcome = _run(tmp_path / "t.csv", native_fmu_path)
     assert [r["status"] for r in outcome.table.rows] == ["completed"] * 3
     assert len(resets) == 3 and resets[1] is not resets[0] and resets[2] is resets[1]
+
+
+def test_the_compiled_engine_in_this_process_writes_its_own_rows(tmp_path: Path) -> None:
+    from hha_experiments.sweep.compiled import compiled_digest
+
+    out = tmp_path / "two" / "levels" / "sweep.csv"  # directories made as needed
+    seen: list[tuple[int, int]] = []
+    config = SweepRunConfig(out=out, fmu_path=None, cluster=ClusterConfig(workers=0),
+                            engine="compiled", batch=2)  # fmt: skip
+    outcome = run_sweep(SPEC, config, lambda r, n, total: seen.append((n, total)))
+    assert seen == [(1, 3), (2, 3), (3, 3)]
+    assert (outcome.cases, outcome.ran, outcome.skipped, outcome.workers) == (3, 3, 0, 0)
+    assert [r["case_id"] for r in outcome.table.rows] == [c.case_id for c in expand_cases(SPEC)]
+    assert {(r["status"], r["engine"]) for r in outcome.table.rows} == {("completed", "compiled")}
+    assert {r["fmu_sha256"] for r in outcome.table.rows} == {compiled_digest()}
+    assert [r["case_id"] for r in read_results(out).rows] == [
+        r["case_id"] for r in outcome.table.rows
+    ]
+
+
+def test_a_table_of_two_other_fmus_names_both(native_fmu_path: Path, tmp_path: Path) -> None:
+    out = tmp_path / "sweep.csv"
+    first = _run(out, native_fmu_path)
+    rows = [dict(r, fmu_sha256=d * 64) for r, d in zip(first.table.rows, "abb", strict=True)]
+    write_results(out, first.table.columns, rows)
+    digest = fmu_digest(native_fmu_path.read_bytes())
+    with pytest.raises(ValueError, match=rf"^{out} holds results of another FMU \(sha256 "
+                       rf"{'a' * 16}, {'b' * 16}, now {digest[:16]}\); "):  # fmt: skip
+        _run(out, native_fmu_path, resume=True)
+
+
+def test_a_cases_step_and_reading_reach_its_controller(native_fmu_path: Path) -> None:
+    spec = {"controllers": ("fsmc-eso",), "t_end": 0.04, "step": 2e-3}
+    (tens,) = expand_cases(SweepSpec(**spec, reading="tens"))  # type: ignore[arg-type]
+    (default,) = expand_cases(SweepSpec(**spec))  # type: ignore[arg-type]
+    ran, base = run_case(tens, native_fmu_path), run_case(default, native_fmu_path)
+    assert (ran.status, ran.t_reached) == ("completed", 0.04)  # the law at the 2 ms step
+    assert [m.controller for m in ran.metrics] == ["fsmc-eso"] * 3
+    assert ran.metrics[0].peak_thrust != base.metrics[0].peak_thrust  # the reading's gains

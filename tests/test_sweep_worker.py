@@ -35,7 +35,9 @@ def test_an_fmu_that_cannot_be_instantiated_is_reported_by_each_case(tmp_path: P
         assert plugin.digest not in sweep_run.WORKER_INSTANCES
         (case,) = expand_cases(SweepSpec(controllers=("smc",), t_end=0.05))
         result = run_case_on_worker(case, plugin.digest)
-        assert result.status == "error" and result.message
+        assert (result.case, result.status, result.metrics) == (case, "error", None)
+        assert result.message == "BadZipFile: File is not a zip file"
+        assert math.isnan(result.t_reached) and result.elapsed == 0.0
 
 
 def test_a_task_without_a_result_becomes_an_error_row() -> None:

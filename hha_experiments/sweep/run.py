@@ -320,9 +320,9 @@ def _what_runs(run: SweepRunConfig) -> tuple[Path | None, bytes, str]:
         from hha_experiments.sweep.compiled import compiled_digest
 
         return None, b"", compiled_digest()
-    fmu_path = Path(run.fmu_path or "")
-    if run.fmu_path is None or not fmu_path.is_file():
+    if run.fmu_path is None or not Path(run.fmu_path).is_file():
         raise ValueError(f"SweepRunConfig.fmu_path: no FMU file at {run.fmu_path}")
+    fmu_path = Path(run.fmu_path)
     content = fmu_path.read_bytes()
     return fmu_path, content, fmu_digest(content)
 
