@@ -18,19 +18,11 @@ import pytest
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from hha_experiments.sweep import run as sweep_run
-from hha_experiments.sweep.run import (
-    ClusterConfig,
-    SweepOutcome,
-    SweepRunConfig,
-    dask_client,
-    fmu_digest,
-    run_sweep,
-)
+from hha_experiments.sweep.run import ClusterConfig, SweepRunConfig, dask_client, run_sweep
 from hha_experiments.sweep.spec import GridAxis, SweepSpec, expand_cases
 from hha_experiments.sweep.table import format_cell, read_results
 
-SPEC = SweepSpec(controllers=("smc",), grid=(GridAxis("mass_scale", (0.9, 1.1, 1.2)),),
-                 t_end=0.02)  # fmt: skip
+SPEC = SweepSpec(controllers=("smc",), t_end=0.02, grid=(GridAxis("mass_scale", (0.9, 1.1, 1.2)),))
 IDS = [c.case_id for c in expand_cases(SPEC)]
 
 
@@ -53,7 +45,7 @@ def _on(cluster: Any, out: Path, fmu: Path) -> SweepRunConfig:
                           cluster=ClusterConfig(scheduler=cluster.scheduler_address))  # fmt: skip
 
 
-def _timed(run: SweepRunConfig, progress: Any = None) -> tuple[SweepOutcome, float]:
+def _timed(run: SweepRunConfig, progress: Any = None) -> tuple[sweep_run.SweepOutcome, float]:
     before = time.perf_counter()
     outcome = run_sweep(SPEC, run, progress)
     return outcome, time.perf_counter() - before
@@ -73,7 +65,7 @@ def test_a_sweep_on_a_cluster_writes_the_rows_of_a_run_in_this_process(
                                           cluster=ClusterConfig(workers=0)))  # fmt: skip
     assert [_cells(r) for r in outcome.table.rows] == [_cells(r) for r in here.table.rows]
     assert {r["fmu_sha256"] for r in outcome.table.rows} == {
-        fmu_digest(native_fmu_path.read_bytes())
+        sweep_run.fmu_digest(native_fmu_path.read_bytes())
     }
     assert [_cells(r) for r in read_results(run.out).rows] == [
         _cells(r) for r in outcome.table.rows
@@ -140,9 +132,9 @@ def test_the_client_installs_the_fmu_or_else_the_plugin_given(
         assert (digest, workers) == ("", 1) and _plugins(client) - before == {"hha-test-a"}
     assert [("hha-test-a", worker)] == SET_UP
     content = native_fmu_path.read_bytes()
-    sweep_run.WORKER_FMUS.pop(fmu_digest(content), None)  # (an earlier test installed it)
+    sweep_run.WORKER_FMUS.pop(sweep_run.fmu_digest(content), None)  # (an earlier test installed it)
     with dask_client(address, content, _Recorder("hha-test-b")) as (client, digest, workers):
-        assert (digest, workers) == (fmu_digest(content), 1)
+        assert (digest, workers) == (sweep_run.fmu_digest(content), 1)
         names = _plugins(client)
         (local,) = client.run(lambda dask_worker: dask_worker.local_directory).values()
     assert f"hha-fmu-{digest[:16]}" in names and "hha-test-b" not in names  # the FMU's only
