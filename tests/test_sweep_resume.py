@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from hha_experiments.cosim import CosimConfig
 from hha_experiments.sweep.run import (
     ClusterConfig,
     SweepOutcome,
@@ -19,8 +20,8 @@ from hha_experiments.sweep.run import (
     run_case,
     run_sweep,
 )
-from hha_experiments.sweep.spec import GridAxis, SweepSpec, expand_cases
-from hha_experiments.sweep.table import read_results, write_results
+from hha_experiments.sweep.spec import GridAxis, SweepCase, SweepSpec, expand_cases
+from hha_experiments.sweep.table import CaseResult, read_results, write_results
 
 SPEC = SweepSpec(controllers=("smc",), grid=(GridAxis("mass_scale", (0.9, 1.1, 1.2)),),
                  t_end=0.02)  # fmt: skip
@@ -148,7 +149,7 @@ def test_an_interrupted_sweep_keeps_every_finished_case_on_disk(
     out = tmp_path / "sweep.csv"
     cases = expand_cases(SPEC)
 
-    def interrupt(result, n: int, total: int) -> None:
+    def interrupt(result: CaseResult, n: int, total: int) -> None:
         if n == 2:
             raise KeyboardInterrupt
 
@@ -242,7 +243,7 @@ def test_a_cases_warnings_are_in_its_message(
 
     original = sweep_run.cosim_config
 
-    def warning(case):
+    def warning(case: SweepCase) -> CosimConfig:
         warnings.warn("first", UserWarning, stacklevel=1)
         warnings.warn("second", RuntimeWarning, stacklevel=1)
         return original(case)

@@ -14,7 +14,7 @@ from helpers import WorkerDirectory, installed_plugin
 
 from hha_experiments.sweep import run as sweep_run
 from hha_experiments.sweep.run import run_case_on_worker
-from hha_experiments.sweep.spec import GridAxis, SweepSpec, expand_cases
+from hha_experiments.sweep.spec import GridAxis, SweepCase, SweepSpec, expand_cases
 
 
 def test_installing_the_fmu_prepares_the_instance_the_cases_use(
@@ -110,7 +110,7 @@ def test_a_case_that_fails_after_using_the_fmu_leaves_a_new_instance_for_the_nex
 ) -> None:
     import hha_experiments.metrics as metrics
 
-    def case(**values: float):
+    def case(**values: float) -> SweepCase:
         grid = tuple(GridAxis(k, (v,)) for k, v in values.items())
         (c,) = expand_cases(SweepSpec(controllers=("smc-eso",), grid=grid, t_end=0.05))
         return c
