@@ -306,14 +306,21 @@ def test_thrust_trace_is_a_min_max_envelope(page: Page, dashboard: Dashboard) ->
     wait_until(lambda: store.status().controller == "smc", what="smc in use")
     t0 = store.status().time
     wait_until(lambda: store.status().time > t0 + 1.5, timeout=60, what="1.5 s of SMC")
-    data = dashboard.plots.handles["tau"].data
-    # the run goes on while this reads: 5 s more history than the chart shows, so that the
-    # rows still cover every column the chart drew from
-    rows = dashboard.sim.history.last(round((dashboard.config.plots.window + 5.0) / 1e-3))
+    # paused, and a chart drawn after the pause: the chart and the rows read below come
+    # from the same history, whatever the load (a chart drawn before a restart or from
+    # rows still running could not be compared with the rows read later)
+    store.set_paused(True)
+    try:
+        wait_until(lambda: store.status().state is RunState.PAUSED, what="the run paused")
+        before = dashboard.plots.handles["tau"].data
+        wait_until(lambda: dashboard.plots.handles["tau"].data is not before, timeout=60,
+                   what="the tau chart drawn while paused")  # fmt: skip
+        data = dashboard.plots.handles["tau"].data
+        rows = dashboard.sim.history.last(round((dashboard.config.plots.window + 5.0) / 1e-3))
+    finally:
+        store.set_paused(False)
     mid = data[0]  # one point per column (its middle time): tau1's low and high there
-    # the last second of columns, less the newest one: the chart may have drawn it before
-    # all its rows had run (it redraws 5 times a second while the run goes on)
-    recent = (mid >= mid[-1] - 1.0) & (mid < mid[-1])
+    recent = mid >= mid[-1] - 1.0  # the last second of columns
     lows, highs = data[1][recent], data[2][recent]
     band = highs - lows
     t = rows["time"]
