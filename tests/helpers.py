@@ -112,15 +112,17 @@ HEAP_MESSAGES = ("corrupted double-linked list", "free(): corrupted", "double fr
                  "corrupted size vs. prev_size", "malloc(): ")  # fmt: skip
 
 
-def known_defect_or_fail(run, what: str) -> None:
+def known_defect_or_fail(run, what: str, stage: str | None = None) -> None:
     """Record a crash after the run's last step as pythonfmu's known teardown defect (an
-    expected failure with its signal and message), anything else as a failure."""
+    expected failure with its signal and message), anything else as a failure. ``stage``:
+    when it died (default: read from a ``FREED`` line of a C host's output)."""
     lines = run.stdout.splitlines()
     died = run.returncode in (-signal.SIGABRT, -signal.SIGSEGV, 134, 139)
     message = next((m for m in HEAP_MESSAGES if m in run.stderr), None)
     if not (died and (message is not None or run.returncode in (-signal.SIGSEGV, 139))):
         pytest.fail(f"exit {run.returncode}: {run.stderr[-2000:]}")
-    stage = "after freeing the instances" if "FREED" in lines else "while freeing them"
+    if stage is None:
+        stage = "after freeing the instances" if "FREED" in lines else "while freeing them"
     pytest.xfail(f"{what}: the run is right, then the process died {stage} (exit "
                  f"{run.returncode}, {message or 'segmentation fault'}): pythonfmu 0.7's "
                  "teardown defect, PythonFMU #228; the native FMUs have none")

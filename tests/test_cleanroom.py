@@ -149,7 +149,8 @@ def _clean(run, pythonfmu: bool = False) -> None:
     process): recorded as an expected failure, anything else fails."""
     if pythonfmu and run.returncode != 0:
         _result(run)
-        known_defect_or_fail(run, "one pythonfmu FMU in fmpy, at the process's exit")
+        known_defect_or_fail(run, "one pythonfmu FMU in fmpy",
+                             stage="at the process's exit, after fmpy had freed the instance")
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-3000:]
     assert not run.crashed, run.crashed
 
