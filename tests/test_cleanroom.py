@@ -150,7 +150,7 @@ def _clean(run, pythonfmu: bool = False) -> None:
     if pythonfmu and run.returncode != 0:
         _result(run)
         known_defect_or_fail(run, "one pythonfmu FMU in fmpy",
-                             stage="at the process's exit, after fmpy had freed the instance")
+                             stage="after fmpy had freed the instance, as Python exited")
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-3000:]
     assert not run.crashed, run.crashed
 
