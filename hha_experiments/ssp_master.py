@@ -30,7 +30,6 @@ from __future__ import annotations
 import math
 import shutil
 import xml.etree.ElementTree as ET
-import zipfile
 from dataclasses import dataclass, field
 from operator import itemgetter
 from pathlib import Path
@@ -149,7 +148,7 @@ def run_ssp(
         values.update(run.parameters)
         step = float(values.get(f"{controller.name}.sample_period",
                                 controller.variables["sample_period"].start))  # fmt: skip
-        t_end = run.t_end if run.t_end is not None else _stop_time(path)
+        t_end = run.t_end if run.t_end is not None else _stop_time(Path(ssp_dir))
         config = CosimConfig(t_end=t_end, step=step)
         _initialize(components, values, config.t_start)
         order = [controller, *(c for c in components if c is not controller)]
@@ -162,14 +161,14 @@ def run_ssp(
     return CosimResult(data, completed, message, name, config)
 
 
-def _stop_time(path: Path) -> float:
-    """The SSD's ``DefaultExperiment`` stopTime, s (4 s without one). Read here: fmpy
-    0.3.32's ``read_ssd`` leaves the element out (its ``defaultExperiment`` is always
-    None); the schema has checked the SSD, so stopTime is a number if present."""
+def _stop_time(ssp_dir: Path) -> float:
+    """The SSD's ``DefaultExperiment`` stopTime, s (4 s without one), from the SSP's
+    extracted folder ``ssp_dir``. Read here: fmpy 0.3.32's ``read_ssd`` leaves the element
+    out (its ``defaultExperiment`` is always None); the schema has checked the SSD, so
+    stopTime is a number if present."""
     from fmu.ssp import SSD_NAME, SSD_NAMESPACE
 
-    with zipfile.ZipFile(path) as archive:
-        root = ET.fromstring(archive.read(SSD_NAME))
+    root = ET.parse(ssp_dir / SSD_NAME).getroot()
     experiment = root.find(f"{{{SSD_NAMESPACE}}}DefaultExperiment")
     stop = experiment.get("stopTime") if experiment is not None else None
     return float(stop) if stop is not None else 4.0
