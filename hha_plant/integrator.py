@@ -53,7 +53,9 @@ def _check_state(t: float, q: Vector3, dq: Vector3, p: ArmParams) -> None:
 #: Stick-slip events (a tube reversing, or a stuck tube breaking away) located per substep;
 #: past this many in one substep the rest of it is a plain step with the modes it has.
 MAX_EVENTS_PER_SUBSTEP = 8
-#: Time tolerance of a located event, relative to the substep length.
+#: Time tolerance of an event located on the step's continuous extension, relative to the
+#: substep length (``event_time``; a reversal then takes one Newton step on the RK4
+#: solution, ``step_to_reversal``).
 EVENT_TIME_TOLERANCE = 1e-12
 
 State6 = tuple[float, float, float, float, float, float]
@@ -61,11 +63,33 @@ Flags3 = tuple[bool, bool, bool]
 NOT_STUCK: Flags3 = (False, False, False)
 
 
-def _rk4_frozen(
+@dataclass(frozen=True)
+class RK4Stages:
+    """The four evaluations of one RK4 step, per joint (``hha_step.c``'s rk4_stages)."""
+
+    v: Vector3
+    """Velocity at the first stage (the step's start), m/s."""
+    w: Vector3
+    """Velocity at the second stage, m/s."""
+    x: Vector3
+    """Velocity at the third stage, m/s."""
+    y: Vector3
+    """Velocity at the fourth stage, m/s."""
+    a: Vector3
+    """Acceleration at the first stage, m/s^2."""
+    b: Vector3
+    """Acceleration at the second stage, m/s^2."""
+    c: Vector3
+    """Acceleration at the third stage, m/s^2."""
+    d: Vector3
+    """Acceleration at the fourth stage, m/s^2."""
+
+
+def rk4_with_stages(
     x: State6, dt: float, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3 = NOT_STUCK
-) -> State6:
+) -> tuple[State6, RK4Stages]:
     """One classical RK4 step of length dt (s) with the Coulomb signs of eq. (20) held and
-    the ``stuck`` tubes held at rest."""
+    the ``stuck`` tubes held at rest: the state at its end, and its stages."""
     q1, q2, q3, v1, v2, v3 = x
     t1, t2, t3 = tau
     s1, s2, s3 = signs
@@ -88,7 +112,7 @@ def _rk4_frozen(
     y1, y2, y3 = v1 + dt * c1, v2 + dt * c2, v3 + dt * c3
     d1, d2, d3 = accel(q1 + dt * x1, q2 + dt * x2, q3 + dt * x3, y1, y2, y3)
     sixth = dt / 6.0
-    return (
+    end = (
         q1 + sixth * (v1 + 2 * w1 + 2 * x1 + y1),
         q2 + sixth * (v2 + 2 * w2 + 2 * x2 + y2),
         q3 + sixth * (v3 + 2 * w3 + 2 * x3 + y3),
@@ -96,6 +120,35 @@ def _rk4_frozen(
         v2 + sixth * (a2 + 2 * b2 + 2 * c2 + d2),
         v3 + sixth * (a3 + 2 * b3 + 2 * c3 + d3),
     )
+    stages = RK4Stages(
+        (v1, v2, v3), (w1, w2, w3), (x1, x2, x3), (y1, y2, y3), (a1, a2, a3), (b1, b2, b3),
+        (c1, c2, c3), (d1, d2, d3),
+    )  # fmt: skip
+    return end, stages
+
+
+def rk4_frozen(
+    x: State6, dt: float, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3 = NOT_STUCK
+) -> State6:
+    """The state at the end of ``rk4_with_stages``'s step."""
+    return rk4_with_stages(x, dt, tau, p, signs, stuck)[0]
+
+
+def dense_component(x: State6, span: float, st: RK4Stages, t: float, i: int) -> float:
+    """Component i (q1, q2, q3, v1, v2, v3; m or m/s) at t (s) in [0, span] of the
+    continuous extension of the RK4 step of length span from x with stages st.
+
+    It is classical RK4's own extension (third order, the weights b_i(u) of u = t / span
+    below, which are the step's 1/6, 1/3, 1/3, 1/6 at u = 1), so it costs no evaluation
+    of the dynamics: an event is located on it, and the step to the event is then made."""
+    u = t / span
+    b1 = u * (1.0 + u * (-1.5 + u * (2.0 / 3.0)))
+    b2 = u * u * (1.0 - u * (2.0 / 3.0))
+    b4 = u * u * (-0.5 + u * (2.0 / 3.0))
+    if i < 3:
+        return x[i] + span * (b1 * st.v[i] + b2 * (st.w[i] + st.x[i]) + b4 * st.y[i])
+    j = i - 3
+    return x[i] + span * (b1 * st.a[j] + b2 * (st.b[j] + st.c[j]) + b4 * st.d[j])
 
 
 def stick_ratio(x: State6, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3, j: int):
@@ -183,18 +236,24 @@ def event_time(f0: float, f1: float, span: float, f: Callable[[float], float]) -
 
 
 def _first_event(
-    x: State6, end: State6, span: float, tau: Vector3, p: ArmParams, signs: Vector3,
-    stuck: Flags3,
+    x: State6, end: State6, st: RK4Stages, span: float, tau: Vector3, p: ArmParams,
+    signs: Vector3, stuck: Flags3,
 ) -> tuple[float, int, str] | None:  # fmt: skip
     """Earliest (time s, joint, "reversal" | "breakaway") in (0, span] of the step from x
-    that ends at ``end`` with these modes, or None.
+    that ends at ``end`` (stages ``st``) with these modes, or None.
 
-    A tube that starts the interval at rest (just released) has v_j(0) = 0, which is no
-    bracket; its reversal is searched as a root of v_j(t) / t, which starts at a_j(0)
-    (of the tube's sign, see ``resolve_rest``) and has the same roots for t > 0."""
+    Each event is a root on the step's continuous extension (``dense_component``): a
+    reversal costs no evaluation of the dynamics, a breakaway one per iteration (the
+    friction needed at the extension's state). A tube that starts the interval at rest
+    (just released) has v_j(0) = 0, which is no bracket; its reversal is searched as a
+    root of v_j(t) / t, which starts at a_j(0) (of the tube's sign, see ``resolve_rest``)
+    and has the same roots for t > 0."""
+
+    def velocity(t: float, j: int) -> float:
+        return dense_component(x, span, st, t, 3 + j)
 
     def state(t: float) -> State6:
-        return _rk4_frozen(x, t, tau, p, signs, stuck)
+        return tuple(dense_component(x, span, st, t, i) for i in range(6))  # type: ignore[return-value]
 
     def slip_margin(xt: State6, j: int) -> float:
         return abs(stick_ratio(xt, tau, p, signs, stuck, j)) - 1.0
@@ -204,11 +263,9 @@ def _first_event(
         if not stuck[j] and end[3 + j] * signs[j] < 0.0:
             if x[3 + j] == 0.0:
                 a0 = accel_stuck(*x, *tau, p, *signs, stuck)[j]
-                t_j = event_time(
-                    a0, end[3 + j] / span, span, lambda t, j=j: state(t)[3 + j] / t
-                )
+                t_j = event_time(a0, end[3 + j] / span, span, lambda t, j=j: velocity(t, j) / t)
             else:
-                t_j = event_time(x[3 + j], end[3 + j], span, lambda t, j=j: state(t)[3 + j])
+                t_j = event_time(x[3 + j], end[3 + j], span, lambda t, j=j: velocity(t, j))
             events.append((t_j, j, "reversal"))
         elif stuck[j]:
             margin_end = slip_margin(end, j)
@@ -218,6 +275,46 @@ def _first_event(
                 )
                 events.append((t_j, j, "breakaway"))
     return min(events) if events else None
+
+
+def dense_slope(span: float, st: RK4Stages, t: float, j: int) -> float:
+    """d/dt of ``dense_component(x, span, st, t, 3 + j)``: tube j's acceleration on the
+    extension at t (s), m/s^2."""
+    u = t / span
+    b1 = 1.0 + u * (-3.0 + u * 2.0)
+    b2 = u * (2.0 - u * 2.0)
+    b4 = u * (-1.0 + u * 2.0)
+    return b1 * st.a[j] + b2 * (st.b[j] + st.c[j]) + b4 * st.d[j]
+
+
+def step_to_reversal(
+    x: State6, st: RK4Stages, span: float, tau: Vector3, p: ArmParams, signs: Vector3,
+    stuck: Flags3, j: int, t: float,
+) -> tuple[float, State6]:  # fmt: skip
+    """(time s, state) of tube j's reversal, located at t on the extension of the step of
+    length span from x (stages st).
+
+    The RK4 step to t is made. Its velocity of tube j there is the extension's error; one
+    Newton step on it (with the extension's slope) gives the correction dt to the time,
+    and every tube is carried over dt to second order (q += dt (v + dt a / 2), v += dt a,
+    a the extension's slope). A tube that barely moves (slope near zero at its
+    reversal) is where this matters: its reversal time is ill-conditioned on the
+    extension. Without a usable step (zero slope, or outside (0, span]) the state at t is
+    kept."""
+    y = rk4_frozen(x, t, tau, p, signs, stuck)
+    slope = dense_slope(span, st, t, j)
+    if slope == 0.0:
+        return t, y
+    dt = -y[3 + j] / slope
+    after = t + dt
+    if not (0.0 < after <= span):
+        return t, y
+    q, v = list(y[:3]), list(y[3:])
+    for i in range(3):
+        a = dense_slope(span, st, t, i)
+        q[i] += dt * (v[i] + 0.5 * dt * a)
+        v[i] += dt * a
+    return after, (q[0], q[1], q[2], v[0], v[1], v[2])
 
 
 def after_event(
@@ -245,29 +342,35 @@ def _substep(x: State6, dt: float, tau: Vector3, p: ArmParams) -> State6:
     """Advance by dt (s), treating eq. (20)'s Coulomb term sgn(q') as stick-slip friction.
 
     sgn(q') is discontinuous where a tube reverses, and a plain RK4 step across that is
-    only first-order accurate. So each reversal is located (to ``EVENT_TIME_TOLERANCE``),
-    the tube is brought to rest there and then sticks or moves off (``resolve_rest``);
-    a stuck tube is held at rest until the friction it needs exceeds the Coulomb force,
-    and that breakaway is located too. Between events the motion is smooth and RK4 keeps
-    its fourth order."""
+    only first-order accurate. So each reversal is located (on the step's continuous
+    extension to ``EVENT_TIME_TOLERANCE``, then one Newton step on the RK4 solution:
+    ``step_to_reversal``), the tube is brought to rest there and then sticks or moves off
+    (``resolve_rest``); a stuck tube is held at rest until the friction it needs exceeds
+    the Coulomb force, and that breakaway is located too (on the extension). Between
+    events the motion is smooth and RK4 keeps its fourth order."""
     signs = (sign(x[3]), sign(x[4]), sign(x[5]))
     if not p.disturbance_gain:
-        return _rk4_frozen(x, dt, tau, p, signs)
+        return rk4_frozen(x, dt, tau, p, signs)
     at_rest = [j for j in range(3) if signs[j] == 0.0]
     signs, stuck = resolve_rest(x, tau, p, signs, NOT_STUCK, at_rest)
     remaining = dt
     for _ in range(MAX_EVENTS_PER_SUBSTEP):
-        end = _rk4_frozen(x, remaining, tau, p, signs, stuck)
-        event = _first_event(x, end, remaining, tau, p, signs, stuck)
+        end, stages = rk4_with_stages(x, remaining, tau, p, signs, stuck)
+        event = _first_event(x, end, stages, remaining, tau, p, signs, stuck)
         if event is None:
             return end
         t_event, joint, kind = event
-        x = _rk4_frozen(x, t_event, tau, p, signs, stuck)
+        if kind == "reversal":
+            t_event, x = step_to_reversal(
+                x, stages, remaining, tau, p, signs, stuck, joint, t_event
+            )
+        else:
+            x = rk4_frozen(x, t_event, tau, p, signs, stuck)
         x, signs, stuck = after_event(x, tau, p, signs, stuck, joint, kind)
         remaining -= t_event
         if remaining <= EVENT_TIME_TOLERANCE * dt:
             return x
-    return _rk4_frozen(x, remaining, tau, p, signs, stuck)
+    return rk4_frozen(x, remaining, tau, p, signs, stuck)
 
 
 def rk4_step(

@@ -129,10 +129,17 @@ static void accel_stuck(plant_run *r, const double *x, const double *tau, const 
 
 static int any_stuck(const modes *m) { return m->k[0] || m->k[1] || m->k[2]; }
 
-/* integrator._rk4_frozen: one RK4 step of length dt with the modes held (its first
- * stage at x remembered: every step of a search starts there). */
+/* The stages of one RK4 step (integrator.RK4Stages): the velocities and accelerations
+ * at its four evaluations, per joint. */
+typedef struct {
+    double v[3], w[3], xs[3], y[3]; /* velocities, m/s */
+    double a[3], b[3], c[3], d[3];  /* accelerations, m/s^2 */
+} rk4_stages;
+
+/* integrator.rk4_with_stages: one RK4 step of length dt with the modes held, and its stages in *st
+ * unless st is NULL (its first stage at x remembered: a step to an event starts there). */
 static void rk4_frozen(plant_run *r, const double *x, double dt, const double *tau,
-                       const modes *m, double *out) {
+                       const modes *m, double *out, rk4_stages *st) {
     double a[6], b[6], c[6], d[6], y[6];
     const int stuck = any_stuck(m);
 #define ACCEL(state, keep, acc)                          \
@@ -154,7 +161,24 @@ static void rk4_frozen(plant_run *r, const double *x, double dt, const double *t
         const double v = x[3 + j], w = b[3 + j], xx = c[3 + j], yy = y[3 + j];
         out[j] = x[j] + sixth * (v + 2 * w + 2 * xx + yy);
         out[3 + j] = x[3 + j] + sixth * (a[j] + 2 * b[j] + 2 * c[j] + d[j]);
+        if (st)
+            st->v[j] = v, st->w[j] = w, st->xs[j] = xx, st->y[j] = yy, st->a[j] = a[j],
+            st->b[j] = b[j], st->c[j] = c[j], st->d[j] = d[j];
     }
+}
+
+/* integrator.dense_component: component i (q1..q3, v1..v3) at t in [0, span] of the
+ * continuous extension of the RK4 step of length span from x with stages st (the
+ * classical one, third order; the step's own end at t = span). */
+static double dense_component(const double *x, double span, const rk4_stages *st, double t,
+                              int i) {
+    const double u = t / span;
+    const double b1 = u * (1.0 + u * (-1.5 + u * (2.0 / 3.0)));
+    const double b2 = u * u * (1.0 - u * (2.0 / 3.0));
+    const double b4 = u * u * (-0.5 + u * (2.0 / 3.0));
+    if (i < 3) return x[i] + span * (b1 * st->v[i] + b2 * (st->w[i] + st->xs[i]) + b4 * st->y[i]);
+    const int j = i - 3;
+    return x[i] + span * (b1 * st->a[j] + b2 * (st->b[j] + st->c[j]) + b4 * st->d[j]);
 }
 
 /* integrator.stick_ratio */
@@ -196,47 +220,49 @@ static modes resolve_rest(plant_run *r, const double *x, const double *tau, mode
     return m;
 }
 
-/* What an event search evaluates (the lambdas of integrator._first_event), and the state
- * at the search's upper end hi (the state at the event time it returns: the RK4 step
- * there is not made a second time). */
+/* What an event search evaluates (the lambdas of integrator._first_event): functions of
+ * the step's continuous extension, so that a search costs no RK4 step (a slip margin, one
+ * evaluation of the dynamics per iteration). */
 typedef struct {
     plant_run *r;
     const double *x, *tau;
     const modes *m;
+    const rk4_stages *st;
+    double span;
     int j;
     int kind; /* 0: v_j(t), 1: v_j(t) / t, 2: slip margin |s*_j(t)| - 1 */
-    double x_hi[6];
 } event_fn;
 
-static double slip_margin(const event_fn *e, const double *xt) {
-    return fabs(stick_ratio(e->r, xt, e->tau, e->m, e->j)) - 1.0;
+static double slip_margin(const event_fn *e, const double *xt, int keep) {
+    double out[6];
+    accel_stuck(e->r, xt, e->tau, e->m, keep, out);
+    return fabs(out[3 + e->j]) - 1.0;
 }
 
-static double event_value(const event_fn *e, double t, double xt[6]) {
-    rk4_frozen(e->r, e->x, t, e->tau, e->m, xt);
-    if (e->kind == 0) return xt[3 + e->j];
-    if (e->kind == 1) return xt[3 + e->j] / t;
-    return slip_margin(e, xt);
+static double event_value(const event_fn *e, double t) {
+    if (e->kind == 0) return dense_component(e->x, e->span, e->st, t, 3 + e->j);
+    if (e->kind == 1) return dense_component(e->x, e->span, e->st, t, 3 + e->j) / t;
+    double xt[6];
+    for (int i = 0; i < 6; i++) xt[i] = dense_component(e->x, e->span, e->st, t, i);
+    return slip_margin(e, xt, 0);
 }
 
-/* integrator.event_time: Illinois regula falsi for the root in (0, span]; e->x_hi starts
- * as the state at span. */
-static double event_time(double f0, double f1, double span, event_fn *e) {
+/* integrator.event_time: Illinois regula falsi for the root in (0, span]. */
+static double event_time(double f0, double f1, double span, const event_fn *e) {
     double lo = 0.0, hi = span, f_lo = f0, f_hi = f1;
     int side = 0;
     for (int it = 0; it < 60; it++) {
         if (hi - lo <= EVENT_TIME_TOLERANCE * span) break;
-        double mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo), xt[6];
+        double mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo);
         if (!(lo < mid && mid < hi)) mid = 0.5 * (lo + hi);
-        const double f_mid = event_value(e, mid, xt);
-        if (f_mid == 0.0) return memcpy(e->x_hi, xt, sizeof xt), mid;
+        const double f_mid = event_value(e, mid);
+        if (f_mid == 0.0) return mid;
         if ((f_mid > 0) == (f_lo > 0)) {
             lo = mid, f_lo = f_mid;
             if (side == -1) f_hi *= 0.5;
             side = -1;
         } else {
             hi = mid, f_hi = f_mid;
-            memcpy(e->x_hi, xt, sizeof xt);
             if (side == 1) f_lo *= 0.5;
             side = 1;
         }
@@ -244,15 +270,14 @@ static double event_time(double f0, double f1, double span, event_fn *e) {
     return hi;
 }
 
-/* integrator._first_event: earliest event time in (0, span], its joint, kind
- * (0 reversal, 1 breakaway) and the state then (x_ev); returns 0 if there is none. */
-static int first_event(plant_run *r, const double *x, const double *end, double span,
-                       const double *tau, const modes *m, double *t_ev, int *joint,
-                       int *kind, double *x_ev) {
+/* integrator._first_event: earliest event time in (0, span] of the step from x to end
+ * (stages st), its joint and kind (0 reversal, 1 breakaway); returns 0 if there is none. */
+static int first_event(plant_run *r, const double *x, const double *end, const rk4_stages *st,
+                       double span, const double *tau, const modes *m, double *t_ev,
+                       int *joint, int *kind) {
     int found = 0;
     for (int j = 0; j < 3; j++) {
-        event_fn e = {r, x, tau, m, j, 0, {0}};
-        memcpy(e.x_hi, end, sizeof e.x_hi);
+        event_fn e = {r, x, tau, m, st, span, j, 0};
         double t_j;
         int k;
         if (!m->k[j] && end[3 + j] * m->s[j] < 0.0) {
@@ -267,19 +292,46 @@ static int first_event(plant_run *r, const double *x, const double *end, double 
             k = 0;
         } else if (m->k[j]) {
             e.kind = 2;
-            const double margin_end = slip_margin(&e, end);
+            const double margin_end = slip_margin(&e, end, 1);
             if (!(margin_end > 0.0)) continue;
-            t_j = event_time(slip_margin(&e, x), margin_end, span, &e);
+            t_j = event_time(slip_margin(&e, x, 1), margin_end, span, &e);
             k = 1;
         } else {
             continue;
         }
-        if (!found || t_j < *t_ev) {
-            *t_ev = t_j, *joint = j, *kind = k, found = 1;
-            memcpy(x_ev, e.x_hi, sizeof e.x_hi);
-        }
+        if (!found || t_j < *t_ev) *t_ev = t_j, *joint = j, *kind = k, found = 1;
     }
     return found;
+}
+
+/* d/dt of dense_component(x, span, st, t, 3 + j) (integrator.dense_slope), m/s^2. */
+static double dense_slope(double span, const rk4_stages *st, double t, int j) {
+    const double u = t / span;
+    const double b1 = 1.0 + u * (-3.0 + u * 2.0), b2 = u * (2.0 - u * 2.0);
+    const double b4 = u * (-1.0 + u * 2.0);
+    return b1 * st->a[j] + b2 * (st->b[j] + st->c[j]) + b4 * st->d[j];
+}
+
+/* integrator.step_to_reversal: the state (y) at the reversal of tube j located at t on
+ * the extension, and its time. The RK4 step to t is made; one Newton step on the tube's
+ * RK4 velocity there (with the extension's slope) gives the correction dt to the time,
+ * and every tube is carried over dt to second order (q += dt (v + dt a / 2), v += dt a,
+ * a the extension's slope). Without a usable step (zero slope, or outside (0, span])
+ * the state at t is kept. */
+static double step_to_reversal(plant_run *r, const double *x, const rk4_stages *st,
+                               double span, const double *tau, const modes *m, int j,
+                               double t, double *y) {
+    rk4_frozen(r, x, t, tau, m, y, NULL);
+    const double slope = dense_slope(span, st, t, j);
+    if (slope == 0.0) return t;
+    const double dt = -y[3 + j] / slope, next = t + dt;
+    if (!(0.0 < next && next <= span)) return t;
+    for (int i = 0; i < 3; i++) {
+        const double a = dense_slope(span, st, t, i);
+        y[i] += dt * (y[3 + i] + 0.5 * dt * a);
+        y[3 + i] += dt * a;
+    }
+    return next;
 }
 
 /* integrator.after_event */
@@ -298,13 +350,12 @@ static modes after_event(plant_run *r, double *x, const double *tau, modes m, in
     return resolve_rest(r, x, tau, m, at_rest, n);
 }
 
-/* integrator._substep: advance x by dt in place (the RK4 step to an event time is the
- * one its search made last there: rk4_frozen(x, t_event) gives the same doubles). */
+/* integrator._substep: advance x by dt in place. */
 static void substep(plant_run *r, double *x, double dt, const double *tau) {
     modes m = {{sign_of(x[3]), sign_of(x[4]), sign_of(x[5])}, {0, 0, 0}};
     double end[6];
     if (r->p->gain == 0.0) {
-        rk4_frozen(r, x, dt, tau, &m, end);
+        rk4_frozen(r, x, dt, tau, &m, end, NULL);
         memcpy(x, end, sizeof end);
         return;
     }
@@ -316,17 +367,22 @@ static void substep(plant_run *r, double *x, double dt, const double *tau) {
     for (int i = 0; i < MAX_EVENTS_PER_SUBSTEP; i++) {
         double t_event, y[6];
         int joint, kind;
-        rk4_frozen(r, x, remaining, tau, &m, end);
-        if (!first_event(r, x, end, remaining, tau, &m, &t_event, &joint, &kind, y)) {
+        rk4_stages st;
+        rk4_frozen(r, x, remaining, tau, &m, end, &st);
+        if (!first_event(r, x, end, &st, remaining, tau, &m, &t_event, &joint, &kind)) {
             memcpy(x, end, sizeof end);
             return;
         }
+        if (kind == 0)
+            t_event = step_to_reversal(r, x, &st, remaining, tau, &m, joint, t_event, y);
+        else
+            rk4_frozen(r, x, t_event, tau, &m, y, NULL);
         memcpy(x, y, sizeof y);
         m = after_event(r, x, tau, m, joint, kind);
         remaining -= t_event;
         if (remaining <= EVENT_TIME_TOLERANCE * dt) return;
     }
-    rk4_frozen(r, x, remaining, tau, &m, end);
+    rk4_frozen(r, x, remaining, tau, &m, end, NULL);
     memcpy(x, end, sizeof end);
 }
 
