@@ -174,7 +174,13 @@ def test_the_bench_numbers_in_docs_are_the_committed_run() -> None:
             three("loop_over_floor", ".2f"),
         "| loop through `HHA.fmu`, x real time |": three("real_time_factor", ".1f"),
         "| loop through `HHA_native`, us per step |": three("native_loop_us", ".1f"),
+        "| loop of the two native FMUs (SSP master) / native floor |":
+            three("closed_loop_over_floor", ".2f"),
         "| sweep on 2 workers, cases/s |": f"{t['sweep_cases_per_s']:.2f}",
+        "| compiled loop per step / one `HHA_native` `fmi2DoStep` |":
+            three("engine_over_dostep", ".2f"),
+        "| sweep on the compiled engine, 2 workers, cases/s |":
+            f"{t['compiled_sweep_cases_per_s']:.2f}",
         "| fuzzy, 3 joints (`fuzzy_us`) |": f"{d['fuzzy_us']:.2f} us",
     }  # fmt: skip
     text = (ROOT / "docs" / "bench.md").read_text(encoding="utf-8")

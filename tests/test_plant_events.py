@@ -137,6 +137,12 @@ def test_the_newton_step_takes_the_reversal_to_the_rk4_solutions_own() -> None:
     moved = abs(at_root[j] - x[j])
     assert 1e-9 < moved < 1e-7
     assert abs(y[j] - at_root[j]) < 1e-6 * moved
+    # The carry over the 2.4 us correction, against the RK4 step to the corrected time:
+    # positions to rounding (a first-order carry of q is 1.3e-13 m off), velocities to
+    # 1e-10 m/s (the state at the located time is 1.1e-7 m/s off).
+    direct = integ.rk4_frozen(x, t, tau, p, signs, stuck)
+    assert max(abs(y[i] - direct[i]) for i in range(3)) < 1e-14, (y, direct)
+    assert max(abs(y[i] - direct[i]) for i in range(3, 6)) < 1e-10, (y, direct)
 
 
 def test_without_a_usable_newton_step_the_rk4_state_is_kept() -> None:
