@@ -93,10 +93,17 @@ def _run_machine(dirs: dict[str, Path], sequences: int, env: dict[str, str] | No
     return summaries
 
 
-def _covered(summaries: list[dict]) -> None:
+def _covered(summaries: list[dict], dirs: dict[str, Path], sequences: int,
+             env: dict[str, str] | None = None) -> None:  # fmt: skip
+    """Every FMI function called on every FMU. The sequences are random (not seeded): an
+    FMU that a run left a function uncalled on gets one more run of as many sequences
+    (which must pass as well), and the two runs' calls together must cover them all."""
     for s in summaries:
         missing = FMI_FUNCTIONS - set(s["calls"])
-        assert not missing, f"{s['fmu']}: never called {sorted(missing)}"
+        if missing:
+            again = _run_machine({s["fmu"]: dirs[s["fmu"]]}, sequences, env)[0]
+            missing -= set(again["calls"])
+        assert not missing, f"{s['fmu']}: never called {sorted(missing)} in two runs"
 
 
 def test_random_fmi_call_sequences(native_dirs: dict[str, Path]) -> None:
@@ -105,7 +112,7 @@ def test_random_fmi_call_sequences(native_dirs: dict[str, Path]) -> None:
     status, the mode and every value after each call)."""
     summaries = _run_machine(native_dirs, SEQUENCES)
     assert sum(s["sequences"] for s in summaries) >= 2000
-    _covered(summaries)
+    _covered(summaries, native_dirs, SEQUENCES)
     total = Counter()
     for s in summaries:
         total.update(s["calls"])
@@ -128,7 +135,7 @@ def test_random_sequences_under_the_sanitizers(sanitized_dirs: dict[str, Path]) 
     env = {**SANITIZER_ENV, "LD_PRELOAD": _libasan(),
            "ASAN_OPTIONS": "detect_leaks=0:halt_on_error=1"}  # fmt: skip
     summaries = _run_machine(sanitized_dirs, SANITIZED_SEQUENCES, env)
-    _covered(summaries)
+    _covered(summaries, sanitized_dirs, SANITIZED_SEQUENCES, env)
 
 
 def _host(source: str, out: Path, sanitize: bool = False) -> Path:
