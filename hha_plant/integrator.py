@@ -85,11 +85,13 @@ class RK4Stages:
     """Acceleration at the fourth stage, m/s^2."""
 
 
-def rk4_with_stages(
-    x: State6, dt: float, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3 = NOT_STUCK
-) -> tuple[State6, RK4Stages]:
+def _rk4(
+    x: State6, dt: float, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3
+) -> tuple[State6, tuple[Vector3, ...]]:
     """One classical RK4 step of length dt (s) with the Coulomb signs of eq. (20) held and
-    the ``stuck`` tubes held at rest: the state at its end, and its stages."""
+    the ``stuck`` tubes held at rest: the state at its end, and its stages as plain tuples
+    in ``RK4Stages``' order (a step whose stages are not wanted does not pay for the
+    dataclass: ``rk4_frozen`` is the plant's every step)."""
     q1, q2, q3, v1, v2, v3 = x
     t1, t2, t3 = tau
     s1, s2, s3 = signs
@@ -120,7 +122,7 @@ def rk4_with_stages(
         v2 + sixth * (a2 + 2 * b2 + 2 * c2 + d2),
         v3 + sixth * (a3 + 2 * b3 + 2 * c3 + d3),
     )
-    stages = RK4Stages(
+    stages = (
         (v1, v2, v3), (w1, w2, w3), (x1, x2, x3), (y1, y2, y3), (a1, a2, a3), (b1, b2, b3),
         (c1, c2, c3), (d1, d2, d3),
     )  # fmt: skip
@@ -130,8 +132,17 @@ def rk4_with_stages(
 def rk4_frozen(
     x: State6, dt: float, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3 = NOT_STUCK
 ) -> State6:
-    """The state at the end of ``rk4_with_stages``'s step."""
-    return rk4_with_stages(x, dt, tau, p, signs, stuck)[0]
+    """One classical RK4 step of length dt (s) with the Coulomb signs of eq. (20) held and
+    the ``stuck`` tubes held at rest: the state at its end."""
+    return _rk4(x, dt, tau, p, signs, stuck)[0]
+
+
+def rk4_with_stages(
+    x: State6, dt: float, tau: Vector3, p: ArmParams, signs: Vector3, stuck: Flags3 = NOT_STUCK
+) -> tuple[State6, RK4Stages]:
+    """``rk4_frozen``'s step: the state at its end, and its stages."""
+    end, stages = _rk4(x, dt, tau, p, signs, stuck)
+    return end, RK4Stages(*stages)
 
 
 def dense_component(x: State6, span: float, st: RK4Stages, t: float, i: int) -> float:

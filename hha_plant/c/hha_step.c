@@ -136,8 +136,9 @@ typedef struct {
     double a[3], b[3], c[3], d[3];  /* accelerations, m/s^2 */
 } rk4_stages;
 
-/* integrator.rk4_with_stages: one RK4 step of length dt with the modes held, and its stages in *st
- * unless st is NULL (its first stage at x remembered: a step to an event starts there). */
+/* integrator.rk4_frozen and rk4_with_stages: one RK4 step of length dt with the modes
+ * held, and its stages in *st unless st is NULL (its first stage at x remembered: a step
+ * to an event starts there). */
 static void rk4_frozen(plant_run *r, const double *x, double dt, const double *tau,
                        const modes *m, double *out, rk4_stages *st) {
     double a[6], b[6], c[6], d[6], y[6];
@@ -181,11 +182,11 @@ static double dense_component(const double *x, double span, const rk4_stages *st
     return x[i] + span * (b1 * st->a[j] + b2 * (st->b[j] + st->c[j]) + b4 * st->d[j]);
 }
 
-/* integrator.stick_ratio */
+/* integrator.stick_ratio (keep: see terms_at) */
 static double stick_ratio(plant_run *r, const double *x, const double *tau, const modes *m,
-                          int j) {
+                          int j, int keep) {
     double out[6];
-    accel_stuck(r, x, tau, m, 1, out);
+    accel_stuck(r, x, tau, m, keep, out);
     return out[3 + j];
 }
 
@@ -233,10 +234,9 @@ typedef struct {
     int kind; /* 0: v_j(t), 1: v_j(t) / t, 2: slip margin |s*_j(t)| - 1 */
 } event_fn;
 
+/* keep: 1 at the step's own states (x, end), 0 at the extension's (never met again) */
 static double slip_margin(const event_fn *e, const double *xt, int keep) {
-    double out[6];
-    accel_stuck(e->r, xt, e->tau, e->m, keep, out);
-    return fabs(out[3 + e->j]) - 1.0;
+    return fabs(stick_ratio(e->r, xt, e->tau, e->m, e->j, keep)) - 1.0;
 }
 
 static double event_value(const event_fn *e, double t) {
@@ -341,7 +341,7 @@ static modes after_event(plant_run *r, double *x, const double *tau, modes m, in
         x[3 + joint] = 0.0;
         m.s[joint] = 0.0, m.k[joint] = 1;
     } else {
-        const double ratio = stick_ratio(r, x, tau, &m, joint);
+        const double ratio = stick_ratio(r, x, tau, &m, joint, 1);
         m.s[joint] = ratio > 0 ? 1.0 : -1.0, m.k[joint] = 0;
     }
     int at_rest[3], n = 0;
